@@ -1,0 +1,56 @@
+# beearm — one entry point for people.  Every target bootstraps .venv with pip on
+# first use (and again whenever pyproject.toml changes); nothing relies on packages
+# installed by hand.  The C firmware build lives in fw/Makefile and is driven from here.
+
+PYTHON ?= python3
+VENV   := .venv
+PY     := $(VENV)/bin/python
+STAMP  := $(VENV)/.installed-dev
+BENCH_STAMP := $(VENV)/.installed-bench
+
+.PHONY: all venv test bench generate fw fw-cross clean distclean help
+
+all: test
+
+help:
+	@echo "make test      - every test (pytest: host, C units native + qemu, RTL, protocol)"
+	@echo "make bench     - benchmarks -> docs/benchmarks.md (BENCH=name for one section)"
+	@echo "make generate  - regenerate committed files derived from one source of truth"
+	@echo "make fw        - build the firmware core for this machine (build/fw/host)"
+	@echo "make fw-cross  - cross-build the core for the HPS (armhf) and bare metal (none-eabi)"
+
+venv: $(STAMP)
+
+$(STAMP): pyproject.toml
+	test -x $(PY) || $(PYTHON) -m venv $(VENV)
+	$(PY) -m pip install -q --upgrade pip
+	$(PY) -m pip install -q -e '.[dev]'
+	touch $@
+
+# Optional benchmark references (Robotics Toolbox, niapy, cma).  A reference that fails
+# to install is reported as missing in docs/benchmarks.md, never silently dropped.
+$(BENCH_STAMP): $(STAMP)
+	-$(PY) -m pip install -q -e '.[dev,bench]'
+	touch $@
+
+test: $(STAMP)
+	$(PY) -m pytest
+
+bench: $(BENCH_STAMP)
+	$(PY) tests/bench/run.py $(if $(BENCH),--only $(BENCH),)
+
+generate: $(STAMP)
+	$(PY) -m beearm.codegen --write
+
+fw:
+	$(MAKE) -C fw VARIANT=host
+
+fw-cross:
+	$(MAKE) -C fw VARIANT=armhf
+	$(MAKE) -C fw VARIANT=none-eabi
+
+clean:
+	rm -rf build
+
+distclean: clean
+	rm -rf $(VENV)

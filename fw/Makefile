@@ -1,0 +1,97 @@
+# beearm firmware build.  Plain GNU Make rather than CMake: the build is a handful of
+# toolchain *variants* of the same sources (native, sanitizers, HPS Linux cross,
+# bare-metal Cortex-A9), which is one variable each here and a toolchain file plus a
+# separate build tree each in CMake.  Driven from the top Makefile and from pytest.
+#
+#   make -C fw VARIANT=host       native gcc: libbeearm.a, libbeearm.so (ctypes), unit tests
+#   make -C fw VARIANT=sanitize   native clang/gcc with ASan+UBSan: unit tests, fuzz drivers
+#   make -C fw VARIANT=armhf      arm-linux-gnueabihf-gcc, Cortex-A9 + NEON, hard float,
+#                                 static unit tests that run under qemu-arm-static
+#   make -C fw VARIANT=none-eabi  arm-none-eabi-gcc bare-metal objects of the core + size
+#
+# Layout: src/*.c is the portable core (no OS, no I/O, no malloc); include/beearm/*.h its
+# API; include/beearm/gen/*.h is generated from the Python single sources of truth
+# (`make generate` at the top); tests/test_*.c are unit-test programs, one per concept.
+
+VARIANT ?= host
+ROOT    := $(abspath ..)
+OUT     := $(ROOT)/build/fw/$(VARIANT)
+
+WARN    := -Wall -Wextra -Werror -Wshadow -Wconversion -Wno-sign-conversion -Wstrict-prototypes -Wmissing-prototypes
+STD     := -std=c11
+INC     := -Iinclude
+CFLAGS_COMMON := $(STD) $(WARN) $(INC)
+
+ifeq ($(VARIANT),host)
+  CC      ?= gcc
+  CFLAGS  := $(CFLAGS_COMMON) -O2 -g -fPIC
+  LDLIBS  := -lm
+  RUN     :=
+  SHARED  := 1
+else ifeq ($(VARIANT),sanitize)
+  CC      := $(shell command -v clang >/dev/null 2>&1 && echo clang || echo gcc)
+  CFLAGS  := $(CFLAGS_COMMON) -O1 -g -fno-omit-frame-pointer -fsanitize=address,undefined -fno-sanitize-recover=all
+  LDFLAGS := -fsanitize=address,undefined
+  LDLIBS  := -lm
+  RUN     :=
+else ifeq ($(VARIANT),armhf)
+  CC      := arm-linux-gnueabihf-gcc
+  CFLAGS  := $(CFLAGS_COMMON) -O2 -mcpu=cortex-a9 -mfpu=neon -mfloat-abi=hard
+  LDFLAGS := -static
+  LDLIBS  := -lm
+  RUN     := qemu-arm-static
+else ifeq ($(VARIANT),none-eabi)
+  CC      := arm-none-eabi-gcc
+  CFLAGS  := $(CFLAGS_COMMON) -O2 -mcpu=cortex-a9 -mfpu=neon -mfloat-abi=hard -ffreestanding -ffunction-sections -fdata-sections
+  NOTESTS := 1
+else
+  $(error unknown VARIANT=$(VARIANT))
+endif
+
+CORE_SRC  := $(sort $(wildcard src/*.c))
+CORE_OBJ  := $(patsubst src/%.c,$(OUT)/obj/%.o,$(CORE_SRC))
+TEST_SRC  := $(sort $(wildcard tests/test_*.c))
+TEST_BIN  := $(patsubst tests/%.c,$(OUT)/tests/%,$(TEST_SRC))
+TEST_LIB  := $(patsubst tests/%.c,$(OUT)/obj/tests/%.o,$(wildcard tests/lib_*.c))
+HEADERS   := $(wildcard include/beearm/*.h include/beearm/gen/*.h tests/*.h)
+
+TARGETS := $(OUT)/libbeearm.a
+ifdef SHARED
+  TARGETS += $(OUT)/libbeearm.so
+endif
+ifndef NOTESTS
+  TARGETS += $(TEST_BIN)
+endif
+
+.PHONY: all check size clean
+all: $(TARGETS)
+
+$(OUT)/obj/%.o: src/%.c $(HEADERS)
+	@mkdir -p $(dir $@)
+	$(CC) $(CFLAGS) -c $< -o $@
+
+$(OUT)/obj/tests/%.o: tests/%.c $(HEADERS)
+	@mkdir -p $(dir $@)
+	$(CC) $(CFLAGS) -c $< -o $@
+
+$(OUT)/libbeearm.a: $(CORE_OBJ)
+	@mkdir -p $(dir $@)
+	rm -f $@
+	$(if $(filter none-eabi,$(VARIANT)),arm-none-eabi-ar,$(if $(filter armhf,$(VARIANT)),arm-linux-gnueabihf-ar,ar)) rcs $@ $^
+
+$(OUT)/libbeearm.so: $(CORE_OBJ)
+	$(CC) -shared $(LDFLAGS) -o $@ $^ $(LDLIBS)
+
+$(OUT)/tests/%: tests/%.c $(OUT)/libbeearm.a $(TEST_LIB) $(HEADERS)
+	@mkdir -p $(dir $@)
+	$(CC) $(CFLAGS) $(LDFLAGS) -o $@ $< $(TEST_LIB) $(OUT)/libbeearm.a $(LDLIBS)
+
+# Run every unit-test program (under qemu for armhf); pytest does the same per program.
+check: all
+	@set -e; for t in $(TEST_BIN); do echo "== $$t"; $(RUN) $$t; done
+
+size: $(OUT)/libbeearm.a
+	$(if $(filter none-eabi,$(VARIANT)),arm-none-eabi-size,size) -t $(OUT)/libbeearm.a
+
+clean:
+	rm -rf $(OUT)

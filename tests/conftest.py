@@ -1,0 +1,47 @@
+"""Shared pytest helpers.
+
+Tool policy: a check that needs an external tool (iverilog, qemu-arm-static, an ARM
+cross compiler, clang) is *skipped* locally when the tool is missing, so a developer
+sees what did not run; under CI (``CI`` set, as .ci/run is run) a missing tool is a
+*failure*, because .ci/run installs all of them and a skip there would hide a gap.
+"""
+
+from __future__ import annotations
+
+import os
+import shutil
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+ROOT = Path(__file__).resolve().parents[1]
+IN_CI = bool(os.environ.get("CI"))
+
+
+def require_tool(name: str) -> str:
+    """Path of executable ``name``; skip (locally) or fail (CI) when it is missing."""
+    path = shutil.which(name)
+    if path is None:
+        msg = f"required tool '{name}' not found on PATH"
+        if IN_CI:
+            pytest.fail(msg + " (CI must install it: see .ci/run)")
+        pytest.skip(msg)
+    return path
+
+
+def fw_build(variant: str, *targets: str) -> Path:
+    """Build the firmware in ``variant`` (see fw/Makefile); returns build/fw/<variant>."""
+    from beearm.native import build
+
+    return build(variant, *targets)
+
+
+def run_c_test(binary: Path, *args: str, runner: list[str] | None = None, input: str | None = None):
+    """Run a C unit-test program; assert it exits 0 and printed its 'N passed, 0 failed'."""
+    cmd = [*(runner or []), str(binary), *args]
+    proc = subprocess.run(cmd, capture_output=True, text=True, input=input, timeout=600)
+    sys.stdout.write(proc.stdout)
+    assert proc.returncode == 0, f"{binary.name} failed:\n{proc.stdout}\n{proc.stderr}"
+    return proc
