@@ -8,12 +8,13 @@ PY     := $(VENV)/bin/python
 STAMP  := $(VENV)/.installed-dev
 BENCH_STAMP := $(VENV)/.installed-bench
 
-.PHONY: all venv test bench generate fw fw-cross clean distclean help
+.PHONY: all venv test sim bench generate fw fw-cross clean distclean help
 
 all: test
 
 help:
 	@echo "make test      - every test (pytest: host, C units native + qemu, RTL, protocol)"
+	@echo "make sim       - RTL suite (cocotb) on Verilator and Icarus; prints which simulators ran"
 	@echo "make bench     - benchmarks -> docs/benchmarks.md (BENCH=name for one section)"
 	@echo "make generate  - regenerate committed files derived from one source of truth"
 	@echo "make fw        - build the firmware core for this machine (build/fw/host)"
@@ -35,6 +36,11 @@ $(BENCH_STAMP): $(STAMP)
 
 test: $(STAMP)
 	$(PY) -m pytest
+
+# The RTL summary (one line per simulator: ran or not, passed/failed/skipped) comes from
+# tests/rtl/conftest.py.
+sim: $(STAMP)
+	$(PY) -m pytest tests/rtl -q
 
 bench: $(BENCH_STAMP)
 	$(PY) tests/bench/run.py $(if $(BENCH),--only $(BENCH),)
