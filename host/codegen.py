@@ -20,6 +20,7 @@ from .paths import ROOT
 
 GENERATORS: list[str] = [
     "beearm.kinematics:generated_files",
+    "beearm.hw.regmap:generated_files",
     "beearm.protocol_spec:generated_files",
 ]
 
