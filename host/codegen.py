@@ -22,6 +22,7 @@ GENERATORS: list[str] = [
     "beearm.kinematics:generated_files",
     "beearm.hw.regmap:generated_files",
     "beearm.protocol_spec:generated_files",
+    "beearm.fixedpoint:generated_files",
 ]
 
 
