@@ -39,3 +39,25 @@ DH_TABLE: tuple[DHRow, ...] = (
 )
 
 N_JOINTS = len(DH_TABLE)
+
+# Joint limits (degrees, [min, max] per joint, applied to the joint variable q_i, not to
+# θ_i = q_i + offset_i).  The paper gives none; these are beearm's decision:
+#  * they contain every Table 3 pattern with >= 45° margin;
+#  * they keep every singular family of this arm INSIDE the workspace, so the solver is
+#    exercised on them: shoulder q2 = ±90° (axes 1 and 3 aligned), wrist q5 = ±90° (axis
+#    6 in the arm plane), elbow q4 = 0 (straight), and q4 = ±152.46° with q5 = ±90°
+#    (axis 6 through the shoulder centre, cos q4 = -L2/L1);
+#  * every range is strictly inside (-180°, 180°), so a joint value has exactly one
+#    representation (no 2π aliases) and distances in joint space need no wrapping.
+JOINT_LIMITS_DEG: tuple[tuple[float, float], ...] = (
+    (-170.0, 170.0),
+    (-125.0, 125.0),
+    (-170.0, 170.0),
+    (-155.0, 155.0),
+    (-125.0, 125.0),
+    (-175.0, 175.0),
+)
+JOINT_LIMITS_RAD: tuple[tuple[float, float], ...] = tuple(
+    (radians(lo), radians(hi)) for lo, hi in JOINT_LIMITS_DEG
+)
+LIMIT_TOL_RAD = 1e-9  # a solution this far outside a limit (rounding) still counts as inside

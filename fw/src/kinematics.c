@@ -1,0 +1,392 @@
+/* Kinematics of the six-DOF arm: D-H forward kinematics and the closed-form inverse.
+ *
+ * C twin of host/kinematics.py: the same formulas in the same order (scalar libm calls
+ * only: atan2, sqrt, sin, cos, remainder), so both agree to <= 1e-12 (tests prove it).
+ * Units rad and mm; poses row-major double[16].  API, status codes: beearm/kinematics.h.
+ *
+ * With D-H angles th_i = q_i + offset_i the chain collapses to
+ *   R03 = Rz(th1) Ry(th2) Rz(th3) Rx(-90),   R36 = Rz(th4) Ry(-th5) Rz(th6).
+ * Shoulder centre S = (0, 0, L0), wrist point W = p - L3 x6, u = R^T (W - S) (tool frame):
+ *   u = L2 a(th6) + L1 d,  a(phi) = (sin phi, cos phi, 0),  |d| = 1,
+ *   Rz(th6) d = (cos th5 sin th4, cos th4, -sin th5 sin th4).
+ * 1. th6: u . a(th6) = kappa = (|u|^2 + L2^2 - L1^2) / (2 L2), i.e.
+ *    rho cos(th6 - psi) = kappa, rho = |u_xy|, psi = atan2(u_x, u_y): 2 roots, or 1.
+ * 2. d = (u - L2 a) / L1 -> th4 = +-atan2(|(d'_x, d'_z)|, d'_y), th5 = atan2(-+d'_z, +-d'_x).
+ * 3. M = R R36^T Rx(90) = Rz(th1) Ry(th2) Rz(th3): Z-Y-Z, +-th2; th3 from th1 +- th3.
+ * Singular sets (within BK_IK_SING_TOL_MM): elbow straight -> th5 := seed q5; shoulder
+ * aligned (sin th2 = 0) -> nearest split of th1 +- th3; double th6 root (wrist) -> one
+ * root; axis 6 through S -> th6 := seed q6.  Derivation: docs/kinematics.md. */
+#include "beearm/kinematics.h"
+
+#include <math.h>
+#include <stddef.h>
+
+static const double dh_off[6] = BK_DH_OFFSET_INIT;
+static const double dh_d[6] = BK_DH_D_INIT;
+static const double dh_a[6] = BK_DH_A_INIT;
+static const double dh_ca[6] = BK_DH_COS_ALPHA_INIT;
+static const double dh_sa[6] = BK_DH_SIN_ALPHA_INIT;
+static const double q_min[6] = BK_JOINT_MIN_INIT;
+static const double q_max[6] = BK_JOINT_MAX_INIT;
+
+#define TWO_PI (2.0 * BK_PI)
+
+static int finite6(const double v[6])
+{
+    for (int i = 0; i < 6; i++)
+        if (!isfinite(v[i]))
+            return 0;
+    return 1;
+}
+
+static double wrap(double x) { return remainder(x, TWO_PI); }
+
+static double clampd(double x, double lo, double hi) { return x < lo ? lo : x > hi ? hi : x; }
+
+int bk_fk(const double q[6], double T[16])
+{
+    if (q == NULL || T == NULL || !finite6(q))
+        return BK_E_BADARG;
+    double M[4][4] = {{1, 0, 0, 0}, {0, 1, 0, 0}, {0, 0, 1, 0}, {0, 0, 0, 1}};
+    for (int i = 0; i < 6; i++) {
+        double th = q[i] + dh_off[i];
+        double ct = cos(th), st = sin(th);
+        double ca = dh_ca[i], sa = dh_sa[i], a = dh_a[i], d = dh_d[i];
+        double A[4][4] = {{ct, -st * ca, st * sa, a * ct},
+                          {st, ct * ca, -ct * sa, a * st},
+                          {0.0, sa, ca, d},
+                          {0.0, 0.0, 0.0, 1.0}};
+        double P[4][4];
+        for (int r = 0; r < 4; r++)
+            for (int c = 0; c < 4; c++)
+                P[r][c] = M[r][0] * A[0][c] + M[r][1] * A[1][c] + M[r][2] * A[2][c] + M[r][3] * A[3][c];
+        for (int r = 0; r < 4; r++)
+            for (int c = 0; c < 4; c++)
+                M[r][c] = P[r][c];
+    }
+    for (int r = 0; r < 4; r++)
+        for (int c = 0; c < 4; c++)
+            T[4 * r + c] = M[r][c];
+    return BK_OK;
+}
+
+int bk_within_limits(const double q[6])
+{
+    if (q == NULL)
+        return 0;
+    for (int i = 0; i < 6; i++)
+        if (!(q[i] >= q_min[i] - BK_LIMIT_TOL_RAD && q[i] <= q_max[i] + BK_LIMIT_TOL_RAD))
+            return 0;
+    return 1;
+}
+
+/* A rigid transform: finite, bottom row 0 0 0 1, R^T R = I and det R > 0 (to ORTHO_TOL). */
+static int valid_pose(const double T[16])
+{
+    for (int i = 0; i < 16; i++)
+        if (!isfinite(T[i]))
+            return 0;
+    const double bottom[4] = {0.0, 0.0, 0.0, 1.0};
+    for (int c = 0; c < 4; c++)
+        if (fabs(T[12 + c] - bottom[c]) > BK_IK_ORTHO_TOL)
+            return 0;
+    for (int i = 0; i < 3; i++)
+        for (int j = 0; j < 3; j++) {
+            double g = T[i] * T[j] + T[4 + i] * T[4 + j] + T[8 + i] * T[8 + j];
+            if (fabs(g - (i == j ? 1.0 : 0.0)) > BK_IK_ORTHO_TOL)
+                return 0;
+        }
+    double det = T[0] * (T[5] * T[10] - T[6] * T[9]) - T[1] * (T[4] * T[10] - T[6] * T[8]) +
+                 T[2] * (T[4] * T[9] - T[5] * T[8]);
+    return det > 0.0;
+}
+
+/* Wrist sub-problem: (th4, th5, th6) D-H triples placing S at u.  Returns the count
+ * (<= 4) or BK_E_UNREACHABLE. */
+static int wrist_solutions(const double u[3], const double *seed, double out[4][3])
+{
+    const double L1 = BK_DH_L1, L2 = BK_DH_L2;
+    double ux = u[0], uy = u[1], uz = u[2];
+    double r = sqrt(ux * ux + uy * uy + uz * uz);
+    double reach = L1 + L2;
+    if (r > reach + BK_IK_SING_TOL_MM)
+        return BK_E_UNREACHABLE;
+    if (r < L1 - L2 - BK_IK_SING_TOL_MM)
+        return BK_E_UNREACHABLE;
+    if (r >= reach - BK_IK_SING_TOL_MM && fabs(uz) <= BK_IK_SING_TOL_MM) {
+        /* Elbow straight: th4 = 0, th6 = psi, th5 free (the shoulder compensates). */
+        double q5 = seed == NULL ? 0.0 : seed[4];
+        out[0][0] = 0.0;
+        out[0][1] = clampd(q5, q_min[4], q_max[4]) + dh_off[4];
+        out[0][2] = atan2(ux, uy);
+        return 1;
+    }
+    double rho = sqrt(ux * ux + uy * uy);
+    double kappa = (r * r + L2 * L2 - L1 * L1) / (2.0 * L2);
+    double gap = rho - fabs(kappa);
+    if (gap < -BK_IK_SING_TOL_MM)
+        return BK_E_UNREACHABLE;
+    double phis[2];
+    int nphi;
+    if (rho <= BK_IK_SING_TOL_MM && fabs(kappa) <= BK_IK_SING_TOL_MM) {
+        /* Axis 6 through the shoulder centre: th6 free. */
+        double q6 = seed == NULL ? 0.0 : seed[5];
+        phis[0] = clampd(q6, q_min[5], q_max[5]) + dh_off[5];
+        nphi = 1;
+    } else {
+        double psi = atan2(ux, uy);
+        if (gap <= BK_IK_SING_TOL_MM) {
+            phis[0] = kappa >= 0.0 ? psi : psi + BK_PI; /* double root (wrist singular) */
+            nphi = 1;
+        } else {
+            double delta = atan2(sqrt(gap * (rho + fabs(kappa))), kappa);
+            phis[0] = psi + delta;
+            phis[1] = psi - delta;
+            nphi = 2;
+        }
+    }
+    int n = 0;
+    for (int k = 0; k < nphi; k++) {
+        double phi = phis[k];
+        double cp = cos(phi), sp = sin(phi);
+        double dx = (ux - L2 * sp) / L1, dy = (uy - L2 * cp) / L1, dz = uz / L1;
+        double nd = sqrt(dx * dx + dy * dy + dz * dz);
+        dx = dx / nd;
+        dy = dy / nd;
+        dz = dz / nd;
+        double ex = cp * dx - sp * dy;
+        double ey = sp * dx + cp * dy;
+        double h = sqrt(ex * ex + dz * dz);
+        double t4 = atan2(h, ey);
+        double t5 = atan2(-dz, ex);
+        out[n][0] = t4;
+        out[n][1] = t5;
+        out[n][2] = phi;
+        n++;
+        out[n][0] = -t4;
+        out[n][1] = t5 + BK_PI;
+        out[n][2] = phi;
+        n++;
+    }
+    return n;
+}
+
+/* Rz(t4) Ry(-t5) Rz(t6). */
+static void r36(double t4, double t5, double t6, double R[3][3])
+{
+    double c4 = cos(t4), s4 = sin(t4), c5 = cos(t5), s5 = sin(t5), c6 = cos(t6), s6 = sin(t6);
+    double m00 = c4 * c5, m02 = -c4 * s5, m20 = s5, m22 = c5;
+    double m10 = s4 * c5, m12 = -s4 * s5;
+    R[0][0] = m00 * c6 - s4 * s6;
+    R[0][1] = -m00 * s6 - s4 * c6;
+    R[0][2] = m02;
+    R[1][0] = m10 * c6 + c4 * s6;
+    R[1][1] = -m10 * s6 + c4 * c6;
+    R[1][2] = m12;
+    R[2][0] = m20 * c6;
+    R[2][1] = -m20 * s6;
+    R[2][2] = m22;
+}
+
+/* q1, q3 with q1 + sign q3 = total (mod 2 pi) nearest to (s1, s3) within the limits;
+ * 0 on success, -1 if no 2 pi alias of total meets the limits. */
+static int split_sum(double total, double sign, double s1, double s3, double *q1o, double *q3o)
+{
+    int found = 0;
+    double best = 0.0, b1 = 0.0, b3 = 0.0;
+    for (int k = -1; k <= 1; k++) {
+        double tk = total + (double)k * TWO_PI;
+        double t, lo, hi;
+        if (sign > 0.0) { /* q3 = tk - q1 */
+            t = 0.5 * (s1 + tk - s3);
+            lo = fmax(q_min[0], tk - q_max[2]);
+            hi = fmin(q_max[0], tk - q_min[2]);
+        } else { /* q3 = q1 - tk */
+            t = 0.5 * (s1 + s3 + tk);
+            lo = fmax(q_min[0], tk + q_min[2]);
+            hi = fmin(q_max[0], tk + q_max[2]);
+        }
+        if (lo > hi)
+            continue;
+        double q1 = clampd(t, lo, hi);
+        double q3 = sign * (tk - q1);
+        double cost = (q1 - s1) * (q1 - s1) + (q3 - s3) * (q3 - s3);
+        if (!found || cost < best) {
+            found = 1;
+            best = cost;
+            b1 = q1;
+            b3 = q3;
+        }
+    }
+    if (!found)
+        return -1;
+    *q1o = b1;
+    *q3o = b3;
+    return 0;
+}
+
+/* Shoulder sub-problem: (th1, th2, th3) with Rz Ry Rz = R R36^T Rx(90).  Returns count. */
+static int shoulder_solutions(const double R[3][3], const double t456[3], const double *seed,
+                              double out[2][3])
+{
+    double R36[3][3], R03[3][3], M[3][3];
+    r36(t456[0], t456[1], t456[2], R36);
+    for (int i = 0; i < 3; i++)
+        for (int j = 0; j < 3; j++)
+            R03[i][j] = R[i][0] * R36[j][0] + R[i][1] * R36[j][1] + R[i][2] * R36[j][2];
+    for (int i = 0; i < 3; i++) {
+        M[i][0] = R03[i][0];
+        M[i][1] = R03[i][2];
+        M[i][2] = -R03[i][1];
+    }
+    double cb = M[2][2];
+    double sb = sqrt(M[0][2] * M[0][2] + M[1][2] * M[1][2]);
+    if (sb <= BK_IK_SING_TOL_MM / (BK_DH_L1 + BK_DH_L2)) {
+        double s1 = seed == NULL ? 0.0 : seed[0], s3 = seed == NULL ? 0.0 : seed[2];
+        double o1 = dh_off[0], o3 = dh_off[2];
+        double total, sign, b, total_q;
+        if (cb > 0.0) {
+            total = atan2(M[1][0] - M[0][1], M[0][0] + M[1][1]);
+            sign = 1.0;
+            b = 0.0;
+            total_q = total - o1 - o3;
+        } else {
+            total = atan2(-(M[1][0] + M[0][1]), -(M[0][0] - M[1][1]));
+            sign = -1.0;
+            b = BK_PI;
+            total_q = total - o1 + o3;
+        }
+        double q1, q3;
+        if (split_sum(wrap(total_q), sign, s1, s3, &q1, &q3) != 0)
+            return 0;
+        out[0][0] = q1 + o1;
+        out[0][1] = b;
+        out[0][2] = q3 + o3;
+        return 1;
+    }
+    double sum13 = atan2(M[1][0] - M[0][1], M[0][0] + M[1][1]);
+    double dif13 = atan2(-(M[1][0] + M[0][1]), -(M[0][0] - M[1][1]));
+    for (int k = 0; k < 2; k++) {
+        double sg = k == 0 ? 1.0 : -1.0;
+        double t1 = atan2(sg * M[1][2], sg * M[0][2]);
+        double t2 = atan2(sg * sb, cb);
+        double t3 = cb >= 0.0 ? sum13 - t1 : t1 - dif13;
+        out[k][0] = t1;
+        out[k][1] = t2;
+        out[k][2] = t3;
+    }
+    return 2;
+}
+
+int bk_ik(const double T[16], const double *seed, double sols[][6], int max_sols)
+{
+    if (T == NULL || sols == NULL || max_sols < 1 || !valid_pose(T))
+        return BK_E_BADARG;
+    if (seed != NULL && !finite6(seed))
+        return BK_E_BADARG;
+    double R[3][3];
+    for (int i = 0; i < 3; i++)
+        for (int j = 0; j < 3; j++)
+            R[i][j] = T[4 * i + j];
+    double wx = T[3] - BK_DH_L3 * R[0][0];
+    double wy = T[7] - BK_DH_L3 * R[1][0];
+    double wz = T[11] - BK_DH_L3 * R[2][0] - BK_DH_L0;
+    double u[3] = {R[0][0] * wx + R[1][0] * wy + R[2][0] * wz,
+                   R[0][1] * wx + R[1][1] * wy + R[2][1] * wz,
+                   R[0][2] * wx + R[1][2] * wy + R[2][2] * wz};
+    double wrist[4][3];
+    int nw = wrist_solutions(u, seed, wrist);
+    if (nw < 0)
+        return nw;
+    double cand[BK_IK_MAX_SOLS][6];
+    double dist[BK_IK_MAX_SOLS];
+    int nc = 0;
+    for (int w = 0; w < nw; w++) {
+        double sh[2][3];
+        int ns = shoulder_solutions(R, wrist[w], seed, sh);
+        for (int s = 0; s < ns; s++) {
+            double th[6] = {sh[s][0], sh[s][1], sh[s][2], wrist[w][0], wrist[w][1], wrist[w][2]};
+            double q[6];
+            int ok = 1;
+            for (int i = 0; i < 6; i++) {
+                q[i] = wrap(th[i] - dh_off[i]);
+                if (!(q[i] >= q_min[i] - BK_LIMIT_TOL_RAD && q[i] <= q_max[i] + BK_LIMIT_TOL_RAD))
+                    ok = 0;
+            }
+            if (!ok)
+                continue;
+            int dup = 0;
+            for (int c = 0; c < nc && !dup; c++) {
+                double m = 0.0;
+                for (int i = 0; i < 6; i++)
+                    m = fmax(m, fabs(q[i] - cand[c][i]));
+                dup = m <= BK_IK_DEDUP_TOL_RAD;
+            }
+            if (dup)
+                continue;
+            double dd = 0.0;
+            for (int i = 0; i < 6; i++) {
+                double e = q[i] - (seed == NULL ? 0.0 : seed[i]);
+                dd += e * e;
+            }
+            /* stable insertion by distance */
+            int pos = nc;
+            while (pos > 0 && dist[pos - 1] > dd) {
+                dist[pos] = dist[pos - 1];
+                for (int i = 0; i < 6; i++)
+                    cand[pos][i] = cand[pos - 1][i];
+                pos--;
+            }
+            dist[pos] = dd;
+            for (int i = 0; i < 6; i++)
+                cand[pos][i] = q[i];
+            nc++;
+        }
+    }
+    if (nc == 0)
+        return BK_E_LIMITS;
+    int n = nc < max_sols ? nc : max_sols;
+    for (int c = 0; c < n; c++)
+        for (int i = 0; i < 6; i++)
+            sols[c][i] = cand[c][i];
+    return n;
+}
+
+int bk_ik_nearest(const double T[16], const double seed[6], double q_out[6])
+{
+    if (q_out == NULL || seed == NULL || !finite6(seed))
+        return BK_E_BADARG;
+    double sol[1][6];
+    int n = bk_ik(T, seed, sol, 1);
+    for (int i = 0; i < 6; i++)
+        q_out[i] = n > 0 ? sol[0][i] : seed[i];
+    return n > 0 ? BK_OK : n;
+}
+
+int bk_ik_nearest_batch(int n, const double *T, const double *seed, double *q_out, int *status)
+{
+    if (n < 0 || (n > 0 && (T == NULL || seed == NULL || q_out == NULL || status == NULL)))
+        return BK_E_BADARG;
+    int fails = 0;
+    for (int k = 0; k < n; k++) {
+        status[k] = bk_ik_nearest(T + 16 * k, seed + 6 * k, q_out + 6 * k);
+        fails += status[k] != BK_OK;
+    }
+    return fails;
+}
+
+const char *bk_strerror(int code)
+{
+    switch (code) {
+    case BK_OK:
+        return "ok";
+    case BK_E_UNREACHABLE:
+        return "pose unreachable";
+    case BK_E_LIMITS:
+        return "pose reachable only outside the joint limits";
+    case BK_E_BADARG:
+        return "bad argument (NULL, non-finite, or not a rigid transform)";
+    default:
+        return "unknown status";
+    }
+}
