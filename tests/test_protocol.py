@@ -17,6 +17,7 @@ from hypothesis import strategies as st
 
 from beearm import protocol as P
 from beearm import protocol_spec as S
+from protocol_strategies import messages
 
 # ------------------------------------------------------------------ known answers
 
@@ -82,29 +83,6 @@ def test_cobs_decode_rejects_malformed():
         P.cobs_decode(b"\x05\x11\x22")  # block runs past the end
     with pytest.raises(ValueError):
         P.cobs_decode(b"\x03\x11\x00")
-
-
-# ------------------------------------------------------------------ strategies
-
-
-def _values(f: S.Field, m: S.Message):
-    if f.kind == "bytes":
-        return st.binary(min_size=1, max_size=m.tail_max)
-    lo, hi = f.bounds
-    if f.enum:
-        scalar = st.sampled_from(sorted(v for _, v, _ in S.ENUMS[f.enum].values if lo <= v <= hi))
-    else:
-        scalar = st.integers(lo, hi)
-    if f.count > 1:
-        return st.tuples(*[scalar] * f.count)
-    return scalar
-
-
-@st.composite
-def messages(draw, names=None):
-    m = draw(st.sampled_from([S.BY_NAME[n] for n in names] if names else S.MESSAGES))
-    vals = {f.name: draw(_values(f, m)) for f in m.fields}
-    return P.MESSAGE_CLASSES[m.type_id](**vals)
 
 
 # ------------------------------------------------------------------ frames and decoder

@@ -66,6 +66,24 @@ static inline int64_t bk_get_sle(const uint8_t *p, unsigned n)
 #define BK_NAK_BUSY 15u  /* resource busy (e.g. a table swap is pending) */
 #define BK_NAK_UNSUPPORTED 16u  /* feature not built into this firmware */
 #define BK_NAK_COUNT 17u
+#define BK_NAK_LIST(X) \
+    X(NONE, 0u, "not a refusal (never sent)") \
+    X(UNKNOWN_TYPE, 1u, "message type not handled by this receiver") \
+    X(BAD_LENGTH, 2u, "body length wrong for the type") \
+    X(OUT_OF_RANGE, 3u, "a field lies outside its documented range") \
+    X(BAD_STATE, 4u, "not allowed in the current supervisor state") \
+    X(NOT_READY, 5u, "arming preconditions not met (tables, plant, watchdog)") \
+    X(FAULT_ACTIVE, 6u, "a sticky fault must be cleared first") \
+    X(TABLE_NO_BEGIN, 7u, "table chunk/commit without a table begin") \
+    X(TABLE_OFFSET, 8u, "chunk not contiguous with the bytes received") \
+    X(TABLE_SIZE, 9u, "image larger than the table buffer or length mismatch") \
+    X(TABLE_CRC, 10u, "image CRC-32 does not match") \
+    X(TABLE_VERSION, 11u, "image schema version not supported") \
+    X(TABLE_INVALID, 12u, "image parsed but a value is out of bounds") \
+    X(UNKNOWN_PARAM, 13u, "no parameter with this id") \
+    X(READ_ONLY, 14u, "parameter cannot be written") \
+    X(BUSY, 15u, "resource busy (e.g. a table swap is pending)") \
+    X(UNSUPPORTED, 16u, "feature not built into this firmware") \
 
 /* Sticky supervisor fault codes (first fault wins; PWM forced to zero; needs CLEAR_FAULT then ARM). */
 #define BK_FAULT_NONE 0u  /* no fault */
@@ -77,18 +95,35 @@ static inline int64_t bk_get_sle(const uint8_t *p, unsigned n)
 #define BK_FAULT_LINK_LOSS 6u  /* plant/host link silent for too long */
 #define BK_FAULT_INVALID_COMMAND 7u  /* command that would be unsafe to act on */
 #define BK_FAULT_COUNT 8u
+#define BK_FAULT_LIST(X) \
+    X(NONE, 0u, "no fault") \
+    X(DEADLINE_MISS, 1u, "control loop missed its deadline") \
+    X(WATCHDOG_BITE, 2u, "FPGA watchdog expired (loop stopped petting it)") \
+    X(QUADRATURE, 3u, "encoder quadrature error (illegal transition)") \
+    X(FOLLOWING_ERROR, 4u, "|target − measured| above the limit") \
+    X(JOINT_LIMIT, 5u, "measured joint angle outside its limits") \
+    X(LINK_LOSS, 6u, "plant/host link silent for too long") \
+    X(INVALID_COMMAND, 7u, "command that would be unsafe to act on") \
 
 /* Supervisor states. */
 #define BK_STATE_DISARMED 0u  /* PWM zero, commands and table downloads accepted */
 #define BK_STATE_ARMED 1u  /* closed loop running */
 #define BK_STATE_FAULT 2u  /* sticky fault latched, PWM zero */
 #define BK_STATE_COUNT 3u
+#define BK_STATE_LIST(X) \
+    X(DISARMED, 0u, "PWM zero, commands and table downloads accepted") \
+    X(ARMED, 1u, "closed loop running") \
+    X(FAULT, 2u, "sticky fault latched, PWM zero") \
 
 /* Who is speaking (HELLO). */
 #define BK_ROLE_HOST 0u  /* host tool (beearm CLI, HIL driver) */
 #define BK_ROLE_FIRMWARE 1u  /* controller firmware (board or fw-host) */
 #define BK_ROLE_PLANT 2u  /* plant server (MuJoCo or a test plant) */
 #define BK_ROLE_COUNT 3u
+#define BK_ROLE_LIST(X) \
+    X(HOST, 0u, "host tool (beearm CLI, HIL driver)") \
+    X(FIRMWARE, 1u, "controller firmware (board or fw-host)") \
+    X(PLANT, 2u, "plant server (MuJoCo or a test plant)") \
 
 /* Capability bits (HELLO capabilities). */
 #define BK_CAP_HIL 1u  /* speaks HIL sense/actuate */
@@ -98,12 +133,23 @@ static inline int64_t bk_get_sle(const uint8_t *p, unsigned n)
 #define BK_CAP_TELEMETRY 16u  /* streams telemetry */
 #define BK_CAP_PARAMS 32u  /* get/set parameter */
 #define BK_CAP_COUNT 6u
+#define BK_CAP_LIST(X) \
+    X(HIL, 1u, "speaks HIL sense/actuate") \
+    X(TABLES, 2u, "accepts table downloads") \
+    X(CARTESIAN, 4u, "accepts Cartesian targets (IK on board)") \
+    X(TRAJECTORY, 8u, "accepts trajectory segments") \
+    X(TELEMETRY, 16u, "streams telemetry") \
+    X(PARAMS, 32u, "get/set parameter") \
 
 /* Plane of a circular trajectory (base frame). */
 #define BK_PLANE_XY 0u  /* circle in a plane parallel to base XY */
 #define BK_PLANE_YZ 1u  /* parallel to base YZ */
 #define BK_PLANE_ZX 2u  /* parallel to base ZX */
 #define BK_PLANE_COUNT 3u
+#define BK_PLANE_LIST(X) \
+    X(XY, 0u, "circle in a plane parallel to base XY") \
+    X(YZ, 1u, "parallel to base YZ") \
+    X(ZX, 2u, "parallel to base ZX") \
 
 /* Message type ids and body lengths (MIN == MAX unless a byte tail follows). */
 #define BK_MSG_HELLO 0x01u
