@@ -8,6 +8,7 @@
 #   make -C fw VARIANT=armhf      arm-linux-gnueabihf-gcc, Cortex-A9 + NEON, hard float,
 #                                 static unit tests that run under qemu-arm-static
 #   make -C fw VARIANT=none-eabi  arm-none-eabi-gcc bare-metal objects of the core + size
+#   make -C fw fuzz               clang libFuzzer+ASan+UBSan drivers fw/fuzz/fuzz_*.c
 #
 # Layout: src/*.c is the portable core (no OS, no I/O, no malloc); include/beearm/*.h its
 # API; include/beearm/gen/*.h is generated from the Python single sources of truth
@@ -34,6 +35,15 @@ else ifeq ($(VARIANT),sanitize)
   LDFLAGS := -fsanitize=address,undefined
   LDLIBS  := -lm
   RUN     :=
+else ifeq ($(VARIANT),fuzz)
+  # libFuzzer drivers fw/fuzz/fuzz_*.c: the core is instrumented for coverage and built
+  # with ASan+UBSan; each driver links libFuzzer's main (make -C fw fuzz).
+  CC      := clang
+  CFLAGS  := $(CFLAGS_COMMON) -O1 -g -fno-omit-frame-pointer -fsanitize=fuzzer-no-link,address,undefined -fno-sanitize-recover=all
+  LDFLAGS := -fsanitize=fuzzer,address,undefined
+  LDLIBS  := -lm
+  NOTESTS := 1
+  FUZZERS := 1
 else ifeq ($(VARIANT),armhf)
   CC      := arm-linux-gnueabihf-gcc
   CFLAGS  := $(CFLAGS_COMMON) -O2 -mcpu=cortex-a9 -mfpu=neon -mfloat-abi=hard
@@ -62,9 +72,22 @@ endif
 ifndef NOTESTS
   TARGETS += $(TEST_BIN)
 endif
+FUZZ_SRC  := $(sort $(wildcard fuzz/fuzz_*.c))
+FUZZ_BIN  := $(patsubst fuzz/%.c,$(OUT)/%,$(FUZZ_SRC))
+ifdef FUZZERS
+  TARGETS += $(FUZZ_BIN)
+endif
 
-.PHONY: all check size clean
+.PHONY: all check size clean fuzz
 all: $(TARGETS)
+
+# Every fw/fuzz/fuzz_<name>.c -> build/fw/fuzz/fuzz_<name> (tests/test_fuzz.py runs them).
+fuzz:
+	$(MAKE) VARIANT=fuzz all
+
+$(OUT)/fuzz_%: fuzz/fuzz_%.c $(OUT)/libbeearm.a $(HEADERS)
+	@mkdir -p $(dir $@)
+	$(CC) $(CFLAGS) $(LDFLAGS) -o $@ $< $(OUT)/libbeearm.a $(LDLIBS)
 
 $(OUT)/obj/%.o: src/%.c $(HEADERS)
 	@mkdir -p $(dir $@)

@@ -182,11 +182,38 @@ def build() -> dict:
     }
 
 
+SEEDS = ROOT / "fw" / "fuzz" / "corpus" / "protocol"
+
+
+def write_seeds(vectors: dict) -> int:
+    """Seed corpus of fw/fuzz/fuzz_protocol from the committed vectors: each valid frame
+    and each corrupted stream becomes one input file (names: what it is)."""
+    SEEDS.mkdir(parents=True, exist_ok=True)
+    for old in SEEDS.glob("*"):
+        old.unlink()
+    n = 0
+    for i, v in enumerate(vectors["frames"]):
+        (SEEDS / f"frame-{i:03d}-{v['name']}").write_bytes(bytes.fromhex(v["wire"]))
+        n += 1
+    for v in vectors["streams"]:
+        (SEEDS / f"stream-{v['name']}").write_bytes(bytes.fromhex(v["stream"]))
+        n += 1
+    for i, v in enumerate(vectors["bodies"]):  # exercises the direct validator path
+        (SEEDS / f"body-{i:02d}-{v['name']}").write_bytes(bytes([v["type"]]) + bytes.fromhex(v["body"]))
+        n += 1
+    return n
+
+
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(prog="python -m beearm.protocol_vectors", description=__doc__.split("\n")[0])
     ap.add_argument("--write", action="store_true", help=f"write {PATH.relative_to(ROOT)}")
     ap.add_argument("--force", action="store_true", help="overwrite the committed reference")
+    ap.add_argument("--seeds", action="store_true",
+                    help=f"write the fuzz seed corpus {SEEDS.relative_to(ROOT)} from the committed vectors")
     args = ap.parse_args(argv)
+    if args.seeds:
+        print(f"wrote {write_seeds(json.loads(PATH.read_text()))} seeds to {SEEDS.relative_to(ROOT)}")
+        return 0
     text = json.dumps(build(), indent=1) + "\n"
     if not args.write:
         sys.stdout.write(text)
