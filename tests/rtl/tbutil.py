@@ -41,17 +41,40 @@ def record(key: str, value) -> None:
 
 
 def start_clock(clk, period_ns: int = CLK_NS):
-    """Start a free-running clock on ``clk`` (cocotb 2.x ``Clock``)."""
+    """Start a free-running clock on ``clk`` (cocotb 2.x ``Clock``); call once per test
+    (cocotb cancels it when the test ends)."""
     from cocotb.clock import Clock
 
     clk.value = 0
     Clock(clk, period_ns, unit="ns").start()
 
 
+async def settle_comb(dut):
+    """Make every ``always @*`` block of Amaranth's Verilog evaluate once.
+
+    yosys's Verilog backend makes each ``always @*`` sensitive to a dummy register
+    (``$auto$verilog_backend...``) declared ``= 0`` so that simulators evaluate the block
+    at time 0.  Icarus applies declaration initialisers before its processes wait, so the
+    trick never fires there and a combinational block whose inputs stay constant shows X
+    until something changes (hardware has no such state).  Toggling that register does
+    what the backend intended; it is a simulation-only poke, the Verilog is unchanged.
+    """
+    from cocotb.triggers import Timer
+
+    for h in dut:
+        if "verilog_backend" in h._name and "dump_module" in h._name:
+            h.value = 1
+            await Timer(1, "ps")
+            h.value = 0
+            await Timer(1, "ps")
+
+
 async def reset(dut, cycles: int = 3):
-    """Synchronous reset of an Amaranth design (``rst`` high for ``cycles`` clocks)."""
+    """Synchronous reset of an Amaranth design (``rst`` high for ``cycles`` clocks),
+    after :func:`settle_comb`."""
     from cocotb.triggers import RisingEdge
 
+    await settle_comb(dut)
     dut.rst.value = 1
     for _ in range(cycles):
         await RisingEdge(dut.clk)
