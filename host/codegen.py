@@ -23,6 +23,7 @@ GENERATORS: list[str] = [
     "beearm.hw.regmap:generated_files",
     "beearm.protocol_spec:generated_files",
     "beearm.fixedpoint:generated_files",
+    "beearm.trajectory:generated_files",
 ]
 
 
