@@ -1,0 +1,67 @@
+/* One joint's FOPID (PI^lambda D^mu, paper eq. 12) / PID controller, fixed point.
+ * Bit-exact twin: host/fopid.py:step.
+ *
+ *   e = sat(target - measured)                                Q16.16 rad
+ *   I = D^-lambda e     (fracop, anti-windup block, below)      Q16.16 rad s^lambda
+ *   D = LP(D^mu v),  v = e or -measured (d_on_measurement)      Q16.16 rad s^-mu
+ *   LP: F += alpha (D - round(F)) with F in Q16.46: y = round(F) has no dead band for
+ *       small alpha (a Q16.16 state would stick once alpha * (D - y) < 1 LSB)
+ *   u* = round(Kp e) + round(Ki I) + round(Kd D)   (each < 2^47 in int64, sum < 2^49)
+ *   u  = clamp(u*, u_min, u_max);  sat = sign of the clamp (+1 high, -1 low, 0 none)
+ * Anti-windup (conditional integration): the next sample's integrator increment is
+ * dropped when it has the sign block = sat * sign(Ki), i.e. when it would drive Ki*I
+ * further into the limit the output is already clamped at.  Gains multiply operator
+ * outputs only: a gain change (every sample under fuzzy scheduling) leaves all states
+ * untouched, so scheduling never resets or corrupts the operators.
+ * Limits: |e|, |measured| <= 128 rad (operator input range), gains Q16.16 any sign.
+ */
+#include "beearm/fopid.h"
+
+bk_fopid_status_t bk_fopid_validate(const bk_fopid_params_t *p)
+{
+    bk_fopid_status_t st = bk_fracop_validate(&p->integral, BK_FRACOP_INTEGRAL);
+    if (st != BK_FOPID_OK)
+        return st;
+    st = bk_fracop_validate(&p->derivative, BK_FRACOP_DERIVATIVE);
+    if (st != BK_FOPID_OK)
+        return st;
+    if (p->kp < 0 || p->ki < 0 || p->kd < 0)
+        return BK_FOPID_E_FIXED_GAIN;
+    if (p->d_alpha <= 0 || p->d_alpha > BK_ONE_COEF)
+        return BK_FOPID_E_ALPHA;
+    if (p->d_on_measurement != 0 && p->d_on_measurement != 1)
+        return BK_FOPID_E_FLAG;
+    if (p->u_min < -BK_DUTY_FULL || p->u_max > BK_DUTY_FULL || p->u_min >= p->u_max)
+        return BK_FOPID_E_LIMITS;
+    return BK_FOPID_OK;
+}
+
+void bk_fopid_reset(bk_fopid_state_t *s)
+{
+    *s = (bk_fopid_state_t){0};
+}
+
+static int32_t lowpass(int64_t *state, int32_t x, int32_t alpha)
+{
+    int32_t y = bk_sat32(bk_round_shr64(*state, BK_COEF_FRAC));
+    *state += (int64_t)alpha * ((int64_t)x - y); /* |.| < 2^62, state stays within ~2^61 */
+    return bk_sat32(bk_round_shr64(*state, BK_COEF_FRAC));
+}
+
+int32_t bk_fopid_step(bk_fopid_state_t *s, const bk_fopid_params_t *p, int32_t target,
+                      int32_t measured, const int32_t gains[3])
+{
+    const int32_t kp = gains[BK_GAIN_KP], ki = gains[BK_GAIN_KI], kd = gains[BK_GAIN_KD];
+    const int32_t e = bk_sub_sat32(target, measured);
+    const int32_t block = s->sat * bk_sign64(ki);
+    const int32_t i_out = bk_fracop_step(&s->integral, &p->integral, e, block);
+    const int32_t v = p->d_on_measurement ? bk_neg_sat32(measured) : e;
+    const int32_t d_raw = bk_fracop_step(&s->derivative, &p->derivative, v, 0);
+    const int32_t d_out = lowpass(&s->d_filt, d_raw, p->d_alpha);
+
+    const int64_t u = bk_round_shr64((int64_t)kp * e, BK_SIG_FRAC) +
+                      bk_round_shr64((int64_t)ki * i_out, BK_SIG_FRAC) +
+                      bk_round_shr64((int64_t)kd * d_out, BK_SIG_FRAC);
+    s->sat = u > p->u_max ? 1 : u < p->u_min ? -1 : 0;
+    return (int32_t)bk_clamp64(u, p->u_min, p->u_max);
+}
