@@ -1,0 +1,146 @@
+/* Supervisor: the arm's safety state machine and loop metrics (pure logic, no OS calls).
+ *
+ * States (BK_STATE_*, shared with the protocol's telemetry): DISARMED (PWM zero, tables
+ * may be swapped) → ARMED (closed loop) → FAULT (sticky code latched, PWM zero).  The
+ * control task calls, every tick:
+ *
+ *     bk_sup_tick_begin(&s, &inputs, &out)   sensor-side checks; out.drive tells whether
+ *                                            the controller's duties may reach the PWM
+ *     ... control law, duties forced to 0 unless out.drive ...
+ *     bk_sup_tick_end(&s, exec_ns)           deadline check and metrics; returns 1 when
+ *                                            the FPGA watchdog may be petted
+ *
+ * Commands (from the link task, between ticks): bk_sup_arm, bk_sup_disarm,
+ * bk_sup_clear_fault return a BK_NAK_* reason (BK_NAK_NONE = accepted).  A fault from
+ * outside the loop (e.g. an unsafe command) is raised with bk_sup_raise.
+ *
+ * Faults (BK_FAULT_*, checked while ARMED, first one wins and stays until cleared):
+ *   WATCHDOG_BITE   inputs.watchdog_bitten (FPGA status)
+ *   QUADRATURE      inputs.qerr_mask != 0 (joint = lowest set bit)
+ *   LINK_LOSS       no fresh plant/encoder sample for > link_timeout_ticks ticks, or no
+ *                   host frame for > host_timeout_ticks (0 disables the host check)
+ *   JOINT_LIMIT     q_measured[j] outside [q_min[j], q_max[j]]
+ *   FOLLOWING_ERROR |q_target[j] − q_measured[j]| > following_error_max[j]
+ *   DEADLINE_MISS   more than max_consecutive_misses consecutive missed deadlines: a
+ *                   tick whose execution exceeded deadline_ns, or that started more
+ *                   than one period late (a skipped tick)
+ *   INVALID_COMMAND raised by the command handler through bk_sup_raise
+ * Angles are rad in Q16.16 (the protocol's unit), times ns, all integer arithmetic.
+ *
+ * Arming needs: no latched fault (else NAK FAULT_ACTIVE), valid tables, a live plant
+ * (a fresh sample within link_timeout_ticks), a configured and un-bitten watchdog, no
+ * quadrature error and all joints inside their limits (else NAK NOT_READY; *missing
+ * gets the BK_SUP_NEED_* bits).  Leaving FAULT takes bk_sup_clear_fault (→ DISARMED,
+ * requests a watchdog re-arm from the HAL) and then a new bk_sup_arm.
+ *
+ * The watchdog is petted only by a healthy loop: state not FAULT, the tick began and
+ * ended in order, and met its deadline.  In FAULT it is deliberately left to bite, so
+ * the FPGA holds the outputs safe even if software zeroing failed. */
+#ifndef BEEARM_SUPERVISOR_H
+#define BEEARM_SUPERVISOR_H
+
+#include <stdint.h>
+
+#include "beearm/gen/protocol_ids.h"
+
+#define BK_SUP_JOINTS 6
+
+/* Arming preconditions (bits of *missing from bk_sup_arm). */
+#define BK_SUP_NEED_TABLES 0x01u
+#define BK_SUP_NEED_PLANT 0x02u
+#define BK_SUP_NEED_WATCHDOG 0x04u
+#define BK_SUP_NEED_ENCODERS 0x08u /* quadrature error present */
+#define BK_SUP_NEED_IN_LIMITS 0x10u
+#define BK_SUP_NEED_CONFIG 0x20u /* bk_sup_init rejected the configuration */
+
+typedef struct {
+    uint32_t period_ns;              /* nominal tick period */
+    uint32_t deadline_ns;            /* execution budget per tick (<= period_ns) */
+    uint16_t max_consecutive_misses; /* misses tolerated in a row (0: first miss faults) */
+    uint32_t link_timeout_ticks;     /* plant/encoder silence before LINK_LOSS (>= 1) */
+    uint32_t host_timeout_ticks;     /* host silence before LINK_LOSS (0: not checked) */
+    int32_t following_error_max[BK_SUP_JOINTS]; /* rad Q16.16, > 0 */
+    int32_t q_min[BK_SUP_JOINTS];               /* rad Q16.16 */
+    int32_t q_max[BK_SUP_JOINTS];               /* rad Q16.16, >= q_min */
+} bk_sup_config_t;
+
+typedef struct {
+    uint64_t t_sched_ns;   /* when this tick should have started (monotonic) */
+    uint64_t t_start_ns;   /* when it did start */
+    uint8_t plant_fresh;   /* a new encoder snapshot / hil_sense arrived for this tick */
+    uint8_t host_fresh;    /* a valid host frame arrived since the last tick */
+    uint8_t tables_valid;  /* active tables passed validation */
+    uint8_t watchdog_configured;
+    uint8_t watchdog_bitten; /* FPGA watchdog status: expired */
+    uint8_t qerr_mask;       /* bit j: quadrature error on joint j (sticky in the FPGA) */
+    int32_t q_target[BK_SUP_JOINTS];   /* rad Q16.16 */
+    int32_t q_measured[BK_SUP_JOINTS]; /* rad Q16.16 */
+} bk_sup_inputs_t;
+
+typedef struct {
+    uint8_t drive;          /* 1: controller duties may be written; 0: write zeros */
+    uint8_t just_armed;     /* first tick after arming: reset controller state */
+    uint8_t fault_now;      /* a fault latched during this call (send the FAULT message) */
+    uint8_t watchdog_rearm; /* HAL must clear/re-arm the FPGA watchdog (after clear) */
+} bk_sup_out_t;
+
+typedef struct {
+    uint32_t exec_min_ns, exec_mean_ns, exec_max_ns; /* since reset; 0 before any tick */
+    uint32_t jitter_max_ns;                          /* max |t_start − t_sched| */
+    uint32_t deadline_misses;                        /* total since reset */
+    uint32_t ticks;                                  /* completed ticks since reset */
+} bk_sup_metrics_t;
+
+typedef struct {
+    uint8_t code;   /* BK_FAULT_* (NONE when no fault) */
+    uint8_t joint;  /* 0..5, 255: not joint-specific */
+    uint32_t tick;  /* tick counter when it latched */
+    int32_t detail; /* per code: FOLLOWING_ERROR target − measured, JOINT_LIMIT measured
+                     * angle (rad Q16.16); DEADLINE_MISS the tick's exec time (ns);
+                     * LINK_LOSS ticks of silence, > 0 plant, < 0 host;
+                     * QUADRATURE the error mask; others 0 or the raiser's value */
+} bk_sup_fault_t;
+
+typedef struct {
+    bk_sup_config_t cfg;
+    uint8_t cfg_ok;
+    uint8_t state;         /* BK_STATE_* */
+    bk_sup_fault_t fault;  /* latched fault (code NONE unless state FAULT) */
+    bk_sup_fault_t last_cleared;
+    uint32_t tick;         /* ticks begun since init */
+    uint8_t in_tick;       /* between tick_begin and tick_end */
+    uint8_t tick_late;     /* this tick started more than a period late */
+    uint8_t arm_pending;   /* armed since the last tick_begin */
+    uint8_t rearm_pending; /* watchdog re-arm to report */
+    uint8_t plant_seen;
+    uint16_t consecutive_misses;
+    uint32_t ticks_since_plant, ticks_since_host;
+    bk_sup_inputs_t last;  /* inputs of the latest tick (arming preconditions) */
+    /* metrics */
+    uint64_t exec_sum_ns;
+    uint32_t exec_min_ns, exec_max_ns, jitter_max_ns, misses, metric_ticks;
+} bk_sup_t;
+
+/* Starts DISARMED.  Returns 0, or -1 if the configuration is unusable (deadline 0 or
+ * above the period, link timeout 0, a following-error limit <= 0, q_min > q_max):
+ * arming is then refused with NOT_READY / BK_SUP_NEED_CONFIG. */
+int bk_sup_init(bk_sup_t *s, const bk_sup_config_t *cfg);
+
+void bk_sup_tick_begin(bk_sup_t *s, const bk_sup_inputs_t *in, bk_sup_out_t *out);
+/* exec_ns: execution time of the tick now ending.  Returns 1: pet the watchdog. */
+int bk_sup_tick_end(bk_sup_t *s, uint32_t exec_ns);
+
+uint8_t bk_sup_arm(bk_sup_t *s, uint8_t *missing);
+uint8_t bk_sup_disarm(bk_sup_t *s);
+uint8_t bk_sup_clear_fault(bk_sup_t *s);
+/* Latch a fault (any state except an already latched one: first fault wins). Returns 1
+ * if it latched. */
+int bk_sup_raise(bk_sup_t *s, uint8_t code, uint8_t joint, int32_t detail);
+
+/* Table images may be swapped in only while disarmed (never while ARMED or FAULT). */
+int bk_sup_may_swap_tables(const bk_sup_t *s);
+
+void bk_sup_metrics(const bk_sup_t *s, bk_sup_metrics_t *m);
+void bk_sup_metrics_reset(bk_sup_t *s);
+
+#endif
