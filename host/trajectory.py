@@ -42,8 +42,9 @@ Cartesian paths (sampled at the control rate, converted to joints by closed-form
     ``rotate=True`` turned about n by s(t) (Rodrigues).
   Joint conversion seeds each sample's IK with the previous solution (branch continuity)
   and checks every sample: IK failure → PathUnreachable(index, t); |Δq| > jump_max
-  (default JUMP_MAX = 0.1 rad per sample: far above any joint speed at ≥ 100 Hz, so it
-  flags a branch switch or a singular flip, not a fast joint) → JointJump; backward
+  (default JUMP_MAX = 0.1 rad per sample, 100 rad/s at 1 kHz) and > v_max·ts → JointJump
+  (a branch switch or singular flip; either way also too fast, the label names the cause);
+  backward
   difference |Δq|/ts > v_max, or second difference |q[k+1] − 2q[k] + q[k−1]|/ts² > a_max
   (tolerance LIMIT_RTOL relative) → JointLimitExceeded.  A difference is a window average
   of the true derivative, so it never exceeds a limit the smooth trajectory respects.  The
@@ -589,15 +590,19 @@ def path_to_joints(path: Path, seed, vmax, amax, jump_max: float = JUMP_MAX) -> 
 
 def _check_step(q, m, t, ts, vmax, jump_max):
     d = np.abs(q[m] - q[m - 1])
-    j = int(np.argmax(d))
-    if d[j] > jump_max:
+    vstep = vmax * ts * (1.0 + LIMIT_RTOL)  # the most a joint may move in one sample
+    # a jump: beyond jump_max *and* beyond what the velocity limit allows (so a slow loop
+    # with legitimately large steps never reports one); the largest such joint is named
+    jumps = np.where((d > jump_max) & (d > vstep), d, -1.0)
+    j = int(np.argmax(jumps))
+    if jumps[j] > 0.0:
         raise JointJump(
             f"joint moved {d[j]:.4g} rad in one sample (> jump_max {jump_max:g} rad): IK branch switch "
             "or singularity",
             CODE["EJUMP"], m, float(t[m]), j,
         )
     over = d / ts > vmax * (1.0 + LIMIT_RTOL)
-    if over.any():
+    if over.any():  # over the velocity limit, below jump_max: too fast, not a flip
         j = int(np.argmax(over))
         raise JointLimitExceeded(
             f"velocity {d[j] / ts:.4g} rad/s > v_max {vmax[j]:g}", CODE["EVEL"], m,

@@ -409,7 +409,7 @@ def test_unreachable_circle_names_the_sample():
 @pytest.mark.parametrize(
     "v, a, jump_max, code",
     [(np.full(6, 0.3), A6, tr.JUMP_MAX, "EVEL"), (V6, np.full(6, 1.0), tr.JUMP_MAX, "EACC"),
-     (V6, A6, 2e-4, "EJUMP")],
+     (np.full(6, 0.3), A6, 1e-4, "EJUMP")],  # too fast and beyond jump_max: named a jump
     ids=["velocity", "acceleration", "jump"],
 )
 def test_limit_violations_name_the_sample_and_joint(v, a, jump_max, code):

@@ -425,20 +425,23 @@ static int stream_solve(bk_path_ik *s, int64_t m, const double seed[BK_TRAJ_AXES
     return BK_TRAJ_OK;
 }
 
-/* Sample m against m-1: jump first (a branch switch), then the velocity limit. */
+/* Sample m against m-1: jump first (a branch switch), then the velocity limit.  A jump
+ * is a step beyond jump_max and beyond v_max * ts (a slow loop's legitimately large steps
+ * are never one); the largest is named. */
 static int stream_step(bk_path_ik *s, int64_t m, const double qa[BK_TRAJ_AXES],
                        const double qb[BK_TRAJ_AXES])
 {
-    int j = 0;
-    double dmax = -1.0;
+    int j = -1;
+    double dmax = 0.0;
     for (int i = 0; i < BK_TRAJ_AXES; i++) {
         double d = fabs(qb[i] - qa[i]);
-        if (d > dmax) {
+        double vstep = s->vmax[i] * s->ts * (1.0 + BK_TRAJ_LIMIT_RTOL);
+        if (d > s->jump_max && d > vstep && d > dmax) {
             dmax = d;
             j = i;
         }
     }
-    if (dmax > s->jump_max) return stream_fail(s, BK_TRAJ_EJUMP, m, j);
+    if (j >= 0) return stream_fail(s, BK_TRAJ_EJUMP, m, j);
     for (int i = 0; i < BK_TRAJ_AXES; i++)
         if (fabs(qb[i] - qa[i]) / s->ts > s->vmax[i] * (1.0 + BK_TRAJ_LIMIT_RTOL))
             return stream_fail(s, BK_TRAJ_EVEL, m, i);

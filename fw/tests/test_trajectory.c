@@ -440,8 +440,12 @@ static void test_stream_circle(void)
     CHECK_EQ_INT(bk_path_ik_check(&path, seed, v, a, 0.0, &idx, &joint), BK_TRAJ_EACC);
     CHECK(idx >= 0);
     for (int i = 0; i < 6; i++) a[i] = 30.0;
+    /* a step within v_max * ts is never a jump, however small jump_max is */
+    CHECK_EQ_INT(bk_path_ik_check(&path, seed, v, a, 1e-6, &idx, &joint), BK_TRAJ_OK);
+    for (int i = 0; i < 6; i++) v[i] = 0.3; /* too fast and beyond jump_max: a jump */
     CHECK_EQ_INT(bk_path_ik_check(&path, seed, v, a, 1e-4, &idx, &joint), BK_TRAJ_EJUMP);
     CHECK(idx > 0);
+    for (int i = 0; i < 6; i++) v[i] = 3.0;
 
     /* unreachable: a circle far outside the workspace fails at sample 0 */
     bk_circle_spec c;

@@ -20,7 +20,8 @@
  *   ramp accel / r): the tool starts and ends at rest on the path.  Orientation constant,
  *   or (circle, rotate = 1) turned about the plane normal by s(t).
  * Joint streaming (bk_path_ik_*): IK of each sample seeded with the previous solution;
- *   checks |dq| <= jump_max per sample (default BK_TRAJ_JUMP_MAX), |dq|/ts <= v_max,
+ *   checks per sample: a jump (|dq| > jump_max, default BK_TRAJ_JUMP_MAX, and > v_max ts:
+ *   a branch switch), then |dq|/ts <= v_max,
  *   |second difference|/ts^2 <= a_max (slack BK_TRAJ_LIMIT_RTOL, BK_TRAJ_ACC_ATOL).
  *   A sample is emitted only after its own and its neighbours' checks passed (one-sample
  *   look-ahead: qd, qdd are central differences, the path at rest outside [0, T]).
