@@ -44,12 +44,16 @@ Cartesian paths (sampled at the control rate, converted to joints by closed-form
   and checks every sample: IK failure → PathUnreachable(index, t); |Δq| > jump_max
   (default JUMP_MAX = 0.1 rad per sample, 100 rad/s at 1 kHz) and > v_max·ts → JointJump
   (a branch switch or singular flip; either way also too fast, the label names the cause);
-  backward
-  difference |Δq|/ts > v_max, or second difference |q[k+1] − 2q[k] + q[k−1]|/ts² > a_max
-  (tolerance LIMIT_RTOL relative) → JointLimitExceeded.  A difference is a window average
-  of the true derivative, so it never exceeds a limit the smooth trajectory respects.  The
-  reported qd, qdd are central differences (the path is at rest before 0 and after T).
-  Either the whole path converts or an exception names the first bad sample.
+  backward difference |Δq|/ts > v_max, or second difference |q[k+1] − 2q[k] + q[k−1]|/ts²
+  > a_max (slack LIMIT_RTOL relative, ACC_ATOL absolute) → JointLimitExceeded.  A
+  difference is a window average of the true derivative, so it never exceeds a limit the
+  smooth trajectory respects.  The reported qd, qdd are central differences (the path is
+  at rest before 0 and after T).  Either the whole path converts or an exception names the
+  first bad sample.  ``approach`` plans the joint move from the current joints to the
+  path's first IK solution (SYNC_PHASE), so a path always starts from rest where the arm is.
+
+The C core's twins are reachable through ctypes (CJointPlan, CPath, c_path_to_joints,
+c_path_check) for cross-checks; docs/trajectory.md has the full text.
 
 Limits: v_max, a_max finite and > 0; positions finite; ts 0 (continuous) or in
 [TS_MIN, TS_MAX]; durations ≤ T_MAX.  Bad input raises a TrajectoryError (a ValueError)

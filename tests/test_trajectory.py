@@ -454,3 +454,34 @@ def test_approach_then_path():
     assert np.allclose(move.q1, q_path, atol=1e-9)
     s = path.to_joints(move.q1, V6, A6)  # continues where the approach ends
     assert np.allclose(s.q[0], move.q1, atol=1e-12)
+
+
+@settings(max_examples=15, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@given(
+    st.lists(st.floats(-0.8, 0.8), min_size=6, max_size=6),  # fraction of each joint range
+    st.floats(5.0, 60.0),
+    st.lists(st.floats(-1, 1), min_size=3, max_size=3),
+    st.floats(1.5, 4.0),
+    st.floats(0.25, 1.0),
+)
+def test_random_circles_convert_fully_or_fail_cleanly_and_c_agrees(frac, radius, normal, period, turns):
+    lim = kinematics.JOINT_LIMITS
+    q0 = lim[:, 0] + (np.array(frac) + 1.0) / 2.0 * (lim[:, 1] - lim[:, 0])
+    assume(np.linalg.norm(normal) > 0.1)
+    T = kinematics.fk(q0)
+    u, _ = tr._plane_from_normal(normal)
+    kw = dict(centre=T[:3, 3] - radius * u, radius=radius, orientation=T[:3, :3], normal=normal,
+              period=period, accel=300.0, turns=turns, ts=5e-3)
+    v, a = np.full(6, 10.0), np.full(6, 400.0)
+    try:
+        s = tr.Circle(**kw).to_joints(q0, v, a)
+    except tr.SampleError as e:  # a clean, named failure; C fails at the same sample
+        assert 0 <= e.index <= tr.Circle(**kw).n_periods
+        code, idx, joint = tr.c_path_check(tr.CPath.circle(**kw), q0, v, a)
+        assert (code, idx) == (e.code, e.index)
+        return
+    F = kinematics.fk(s.q)
+    assert np.abs(F - tr.Circle(**kw).pose(s.t)).max() <= 1e-9
+    assert np.abs(np.diff(s.q, axis=0)).max() <= 10.0 * 5e-3 * (1 + 1e-9)
+    c = tr.c_path_to_joints(tr.CPath.circle(**kw), q0, v, a)
+    assert np.abs(c.q - s.q).max() <= 1e-12
