@@ -24,6 +24,7 @@ GENERATORS: list[str] = [
     "beearm.protocol_spec:generated_files",
     "beearm.fixedpoint:generated_files",
     "beearm.trajectory:generated_files",
+    "beearm.tables:generated_files",
 ]
 
 

@@ -1,0 +1,63 @@
+/* Controller table image: parse, validate, encode (the schema: host/tables.py;
+ * byte layout: beearm/gen/table_layout.h; fields, ranges, reasons: docs/tables.md).
+ *
+ * bk_table_parse never reads outside buf[0..len): it first proves len ≥ 36 and that the
+ * header's total_length equals len, then checks the CRC-32 over buf[0..len-4), then
+ * that the kind's fixed record size matches len exactly; only then are payload fields
+ * read, at compile-time offsets below that size.  A rejected image leaves *out zeroed
+ * (never half-filled), so the caller parses into a staging table and swaps it in only on
+ * BK_TABLE_OK: a bad image changes nothing that runs.
+ * No allocation, no floating point; ~6 KiB for a bk_table_t.
+ */
+#ifndef BEEARM_TABLES_H
+#define BEEARM_TABLES_H
+
+#include <stddef.h>
+#include <stdint.h>
+
+#include "beearm/fopid.h"
+#include "beearm/fuzzy.h"
+#include "beearm/gen/table_layout.h"
+
+/* Per-joint supervisor limits (Q16.16 rad, rad/s). */
+typedef struct {
+    int32_t pos_min, pos_max; /* soft position limits, pos_min < pos_max */
+    int32_t vel_max;          /* > 0 */
+    int32_t err_max;          /* following-error limit, > 0 */
+} bk_joint_limits_t;
+
+typedef struct {
+    uint32_t kind;  /* BK_TABLE_KIND_* */
+    uint32_t ts_ns; /* sample period the operators were designed for */
+    bk_fopid_params_t ctrl[BK_TABLE_JOINTS];
+    bk_joint_limits_t limits[BK_TABLE_JOINTS];
+    bk_fuzzy_t fuzzy[BK_TABLE_JOINTS]; /* validated schedulers; all zero for PID tables */
+} bk_table_t;
+
+/* Parse and validate buf[0..len) into *out.  *bad_joint (may be NULL) receives the
+ * offending joint index, or -1 for an image/header-level reason. */
+bk_table_status_t bk_table_parse(const uint8_t *buf, size_t len, bk_table_t *out,
+                                 int32_t *bad_joint);
+
+/* Image bytes of a table (as parsed): returns the length written, 0 when the kind is
+ * unknown or cap is too small.  Readback: parse(encode(t)) == t, byte-identical image. */
+size_t bk_table_encode(const bk_table_t *t, uint8_t *buf, size_t cap);
+
+/* Image size of a kind (0 if unknown). */
+size_t bk_table_image_size(uint32_t kind);
+
+/* Compiled-in default image of a kind (generated from host/data/default_<kind>.toml);
+ * NULL for an unknown kind. */
+const uint8_t *bk_table_default_image(uint32_t kind, size_t *len);
+
+/* Test entries.  Flip each bit of img in turn (scratch: len bytes) and parse:
+ * status[i] = reason for bit i (8·len entries).  Truncations: status[n] = reason for
+ * img[0..n), n = 0..len-1.  work is a caller-provided staging table. */
+void bk_table_sweep_flips(const uint8_t *img, size_t len, uint8_t *scratch, bk_table_t *work,
+                          uint8_t *status);
+void bk_table_sweep_truncations(const uint8_t *img, size_t len, bk_table_t *work,
+                                uint8_t *status);
+
+size_t bk_table_sizeof(void);
+
+#endif

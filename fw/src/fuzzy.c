@@ -1,0 +1,203 @@
+/* Takagi–Sugeno fuzzy gain scheduler: integer implementation of paper eqs. 6–8.
+ *
+ *   x   = sat(round(v·k / 4))               Q16.16 × Q16.16 → Q2.30, clamp [-1, 1]
+ *   μ_i = 0 if |x − c_i| ≥ w_i, else 1 − ((|x − c_i|·R_i + 2^31) >> 32),  R_i = ⌊2^62/w_i⌋
+ *   α_k = (μ_e·μ_ė + 2^29) >> 30              Q2.30, at most four non-zero
+ *   r   = ⌊2^62 / Σα⌋,  β_k = (α_k·r) >> 32    Q2.30 normalised weights, Σβ ≤ 2^30
+ *   K   = round(Σ β_k·K_k / 2^30)             gain format; Σα = 0 → fallback gains
+ * round() is fixed.h's round half up (bk_round_shr64); unsigned terms add 2^(s-1) and
+ * shift, which is the same rule.
+ *
+ * Limits: centres in [-1, 1], widths in [1/64, 1], supports ordered, adjacent supports
+ * overlapping, set i and i+2 disjoint (so only sets j, j+1 can be non-zero, where j is the
+ * first set whose upper edge exceeds x), membership sum ≥ 1/256 on [-1, 1].  All products
+ * are bounded inside 64 bits (d·R < 2^62, μ·μ ≤ 2^60, α·r ≤ 2^62, |Σβ·K| ≤ 2^61).
+ * Cost: two edge scans of ≤ 7 compares, ≤ 4 memberships, ≤ 4 products, one 64/32
+ * division, ~12 64-bit multiplies.  Reference and rationale: host/fuzzy.py.
+ */
+#include "beearm/fuzzy.h"
+
+#include <string.h>
+
+#include "beearm/fixed.h"
+
+#define ONE BK_FUZZY_ONE
+#define W_MIN (ONE >> 6)
+#define W_MAX ONE
+#define COVER_MIN (ONE >> 8)
+
+static int32_t mu_of(int32_t x, int32_t c, int32_t w, uint64_t r)
+{
+    int64_t diff = (int64_t)x - c;
+    uint64_t d = (uint64_t)(diff < 0 ? -diff : diff);
+    if (d >= (uint64_t)w)
+        return 0;
+    /* d < w, so d·r < 2^62 and the subtrahend is ≤ 2^30 */
+    return ONE - (int32_t)((d * r + (UINT64_C(1) << 31)) >> 32);
+}
+
+int32_t bk_fuzzy_normalise(int32_t v, int32_t scale)
+{
+    int64_t x = bk_round_shr64((int64_t)v * scale, 2); /* |v·k| ≤ 2^62 */
+    if (x > ONE)
+        return ONE;
+    if (x < -ONE)
+        return -ONE;
+    return (int32_t)x;
+}
+
+static bk_table_status_t check_sets(const int32_t *c, const int32_t *w, uint64_t *r)
+{
+    for (int i = 0; i < BK_FUZZY_SETS; i++) {
+        if (c[i] < -ONE || c[i] > ONE)
+            return BK_TABLE_E_MF_CENTRE_RANGE;
+        if (w[i] < W_MIN || w[i] > W_MAX)
+            return BK_TABLE_E_MF_WIDTH_RANGE;
+    }
+    for (int i = 0; i + 1 < BK_FUZZY_SETS; i++) {
+        int64_t lo0 = (int64_t)c[i] - w[i], hi0 = (int64_t)c[i] + w[i];
+        int64_t lo1 = (int64_t)c[i + 1] - w[i + 1], hi1 = (int64_t)c[i + 1] + w[i + 1];
+        if (!(c[i] < c[i + 1] && lo0 < lo1 && hi0 < hi1))
+            return BK_TABLE_E_MF_ORDER;
+        if (!(hi0 > lo1))
+            return BK_TABLE_E_MF_NO_OVERLAP;
+    }
+    for (int i = 0; i + 2 < BK_FUZZY_SETS; i++) {
+        if ((int64_t)c[i] + w[i] > (int64_t)c[i + 2] - w[i + 2])
+            return BK_TABLE_E_MF_OVERLAP3;
+    }
+    for (int i = 0; i < BK_FUZZY_SETS; i++)
+        r[i] = (UINT64_C(1) << 62) / (uint64_t)w[i];
+    /* The membership sum is piecewise linear with breakpoints at the centres and
+     * support edges: its minimum over [-1, 1] is at one of them or at ±1. */
+    for (int k = -1; k < 3 * BK_FUZZY_SETS; k++) {
+        int64_t x;
+        if (k < 0)
+            x = -ONE;
+        else if (k == 0)
+            x = ONE;
+        else {
+            int i = (k - 1) % BK_FUZZY_SETS, kind = (k - 1) / BK_FUZZY_SETS;
+            x = kind == 0 ? c[i] : kind == 1 ? (int64_t)c[i] - w[i] : (int64_t)c[i] + w[i];
+            if (x < -ONE || x > ONE)
+                continue;
+        }
+        int64_t s = 0;
+        for (int i = 0; i < BK_FUZZY_SETS; i++)
+            s += mu_of((int32_t)x, c[i], w[i], r[i]);
+        if (s < COVER_MIN)
+            return BK_TABLE_E_MF_COVERAGE;
+    }
+    return BK_TABLE_OK;
+}
+
+static int gain_ok(int32_t g)
+{
+    return g >= 0;
+}
+
+bk_table_status_t bk_fuzzy_init(bk_fuzzy_t *f, const bk_fuzzy_params_t *p)
+{
+    bk_fuzzy_t t;
+    bk_table_status_t st;
+    memset(f, 0, sizeof *f);
+    memset(&t, 0, sizeof t);
+    if (p->scale_e <= 0 || p->scale_de <= 0)
+        return BK_TABLE_E_SCALE_RANGE;
+    if ((st = check_sets(p->c_e, p->w_e, t.r_e)) != BK_TABLE_OK)
+        return st;
+    if ((st = check_sets(p->c_de, p->w_de, t.r_de)) != BK_TABLE_OK)
+        return st;
+    if (p->rule_mask == 0)
+        return BK_TABLE_E_RULE_EMPTY;
+    if (p->rule_mask >> BK_FUZZY_CELLS)
+        return BK_TABLE_E_RULE_MASK;
+    for (int k = 0; k < BK_FUZZY_CELLS; k++) {
+        int present = (int)((p->rule_mask >> k) & 1u);
+        for (int g = 0; g < 3; g++) {
+            if (!present && p->rule_k[k][g] != 0)
+                return BK_TABLE_E_RULE_UNUSED_NONZERO;
+            if (!gain_ok(p->rule_k[k][g]))
+                return BK_TABLE_E_GAIN_RANGE;
+        }
+    }
+    for (int g = 0; g < 3; g++)
+        if (!gain_ok(p->fallback[g]))
+            return BK_TABLE_E_GAIN_RANGE;
+    t.p = *p;
+    *f = t;
+    return BK_TABLE_OK;
+}
+
+/* j = first set whose upper edge exceeds x; memberships of sets j and j+1. */
+static int active(int32_t x, const int32_t *c, const int32_t *w, const uint64_t *r,
+                  int32_t mu[2])
+{
+    int j = 0;
+    while (j < BK_FUZZY_SETS - 1 && (int64_t)c[j] + w[j] <= x)
+        j++;
+    mu[0] = mu_of(x, c[j], w[j], r[j]);
+    mu[1] = j + 1 < BK_FUZZY_SETS ? mu_of(x, c[j + 1], w[j + 1], r[j + 1]) : 0;
+    return j;
+}
+
+void bk_fuzzy_schedule(const bk_fuzzy_t *f, int32_t e, int32_t de, int32_t out[3])
+{
+    const bk_fuzzy_params_t *p = &f->p;
+    int32_t me[2], md[2];
+    int je = active(bk_fuzzy_normalise(e, p->scale_e), p->c_e, p->w_e, f->r_e, me);
+    int jd = active(bk_fuzzy_normalise(de, p->scale_de), p->c_de, p->w_de, f->r_de, md);
+    uint64_t alpha[4];
+    int cell[4];
+    uint64_t den = 0;
+    int n = 0;
+    for (int a = 0; a < 2; a++) {
+        for (int b = 0; b < 2; b++) {
+            int ie = je + a, id = jd + b;
+            if (me[a] == 0 || md[b] == 0 || ie >= BK_FUZZY_SETS || id >= BK_FUZZY_SETS)
+                continue;
+            int k = ie * BK_FUZZY_SETS + id;
+            if (!((p->rule_mask >> k) & 1u))
+                continue;
+            uint64_t al = ((uint64_t)(uint32_t)me[a] * (uint32_t)md[b] + (UINT64_C(1) << 29)) >> 30;
+            if (al == 0)
+                continue;
+            alpha[n] = al;
+            cell[n] = k;
+            den += al; /* ≤ 4·2^30 */
+            n++;
+        }
+    }
+    if (den == 0) {
+        out[0] = p->fallback[0];
+        out[1] = p->fallback[1];
+        out[2] = p->fallback[2];
+        return;
+    }
+    uint64_t r = (UINT64_C(1) << 62) / den;
+    int64_t acc[3] = {0, 0, 0};
+    for (int i = 0; i < n; i++) {
+        int64_t beta = (int64_t)((alpha[i] * r) >> 32); /* ≤ 2^30, Σβ ≤ 2^30 */
+        for (int g = 0; g < 3; g++)
+            acc[g] += beta * p->rule_k[cell[i]][g];
+    }
+    for (int g = 0; g < 3; g++)
+        out[g] = bk_sat32(bk_round_shr64(acc[g], 30)); /* within [0, max K_k]: no-op sat */
+}
+
+void bk_fuzzy_schedule_batch(const bk_fuzzy_t *f, const int32_t *e, const int32_t *de,
+                              int32_t *out, size_t n)
+{
+    for (size_t i = 0; i < n; i++)
+        bk_fuzzy_schedule(f, e[i], de[i], out + 3 * i);
+}
+
+size_t bk_fuzzy_params_sizeof(void)
+{
+    return sizeof(bk_fuzzy_params_t);
+}
+
+size_t bk_fuzzy_sizeof(void)
+{
+    return sizeof(bk_fuzzy_t);
+}
