@@ -60,6 +60,10 @@ SING_TOL_MM = 1e-10  # distance (mm) from a singular set within which a pose cou
 ORTHO_TOL = 1e-6  # max |RᵀR − I| and |bottom row − (0 0 0 1)| accepted for a pose
 DEDUP_TOL_RAD = 1e-10  # candidate solutions closer than this (max |Δq|) are one solution
 MAX_SOLUTIONS = 8
+BAND_MIN_RAD = 1e-10  # rad: narrower tolerance bands are not used (regular poses stay exact)
+# Elbow tilt below which |u| cannot resolve θ4: |v(θ4)| = L1 + L2 − K θ4² + O(θ4⁴) with
+# K = L1 L2 / (2 (L1 + L2)), so θ4 <= √(SING_TOL_MM / K) changes the reach by <= SING_TOL_MM.
+ELBOW_TILT_MAX = math.sqrt(SING_TOL_MM / (L1 * L2 / (2.0 * (L1 + L2))))
 
 _PI = math.pi
 _HALF_PI = 0.5 * math.pi
@@ -254,6 +258,33 @@ def _validate_seed(seed) -> tuple[float, ...] | None:
     return tuple(float(x) for x in s)
 
 
+def _seed_t5(seed) -> float:
+    """D-H θ5 for a free wrist roll: the seed's q5 (0 without seed), clamped to the limits."""
+    q5 = 0.0 if seed is None else seed[4]
+    return _clamp(q5, float(JOINT_LIMITS[4, 0]), float(JOINT_LIMITS[4, 1])) + _DH_OFF[4]
+
+
+def _seed_t6(seed) -> float:
+    """D-H θ6 for a free θ6: the seed's q6 (0 without seed), clamped to the limits."""
+    q6 = 0.0 if seed is None else seed[5]
+    return _clamp(q6, float(JOINT_LIMITS[5, 0]), float(JOINT_LIMITS[5, 1])) + _DH_OFF[5]
+
+
+def _nearest_sin_at_least(t: float, smin: float) -> float:
+    """The angle nearest t whose |sin| >= smin (0 < smin <= 1)."""
+    if math.fabs(math.sin(t)) >= smin:
+        return t
+    a = math.asin(smin)
+    best = t
+    best_d = 10.0
+    for c in (a, _PI - a, -a, a - _PI):
+        dc = _wrap(c - t)
+        if math.fabs(dc) < best_d:
+            best_d = math.fabs(dc)
+            best = t + dc
+    return best
+
+
 def _wrist_solutions(u, seed):
     """(θ4, θ5, θ6) D-H triples placing S at u (tool frame), or raise Unreachable."""
     ux, uy, uz = u
@@ -266,29 +297,54 @@ def _wrist_solutions(u, seed):
     out = []
     if r >= reach - SING_TOL_MM and math.fabs(uz) <= SING_TOL_MM:
         # Elbow straight: d = a, θ4 = 0, θ6 = ψ; θ5 free (the shoulder compensates).
-        t6 = math.atan2(ux, uy)
-        q5 = 0.0 if seed is None else seed[4]
-        lo, hi = JOINT_LIMITS[4]
-        t5 = _clamp(q5, float(lo), float(hi)) + _DH_OFF[4]
-        out.append((0.0, t5, t6))
+        out.append((0.0, _seed_t5(seed), math.atan2(ux, uy)))
+        return out
+    if r >= reach - SING_TOL_MM and math.fabs(uz) <= L1 * ELBOW_TILT_MAX:
+        # Nearly straight (θ4 <= ELBOW_TILT_MAX): |u| no longer resolves the tilt, only
+        # u_z = −L1 sin θ4 sin θ5 does, so the poses within 2 SING_TOL_MM form a family
+        # in θ5; take the member nearest the seed's θ5 with |sin θ5| large enough.
+        t5 = _nearest_sin_at_least(_seed_t5(seed), math.fabs(uz) / (L1 * ELBOW_TILT_MAX))
+        s4 = -uz / (L1 * math.sin(t5))
+        t4 = math.asin(s4)
+        vx, vy = math.cos(t5) * L1 * s4, L2 + L1 * math.cos(t4)
+        out.append((t4, t5, math.atan2(ux, uy) - math.atan2(vx, vy)))
         return out
     rho = math.sqrt(ux * ux + uy * uy)
     kappa = (r * r + L2 * L2 - L1 * L1) / (2.0 * L2)
-    gap = rho - math.fabs(kappa)  # ρ² − κ² = gap·(ρ + |κ|): sign decides the roots
-    if gap < -SING_TOL_MM:
+    # |u·a(θ6) − κ| <= eps moves the tool by <= SING_TOL_MM (|d| error × L1 = (L2/L1)·eps)
+    eps = SING_TOL_MM * L1 / L2
+    if rho < math.fabs(kappa) - eps:
         raise Unreachable("orientation unreachable: no wrist angle places the elbow (ρ < |κ|)")
-    if rho <= SING_TOL_MM and math.fabs(kappa) <= SING_TOL_MM:
-        # Axis 6 through the shoulder centre: θ6 free.
-        q6 = 0.0 if seed is None else seed[5]
-        lo, hi = JOINT_LIMITS[5]
-        phis = [_clamp(q6, float(lo), float(hi)) + _DH_OFF[5]]
+    if rho <= SING_TOL_MM:
+        # Axis 6 through the shoulder centre (then |κ| <= SING_TOL_MM + eps): θ6 free.
+        phis = [_seed_t6(seed)]
     else:
         psi = math.atan2(ux, uy)
-        if gap <= SING_TOL_MM:
-            phis = [psi if kappa >= 0.0 else psi + _PI]  # double root (wrist singular)
+        c_hi, c_lo = (kappa + eps) / rho, (kappa - eps) / rho
+        if c_hi >= 1.0 or c_lo <= -1.0:
+            # The two roots merge (wrist singular, θ5 = ±90°): every θ6 with
+            # |θ6 − ψ − centre| <= half keeps the pose; take the one nearest the seed.
+            if c_hi >= 1.0 and c_lo <= -1.0:
+                centre, half = 0.0, _PI
+            elif c_hi >= 1.0:
+                centre, half = 0.0, math.acos(c_lo)
+            else:
+                centre, half = _PI, _PI - math.acos(c_hi)
+            if seed is None:
+                phis = [psi + centre]
+            else:
+                x = _wrap(_seed_t6(seed) - psi - centre)
+                phis = [psi + centre + _clamp(x, -half, half)]
         else:
+            gap = rho - math.fabs(kappa)  # > eps here; ρ² − κ² = gap·(ρ + |κ|)
             delta = math.atan2(math.sqrt(gap * (rho + math.fabs(kappa))), kappa)
             phis = [psi + delta, psi - delta]
+            # Near the merge each root has a tolerance band θ6 − ψ ∈ ±[a_in, a_out]; when it
+            # is wide enough to matter, take the point of the band nearest the seed.
+            a_in, a_out = math.acos(c_hi), math.acos(c_lo)
+            if seed is not None and 0.5 * (a_out - a_in) > BAND_MIN_RAD:
+                x = _wrap(_seed_t6(seed) - psi)
+                phis = [psi + _clamp(x, a_in, a_out), psi + _clamp(x, -a_out, -a_in)]
     for phi in phis:
         cp, sp = math.cos(phi), math.sin(phi)
         dx, dy, dz = (ux - L2 * sp) / L1, (uy - L2 * cp) / L1, uz / L1
@@ -338,7 +394,7 @@ def _shoulder_solutions(R, t456, seed):
     cb = M[2][2]
     sb = math.sqrt(M[0][2] * M[0][2] + M[1][2] * M[1][2])
     out = []
-    if sb <= SING_TOL_MM / (L1 + L2):
+    if sb <= SING_TOL_MM / (L1 + L2 + L3):
         # Axes 1 and 3 aligned: only θ1 + θ3 (θ2 = 0) or θ1 − θ3 (θ2 = π) is fixed.
         s = (0.0,) * 6 if seed is None else seed
         lim1 = (float(JOINT_LIMITS[0, 0]), float(JOINT_LIMITS[0, 1]))
@@ -358,8 +414,13 @@ def _shoulder_solutions(R, t456, seed):
         return out
     sum13 = math.atan2(M[1][0] - M[0][1], M[0][0] + M[1][1])
     dif13 = math.atan2(-(M[1][0] + M[0][1]), -(M[0][0] - M[1][1]))
+    # Near alignment θ1 is weakly determined: moving it by Δ (θ3 following) turns the tool
+    # by <= sin θ2·|Δ|, so with a seed take θ1 within half of the computed one, nearest it.
+    half = SING_TOL_MM / ((L1 + L2 + L3) * sb)
     for sg in (1.0, -1.0):
         t1 = math.atan2(sg * M[1][2], sg * M[0][2])
+        if seed is not None and half > BAND_MIN_RAD:
+            t1 = t1 + _clamp(_wrap(seed[0] + _DH_OFF[0] - t1), -half, half)
         t2 = math.atan2(sg * sb, cb)
         t3 = sum13 - t1 if cb >= 0.0 else t1 - dif13
         out.append((t1, t2, t3))
@@ -415,6 +476,107 @@ def ik_nearest(T, seed) -> np.ndarray:
     if seed is None:
         raise BadArgument("ik_nearest needs a seed (the current joint vector)")
     return ik(T, seed)[0]
+
+
+# ---------------------------------------------------------------------------------------
+# The C twin (fw/src/kinematics.c) through ctypes: same API, same exceptions
+
+_C_READY = False
+
+
+def _clib():
+    """libbeearm with the kinematics prototypes declared (built on first use)."""
+    global _C_READY
+    import ctypes
+
+    from . import native
+
+    lib = native.library()
+    if not _C_READY:
+        dp = ctypes.POINTER(ctypes.c_double)
+        ip = ctypes.POINTER(ctypes.c_int)
+        lib.bk_fk.argtypes = [dp, dp]
+        lib.bk_fk.restype = ctypes.c_int
+        lib.bk_ik.argtypes = [dp, dp, dp, ctypes.c_int]
+        lib.bk_ik.restype = ctypes.c_int
+        lib.bk_ik_nearest.argtypes = [dp, dp, dp]
+        lib.bk_ik_nearest.restype = ctypes.c_int
+        lib.bk_ik_nearest_batch.argtypes = [ctypes.c_int, dp, dp, dp, ip]
+        lib.bk_ik_nearest_batch.restype = ctypes.c_int
+        lib.bk_within_limits.argtypes = [dp]
+        lib.bk_within_limits.restype = ctypes.c_int
+        lib.bk_strerror.argtypes = [ctypes.c_int]
+        lib.bk_strerror.restype = ctypes.c_char_p
+        _C_READY = True
+    return lib
+
+
+def _dptr(a: np.ndarray):
+    import ctypes
+
+    return a.ctypes.data_as(ctypes.POINTER(ctypes.c_double))
+
+
+def _c_raise(code: int):
+    msg = _clib().bk_strerror(code).decode()
+    raise error_for_code(code)(f"C solver: {msg} (status {code})")
+
+
+def c_fk(q) -> np.ndarray:
+    """bk_fk of one joint vector (rad) → 4×4 (mm)."""
+    qa = np.ascontiguousarray(q, dtype=float)
+    if qa.shape != (N_JOINTS,):
+        raise BadArgument(f"q must have shape (6,), got {qa.shape}")
+    T = np.zeros(16)
+    rc = _clib().bk_fk(_dptr(qa), _dptr(T))
+    if rc != 0:
+        _c_raise(rc)
+    return T.reshape(4, 4)
+
+
+def c_ik(T, seed=None) -> list[np.ndarray]:
+    """bk_ik: every in-limit solution nearest-first, raising the Python exceptions."""
+    Ta = np.ascontiguousarray(T, dtype=float)
+    if Ta.shape != (4, 4):
+        raise BadArgument(f"T must be 4x4, got shape {Ta.shape}")
+    sols = np.zeros((MAX_SOLUTIONS, N_JOINTS))
+    if seed is None:
+        n = _clib().bk_ik(_dptr(Ta), None, _dptr(sols), MAX_SOLUTIONS)
+    else:
+        sa = np.ascontiguousarray(seed, dtype=float)
+        if sa.shape != (N_JOINTS,):
+            raise BadArgument(f"seed must have shape (6,), got {sa.shape}")
+        n = _clib().bk_ik(_dptr(Ta), _dptr(sa), _dptr(sols), MAX_SOLUTIONS)
+    if n < 0:
+        _c_raise(n)
+    return [sols[k].copy() for k in range(n)]
+
+
+def c_ik_nearest(T, seed) -> np.ndarray:
+    """bk_ik_nearest."""
+    if seed is None:
+        raise BadArgument("ik_nearest needs a seed (the current joint vector)")
+    sols = c_ik(T, seed)
+    return sols[0]
+
+
+def c_ik_nearest_batch(Ts, seeds) -> tuple[np.ndarray, np.ndarray]:
+    """bk_ik_nearest_batch over N poses (N, 4, 4) and seeds (N, 6) → (q (N, 6), status (N,))."""
+    Ta = np.ascontiguousarray(Ts, dtype=float)
+    Sa = np.ascontiguousarray(seeds, dtype=float)
+    if Ta.ndim != 3 or Ta.shape[1:] != (4, 4) or Sa.shape != (Ta.shape[0], N_JOINTS):
+        raise BadArgument(f"need poses (N, 4, 4) and seeds (N, 6), got {Ta.shape}, {Sa.shape}")
+    import ctypes
+
+    n = Ta.shape[0]
+    q = np.zeros((n, N_JOINTS))
+    status = np.zeros(n, dtype=np.intc)
+    rc = _clib().bk_ik_nearest_batch(
+        n, _dptr(Ta), _dptr(Sa), _dptr(q), status.ctypes.data_as(ctypes.POINTER(ctypes.c_int))
+    )
+    if rc < 0:
+        _c_raise(rc)
+    return q, status
 
 
 # ---------------------------------------------------------------------------------------
@@ -512,6 +674,8 @@ def _consts_header() -> str:
         f"#define BK_IK_SING_TOL_MM {_c_double(SING_TOL_MM)} /* mm: distance to a singular set treated as on it */",
         f"#define BK_IK_ORTHO_TOL {_c_double(ORTHO_TOL)} /* max |R^T R - I|, |bottom row - (0 0 0 1)| */",
         f"#define BK_IK_DEDUP_TOL_RAD {_c_double(DEDUP_TOL_RAD)} /* solutions closer than this are one */",
+        f"#define BK_IK_ELBOW_TILT_MAX {_c_double(ELBOW_TILT_MAX)} /* rad: below, |u| does not resolve theta4 */",
+        f"#define BK_IK_BAND_MIN_RAD {_c_double(BAND_MIN_RAD)} /* rad: narrower tolerance bands unused */",
         f"#define BK_PI {_c_double(math.pi)}",
         "",
         "#endif",

@@ -101,6 +101,38 @@ static int valid_pose(const double T[16])
     return det > 0.0;
 }
 
+/* D-H th5 for a free wrist roll: the seed's q5 (0 without seed), clamped to the limits. */
+static double seed_t5(const double *seed)
+{
+    double q5 = seed == NULL ? 0.0 : seed[4];
+    return clampd(q5, q_min[4], q_max[4]) + dh_off[4];
+}
+
+/* D-H th6 for a free th6: the seed's q6 (0 without seed), clamped to the limits. */
+static double seed_t6(const double *seed)
+{
+    double q6 = seed == NULL ? 0.0 : seed[5];
+    return clampd(q6, q_min[5], q_max[5]) + dh_off[5];
+}
+
+/* The angle nearest t whose |sin| >= smin (0 < smin <= 1). */
+static double nearest_sin_at_least(double t, double smin)
+{
+    if (fabs(sin(t)) >= smin)
+        return t;
+    double a = asin(smin);
+    const double c[4] = {a, BK_PI - a, -a, a - BK_PI};
+    double best = t, best_d = 10.0;
+    for (int k = 0; k < 4; k++) {
+        double dc = wrap(c[k] - t);
+        if (fabs(dc) < best_d) {
+            best_d = fabs(dc);
+            best = t + dc;
+        }
+    }
+    return best;
+}
+
 /* Wrist sub-problem: (th4, th5, th6) D-H triples placing S at u.  Returns the count
  * (<= 4) or BK_E_UNREACHABLE. */
 static int wrist_solutions(const double u[3], const double *seed, double out[4][3])
@@ -115,34 +147,71 @@ static int wrist_solutions(const double u[3], const double *seed, double out[4][
         return BK_E_UNREACHABLE;
     if (r >= reach - BK_IK_SING_TOL_MM && fabs(uz) <= BK_IK_SING_TOL_MM) {
         /* Elbow straight: th4 = 0, th6 = psi, th5 free (the shoulder compensates). */
-        double q5 = seed == NULL ? 0.0 : seed[4];
         out[0][0] = 0.0;
-        out[0][1] = clampd(q5, q_min[4], q_max[4]) + dh_off[4];
+        out[0][1] = seed_t5(seed);
         out[0][2] = atan2(ux, uy);
+        return 1;
+    }
+    if (r >= reach - BK_IK_SING_TOL_MM && fabs(uz) <= L1 * BK_IK_ELBOW_TILT_MAX) {
+        /* Nearly straight: only u_z = -L1 sin th4 sin th5 resolves the tilt; the member
+         * of the th5 family nearest the seed's th5 with |sin th5| large enough. */
+        double t5 = nearest_sin_at_least(seed_t5(seed), fabs(uz) / (L1 * BK_IK_ELBOW_TILT_MAX));
+        double s4 = -uz / (L1 * sin(t5));
+        double t4 = asin(s4);
+        double vx = cos(t5) * L1 * s4, vy = L2 + L1 * cos(t4);
+        out[0][0] = t4;
+        out[0][1] = t5;
+        out[0][2] = atan2(ux, uy) - atan2(vx, vy);
         return 1;
     }
     double rho = sqrt(ux * ux + uy * uy);
     double kappa = (r * r + L2 * L2 - L1 * L1) / (2.0 * L2);
-    double gap = rho - fabs(kappa);
-    if (gap < -BK_IK_SING_TOL_MM)
+    /* |u.a(th6) - kappa| <= eps moves the tool by <= BK_IK_SING_TOL_MM */
+    double eps = BK_IK_SING_TOL_MM * L1 / L2;
+    if (rho < fabs(kappa) - eps)
         return BK_E_UNREACHABLE;
     double phis[2];
     int nphi;
-    if (rho <= BK_IK_SING_TOL_MM && fabs(kappa) <= BK_IK_SING_TOL_MM) {
+    if (rho <= BK_IK_SING_TOL_MM) {
         /* Axis 6 through the shoulder centre: th6 free. */
-        double q6 = seed == NULL ? 0.0 : seed[5];
-        phis[0] = clampd(q6, q_min[5], q_max[5]) + dh_off[5];
+        phis[0] = seed_t6(seed);
         nphi = 1;
     } else {
         double psi = atan2(ux, uy);
-        if (gap <= BK_IK_SING_TOL_MM) {
-            phis[0] = kappa >= 0.0 ? psi : psi + BK_PI; /* double root (wrist singular) */
+        double c_hi = (kappa + eps) / rho, c_lo = (kappa - eps) / rho;
+        if (c_hi >= 1.0 || c_lo <= -1.0) {
+            /* Merged roots (wrist singular): the th6 band nearest the seed. */
+            double centre, half;
+            if (c_hi >= 1.0 && c_lo <= -1.0) {
+                centre = 0.0;
+                half = BK_PI;
+            } else if (c_hi >= 1.0) {
+                centre = 0.0;
+                half = acos(c_lo);
+            } else {
+                centre = BK_PI;
+                half = BK_PI - acos(c_hi);
+            }
+            if (seed == NULL) {
+                phis[0] = psi + centre;
+            } else {
+                double x = wrap(seed_t6(seed) - psi - centre);
+                phis[0] = psi + centre + clampd(x, -half, half);
+            }
             nphi = 1;
         } else {
+            double gap = rho - fabs(kappa);
             double delta = atan2(sqrt(gap * (rho + fabs(kappa))), kappa);
             phis[0] = psi + delta;
             phis[1] = psi - delta;
             nphi = 2;
+            /* Near the merge: the point of each root's tolerance band nearest the seed. */
+            double a_in = acos(c_hi), a_out = acos(c_lo);
+            if (seed != NULL && 0.5 * (a_out - a_in) > BK_IK_BAND_MIN_RAD) {
+                double x = wrap(seed_t6(seed) - psi);
+                phis[0] = psi + clampd(x, a_in, a_out);
+                phis[1] = psi + clampd(x, -a_out, -a_in);
+            }
         }
     }
     int n = 0;
@@ -241,7 +310,7 @@ static int shoulder_solutions(const double R[3][3], const double t456[3], const 
     }
     double cb = M[2][2];
     double sb = sqrt(M[0][2] * M[0][2] + M[1][2] * M[1][2]);
-    if (sb <= BK_IK_SING_TOL_MM / (BK_DH_L1 + BK_DH_L2)) {
+    if (sb <= BK_IK_SING_TOL_MM / (BK_DH_L1 + BK_DH_L2 + BK_DH_L3)) {
         double s1 = seed == NULL ? 0.0 : seed[0], s3 = seed == NULL ? 0.0 : seed[2];
         double o1 = dh_off[0], o3 = dh_off[2];
         double total, sign, b, total_q;
@@ -266,9 +335,14 @@ static int shoulder_solutions(const double R[3][3], const double t456[3], const 
     }
     double sum13 = atan2(M[1][0] - M[0][1], M[0][0] + M[1][1]);
     double dif13 = atan2(-(M[1][0] + M[0][1]), -(M[0][0] - M[1][1]));
+    /* Near alignment: th1 within half of the computed one, nearest the seed (the tool
+     * turns by <= sin th2 |delta th1|). */
+    double half = BK_IK_SING_TOL_MM / ((BK_DH_L1 + BK_DH_L2 + BK_DH_L3) * sb);
     for (int k = 0; k < 2; k++) {
         double sg = k == 0 ? 1.0 : -1.0;
         double t1 = atan2(sg * M[1][2], sg * M[0][2]);
+        if (seed != NULL && half > BK_IK_BAND_MIN_RAD)
+            t1 = t1 + clampd(wrap(seed[0] + dh_off[0] - t1), -half, half);
         double t2 = atan2(sg * sb, cb);
         double t3 = cb >= 0.0 ? sum13 - t1 : t1 - dif13;
         out[k][0] = t1;

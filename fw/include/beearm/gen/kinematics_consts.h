@@ -14,6 +14,8 @@ enum bk_status {
 #define BK_IK_SING_TOL_MM 1e-10 /* mm: distance to a singular set treated as on it */
 #define BK_IK_ORTHO_TOL 1e-06 /* max |R^T R - I|, |bottom row - (0 0 0 1)| */
 #define BK_IK_DEDUP_TOL_RAD 1e-10 /* solutions closer than this are one */
+#define BK_IK_ELBOW_TILT_MAX 1.2671940699511302e-06 /* rad: below, |u| does not resolve theta4 */
+#define BK_IK_BAND_MIN_RAD 1e-10 /* rad: narrower tolerance bands unused */
 #define BK_PI 3.141592653589793
 
 #endif
