@@ -204,7 +204,8 @@ class _Axes:
 
     def eval(self, t):
         """(x, xd, xdd) at time(s) t: shape (n,) for scalar t, (m, n) for an array."""
-        scalar = np.ndim(t) == 0
+        if np.ndim(t) == 0:
+            return self._eval_scalar(float(t))
         tt = np.atleast_1d(np.asarray(t, dtype=float))[:, None]
         a, vc, ta, D, T = self.acc, self.vc, self.ta, self.dist, self.T
         tau = T - tt
@@ -220,8 +221,35 @@ class _Axes:
         q = np.where(after, self.q1, np.where(before, self.q0, q))
         qd = np.where(after | before, 0.0, qd)
         qdd = np.where(after | before, 0.0, qdd)
-        if scalar:
-            return q[0], qd[0], qdd[0]
+        return q, qd, qdd
+
+    def _eval_scalar(self, t: float):
+        """One instant in plain floats (the control-loop case: ~50× faster than numpy).
+
+        The same operations in the same order as the array path and the C code, so all
+        three agree bit for bit.
+        """
+        n = len(self.q0)
+        q, qd, qdd = np.empty(n), np.zeros(n), np.zeros(n)
+        T = self.T
+        for i in range(n):
+            if t >= T:
+                q[i] = self.q1[i]
+                continue
+            if not t > 0.0:  # t ≤ 0 or NaN
+                q[i] = self.q0[i]
+                continue
+            a, ta, sg = float(self.acc[i]), float(self.ta[i]), float(self.sgn[i])
+            if t < ta:
+                x, v, ac = 0.5 * (a * t) * t, a * t, a
+            elif t <= T - ta:
+                vc = float(self.vc[i])
+                x, v, ac = vc * (t - 0.5 * ta), vc, 0.0
+            else:
+                tau = T - t
+                x, v, ac = float(self.dist[i]) - 0.5 * (a * tau) * tau, a * tau, -a
+            q[i] = float(self.q0[i]) + sg * x
+            qd[i], qdd[i] = sg * v, sg * ac
         return q, qd, qdd
 
 

@@ -92,6 +92,17 @@ def test_synchronised_arrival_limits_continuity(move, ts, sync):
         assert len(s.t) == p.n_periods + 1 and np.array_equal(s.q[-1], q1)
 
 
+@settings(max_examples=60, deadline=None)
+@given(moves(), ts_choice, sync_choice, st.lists(st.floats(-0.5, 20.0), min_size=1, max_size=10))
+def test_scalar_and_array_eval_are_identical(move, ts, sync, times):
+    p = tr.plan_joint(*move, ts=ts, sync=sync)
+    times = times + [0.0, p.duration, p.duration / 3, math.nan]
+    arr = p.eval(np.array(times))
+    for k, t in enumerate(times):
+        for x, y in zip(p.eval(t), arr):
+            assert np.array_equal(x, y[k])
+
+
 @PROFILE
 @given(moves())
 def test_phase_sync_is_a_straight_line_and_never_faster(move):

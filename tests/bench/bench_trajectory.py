@@ -165,7 +165,7 @@ def run() -> str:
     n, ms, rc, init_us = c["check"]
     lines += [
         "",
-        f"bk_path_ik_check (dry run of the whole path): {ms:.2f} ms for {int(n)} samples of a 3-turn "
+        f"bk_path_ik_check (dry run of the whole path): {ms:.2f} ms wall time (preemption included) for {int(n)} samples of a 3-turn "
         f"40 mm circle at 1 kHz (rc {int(rc)}); bk_path_ik_init {init_us:.2f} µs.  The median Cartesian "
         f"tick is {c['ik_stream'][1] / 10:.2f} % of a 1 kHz period ({c['ik_stream'][1] / 1:.2f} of 1000 µs) "
         "on this host.  The max column is OS preemption on a shared 2-core machine, not a bound of "
