@@ -146,3 +146,55 @@ def fopid_run(params: list[fopid.FopidParams], target, measured, gains) -> np.nd
 
 def validate(p: fopid.FopidParams) -> int:
     return lib().bk_fopid_validate(C.byref(params_to_c(p)))
+
+
+class NativeCtrl:
+    """The C six-joint tick (bk_ctrl_step) on a bk_table_t built from a CtrlConfig."""
+
+    def __init__(self, cfg):
+        from . import ctrl as ctrl_ref
+        from . import fuzzy_c
+
+        L = lib()
+        if not getattr(L, "_ctrl_declared", False):
+            P = C.POINTER
+            L.bk_table_sizeof.restype = C.c_size_t
+            L.bk_ctrl_state_sizeof.restype = C.c_size_t
+            L.bk_ctrl_table_build.argtypes = [C.c_void_p, C.c_uint32, C.c_uint32,
+                                              P(CFopidParams), P(fuzzy_c.FuzzyParams)]
+            L.bk_ctrl_table_build.restype = C.c_int
+            L.bk_ctrl_run.argtypes = [C.c_void_p, C.c_void_p, C.c_size_t, P(I32), P(I32), P(I32)]
+            L.bk_ctrl_run.restype = None
+            L.bk_ctrl_reset.argtypes = [C.c_void_p]
+            L.bk_ctrl_reset.restype = None
+            L._ctrl_declared = True
+        self._lib = L
+        self.cfg = cfg
+        self.table = C.create_string_buffer(L.bk_table_sizeof())
+        self.state = C.create_string_buffer(L.bk_ctrl_state_sizeof())
+        n = ctrl_ref.JOINTS
+        cp = (CFopidParams * n)(*[params_to_c(p) for p in cfg.joints])
+        fp = None
+        if cfg.fuzzy is not None:
+            fp = (fuzzy_c.FuzzyParams * n)(*[fuzzy_c.params_of(f) for f in cfg.fuzzy])
+        st = L.bk_ctrl_table_build(self.table, cfg.kind, cfg.ts_ns, cp, fp)
+        if st != 0:
+            raise ValueError(f"bk_ctrl_table_build: fuzzy scheduler rejected (status {st})")
+        self.reset()
+
+    def reset(self) -> None:
+        self._lib.bk_ctrl_reset(self.state)
+
+    def run(self, target, measured) -> np.ndarray:
+        """n ticks: target/measured (n, 6) Q16.16 → duty (n, 6); state carries over."""
+        t = np.ascontiguousarray(target, dtype=np.int32)
+        m = np.ascontiguousarray(measured, dtype=np.int32)
+        if t.shape != m.shape or t.ndim != 2 or t.shape[1] != 6:
+            raise ValueError("target/measured must be (n, 6)")
+        d = np.empty_like(t)
+        self._lib.bk_ctrl_run(self.state, self.table, t.shape[0], _ptr(t, I32), _ptr(m, I32),
+                              _ptr(d, I32))
+        return d
+
+    def step(self, target, measured) -> np.ndarray:
+        return self.run(np.asarray(target)[None, :], np.asarray(measured)[None, :])[0].astype(np.int64)

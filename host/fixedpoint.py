@@ -61,7 +61,7 @@ def _is_array(v) -> bool:
 def sat(v, lo: int, hi: int):
     """Clamp to [lo, hi] (ints or int64 arrays)."""
     if _is_array(v):
-        return np.clip(v, lo, hi)
+        return np.minimum(np.maximum(v, lo), hi)   # (np.clip is several times slower)
     return lo if v < lo else hi if v > hi else v
 
 

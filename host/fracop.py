@@ -224,26 +224,40 @@ def _round_shr_var(v: np.ndarray, s: np.ndarray) -> np.ndarray:
 
 def step(st: FracopState, c: CoefArrays, x: np.ndarray, block: np.ndarray) -> np.ndarray:
     """One sample of B operators: x (B,) Q16.16 → (B,) Q16.16; updates st in place."""
-    rows = np.arange(len(x))
     v = fx.shl_sat32(np.asarray(x, dtype=np.int64), fx.SEC_FRAC - fx.SIG_FRAC)
-    for i in range(int(c.n.max(initial=0))):
-        on = i < c.n
+    n_max = int(c.n.max(initial=0))
+    uniform = bool((c.n == n_max).all())
+    half = 1 << (fx.COEF_FRAC - 1)
+    for i in range(n_max):
         acc = c.b0[:, i] * v + c.b1[:, i] * st.z[:, i] - c.a1[:, i] * st.z[:, i + 1] + st.r[:, i]
-        y = fx.round_shr(acc, fx.COEF_FRAC)
-        ys = fx.sat32(y)
-        r = np.where(ys == y, acc - y * (1 << fx.COEF_FRAC), 0)
-        st.r[:, i] = np.where(on, r, st.r[:, i])
-        st.z[:, i] = np.where(on, v, st.z[:, i])
-        v = np.where(on, ys, v)
-    v1 = st.z[rows, c.n].copy()
-    st.z[rows, c.n] = v
+        y = (acc >> fx.COEF_FRAC) + ((acc >> (fx.COEF_FRAC - 1)) & 1)      # round half up
+        ys = np.minimum(np.maximum(y, fx.INT32_MIN), fx.INT32_MAX)
+        r = acc - (y << fx.COEF_FRAC)          # in [-2^29, 2^29) (no overflow: |y| < 2^33)
+        r = np.where(ys == y, r, 0)
+        if uniform:
+            st.r[:, i] = r
+            st.z[:, i] = v
+            v = ys
+        else:
+            on = i < c.n
+            st.r[:, i] = np.where(on, r, st.r[:, i])
+            st.z[:, i] = np.where(on, v, st.z[:, i])
+            v = np.where(on, ys, v)
+    del half
+    if uniform:
+        v1 = st.z[:, n_max].copy()
+        st.z[:, n_max] = v
+    else:
+        rows = np.arange(len(v))
+        v1 = st.z[rows, c.n].copy()
+        st.z[rows, c.n] = v
     deriv = c.kind == DERIVATIVE
-    d = np.clip(3 * v - 4 * v1 + st.v2, fx.INT32_MIN, fx.INT32_MAX)
+    d = fx.sat32(3 * v - 4 * v1 + st.v2)
     out_d = fx.sat32(_round_shr_var(d * c.m, c.shift))
     st.v2 = np.where(deriv, v1, st.v2)
     inc = _round_shr_var((v + v1) * c.m, c.shift)
     free = (block == 0) | (np.sign(inc) != block)
-    new_acc = np.clip(st.acc + inc, -ACC_MAX, ACC_MAX)
+    new_acc = fx.sat(st.acc + inc, -ACC_MAX, ACC_MAX)
     st.acc = np.where(~deriv & free, new_acc, st.acc)
     out_i = fx.sat32(fx.round_shr(st.acc, fx.INTEG_FRAC - fx.SIG_FRAC))
     return np.where(deriv, out_d, out_i)

@@ -310,7 +310,7 @@ def test_fopid_design_rejects_bad_arguments():
 
 # ---- no floating point in the control path ------------------------------------------
 
-CONTROL_SOURCES = ["fracop.c", "fopid.c"]
+CONTROL_SOURCES = ["fracop.c", "fopid.c", "ctrl.c"]
 # Integer run-time helpers a soft-float AArch32 build may call; anything else (every
 # __aeabi_f*/d* float helper, libm) means floating point crept into the control path.
 INTEGER_HELPERS = {"__aeabi_ldivmod", "__aeabi_uldivmod", "__aeabi_idiv", "__aeabi_uidiv",

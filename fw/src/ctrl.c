@@ -1,0 +1,66 @@
+/* Six-joint control tick (see beearm/ctrl.h for the math; twin: host/ctrl.py).
+ * Bounds: e - e_prev < 2^32 in int64, times rate <= 10^5 < 2^17: < 2^49, then saturated;
+ * 1e9 + ts_ns/2 < 2^32 for ts_ns <= BK_TABLE_TS_NS_MAX (uint32 division, once per tick). */
+#include "beearm/ctrl.h"
+
+#include <string.h>
+
+void bk_ctrl_reset(bk_ctrl_state_t *s)
+{
+    memset(s, 0, sizeof *s);
+}
+
+void bk_ctrl_step(bk_ctrl_state_t *s, const bk_table_t *t, const int32_t target[BK_CTRL_JOINTS],
+                  const int32_t measured[BK_CTRL_JOINTS], int32_t duty[BK_CTRL_JOINTS])
+{
+    const int scheduled = t->kind == BK_TABLE_KIND_FUZZY_PID || t->kind == BK_TABLE_KIND_FOPID;
+    /* ts_ns >= BK_TABLE_TS_NS_MIN > 0 after validation; guard anyway (a zeroed table). */
+    const int64_t rate = t->ts_ns ? (int64_t)((1000000000u + t->ts_ns / 2u) / t->ts_ns) : 0;
+    for (int j = 0; j < BK_CTRL_JOINTS; j++) {
+        const bk_fopid_params_t *p = &t->ctrl[j];
+        int32_t *g = s->gains[j];
+        if (scheduled) {
+            const int32_t e = bk_sub_sat32(target[j], measured[j]);
+            const int32_t de = s->primed ? bk_sat32(((int64_t)e - s->e_prev[j]) * rate) : 0;
+            s->e_prev[j] = e;
+            bk_fuzzy_schedule(&t->fuzzy[j], e, de, g);
+        } else {
+            g[BK_GAIN_KP] = p->kp;
+            g[BK_GAIN_KI] = p->ki;
+            g[BK_GAIN_KD] = p->kd;
+        }
+        duty[j] = bk_fopid_step(&s->joint[j], p, target[j], measured[j], g);
+    }
+    s->primed = 1;
+}
+
+void bk_ctrl_run(bk_ctrl_state_t *s, const bk_table_t *t, size_t n, const int32_t *target,
+                 const int32_t *measured, int32_t *duty)
+{
+    for (size_t k = 0; k < n; k++)
+        bk_ctrl_step(s, t, &target[k * BK_CTRL_JOINTS], &measured[k * BK_CTRL_JOINTS],
+                     &duty[k * BK_CTRL_JOINTS]);
+}
+
+bk_table_status_t bk_ctrl_table_build(bk_table_t *t, uint32_t kind, uint32_t ts_ns,
+                                      const bk_fopid_params_t ctrl[BK_CTRL_JOINTS],
+                                      const bk_fuzzy_params_t fuzzy[BK_CTRL_JOINTS])
+{
+    memset(t, 0, sizeof *t);
+    t->kind = kind;
+    t->ts_ns = ts_ns;
+    for (int j = 0; j < BK_CTRL_JOINTS; j++) {
+        t->ctrl[j] = ctrl[j];
+        if (fuzzy) {
+            bk_table_status_t st = bk_fuzzy_init(&t->fuzzy[j], &fuzzy[j]);
+            if (st != BK_TABLE_OK)
+                return st;
+        }
+    }
+    return BK_TABLE_OK;
+}
+
+size_t bk_ctrl_state_sizeof(void)
+{
+    return sizeof(bk_ctrl_state_t);
+}
