@@ -237,12 +237,7 @@ class Decoder:
                 return None  # idle fill between frames
             verdict, frame = self._end()
             self._reset()
-            if verdict == "ok":
-                self.frames += 1
-            else:
-                self.dropped[verdict] += 1
-            if self.verdicts is not None:
-                self.verdicts.append(verdict)
+            self._count(verdict)
             return verdict, frame
         self._started = True
         if self._overflow:
@@ -257,12 +252,52 @@ class Decoder:
             self._remaining -= 1
         return None
 
-    def feed(self, data: Iterable[int]) -> list[Frame]:
-        out = []
-        for b in bytes(data):
+    def _count(self, verdict: str) -> None:
+        if verdict == "ok":
+            self.frames += 1
+        else:
+            self.dropped[verdict] += 1
+        if self.verdicts is not None:
+            self.verdicts.append(verdict)
+
+    def _feed_bytewise(self, data: bytes, out: list[Frame]) -> None:
+        for b in data:
             r = self.push(b)
             if r is not None and r[1] is not None:
                 out.append(r[1])
+
+    def feed(self, data: Iterable[int]) -> list[Frame]:
+        """Valid frames completed by ``data``.
+
+        Fast path with identical verdicts: from a frame boundary, the bytes are split at
+        their delimiters and each piece short enough that it cannot be oversize is
+        un-COBSed in one call (a COBS error there is exactly a block cut by the
+        delimiter); long pieces and the unfinished tail go through ``push``."""
+        data = bytes(data)
+        out: list[Frame] = []
+        if self._started:
+            cut = data.find(b"\x00")
+            if cut < 0:
+                self._feed_bytewise(data, out)
+                return out
+            self._feed_bytewise(data[: cut + 1], out)
+            data = data[cut + 1 :]
+        pieces = data.split(b"\x00")
+        tail = pieces.pop()
+        for piece in pieces:
+            if not piece:
+                continue  # idle fill
+            if len(piece) > MAX_RAW:
+                self._feed_bytewise(piece + b"\x00", out)
+                continue
+            try:
+                verdict, frame = parse_raw(cobs_decode(piece))
+            except ValueError:
+                verdict, frame = "bad_cobs", None
+            self._count(verdict)
+            if frame is not None:
+                out.append(frame)
+        self._feed_bytewise(tail, out)
         return out
 
     def stats(self) -> dict[str, int]:

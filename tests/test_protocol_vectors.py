@@ -185,6 +185,10 @@ def test_c_and_python_agree_on_random_streams(stream):
     assert cframes == [(f.type, f.flags, f.seq, f.body) for f in frames]
     for f in frames:
         assert PC.validate_body(f.type, f.body) == P.validate_body(f.type, f.body)
+    # Python's split fast path (feed) and its byte-wise state machine (push) agree too.
+    ref = P.Decoder(keep_verdicts=True)
+    pushed = [r[1] for r in map(ref.push, stream) if r is not None and r[1] is not None]
+    assert ref.verdicts == dec.verdicts and pushed == frames
 
 
 @settings(max_examples=200, deadline=None)
