@@ -58,8 +58,8 @@ and ``edge_period`` := ``timebase`` − previous ``edge_time`` (mod 2^32), satur
 last two counted edges had the same direction (only then is ``edge_period`` a speed).
 With S > 1 the timestamps carry the sampling-phase jitter of up to S − 1 clocks.
 
-After reset the filter outputs take the synchronised pin levels without counting (three
-priming cycles), so pins already high at power-up neither count nor flag an error.
+After reset (and at power-up) the filter outputs take the synchronised pin levels without
+counting (four priming cycles), so pins already high at power-up neither count nor flag an error.
 """
 
 from __future__ import annotations
@@ -127,9 +127,11 @@ class QEPChannel(wiring.Component):
         m.d.sync += [meta.eq(pins), synced.eq(meta)]
 
         # -- priming after reset: take the pin levels as they are ---------------------
-        prime = Signal(2)
+        # 4 cycles: 2 for the synchroniser, 1 for the filter register, 1 for ``prev``
+        # (the decoder compares the filter output with itself one clock earlier)
+        prime = Signal(3)
         primed = Signal()
-        m.d.comb += primed.eq(prime == 3)
+        m.d.comb += primed.eq(prime == 4)
         with m.If(~primed):
             m.d.sync += prime.eq(prime + 1)
 
