@@ -12,6 +12,7 @@
 #include "beearm/kinematics.h"
 #include "beearm/trajectory.h"
 #include "check.h"
+#include "trajectory_vectors.h"
 
 static unsigned long long rng_state = 0x9E3779B97F4A7C15ull;
 
@@ -477,6 +478,42 @@ static void test_stream_circle(void)
     CHECK_EQ_INT(bk_path_ik_init(&s, &path, seed, v, a, 0.0), BK_TRAJ_ETS);
 }
 
+/* The Python reference's results (generated header): every build agrees to 1e-12. */
+static void test_python_vectors(void)
+{
+    const int nm = (int)(sizeof BK_TRAJ_VEC_MOVES / sizeof BK_TRAJ_VEC_MOVES[0]);
+    double worst = 0.0, q[6], qd[6], qdd[6], T[16];
+    int bad_n = 0;
+    for (int n = 0; n < nm; n++) {
+        const bk_traj_vec_move *m = &BK_TRAJ_VEC_MOVES[n];
+        bk_traj_joint p;
+        CHECK_EQ_INT(bk_traj_joint_plan(&p, m->q0, m->q1, m->v, m->a, m->ts, m->sync), BK_TRAJ_OK);
+        worst = fmax(worst, fabs(p.T - m->T));
+        if (p.n_periods != m->n_periods) bad_n++;
+        for (int k = 0; k < 6; k++) {
+            bk_traj_joint_eval(&p, m->t[k], q, qd, qdd);
+            for (int i = 0; i < 6; i++) {
+                worst = fmax(worst, fabs(q[i] - m->q[k][i]));
+                worst = fmax(worst, fabs(qd[i] - m->qd[k][i]));
+                worst = fmax(worst, fabs(qdd[i] - m->qdd[k][i]));
+            }
+        }
+    }
+    const int nc = (int)(sizeof BK_TRAJ_VEC_CIRCLES / sizeof BK_TRAJ_VEC_CIRCLES[0]);
+    for (int n = 0; n < nc; n++) {
+        const bk_traj_vec_circle *c = &BK_TRAJ_VEC_CIRCLES[n];
+        bk_path path;
+        CHECK_EQ_INT(bk_path_circle_init(&path, &c->spec), BK_TRAJ_OK);
+        for (int k = 0; k < 5; k++) {
+            CHECK_EQ_INT(bk_path_eval(&path, c->t[k], T), BK_TRAJ_OK);
+            for (int i = 0; i < 16; i++) worst = fmax(worst, fabs(T[i] - c->T[k][i]));
+        }
+    }
+    CHECK_EQ_INT(bad_n, 0);
+    CHECK(worst <= 1e-12);
+    printf("python vectors: %d moves, %d circles, worst |C - Python| = %.3g\n", nm, nc, worst);
+}
+
 int main(void)
 {
     test_known_durations();
@@ -487,5 +524,6 @@ int main(void)
     test_line();
     test_path_errors();
     test_stream_circle();
+    test_python_vectors();
     return check_summary();
 }
