@@ -25,6 +25,7 @@ GENERATORS: list[str] = [
     "beearm.fixedpoint:generated_files",
     "beearm.trajectory:generated_files",
     "beearm.tables:generated_files",
+    "beearm.sim.model:generated_files",
 ]
 
 

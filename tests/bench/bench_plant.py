@@ -1,0 +1,129 @@
+"""Plant speed: MuJoCo step time per control tick, plant-server round trip per tick with a
+Python controller, and the lockstep real-time factor (simulated s per wall s), side by
+side; plus the paced mode's late-actuation rate with the same client.
+
+The server runs in its own process (as it does for SIL with fw-host); the controller is
+tests/sim_client.py's PD law.  The machine's load average is printed with the figures:
+the round trip is two process wake-ups per tick and degrades on a busy machine.
+"""
+
+from __future__ import annotations
+
+import os
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+
+TITLE = "MuJoCo plant and plant server (issue 6)"
+HERE = Path(__file__).resolve().parent
+
+
+def _percentiles(x_us):
+    x = np.asarray(x_us)
+    return f"{np.median(x):.1f} / {np.percentile(x, 99):.1f} / {x.max():.1f}"
+
+
+def _mj_step(n_ticks: int):
+    import mujoco
+
+    from beearm.sim.plant import Plant
+
+    p = Plant()
+    m, d = p.model, p.data
+    d.ctrl[:] = 2.4
+    t = time.perf_counter()
+    for _ in range(n_ticks):
+        mujoco.mj_step(m, d, p.params.substeps)
+    raw = (time.perf_counter() - t) / n_ticks * 1e6
+    p.reset()
+    rng = np.random.default_rng(0)
+    duties = rng.uniform(-0.3, 0.3, size=(n_ticks, 6))
+    per = np.empty(n_ticks)
+    for k in range(n_ticks):
+        t = time.perf_counter()
+        p.step(duties[k], 0x3F)
+        per[k] = time.perf_counter() - t
+    return p, raw, per * 1e6
+
+
+def _server(args):
+    proc = subprocess.Popen([sys.executable, "-m", "beearm.sim.server", "--port", "0", "--sessions", "1", *args],
+                            stdout=subprocess.PIPE, text=True)
+    line = proc.stdout.readline()
+    return proc, int(line.split("127.0.0.1:")[1].split()[0])
+
+
+def _lockstep(plant, n_ticks: int):
+    sys.path.insert(0, str(HERE.parent))
+    from sim_client import PDClient
+
+    proc, port = _server(["--ticks", str(n_ticks)])
+    c = PDClient(port, plant.counts_per_rad, np.full(6, 0.2))
+    stamps = []
+    t0 = time.perf_counter()
+    while True:
+        s = c.recv_sense()
+        if s is None:
+            break
+        stamps.append(time.perf_counter())
+        try:
+            c.send(s.tick, c.law(s))
+        except (BrokenPipeError, ConnectionResetError):
+            break
+    wall = time.perf_counter() - t0
+    out, _ = proc.communicate(timeout=60)
+    rtt = np.diff(stamps) * 1e6  # sense k → sense k+1 at the client: one full tick
+    return wall, rtt, out.strip().splitlines()[-1]
+
+
+def _paced(plant, n_ticks: int):
+    sys.path.insert(0, str(HERE.parent))
+    from sim_client import PDClient
+
+    proc, port = _server(["--ticks", str(n_ticks), "--mode", "paced"])
+    t0 = time.perf_counter()
+    PDClient(port, plant.counts_per_rad, np.full(6, 0.2)).run()
+    wall = time.perf_counter() - t0
+    out, _ = proc.communicate(timeout=60)
+    return wall, out.strip().splitlines()[-1]
+
+
+def run() -> str:
+    n = 5000
+    load0 = os.getloadavg()
+    plant, raw, per = _mj_step(n)
+    wall, rtt, summary = _lockstep(plant, n)
+    pwall, psummary = _paced(plant, 3000)
+    load1 = os.getloadavg()
+    sim_s = n * plant.ts
+    lines = [
+        f"Tick Ts = {plant.ts * 1e3:g} ms, {plant.params.substeps} MuJoCo substeps "
+        f"({plant.params.integrator}), {n} ticks per figure.  Load average before/after: "
+        f"{load0[0]:.2f} / {load1[0]:.2f} (2-core machine shared with other builds).",
+        "",
+        "| quantity | measured | target |",
+        "| --- | --- | --- |",
+        f"| MuJoCo `mj_step` × {plant.params.substeps} per tick (C only) | {raw:.1f} µs | — |",
+        f"| `Plant.step` per tick (MuJoCo + H-bridge + encoders, Python), median / p99 / max "
+        f"| {_percentiles(per)} µs | — |",
+        f"| plant-only real-time factor (1 ms / median `Plant.step`) | {1e3 / np.median(per):.1f}× | — |",
+        f"| lockstep round trip per tick, server process ⇄ Python PD client, median / p99 / max "
+        f"| {_percentiles(rtt)} µs | — |",
+        f"| lockstep SIL real-time factor (simulated s / wall s) over {n} ticks "
+        f"| {sim_s / wall:.2f}× ({sim_s:.1f} s in {wall:.2f} s) | ≥ 10× (issue 6, for fw-host) |",
+        f"| paced 1 kHz, 3000 ticks, Python client: server summary | `{psummary}` | late = 0 |",
+        "",
+        f"Lockstep server summary: `{summary}`.",
+        "",
+        "The Python PD client stands in for the controller; the issue's ≥ 10× target is for the",
+        "C fw-host controller, which is not built yet (its round trip replaces the Python",
+        "client's share of the tick).",
+    ]
+    return "\n".join(lines)
+
+
+if __name__ == "__main__":
+    print(run())
