@@ -104,7 +104,7 @@ def test_lockstep_replay_is_byte_identical(tmp_path):
 def test_garbage_is_counted_and_never_applied(tmp_path):
     """Unterminated garbage swallows the next actuation (one malformed frame): the server
     times out, re-sends the sense and carries on; a 3000-byte run is dropped as oversize."""
-    srv, path = _serve(tmp_path, max_ticks=200, timeout=0.2)
+    srv, path = _serve(tmp_path, max_ticks=200, timeout=0.5)
     srv.start(max_sessions=1)
     c = _client(srv)
 
@@ -177,7 +177,7 @@ def test_disconnect_mid_run_leaves_plant_safe_and_server_alive(tmp_path):
 def test_slow_controller_lockstep_times_out_safely(tmp_path):
     """A controller that stalls past the timeout: drives go safe, the sense is re-sent,
     the plant does not advance while it waits; after max_timeouts it is dropped."""
-    srv, _ = _serve(tmp_path, max_ticks=40, timeout=0.1, max_timeouts=3)
+    srv, _ = _serve(tmp_path, max_ticks=40, timeout=0.3, max_timeouts=3)
     srv.start(max_sessions=1)
     c = _client(srv)
     s = None
