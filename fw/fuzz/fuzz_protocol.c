@@ -5,7 +5,8 @@
  *   1. the stream decoder, fed in data-chosen chunk sizes, ends exactly one verdict per
  *      counted frame (frames + drops == verdicts) and never reports a body longer than
  *      BK_PROTO_MAX_BODY or outside its buffer;
- *   2. every delivered frame re-encodes (bk_frame_encode) and decodes back to itself;
+ *   2. every delivered frame re-encodes (bk_frame_encode) and decodes back to itself,
+ *      and its body survives the generated struct unpack → pack unchanged;
  *   3. the body validator and the generated struct unpackers accept any (type, length)
  *      and read only inside the body they are given (the input is copied to an exactly
  *      sized heap buffer so ASan sees any over-read);
@@ -46,8 +47,16 @@ static void check_frame(const bk_frame_t *f, const bk_decoder_t *d)
         abort(); /* type and length were already checked by the decoder */
     if (reason == BK_NAK_OUT_OF_RANGE && off >= f->body_len)
         abort();
+    /* The generated struct unpack/pack pair is lossless on every delivered body. */
     int64_t vals[BK_PROTO_MAX_BODY + 64];
-    if (bk_msg_values_unpack(f->type, f->body, f->body_len, vals, sizeof vals / sizeof vals[0]) < 0)
+    int nv = bk_msg_values_unpack(f->type, f->body, f->body_len, vals, sizeof vals / sizeof vals[0]);
+    if (nv < 0)
+        abort();
+    uint8_t repacked[BK_PROTO_MAX_BODY];
+    int rn = bk_msg_values_pack(f->type, vals, (size_t)nv, repacked, sizeof repacked);
+    if (rn != (int)f->body_len || memcmp(repacked, f->body, f->body_len) != 0)
+        abort();
+    if (!bk_nak_text(reason) || !bk_rx_text(BK_RX_FRAME))
         abort();
 }
 
