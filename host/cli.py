@@ -16,6 +16,7 @@ from . import __version__
 COMMAND_MODULES: list[str] = [
     "beearm.kinematics_cli",
     "beearm.control_cli",
+    "beearm.tables_cli",
 ]
 
 

@@ -46,6 +46,18 @@ int32_t bk_fuzzy_normalise(int32_t v, int32_t scale)
     return (int32_t)x;
 }
 
+/* j = first set whose upper edge exceeds x; memberships of sets j and j+1. */
+static int active(int32_t x, const int32_t *c, const int32_t *w, const uint64_t *r,
+                  int32_t mu[2])
+{
+    int j = 0;
+    while (j < BK_FUZZY_SETS - 1 && (int64_t)c[j] + w[j] <= x)
+        j++;
+    mu[0] = mu_of(x, c[j], w[j], r[j]);
+    mu[1] = j + 1 < BK_FUZZY_SETS ? mu_of(x, c[j + 1], w[j + 1], r[j + 1]) : 0;
+    return j;
+}
+
 static bk_table_status_t check_sets(const int32_t *c, const int32_t *w, uint64_t *r)
 {
     for (int i = 0; i < BK_FUZZY_SETS; i++) {
@@ -82,10 +94,11 @@ static bk_table_status_t check_sets(const int32_t *c, const int32_t *w, uint64_t
             if (x < -ONE || x > ONE)
                 continue;
         }
-        int64_t s = 0;
-        for (int i = 0; i < BK_FUZZY_SETS; i++)
-            s += mu_of((int32_t)x, c[i], w[i], r[i]);
-        if (s < COVER_MIN)
+        /* ordering and the i/i+2 rule hold here, so only sets j, j+1 can be non-zero:
+         * the sum over all seven equals the sum of these two */
+        int32_t mu[2];
+        (void)active((int32_t)x, c, w, r, mu);
+        if ((int64_t)mu[0] + mu[1] < COVER_MIN)
             return BK_TABLE_E_MF_COVERAGE;
     }
     return BK_TABLE_OK;
@@ -98,15 +111,14 @@ static int gain_ok(int32_t g)
 
 bk_table_status_t bk_fuzzy_init(bk_fuzzy_t *f, const bk_fuzzy_params_t *p)
 {
-    bk_fuzzy_t t;
+    uint64_t r_e[BK_FUZZY_SETS], r_de[BK_FUZZY_SETS];
     bk_table_status_t st;
-    memset(f, 0, sizeof *f);
-    memset(&t, 0, sizeof t);
+    memset(f, 0, sizeof *f); /* a rejected scheduler is all zero (schedules zero gains) */
     if (p->scale_e <= 0 || p->scale_de <= 0)
         return BK_TABLE_E_SCALE_RANGE;
-    if ((st = check_sets(p->c_e, p->w_e, t.r_e)) != BK_TABLE_OK)
+    if ((st = check_sets(p->c_e, p->w_e, r_e)) != BK_TABLE_OK)
         return st;
-    if ((st = check_sets(p->c_de, p->w_de, t.r_de)) != BK_TABLE_OK)
+    if ((st = check_sets(p->c_de, p->w_de, r_de)) != BK_TABLE_OK)
         return st;
     if (p->rule_mask == 0)
         return BK_TABLE_E_RULE_EMPTY;
@@ -124,21 +136,10 @@ bk_table_status_t bk_fuzzy_init(bk_fuzzy_t *f, const bk_fuzzy_params_t *p)
     for (int g = 0; g < 3; g++)
         if (!gain_ok(p->fallback[g]))
             return BK_TABLE_E_GAIN_RANGE;
-    t.p = *p;
-    *f = t;
+    f->p = *p;
+    memcpy(f->r_e, r_e, sizeof r_e);
+    memcpy(f->r_de, r_de, sizeof r_de);
     return BK_TABLE_OK;
-}
-
-/* j = first set whose upper edge exceeds x; memberships of sets j and j+1. */
-static int active(int32_t x, const int32_t *c, const int32_t *w, const uint64_t *r,
-                  int32_t mu[2])
-{
-    int j = 0;
-    while (j < BK_FUZZY_SETS - 1 && (int64_t)c[j] + w[j] <= x)
-        j++;
-    mu[0] = mu_of(x, c[j], w[j], r[j]);
-    mu[1] = j + 1 < BK_FUZZY_SETS ? mu_of(x, c[j + 1], w[j + 1], r[j + 1]) : 0;
-    return j;
 }
 
 void bk_fuzzy_schedule(const bk_fuzzy_t *f, int32_t e, int32_t de, int32_t out[3])
