@@ -38,7 +38,9 @@ INT32_MIN = -(1 << 31)
 
 def wrap_int32(c) -> np.ndarray:
     """Two's-complement 32-bit wrap of integer counts → int32 (c mod 2³² in [−2³¹, 2³¹))."""
-    return (np.asarray(c, dtype=np.int64) & 0xFFFFFFFF).astype(np.uint32).view(np.int32)
+    # an int64 → int32 cast keeps the low 32 bits (numpy casts like C on two's-complement
+    # machines); the property test checks c ≡ wrap(c) mod 2³² over the int64 range
+    return np.asarray(c, dtype=np.int64).astype(np.int32)
 
 
 @dataclass(frozen=True)

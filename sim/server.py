@@ -76,6 +76,13 @@ _PING = P.BY_NAME["ping"].type_id
 _NAK = P.BY_NAME["nak"].type_id
 _SENSE_STRUCT = struct.Struct(P.BY_NAME["hil_sense"].struct_format)
 assert _SENSE_STRUCT.size == P.BY_NAME["hil_sense"].fixed_size
+_ACT_SPEC = P.BY_NAME["hil_actuate"]
+_ACT_STRUCT = struct.Struct(_ACT_SPEC.struct_format)
+# per flat value (lo, hi) from the catalogue: the per-tick check without the generic
+# dataclass machinery (whose cost exceeds the MuJoCo step); any failure falls back to
+# beearm.protocol.unpack for the NAK reason, so the verdicts stay the catalogue's.
+_ACT_BOUNDS = tuple(f.bounds for f in _ACT_SPEC.fields for _ in range(f.count))
+assert len(_ACT_BOUNDS) == len(_ACT_STRUCT.unpack(bytes(_ACT_STRUCT.size)))
 
 
 @dataclass(frozen=True)
@@ -257,10 +264,10 @@ class PlantServer:
         if not self._logf:
             return
         vals = [str(tick), repr(tick * self.plant.ts)]
-        vals += [repr(float(x)) for x in q]
-        vals += [repr(float(x)) for x in qd]
-        vals += [str(int(c)) for c in counts]
-        vals += [repr(float(x)) for x in duties]
+        vals += map(repr, q.tolist())  # Python floats: repr is the exact round trip
+        vals += map(repr, qd.tolist())
+        vals += map(str, counts.tolist())
+        vals += map(repr, duties.tolist())
         vals += [str(enable), *map(str, stats.row())]
         if self.mode == "paced":
             vals.append("" if rtt_us is None else f"{rtt_us:.1f}")
@@ -281,7 +288,7 @@ class PlantServer:
         p = self.plant
         body = _SENSE_STRUCT.pack(p.tick & 0xFFFFFFFF, p.sim_time_ns & 0xFFFFFFFFFFFFFFFF,
                                   *p.counts.tolist(), 0, 1 if restarted else 0, 0)
-        data = P.encode_frame(_HIL_SENSE, self._seq, body)
+        data = P.cobs_encode(P.raw_frame(_HIL_SENSE, self._seq, body)) + b"\x00"
         self._seq = (self._seq + 1) & 0xFFFF
         try:
             conn.sendall(data)
@@ -307,6 +314,10 @@ class PlantServer:
 
     def _handle(self, conn, frame: P.Frame, stats: Stats):
         """Act on one well-framed frame; returns a decoded HilActuate or None."""
+        if frame.type == _HIL_ACTUATE and len(frame.body) == _ACT_STRUCT.size:
+            vals = _ACT_STRUCT.unpack(frame.body)
+            if all(lo <= v <= hi for v, (lo, hi) in zip(vals, _ACT_BOUNDS)):
+                return Actuation(vals[0], vals[1:1 + N_JOINTS], vals[1 + N_JOINTS])
         try:
             v = P.unpack(frame.type, frame.body)  # field ranges checked here
         except P.ProtocolError as exc:

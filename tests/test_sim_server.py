@@ -11,6 +11,8 @@ import time
 
 import numpy as np
 import pytest
+from hypothesis import example, given, settings
+from hypothesis import strategies as st
 
 from beearm import protocol as P
 from beearm.dh import N_JOINTS
@@ -253,3 +255,47 @@ def test_cli_rejects_bad_arguments():
         capture_output=True, text=True, timeout=60,
     )
     assert proc.returncode == 2 and "outside the joint limits" in proc.stderr
+
+
+class _Sink:
+    def __init__(self):
+        self.data = b""
+
+    def sendall(self, b):
+        self.data += b
+
+
+_ACT = P.BY_NAME["hil_actuate"]
+
+
+@settings(max_examples=400, deadline=None)
+@given(
+    st.integers(0, 2**32 - 1),
+    st.lists(st.integers(-32768, 32767), min_size=6, max_size=6),
+    st.integers(0, 255),
+    st.integers(0, 255),
+)
+@example(7, [32767, -32767, 0, 1, -1, 5], 63, 0)  # valid
+@example(7, [-32768, 0, 0, 0, 0, 0], 63, 0)  # duty out of range
+@example(7, [0] * 6, 64, 0)  # enable bit 6
+@example(7, [0] * 6, 0, 1)  # reserved
+def test_fast_actuation_path_agrees_with_the_catalogue(tick, duty, enable, reserved):
+    """The server's per-tick check of hil_actuate accepts exactly what
+    beearm.protocol.validate_body accepts, with the same values; the rest is NAKed."""
+    import struct
+
+    from beearm.sim.server import Actuation, Stats
+
+    body = struct.pack(_ACT.struct_format, tick, *duty, enable, reserved)
+    frame = P.Frame(_ACT.type_id, 0, 1, body)
+    srv = PlantServer.__new__(PlantServer)  # only _handle's state is needed
+    srv._seq, srv.plant = 0, None
+    sink, stats = _Sink(), Stats()
+    got = srv._handle(sink, frame, stats)
+    if P.validate_body(_ACT.type_id, body) == "NONE":
+        v = P.unpack(_ACT.type_id, body)
+        assert got == Actuation(v["tick"], v["duty"], v["enable"]) and stats.invalid == 0 and not sink.data
+    else:
+        assert got is None and stats.invalid == 1
+        (nak,) = P.Decoder().feed(sink.data)
+        assert P.decode(nak).reason == P.NAK.OUT_OF_RANGE
