@@ -228,3 +228,29 @@ def test_each_reason_in_both(reason, mutate):
     mutate(f)
     assert _py_reason(f) == reason
     assert fc.init_status(fc.params_of(f)) == T.REASON_CODE[reason]
+
+
+# ---- no floating point (the scheduler runs every tick; the parser at load time) -------
+
+_INT_HELPERS = {"__aeabi_uldivmod", "__aeabi_ldivmod", "__aeabi_uidiv", "__aeabi_uidivmod",
+                "__aeabi_idiv", "__aeabi_idivmod", "__aeabi_llsl", "__aeabi_llsr", "__aeabi_lasr",
+                "__aeabi_lmul", "memset", "memcpy", "memcmp"}
+
+
+@pytest.mark.parametrize("name", ["fuzzy.c", "tables.c"])
+def test_no_floating_point(name, tmp_path):
+    """Soft-float, -mgeneral-regs-only Cortex-A9 build: only integer helpers and bk_*."""
+    import subprocess
+
+    from conftest import ROOT, require_tool
+
+    cc, nm = require_tool("arm-none-eabi-gcc"), require_tool("arm-none-eabi-nm")
+    obj = tmp_path / "x.o"
+    proc = subprocess.run(
+        [cc, "-std=c11", "-O2", "-mcpu=cortex-a9", "-mfloat-abi=soft", "-mgeneral-regs-only",
+         "-ffreestanding", "-Wall", "-Wextra", "-Werror", "-I", str(ROOT / "fw" / "include"),
+         "-c", str(ROOT / "fw" / "src" / name), "-o", str(obj)], capture_output=True, text=True)
+    assert proc.returncode == 0, proc.stderr
+    undef = subprocess.run([nm, "-u", str(obj)], capture_output=True, text=True, check=True).stdout.split()
+    foreign = [s for s in undef if s != "U" and not s.startswith("bk_") and s not in _INT_HELPERS]
+    assert not foreign, f"{name} references {foreign}"
