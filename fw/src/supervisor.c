@@ -247,3 +247,29 @@ void bk_sup_metrics(const bk_sup_t *s, bk_sup_metrics_t *m)
     m->jitter_max_ns = s->jitter_max_ns;
     m->deadline_misses = s->misses;
 }
+
+void bk_sup_fill_telemetry(const bk_sup_t *s, bk_msg_telemetry_t *t)
+{
+    bk_sup_metrics_t m;
+    bk_sup_metrics(s, &m);
+    t->tick = s->tick;
+    t->state = s->state;
+    t->fault = s->fault.code;
+    t->exec_min_ns = m.exec_min_ns;
+    t->exec_mean_ns = m.exec_mean_ns;
+    t->exec_max_ns = m.exec_max_ns;
+    t->jitter_max_ns = m.jitter_max_ns;
+    t->deadline_misses = m.deadline_misses;
+}
+
+int bk_sup_fault_message(const bk_sup_t *s, bk_msg_fault_t *f)
+{
+    if (s->state != BK_STATE_FAULT)
+        return 0;
+    memset(f, 0, sizeof *f);
+    f->code = s->fault.code;
+    f->joint = s->fault.joint;
+    f->tick = s->fault.tick;
+    f->detail = s->fault.detail;
+    return 1;
+}

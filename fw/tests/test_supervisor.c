@@ -3,6 +3,7 @@
  * clear + re-arm, watchdog petting and the loop metrics. */
 #include <string.h>
 
+#include "beearm/protocol.h"
 #include "beearm/supervisor.h"
 #include "check.h"
 
@@ -383,6 +384,34 @@ static void test_watchdog_and_metrics(void)
     CHECK_EQ_INT(m.exec_max_ns, 0);
 }
 
+static void test_protocol_records(void)
+{
+    bk_sup_t s;
+    armed(&s);
+    bk_msg_fault_t f;
+    CHECK_EQ_INT(bk_sup_fault_message(&s, &f), 0);
+    bk_sup_inputs_t in = healthy(1);
+    in.q_target[1] = Q(1.0);
+    tick(&s, &in, 123456, NULL);
+    CHECK_EQ_INT(bk_sup_fault_message(&s, &f), 1);
+    CHECK_EQ_INT(f.code, BK_FAULT_FOLLOWING_ERROR);
+    CHECK_EQ_INT(f.joint, 1);
+    CHECK_EQ_INT(f.tick, s.tick);
+    /* The records pack into bodies the protocol validator accepts. */
+    uint8_t body[BK_PROTO_MAX_BODY];
+    size_t n = bk_msg_fault_pack(&f, body);
+    CHECK_EQ_INT(bk_msg_validate(BK_MSG_FAULT, body, n, NULL), BK_NAK_NONE);
+    bk_msg_telemetry_t t;
+    memset(&t, 0, sizeof t);
+    bk_sup_fill_telemetry(&s, &t);
+    CHECK_EQ_INT(t.state, BK_STATE_FAULT);
+    CHECK_EQ_INT(t.fault, BK_FAULT_FOLLOWING_ERROR);
+    CHECK_EQ_INT(t.tick, s.tick);
+    CHECK_EQ_INT(t.exec_max_ns, 123456);
+    n = bk_msg_telemetry_pack(&t, body);
+    CHECK_EQ_INT(bk_msg_validate(BK_MSG_TELEMETRY, body, n, NULL), BK_NAK_NONE);
+}
+
 int main(void)
 {
     test_init_and_config();
@@ -393,5 +422,6 @@ int main(void)
     test_deadline_miss();
     test_sticky_clear_rearm();
     test_watchdog_and_metrics();
+    test_protocol_records();
     return check_summary();
 }

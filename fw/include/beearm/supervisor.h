@@ -143,4 +143,10 @@ int bk_sup_may_swap_tables(const bk_sup_t *s);
 void bk_sup_metrics(const bk_sup_t *s, bk_sup_metrics_t *m);
 void bk_sup_metrics_reset(bk_sup_t *s);
 
+/* Protocol records: the supervisor's part of a telemetry record (tick, state, fault,
+ * loop metrics; the caller fills targets, measurements, duties, gains and status) and
+ * the FAULT message of the latched fault (returns 0 if none is latched). */
+void bk_sup_fill_telemetry(const bk_sup_t *s, bk_msg_telemetry_t *t);
+int bk_sup_fault_message(const bk_sup_t *s, bk_msg_fault_t *f);
+
 #endif
