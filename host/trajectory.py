@@ -595,7 +595,7 @@ def path_to_joints(path: Path, seed, vmax, amax, jump_max: float = JUMP_MAX) -> 
     seed = _check_positions("seed", seed, 6)
     vmax = _check_limits("v_max", vmax)
     amax = _check_limits("a_max", amax)
-    jump_max = float(_check_limits("jump_max", [jump_max])[0])
+    jump_max = JUMP_MAX if jump_max == 0.0 else float(_check_limits("jump_max", [jump_max])[0])  # 0: default, as C
     t = path.times()
     poses = path.pose(t)
     K = len(t)

@@ -496,3 +496,18 @@ def test_random_circles_convert_fully_or_fail_cleanly_and_c_agrees(frac, radius,
     assert np.abs(np.diff(s.q, axis=0)).max() <= 10.0 * 5e-3 * (1 + 1e-9)
     c = tr.c_path_to_joints(tr.CPath.circle(**kw), q0, v, a)
     assert np.abs(c.q - s.q).max() <= 1e-12
+
+
+@pytest.mark.parametrize(
+    "change, code",
+    [(dict(jump_max=-1.0), "ELIMIT"), (dict(v=[1, 1, 1, 0, 1, 1]), "ELIMIT"), (dict(a=[math.nan] * 6), "ELIMIT"),
+     (dict(seed=[0, 0, math.inf, 0, 0, 0]), "EPOS"), (dict(ts=None), "ETS")],
+    ids=["jump_max", "v", "a", "seed", "continuous path"],
+)
+def test_bad_conversion_input_same_error(change, code):
+    q0, kw = _circle_at(kinematics.TABLE3_DEG[6], ts=change.pop("ts", 5e-3))
+    args = dict(seed=q0, v=V6, a=A6, jump_max=0.0) | change  # jump_max 0 = the default, in both
+    with pytest.raises(tr.TrajectoryError) as py:
+        tr.Circle(**kw).to_joints(args["seed"], args["v"], args["a"], jump_max=args["jump_max"])
+    rc, idx, _ = tr.c_path_check(tr.CPath.circle(**kw), args["seed"], args["v"], args["a"], args["jump_max"])
+    assert py.value.code == rc == tr.CODE[code] and idx == -1
