@@ -45,6 +45,7 @@ Floats are written with ``repr`` (exact round trip).  :func:`read_log` loads it.
 from __future__ import annotations
 
 import argparse
+import binascii
 import hashlib
 import logging
 import select
@@ -83,6 +84,27 @@ _ACT_STRUCT = struct.Struct(_ACT_SPEC.struct_format)
 # beearm.protocol.unpack for the NAK reason, so the verdicts stay the catalogue's.
 _ACT_BOUNDS = tuple(f.bounds for f in _ACT_SPEC.fields for _ in range(f.count))
 assert len(_ACT_BOUNDS) == len(_ACT_STRUCT.unpack(bytes(_ACT_STRUCT.size)))
+_HEAD = struct.Struct("<BBH")
+_CRC = struct.Struct("<H")
+_ACT_RAW_LEN = P.spec.HEADER_SIZE + _ACT_STRUCT.size + P.spec.CRC_SIZE
+
+
+def _crc16(data: bytes) -> int:
+    # CRC-16/CCITT-FALSE (poly 0x1021, init 0xFFFF, no reflection) is binascii's CRC-CCITT
+    # started at 0xFFFF: C speed; tests check it against beearm.protocol.crc16
+    return binascii.crc_hqx(data, 0xFFFF)
+
+
+def fast_frame(type_id: int, seq: int, body: bytes) -> bytes:
+    """Wire bytes of one frame, as beearm.protocol.encode_frame makes them (tested equal),
+    for frames whose zero-free runs are all < 254 bytes (always true of hil_sense); longer
+    runs go through the reference encoder."""
+    head = _HEAD.pack(type_id, 0, seq) + body
+    raw = head + _CRC.pack(_crc16(head))
+    parts = raw.split(b"\x00")
+    if max(map(len, parts)) >= 254:
+        return P.cobs_encode(raw) + b"\x00"
+    return b"".join(bytes((len(x) + 1,)) + x for x in parts) + b"\x00"
 
 
 @dataclass(frozen=True)
@@ -152,7 +174,13 @@ class _Decoder(P.Decoder):
             except ValueError:
                 verdict, frame = "bad_cobs", None
             else:
-                verdict, frame = P.parse_raw(raw)
+                if (len(raw) == _ACT_RAW_LEN and raw[0] == _HIL_ACTUATE
+                        and _crc16(raw[:-2]) == _CRC.unpack_from(raw, len(raw) - 2)[0]):
+                    # the per-tick frame, already known good: what parse_raw would return
+                    verdict = "ok"
+                    frame = P.Frame(raw[0], raw[1], _HEAD.unpack_from(raw)[2], raw[P.spec.HEADER_SIZE:-2])
+                else:
+                    verdict, frame = P.parse_raw(raw)
             if verdict == "ok":
                 self.frames += 1
                 out.append(frame)
@@ -288,7 +316,7 @@ class PlantServer:
         p = self.plant
         body = _SENSE_STRUCT.pack(p.tick & 0xFFFFFFFF, p.sim_time_ns & 0xFFFFFFFFFFFFFFFF,
                                   *p.counts.tolist(), 0, 1 if restarted else 0, 0)
-        data = P.cobs_encode(P.raw_frame(_HIL_SENSE, self._seq, body)) + b"\x00"
+        data = fast_frame(_HIL_SENSE, self._seq, body)
         self._seq = (self._seq + 1) & 0xFFFF
         try:
             conn.sendall(data)

@@ -299,3 +299,35 @@ def test_fast_actuation_path_agrees_with_the_catalogue(tick, duty, enable, reser
         assert got is None and stats.invalid == 1
         (nak,) = P.Decoder().feed(sink.data)
         assert P.decode(nak).reason == P.NAK.OUT_OF_RANGE
+
+
+@settings(max_examples=300, deadline=None)
+@given(st.integers(0, 255), st.integers(0, 0xFFFF), st.binary(min_size=0, max_size=600))
+def test_fast_frame_encoder_matches_the_reference(type_id, seq, body):
+    from beearm.sim.server import _crc16, fast_frame
+
+    raw = P.raw_frame(type_id, seq, body)
+    assert _crc16(raw[:-2]) == P.crc16(raw[:-2])
+    assert fast_frame(type_id, seq, body) == P.cobs_encode(raw) + b"\x00"
+
+
+@settings(max_examples=300, deadline=None)
+@given(st.lists(st.one_of(
+    st.binary(max_size=80),
+    st.builds(lambda t, d, e, flip: (lambda b: b[:flip] + bytes([b[flip] ^ 1]) + b[flip + 1:] if flip < len(b) else b)(
+        P.HilActuate(tick=t, duty=tuple(d), enable=e).encode(3)),
+        st.integers(0, 2**32 - 1), st.lists(st.integers(-32767, 32767), min_size=6, max_size=6),
+        st.integers(0, 63), st.integers(0, 40)),
+), max_size=8), st.integers(1, 50))
+def test_fast_decoder_matches_the_reference(chunks, cut):
+    """Same frames, verdicts and counters as beearm.protocol.Decoder, whatever the bytes
+    and however they are split into reads."""
+    from beearm.sim.server import _Decoder
+
+    stream = b"".join(chunks)
+    ref, fast = P.Decoder(keep_verdicts=True), _Decoder(keep_verdicts=True)
+    want = ref.feed(stream)
+    got = []
+    for i in range(0, len(stream), cut):
+        got += fast.feed(stream[i:i + cut])
+    assert got == want and fast.verdicts == ref.verdicts and fast.stats() == ref.stats()

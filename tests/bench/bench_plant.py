@@ -10,6 +10,7 @@ the round trip is two process wake-ups per tick and degrades on a busy machine.
 from __future__ import annotations
 
 import os
+import resource
 import subprocess
 import sys
 import time
@@ -56,14 +57,22 @@ def _server(args):
     return proc, int(line.split("127.0.0.1:")[1].split()[0])
 
 
+def _child_cpu() -> float:
+    r = resource.getrusage(resource.RUSAGE_CHILDREN)
+    return r.ru_utime + r.ru_stime
+
+
 def _lockstep(plant, n_ticks: int):
+    """Wall time, per-tick intervals, server summary, server CPU s and client CPU s."""
     sys.path.insert(0, str(HERE.parent))
     from sim_client import PDClient
 
+    cpu_child0 = _child_cpu()
     proc, port = _server(["--ticks", str(n_ticks)])
     c = PDClient(port, plant.counts_per_rad, np.full(6, 0.2))
     stamps = []
     t0 = time.perf_counter()
+    cpu0 = time.process_time()
     while True:
         s = c.recv_sense()
         if s is None:
@@ -74,9 +83,11 @@ def _lockstep(plant, n_ticks: int):
         except (BrokenPipeError, ConnectionResetError):
             break
     wall = time.perf_counter() - t0
+    client_cpu = time.process_time() - cpu0
     out, _ = proc.communicate(timeout=60)
+    server_cpu = _child_cpu() - cpu_child0
     rtt = np.diff(stamps) * 1e6  # sense k → sense k+1 at the client: one full tick
-    return wall, rtt, out.strip().splitlines()[-1]
+    return wall, rtt, out.strip().splitlines()[-1], server_cpu, client_cpu
 
 
 def _paced(plant, n_ticks: int):
@@ -95,7 +106,10 @@ def run() -> str:
     n = 5000
     load0 = os.getloadavg()
     plant, raw, per = _mj_step(n)
-    wall, rtt, summary = _lockstep(plant, n)
+    wall, rtt, summary, scpu, ccpu = _lockstep(plant, n)
+    wall0, _, _, scpu0, _ = _lockstep(plant, 1)  # start-up cost (imports, model compile)
+    srv_us = (scpu - scpu0) / (n - 1) * 1e6
+    cli_us = ccpu / n * 1e6
     pwall, psummary = _paced(plant, 3000)
     load1 = os.getloadavg()
     sim_s = n * plant.ts
@@ -114,13 +128,19 @@ def run() -> str:
         f"| {_percentiles(rtt)} µs | — |",
         f"| lockstep SIL real-time factor (simulated s / wall s) over {n} ticks "
         f"| {sim_s / wall:.2f}× ({sim_s:.1f} s in {wall:.2f} s) | ≥ 10× (issue 6, for fw-host) |",
+        f"| CPU per tick: server process (start-up subtracted) / Python client | {srv_us:.0f} / {cli_us:.0f} µs | — |",
+        f"| CPU-bound lockstep real-time factor, 1 ms / (server + client CPU per tick) | "
+        f"{1e3 / (srv_us + cli_us):.1f}× | ≥ 10× (issue 6, for fw-host) |",
         f"| paced 1 kHz, 3000 ticks, Python client: server summary | `{psummary}` | late = 0 |",
         "",
         f"Lockstep server summary: `{summary}`.",
         "",
         "The Python PD client stands in for the controller; the issue's ≥ 10× target is for the",
         "C fw-host controller, which is not built yet (its round trip replaces the Python",
-        "client's share of the tick).",
+        "client's share of the tick).  The CPU-bound factor is what the two processes' own work",
+        "allows (measured CPU time, no scheduling waits); the wall-clock factor above it is what",
+        "this run got on the shared machine at the load shown — each tick is two process",
+        "wake-ups, which a loaded 2-core machine delays by up to a scheduler slice.",
     ]
     return "\n".join(lines)
 
