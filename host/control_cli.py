@@ -45,7 +45,7 @@ def register(sub) -> None:
     d.add_argument("order", type=float, help="q (μ or λ) in [0.05, 1.95]")
     d.add_argument("--kind", choices=["integral", "derivative"], required=True)
     d.add_argument("--ts", type=float, default=1e-3, help="sample period, s")
-    d.add_argument("--sections", type=int, default=fracop.DEFAULT_SECTIONS)
+    d.add_argument("--sections", type=int, default=None, help="default: fracop.default_sections(ts)")
     d.add_argument("--wb", type=float, default=fracop.DEFAULT_WB, help="lower band edge, rad/s")
     d.set_defaults(func=_design)
     t = s.add_parser("table", help="measure the worst-case accuracy table (q = 0.1..1.9)")

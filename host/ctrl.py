@@ -56,6 +56,23 @@ class CtrlConfig:
         return (10 ** 9 + self.ts_ns // 2) // self.ts_ns
 
 
+def config_from_table(t) -> CtrlConfig:
+    """A decoded table (``beearm.tables.parse``) as the controller configuration."""
+    from . import fracop
+
+    joints, fz = [], []
+    for j, jd in enumerate(t.joints):
+        c = jd["controller"]
+        ops = [fracop.FracopCoef(**{k: c[f"{op}.{k}"] for k in ("kind", "order", "n_sections", "gain_m",
+                                                               "gain_shift", "b0", "b1", "a1")})
+               for op in ("integral", "derivative")]
+        joints.append(fopid.FopidParams(*ops, c["kp"], c["ki"], c["kd"], c["d_alpha"],
+                                        c["d_on_measurement"], c["u_min"], c["u_max"]))
+        if t.kind in SCHEDULED:
+            fz.append(t.fuzzy(j))
+    return CtrlConfig(t.kind, t.ts_ns, joints, fz or None)
+
+
 class Ctrl:
     """Reference controller state; ``step(target, measured) -> duty`` (six ints each)."""
 

@@ -26,8 +26,11 @@ on the *quantised* discrete response so that the magnitude error over the match 
 single gain ``m · 2^-shift``.  BDF2 rather than the backward difference: at Ts = 1 ms the
 backward difference alone lags 2.9° at 100 rad/s; BDF2's error there is < 0.02°.
 
-Defaults: N = 6 sections, ωb = 0.05 rad/s, ωh = 2/Ts (the discretisation keeps ωh below
-Nyquist π/Ts).  ωb = 0.05 rather than 0.1: with ωb = 0.1 the Oustaloup band-edge phase
+Defaults: ωb = 0.05 rad/s, ωh = 2/Ts (kept below Nyquist π/Ts), and one section per
+1.2 decades of band, N = ceil(log10(ωh/ωb)/1.2): N = 4 at Ts = 1 ms, 5 at 0.1 ms — the
+fewest that meet ±1 dB / ±5° on [1, 100] rad/s with margin (measured, docs/control.md;
+N = 4 at 0.1 ms misses by 1°), because every section costs ~27 instructions per sample
+and there are two operators per joint.  ωb = 0.05 rather than 0.1: with ωb = 0.1 the Oustaloup band-edge phase
 droop at 1 rad/s for |f| = 0.9 is 5.1°, just outside the ±5° target (docs/control.md).
 
 Units and limits: input x in Q16.16 joint units; output Q16.16 in joint units · s^-q.
@@ -49,7 +52,8 @@ ORDER_MIN, ORDER_MAX = 0.05, 1.95
 ORDER_MIN_Q16, ORDER_MAX_Q16 = 3277, 127795   # BK_ORDER_MIN/MAX in fopid.h
 INTEGRAL, DERIVATIVE = -1, 1
 SHIFT_MIN, SHIFT_MAX = 1, 62
-DEFAULT_SECTIONS = 6
+SECTIONS_PER_DECADE = 1 / 1.2
+DEFAULT_SECTIONS = 4     # default_sections(1e-3); kept for callers that want one number
 DEFAULT_WB = 0.05
 # Accuracy target over [1, 100] rad/s at Ts = 1 ms (|dB|, |deg|); every q on the grid
 # 0.1..1.9 meets it (docs/control.md has the measured table).
@@ -100,7 +104,13 @@ def _split_gain(g: float) -> tuple[int, int]:
     return m, shift
 
 
-def design(q: float, ts: float, kind: int, n_sections: int = DEFAULT_SECTIONS,
+def default_sections(ts: float, wb: float = DEFAULT_WB, wh: float | None = None) -> int:
+    """N = ceil(decades of [wb, wh] / 1.2), within 1..MAX_SECTIONS."""
+    wh = 2.0 / ts if wh is None else wh
+    return max(1, min(MAX_SECTIONS, math.ceil(math.log10(wh / wb) * SECTIONS_PER_DECADE - 1e-9)))
+
+
+def design(q: float, ts: float, kind: int, n_sections: int | None = None,
            wb: float = DEFAULT_WB, wh: float | None = None,
            match_band: tuple[float, float] = (1.0, 100.0)) -> FracopCoef:
     """Quantised coefficients of D^q (kind=DERIVATIVE) or D^-q (kind=INTEGRAL).
@@ -117,6 +127,8 @@ def design(q: float, ts: float, kind: int, n_sections: int = DEFAULT_SECTIONS,
     wh = 2.0 / ts if wh is None else wh
     if not (0 < wb < wh < math.pi / ts):
         raise ValueError(f"band [{wb}, {wh}] rad/s must satisfy 0 < wb < wh < pi/Ts")
+    if n_sections is None:
+        n_sections = default_sections(ts, wb, wh)
     if not (0 <= n_sections <= MAX_SECTIONS):
         raise ValueError(f"n_sections {n_sections} outside 0..{MAX_SECTIONS}")
     order = min(max(fx.to_q16(q), ORDER_MIN_Q16), ORDER_MAX_Q16)
@@ -339,7 +351,7 @@ def accuracy_markdown(rows, ts: float = 1e-3) -> str:
     qs = sorted({q for q, *_ in rows})
     lo, hi = ACCURACY_BOUND
     out = [f"Worst case over ω ∈ [1, 100] rad/s (13 log-spaced points), Ts = {ts * 1e3:g} ms, "
-           f"{DEFAULT_SECTIONS} sections, band [{DEFAULT_WB}, 2/Ts] rad/s, measured by driving the "
+           f"{default_sections(ts)} sections, band [{DEFAULT_WB}, 2/Ts] rad/s, measured by driving the "
            f"integer operator with sinusoids; bound ±{lo:g} dB, ±{hi:g}°.",
            "",
            "| q | D^-q \\|dB\\| | D^-q \\|deg\\| | D^q \\|dB\\| | D^q \\|deg\\| |",

@@ -15,7 +15,7 @@
  * untouched, so scheduling never resets or corrupts the operators.
  * Limits: |e|, |measured| <= 128 rad (operator input range), gains Q16.16 any sign.
  */
-#include "beearm/fopid.h"
+#include "beearm/fracop_impl.h"
 
 bk_fopid_status_t bk_fopid_validate(const bk_fopid_params_t *p)
 {
@@ -54,9 +54,9 @@ int32_t bk_fopid_step(bk_fopid_state_t *s, const bk_fopid_params_t *p, int32_t t
     const int32_t kp = gains[BK_GAIN_KP], ki = gains[BK_GAIN_KI], kd = gains[BK_GAIN_KD];
     const int32_t e = bk_sub_sat32(target, measured);
     const int32_t block = s->sat * bk_sign64(ki);
-    const int32_t i_out = bk_fracop_step(&s->integral, &p->integral, e, block);
+    const int32_t i_out = bk_frac_integral(&s->integral, &p->integral, e, block);
     const int32_t v = p->d_on_measurement ? bk_neg_sat32(measured) : e;
-    const int32_t d_raw = bk_fracop_step(&s->derivative, &p->derivative, v, 0);
+    const int32_t d_raw = bk_frac_derivative(&s->derivative, &p->derivative, v);
     const int32_t d_out = lowpass(&s->d_filt, d_raw, p->d_alpha);
 
     const int64_t u = bk_round_shr64((int64_t)kp * e, BK_SIG_FRAC) +

@@ -17,15 +17,14 @@
  *   section i: acc = b0 v + b1 z[i] - a1 z[i+1] + r[i]     |.| <= 3 * 2^61 + 2^29 < 2^63
  *              y = round(acc / 2^30) (sat32), r[i] = acc - y 2^30 (first-order error
  *              feedback: the rounding error is DC-free, no dead band near poles at z ~ 1)
+ *   (the recipe itself is in beearm/fracop_impl.h, inlined into the controller)
  *   derivative: d = clamp32(3 v - 4 v1 + v2);  out = sat32(round(d * m / 2^sh))   < 2^62
  *   integral:   inc = round((v + v1) * m / 2^sh)                                   < 2^63
  *               acc += inc unless sign(inc) == block (anti-windup), clamped to the
  *               Q16.16 range in Q23.40; out = round(acc / 2^24)
  * Limits: |x| <= 128 (section state range), outputs saturate to Q16.16.
  */
-#include "beearm/fopid.h"
-
-#define ACC_MAX ((int64_t)INT32_MAX * ((int64_t)1 << (BK_INTEG_FRAC - BK_SIG_FRAC)))
+#include "beearm/fracop_impl.h"
 
 static int coef_magnitude_ok(int32_t c, int32_t limit_inclusive)
 {
@@ -65,28 +64,6 @@ void bk_fracop_reset(bk_fracop_state_t *s)
 
 int32_t bk_fracop_step(bk_fracop_state_t *s, const bk_fracop_coef_t *c, int32_t x, int32_t block)
 {
-    const int32_t n = c->n_sections;
-    int32_t v = bk_shl_sat32(x, BK_SEC_FRAC - BK_SIG_FRAC);
-    for (int32_t i = 0; i < n; i++) {
-        int64_t acc = (int64_t)c->b0[i] * v + (int64_t)c->b1[i] * s->z[i] -
-                      (int64_t)c->a1[i] * s->z[i + 1] + s->r[i];
-        int64_t y = bk_round_shr64(acc, BK_COEF_FRAC);
-        int32_t ys = bk_sat32(y);
-        /* Saturated: drop the residue (it no longer describes a rounding error). */
-        s->r[i] = ys == y ? (int32_t)(acc - y * ((int64_t)1 << BK_COEF_FRAC)) : 0;
-        s->z[i] = v;
-        v = ys;
-    }
-    const int32_t v1 = s->z[n];
-    s->z[n] = v;
-    if (c->kind == BK_FRACOP_DERIVATIVE) {
-        int64_t d = 3 * (int64_t)v - 4 * (int64_t)v1 + s->v2;
-        s->v2 = v1;
-        d = bk_clamp64(d, INT32_MIN, INT32_MAX);
-        return bk_sat32(bk_round_shr64(d * c->gain_m, (unsigned)c->gain_shift));
-    }
-    int64_t inc = bk_round_shr64(((int64_t)v + v1) * c->gain_m, (unsigned)c->gain_shift);
-    if (block == 0 || bk_sign64(inc) != block)
-        s->acc = bk_clamp64(s->acc + inc, -ACC_MAX, ACC_MAX);
-    return bk_sat32(bk_round_shr64(s->acc, BK_INTEG_FRAC - BK_SIG_FRAC));
+    return c->kind == BK_FRACOP_DERIVATIVE ? bk_frac_derivative(s, c, x)
+                                          : bk_frac_integral(s, c, x, block);
 }
