@@ -11,6 +11,7 @@ import time
 import numpy as np
 
 from beearm import protocol as P
+from beearm.sim.server import _ACT_STRUCT, _Decoder, fast_frame
 
 SENSE = P.BY_NAME["hil_sense"].type_id
 NAK = P.BY_NAME["nak"].type_id
@@ -21,7 +22,7 @@ class PDClient:
     def __init__(self, port: int, counts_per_rad, target, kp=8.0, kd=0.15, ts=1e-3, enable=0x3F):
         self.sock = socket.create_connection(("127.0.0.1", port), timeout=10)
         self.sock.setsockopt(socket.IPPROTO_TCP, socket.TCP_NODELAY, 1)
-        self.dec = P.Decoder()
+        self.dec = _Decoder()  # same verdicts as P.Decoder (tested), less CPU per tick
         self.cpr = np.asarray(counts_per_rad, float)
         self.target = np.asarray(target, float)
         self.kp, self.kd, self.ts, self.enable = kp, kd, ts, enable
@@ -60,9 +61,12 @@ class PDClient:
         return np.clip(self.kp * (self.target - q) - self.kd * qd, -1.0, 1.0)
 
     def send(self, tick: int, duty: np.ndarray, enable: int | None = None):
-        raw = tuple(int(round(d * 32767)) for d in duty)
-        msg = P.HilActuate(tick=tick, duty=raw, enable=self.enable if enable is None else enable)
-        self.sock.sendall(msg.encode(self.seq))
+        """hil_actuate for ``tick`` with duty fractions in [−1, 1] (Q1.15 on the wire)."""
+        raw = np.rint(np.asarray(duty, float) * 32767).astype(int).tolist()
+        if not all(-32767 <= r <= 32767 for r in raw):
+            raise ValueError(f"duty outside [-1, 1]: {duty!r}")
+        body = _ACT_STRUCT.pack(tick & 0xFFFFFFFF, *raw, self.enable if enable is None else enable, 0)
+        self.sock.sendall(fast_frame(P.BY_NAME["hil_actuate"].type_id, self.seq, body))
         self.seq = (self.seq + 1) & 0xFFFF
 
     def send_raw_actuate(self, tick: int, duty_raw, enable: int, reserved: int = 0):
