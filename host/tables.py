@@ -647,7 +647,7 @@ def from_params(p: dict) -> Table:
     if not isinstance(p, dict):
         raise ParamError("<file>", "top level must be a table / object")
     for k in p:
-        if k not in ("kind", "ts", "defaults", "joint", "comment"):
+        if k not in ("kind", "ts", "defaults", "joint"):
             raise ParamError(k, "unknown key (expected kind, ts, defaults, joint)")
     kind_name = p.get("kind")
     if kind_name not in KINDS:
