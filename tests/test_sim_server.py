@@ -228,11 +228,10 @@ def test_paced_mode_counts_late_actuations_and_goes_safe(tmp_path):
     assert "timeout" in path.read_text()
 
 
-def test_cli_serves_one_session(tmp_path):
-    log = tmp_path / "cli.csv"
+def _cli_run(log, *extra):
     proc = subprocess.Popen(
         [sys.executable, "-m", "beearm.sim.server", "--port", "0", "--ticks", "50", "--sessions", "1",
-         "--log", str(log), "--friction-scale", "1.5"],
+         "--log", str(log), *extra],
         stdout=subprocess.PIPE, text=True,
     )
     try:
@@ -244,9 +243,20 @@ def test_cli_serves_one_session(tmp_path):
         out, _ = proc.communicate(timeout=30)
     finally:
         proc.kill()
-    assert proc.returncode == 0
+    return proc.returncode, seen, out
+
+
+def test_cli_serves_one_session_and_replays_across_processes(tmp_path):
+    """Two server processes, same controller → byte-identical logs (no dependence on
+    hash seeds or process state)."""
+    rc, seen, out = _cli_run(tmp_path / "a.csv", "--friction-scale", "1.5", "--noise-counts", "2", "--seed", "3")
+    assert rc == 0
     assert len(seen) == 51 and "ticks=50 end=ticks" in out
-    assert "friction_scale=1.5" in log.read_text()
+    text = (tmp_path / "a.csv").read_text()
+    assert "friction_scale=1.5" in text and "noise_counts=2.0" in text
+    rc, _, _ = _cli_run(tmp_path / "b.csv", "--friction-scale", "1.5", "--noise-counts", "2", "--seed", "3")
+    assert rc == 0
+    assert (tmp_path / "a.csv").read_bytes() == (tmp_path / "b.csv").read_bytes()
 
 
 def test_cli_rejects_bad_arguments():
