@@ -630,7 +630,7 @@ def _check_step(q, m, t, ts, vmax, jump_max):
     if jumps[j] > 0.0:
         raise JointJump(
             f"joint moved {d[j]:.4g} rad in one sample (> jump_max {jump_max:g} rad): IK branch switch "
-            "or singularity",
+            "(a singularity, or the branch left its joint limits)",
             CODE["EJUMP"], m, float(t[m]), j,
         )
     over = d / ts > vmax * (1.0 + LIMIT_RTOL)

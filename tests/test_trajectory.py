@@ -430,7 +430,11 @@ def test_limit_violations_name_the_sample_and_joint(v, a, jump_max, code):
 
 
 def test_real_branch_switch_is_a_jump_in_both():
-    """Pattern 6's 40 mm circle passes a singular pose: IK flips joint 3 by ~π there."""
+    """Pattern 6's 40 mm circle drives joint 3 into its 170° limit at t = 0.929 s.
+
+    That branch leaves the joint range, so the nearest solution left is the other
+    shoulder branch (q1 − 180°, q3 − 180°): a real branch switch.
+    """
     q0, kw = _circle_at(kinematics.TABLE3_DEG[5])
     e = _same_failure(kw, q0, np.full(6, 1e3), np.full(6, 1e6), cls=tr.JointJump)
     assert e.joint == 2 and "branch switch" in str(e)  # 0-based: joint 3
