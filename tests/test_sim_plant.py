@@ -127,3 +127,27 @@ def test_payload_changes_the_dynamics():
             p.step(np.zeros(N_JOINTS), ALL)
         sag.append(abs(p.q[1] - 1.2))
     assert sag[1] > sag[0] > 0
+
+
+def test_substep_convergence_documented_in_plant_md():
+    """implicitfast is first order: over 0.3 s of open-loop piecewise-constant random drive,
+    the default 2 substeps stay within 2 mrad of a 16-substep run, and doubling the
+    substeps cuts the deviation as first order predicts, (1/2 − 1/16)/(1/4 − 1/16) ≈ 0.43
+    (docs/plant.md quotes the measured figures)."""
+    rng = np.random.default_rng(1)
+    duties = np.repeat(rng.uniform(-0.4, 0.4, size=(15, N_JOINTS)), 20, axis=0)
+    q0 = np.array([0.1, 0.4, -0.2, 0.6, 0.3, -0.1])
+
+    def run(sub):
+        p = Plant(substeps=sub)
+        p.reset(q0)
+        out = []
+        for d in duties:
+            p.step(d, ALL)
+            out.append(p.q)
+        return np.array(out)
+
+    ref = run(16)
+    e2, e4 = (np.abs(run(s) - ref).max() for s in (2, 4))
+    assert e2 < 2e-3
+    assert 0.3 * e2 < e4 < 0.6 * e2
