@@ -107,8 +107,9 @@ class Fuzzy:
     rules: dict[tuple[int, int], tuple[int, int, int]]
     fallback: tuple[int, int, int]
     # derived by validate()
-    r_e: list[int] = field(default_factory=list, repr=False)
-    r_de: list[int] = field(default_factory=list, repr=False)
+    r_e: list[int] = field(default_factory=list, repr=False, compare=False)
+    r_de: list[int] = field(default_factory=list, repr=False, compare=False)
+    _cons: np.ndarray | None = field(default=None, repr=False, compare=False)
 
     @property
     def rule_mask(self) -> int:
@@ -191,6 +192,12 @@ def validate(f: Fuzzy, path: str = "fuzzy") -> Fuzzy:
     for g, v in zip(("kp", "ki", "kd"), f.fallback):
         if not 0 <= v <= GAIN_LIMIT:
             raise FuzzyError("GAIN_RANGE", f"{path}.fallback.{g}", "fallback gain must be ≥ 0 and fit the gain format")
+    # consequent table padded with one never-present cell (index N_CELLS + N_SETS) that the
+    # vectorised evaluator uses for candidates beyond PL; column 3 = "a rule is here"
+    cons = np.zeros((N_CELLS + N_SETS + 1, 4), dtype=np.int64)
+    for (ie, ide), k in f.rules.items():
+        cons[ie * N_SETS + ide] = (*k, 1)
+    f._cons = cons
     return f
 
 
@@ -227,7 +234,7 @@ def _active(x: np.ndarray, c: list[int], w: list[int], r: list[int]):
 
 def schedule(f: Fuzzy, e, de) -> np.ndarray:
     """Scheduled gains for signals e, ė (Q16.16 int arrays): int64 array (..., 3) Kp Ki Kd."""
-    if not f.r_e:
+    if f._cons is None:
         validate(f)
     e = np.asarray(e, dtype=np.int64)
     de = np.asarray(de, dtype=np.int64)
@@ -236,11 +243,8 @@ def schedule(f: Fuzzy, e, de) -> np.ndarray:
     je, me0, me1 = _active(xe, f.c_e, f.w_e, f.r_e)
     jd, md0, md1 = _active(xd, f.c_de, f.w_de, f.r_de)
 
-    present = np.zeros(N_CELLS + N_SETS + 1, dtype=bool)  # padded: index 7*6+7 is never a rule
-    cons = np.zeros((N_CELLS + N_SETS + 1, 3), dtype=np.int64)
-    for (ie, ide), k in f.rules.items():
-        present[ie * N_SETS + ide] = True
-        cons[ie * N_SETS + ide] = k
+    present = f._cons[:, 3] != 0
+    cons = f._cons[:, :3]
 
     alphas = []
     cells = []
@@ -264,6 +268,44 @@ def schedule(f: Fuzzy, e, de) -> np.ndarray:
     out = fx.round_shr(acc, OUT_SHIFT)
     fb = np.asarray(f.fallback, dtype=np.int64)
     return np.where((den > 0)[..., None], out, fb)
+
+
+def schedule_one(f: Fuzzy, e: int, de: int) -> tuple[int, int, int]:
+    """One sample in plain Python ints (the per-tick path of host models): the same
+    integer recipe as ``schedule`` and fuzzy.c, ~10x faster than numpy on one sample."""
+    if f._cons is None:
+        validate(f)
+
+    def side(v, scale, c, w, r):
+        p = v * scale
+        x = min(ONE, max(-ONE, (p >> SCALE_SHIFT) + ((p >> (SCALE_SHIFT - 1)) & 1)))
+        j = 0
+        while j < N_SETS - 1 and c[j] + w[j] <= x:
+            j += 1
+        m0 = mu_scalar(x, c[j], w[j], r[j])
+        m1 = mu_scalar(x, c[j + 1], w[j + 1], r[j + 1]) if j + 1 < N_SETS else 0
+        return j, m0, m1
+
+    je, me0, me1 = side(int(e), f.scale_e, f.c_e, f.w_e, f.r_e)
+    jd, md0, md1 = side(int(de), f.scale_de, f.c_de, f.w_de, f.r_de)
+    fired = []
+    for ie, me in ((je, me0), (je + 1, me1)):
+        for idd, md in ((jd, md0), (jd + 1, md1)):
+            if me and md and ie < N_SETS and idd < N_SETS:
+                k = f.rules.get((ie, idd))
+                a = (me * md + (1 << (ALPHA_SHIFT - 1))) >> ALPHA_SHIFT
+                if k is not None and a:
+                    fired.append((a, k))
+    den = sum(a for a, _ in fired)
+    if den == 0:
+        return tuple(f.fallback)
+    r = (1 << BETA_NUM_SHIFT) // den
+    acc = [0, 0, 0]
+    for a, k in fired:
+        beta = (a * r) >> BETA_SHIFT
+        for g in range(3):
+            acc[g] += beta * k[g]
+    return tuple(fx.round_shr(v, OUT_SHIFT) for v in acc)
 
 
 def schedule_real(f: Fuzzy, e: float, de: float) -> tuple[tuple[float, float, float], float] | None:

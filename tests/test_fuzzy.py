@@ -82,6 +82,16 @@ def test_c_matches_reference_bit_for_bit():
     assert total >= 5 * 10**5
 
 
+def test_scalar_path_matches_vectorised():
+    rng = np.random.default_rng(17)
+    for d in (1.0, 0.2):
+        f = random_fuzzy(rng, d)
+        e, de = vectors(rng, 6000)
+        vec = fz.schedule(f, e, de)
+        one = np.array([fz.schedule_one(f, int(a), int(b)) for a, b in zip(e, de)])
+        assert np.array_equal(vec, one)
+
+
 def test_breakpoints_bit_for_bit():
     """Inputs exactly at, and one LSB either side of, every centre and support edge."""
     rng = np.random.default_rng(7)
