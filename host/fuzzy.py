@@ -13,10 +13,11 @@ weighted average (eq. 8)  K = Σ α_k K_k / Σ α_k.
 
 Why zero order: the paper's ABC agent {λ, μ, c_i, w_i, L} carries no consequent
 coefficients, so g() in eq. 6 is a constant per rule.  A constant consequent also makes
-the scheduled gain a convex combination of the rule gains: it can never leave
-[min K_k, max K_k] — no input can schedule a gain the tuner did not put in the table.
+the scheduled gain a convex combination of the rule gains: it cannot exceed the largest
+rule gain (nor fall below the smallest by more than the truncation bias below) — no
+input can schedule a gain the tuner did not put in the table.
 
-Validation (``validate``; the C ``bee_fuzzy_init`` applies the same integer rules):
+Validation (``validate``; the C ``bk_fuzzy_init`` applies the same integer rules):
 centres in [-1, 1] and strictly increasing; widths in [1/64, 1]; lower edges c_i − w_i
 and upper edges c_i + w_i strictly increasing; adjacent supports overlap
 (c_i + w_i > c_{i+1} − w_{i+1}); set i and set i+2 do not overlap
@@ -37,15 +38,16 @@ Fixed point (all integers; numpy int64 here, C int32/uint64 in fuzzy.c)
                                        else ONE − ((d·R + 2^31) >> 32)   (d·R < 2^62)
   α               Q2.30: (μ_e·μ_ė + 2^29) >> 30          (≤ 2^30 each, Σα ≤ 2^32)
   r               ⌊2^62 / Σα⌋;  β_k = (α_k·r) >> 32     (Q2.30, α·r ≤ 2^62, Σβ ≤ 2^30)
-  K               (Σ β_k·K_k + 2^29) >> 30              (gain format, unchanged)
-Scaling: x = sat((e·k + 2) >> 2) (Q32.32 → Q2.30, round half up).  Every intermediate is
+  K               round(Σ β_k·K_k / 2^30)               (gain format, unchanged)
+Scaling: x = sat(round(e·k / 4)) (Q32.32 → Q2.30).  round = round half up (fixed.h).  Every intermediate is
 bounded above (Σβ ≤ 2^30, so |Σβ·K| ≤ 2^61), so nothing overflows; signed shifts
 use fixed.h's round-half-up (floor shift + bit), the same in C and numpy.
 Accuracy against exact eq. 8: every μ and α is within ~2^-30 of its real value, so the
 scheduled gain is within 1 LSB + max K·2^-28 / Σα_real of it (Σα_real ≥ 2^-16 by the
 coverage rule when a rule fires; for a full rule base Σα_real ≳ 0.25).  β is truncated
 so that Σβ ≤ 2^30: the output never leaves [0, max K_k] (for Q16.16 gains ≤ 128 the
-truncation bias is < 0.1 LSB).
+truncation bias is < 0.1 LSB).  Fields changed after ``validate`` need a new
+``validate`` (it caches the reciprocal widths and the consequent table).
 """
 
 from __future__ import annotations
