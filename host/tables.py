@@ -17,8 +17,8 @@ record is kind-specific:
 The fractional operators travel as their QUANTISED coefficients from
 ``beearm.fracop.design`` (so the firmware runs exactly what the host designed and
 verified), with λ, μ stored for information and checks.  The design depends on the
-sample period, which the header records (``ts_ns``); the runtime refuses a table made
-for another tick.
+sample period, which the header records (``ts_ns``, kept in ``bk_table_t``) so that the
+runtime can refuse a table designed for another tick.
 
 Validation is the same in Python (``parse``) and C (``bk_table_parse``), check by check,
 with the reason codes of ``REASONS`` (the C enum ``bk_table_status_t`` is generated from
