@@ -3,7 +3,7 @@
  * Flat view of message bodies: every scalar field element in catalogue order as an
  * int64 (u64 as its bit pattern), then a byte tail one value per byte.  Goes through
  * the generated structs and pack/unpack of gen/protocol_ids.h, so tests can compare
- * the C layouts with the Python codec value by value (tests/test_protocol_c.py). */
+ * the C layouts with the Python codec value by value (tests/test_protocol_vectors.py). */
 #include "beearm/protocol.h"
 
 int bk_msg_values_unpack(uint8_t type, const uint8_t *body, size_t len, int64_t *vals, size_t cap)
