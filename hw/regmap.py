@@ -25,7 +25,8 @@ Access kinds (per field; a register's access is that of its fields, or ``MIXED``
 
 A register flagged ``external`` keeps its state in the peripheral, not in the bank
 (the bank forwards the write and reads the peripheral's value back): used where a write
-is a request that hardware may refuse (CONTROL.ARM after a watchdog bite).
+is a request that hardware may refuse (CONTROL.ARM after a watchdog bite) and for the
+encoder's sticky flags, which live in the encoder channel (W1C still means W1C).
 
 Reads have NO side effects anywhere in the map (a snapshot is latched by the tick, not by
 reading), so a retried or speculative read is harmless.
@@ -210,23 +211,28 @@ QEP_BASE, QEP_STRIDE = 0x200, 0x40
 
 
 def _pwm_regs() -> tuple[Register, ...]:
+    # Semantics are those of beearm.hw.pwm.PWMChannel (its docstring has the math).
     return (
-        R("PERIOD", 0x0, "PWM period in clock cycles (taken at the next period boundary). "
-          "Edge-aligned: the output period; centre-aligned: half of it (up then down). "
-          "Default 2500 = 20 kHz edge-aligned at 50 MHz (11.3 bits).",
-          F("VALUE", 0, 16, "RW", 2500, "period, cycles (values < 2 act as 2)")),
-        R("DUTY", 0x4, "Signed duty in clock cycles, -PERIOD..+PERIOD (clamped); sign = "
+        R("PERIOD", 0x0, "PWM period P in clock cycles, both alignments (f = 50 MHz / P); "
+          "2..65535, P < 2 is a configuration error (CFG_ERROR, pins inactive). Taken at "
+          "the next period boundary. Default 2500 = 20 kHz (11.3 bits).",
+          F("VALUE", 0, 16, "RW", 2500, "period, cycles")),
+        R("DUTY", 0x4, "Signed duty in clock cycles, full scale +-PERIOD (clamped); sign = "
           "direction. Taken at the next period boundary (double-buffered).",
           F("VALUE", 0, 17, "RW", 0, "duty, cycles, two's complement", signed=True)),
-        R("CONFIG", 0x8, "Output mode, alignment and enable of this drive.",
-          F("ENABLE", 0, 1, "RW", 0, "drive enabled (outputs still off unless CONTROL.ARM and no bite)"),
+        R("CONFIG", 0x8, "Output mode, alignment, dead time and enable (taken at the next "
+          "period boundary).",
+          F("ENABLE", 0, 1, "RW", 0, "drive enabled (pins still off unless CONTROL.ARM and no bite)"),
           F("ALIGN", 1, 1, "RW", 0, "pulse alignment", values=PWM_ALIGN),
-          F("MODE", 2, 2, "RW", 0, "output encoding on pins A/B", values=PWM_MODES)),
+          F("MODE", 2, 2, "RW", 0, "output encoding on pins A/B (3 = reserved: CFG_ERROR)",
+            values=PWM_MODES),
+          F("DEADTIME", 8, 8, "RW", 0, "locked antiphase on-delay of each pin, cycles")),
         R("STATUS", 0xC, "Live state of this drive's pins.",
           F("A", 0, 1, "RO", 0, "pin A (PWM / IN1)"),
           F("B", 1, 1, "RO", 0, "pin B (DIR / IN2 / LAP complement)"),
-          F("EN", 2, 1, "RO", 0, "enable pin (as driven)"),
-          F("ACTIVE", 3, 1, "RO", 0, "channel is driving (enabled, armed, no bite)"),
+          F("EN", 2, 1, "RO", 0, "enable pin"),
+          F("ACTIVE", 3, 1, "RO", 0, "channel is running (enabled, armed, no bite)"),
+          F("CFG_ERROR", 4, 1, "RO", 0, "last sampled configuration invalid (P < 2 or MODE 3)"),
           volatile=True),
     )
 
@@ -235,17 +241,20 @@ def _qep_regs() -> tuple[Register, ...]:
     return (
         R("COUNT", 0x00, "Live position: 32-bit signed quadrature count (x4), wraps at 2^32.",
           F("VALUE", 0, 32, "RO", 0, "count, edges", signed=True), volatile=True),
-        R("STATUS", 0x04, "Sticky error/event flags and live (filtered) input levels.",
+        R("STATUS", 0x04, "Sticky error/event flags (kept in the encoder channel; a new "
+          "event in the same cycle as the clear wins) and live (filtered) input levels.",
           F("QERR", 0, 1, "W1C", 0, "illegal transition: both phases changed in one sample"),
           F("INDEX", 1, 1, "W1C", 0, "an index pulse was seen"),
           F("A", 4, 1, "RO", 0, "filtered phase A"),
           F("B", 5, 1, "RO", 0, "filtered phase B"),
           F("Z", 6, 1, "RO", 0, "filtered index"),
-          volatile=True),
+          F("DIR", 7, 1, "RO", 0, "direction of the last counted edge (1 = down)"),
+          F("SAME_DIR", 8, 1, "RO", 0, "the last two counted edges had the same direction "
+            "(only then is EDGE_PERIOD a speed)"),
+          external=True, volatile=True),
         R("INDEX_CTRL", 0x08, "What an index pulse (rising edge of filtered Z) does.",
           F("LATCH", 0, 1, "RW", 0, "latch COUNT into INDEX_COUNT on index"),
-          F("CLEAR", 1, 1, "RW", 0, "clear COUNT to 0 on index"),
-          F("ONESHOT", 2, 1, "RW", 0, "clear LATCH/CLEAR after the first index")),
+          F("CLEAR", 1, 1, "RW", 0, "clear COUNT to 0 on index")),
         R("INDEX_COUNT", 0x0C, "COUNT latched at the last index (when INDEX_CTRL.LATCH).",
           F("VALUE", 0, 32, "RO", 0, "count, edges", signed=True), volatile=True),
         R("FILTER", 0x10, "Glitch filter: inputs are sampled every DIV+1 clocks; a level is "
@@ -258,8 +267,8 @@ def _qep_regs() -> tuple[Register, ...]:
         R("EDGE_TIME", 0x18, "Live: TIMEBASE at the last counted edge.",
           F("VALUE", 0, 32, "RO", 0, "timebase, cycles"), volatile=True),
         R("EDGE_PERIOD", 0x1C, "Live: cycles between the last two counted edges "
-          "(saturates at 2^32-1).",
-          F("VALUE", 0, 32, "RO", 0, "cycles"), volatile=True),
+          "(saturates at 2^32-1, its value after reset).",
+          F("VALUE", 0, 32, "RO", 0xFFFF_FFFF, "cycles"), volatile=True),
         R("SNAP_COUNT", 0x20, "COUNT latched by the last tick (all channels at the same edge).",
           F("VALUE", 0, 32, "RO", 0, "count, edges", signed=True), volatile=True),
         R("SNAP_TIME", 0x24, "EDGE_TIME latched by the last tick.",
@@ -298,6 +307,10 @@ def build_map(n_pwm: int = 6, n_qep: int = 6, clk_hz: int = CLK_HZ) -> RegMap:
           F("TICK_PENDING", 1, 1, "RO", 0, "mirror of TICK_STATUS.PENDING"),
           F("BITTEN", 2, 1, "RO", 0, "mirror of WDOG_STATUS.BITTEN"),
           volatile=True),
+        R("PWM_HOLD", 0x020, "One bit per drive: while set the drive keeps its active "
+          "configuration (no sampling at boundaries). Set, write several channels, clear: "
+          "they all change at their next boundary together.",
+          F("MASK", 0, n_pwm, "RW", 0, "bit n holds drive n")),
         R("TIMEBASE", 0x01C, "Free-running cycle counter (wraps at 2^32): the time base of "
           "every timestamp.",
           F("VALUE", 0, 32, "RO", 0, "cycles"), volatile=True),
@@ -333,6 +346,7 @@ def build_map(n_pwm: int = 6, n_qep: int = 6, clk_hz: int = CLK_HZ) -> RegMap:
         R("WDOG_COUNT", 0x06C, "Cycles since the last pet (or arm) while armed.",
           F("VALUE", 0, 32, "RO", 0, "cycles"), volatile=True),
     ]
+    regs.sort(key=lambda r: r.offset)
     arrays = [
         Array("PWM", PWM_BASE, PWM_STRIDE, n_pwm, _pwm_regs()),
         Array("QEP", QEP_BASE, QEP_STRIDE, n_qep, _qep_regs()),

@@ -101,6 +101,12 @@
 #define BEEARM_TIMEBASE_VALUE_SHIFT 0u
 #define BEEARM_TIMEBASE_VALUE_MASK 0xFFFFFFFFu
 
+/* PWM_HOLD: RW. One bit per drive: while set the drive keeps its active configuration (no sampling at boundaries). Set, write several channels, clear: they all change at their next boundary together. */
+#define BEEARM_PWM_HOLD_OFFSET 0x00000020u
+#define BEEARM_PWM_HOLD_RESET 0x00000000u
+#define BEEARM_PWM_HOLD_MASK_SHIFT 0u
+#define BEEARM_PWM_HOLD_MASK_MASK 0x0000003Fu
+
 /* TICK_PERIOD: RW. Control period in cycles (taken at the next tick). Values below 500 are clamped to 500. */
 #define BEEARM_TICK_PERIOD_OFFSET 0x00000040u
 #define BEEARM_TICK_PERIOD_RESET 0x0000C350u
@@ -169,17 +175,17 @@
 #define BEEARM_WDOG_COUNT_VALUE_SHIFT 0u
 #define BEEARM_WDOG_COUNT_VALUE_MASK 0xFFFFFFFFu
 
-/* PWM_PERIOD: RW. PWM period in clock cycles (taken at the next period boundary). Edge-aligned: the output period; centre-aligned: half of it (up then down). Default 2500 = 20 kHz edge-aligned at 50 MHz (11.3 bits). */
+/* PWM_PERIOD: RW. PWM period P in clock cycles, both alignments (f = 50 MHz / P); 2..65535, P < 2 is a configuration error (CFG_ERROR, pins inactive). Taken at the next period boundary. Default 2500 = 20 kHz (11.3 bits). */
 #define BEEARM_PWM_PERIOD_RESET 0x000009C4u
 #define BEEARM_PWM_PERIOD_VALUE_SHIFT 0u
 #define BEEARM_PWM_PERIOD_VALUE_MASK 0x0000FFFFu
 
-/* PWM_DUTY: RW. Signed duty in clock cycles, -PERIOD..+PERIOD (clamped); sign = direction. Taken at the next period boundary (double-buffered). */
+/* PWM_DUTY: RW. Signed duty in clock cycles, full scale +-PERIOD (clamped); sign = direction. Taken at the next period boundary (double-buffered). */
 #define BEEARM_PWM_DUTY_RESET 0x00000000u
 #define BEEARM_PWM_DUTY_VALUE_SHIFT 0u
 #define BEEARM_PWM_DUTY_VALUE_MASK 0x0001FFFFu
 
-/* PWM_CONFIG: RW. Output mode, alignment and enable of this drive. */
+/* PWM_CONFIG: RW. Output mode, alignment, dead time and enable (taken at the next period boundary). */
 #define BEEARM_PWM_CONFIG_RESET 0x00000000u
 #define BEEARM_PWM_CONFIG_ENABLE_SHIFT 0u
 #define BEEARM_PWM_CONFIG_ENABLE_MASK 0x00000001u
@@ -192,6 +198,8 @@
 #define BEEARM_PWM_CONFIG_MODE_PWM_DIR 0u
 #define BEEARM_PWM_CONFIG_MODE_LAP 1u
 #define BEEARM_PWM_CONFIG_MODE_IN1_IN2 2u
+#define BEEARM_PWM_CONFIG_DEADTIME_SHIFT 8u
+#define BEEARM_PWM_CONFIG_DEADTIME_MASK 0x0000FF00u
 
 /* PWM_STATUS: RO. Live state of this drive's pins. */
 #define BEEARM_PWM_STATUS_RESET 0x00000000u
@@ -203,13 +211,15 @@
 #define BEEARM_PWM_STATUS_EN_MASK 0x00000004u
 #define BEEARM_PWM_STATUS_ACTIVE_SHIFT 3u
 #define BEEARM_PWM_STATUS_ACTIVE_MASK 0x00000008u
+#define BEEARM_PWM_STATUS_CFG_ERROR_SHIFT 4u
+#define BEEARM_PWM_STATUS_CFG_ERROR_MASK 0x00000010u
 
 /* QEP_COUNT: RO. Live position: 32-bit signed quadrature count (x4), wraps at 2^32. */
 #define BEEARM_QEP_COUNT_RESET 0x00000000u
 #define BEEARM_QEP_COUNT_VALUE_SHIFT 0u
 #define BEEARM_QEP_COUNT_VALUE_MASK 0xFFFFFFFFu
 
-/* QEP_STATUS: MIXED. Sticky error/event flags and live (filtered) input levels. */
+/* QEP_STATUS: MIXED. Sticky error/event flags (kept in the encoder channel; a new event in the same cycle as the clear wins) and live (filtered) input levels. */
 #define BEEARM_QEP_STATUS_RESET 0x00000000u
 #define BEEARM_QEP_STATUS_QERR_SHIFT 0u
 #define BEEARM_QEP_STATUS_QERR_MASK 0x00000001u
@@ -221,6 +231,10 @@
 #define BEEARM_QEP_STATUS_B_MASK 0x00000020u
 #define BEEARM_QEP_STATUS_Z_SHIFT 6u
 #define BEEARM_QEP_STATUS_Z_MASK 0x00000040u
+#define BEEARM_QEP_STATUS_DIR_SHIFT 7u
+#define BEEARM_QEP_STATUS_DIR_MASK 0x00000080u
+#define BEEARM_QEP_STATUS_SAME_DIR_SHIFT 8u
+#define BEEARM_QEP_STATUS_SAME_DIR_MASK 0x00000100u
 
 /* QEP_INDEX_CTRL: RW. What an index pulse (rising edge of filtered Z) does. */
 #define BEEARM_QEP_INDEX_CTRL_RESET 0x00000000u
@@ -228,8 +242,6 @@
 #define BEEARM_QEP_INDEX_CTRL_LATCH_MASK 0x00000001u
 #define BEEARM_QEP_INDEX_CTRL_CLEAR_SHIFT 1u
 #define BEEARM_QEP_INDEX_CTRL_CLEAR_MASK 0x00000002u
-#define BEEARM_QEP_INDEX_CTRL_ONESHOT_SHIFT 2u
-#define BEEARM_QEP_INDEX_CTRL_ONESHOT_MASK 0x00000004u
 
 /* QEP_INDEX_COUNT: RO. COUNT latched at the last index (when INDEX_CTRL.LATCH). */
 #define BEEARM_QEP_INDEX_COUNT_RESET 0x00000000u
@@ -253,8 +265,8 @@
 #define BEEARM_QEP_EDGE_TIME_VALUE_SHIFT 0u
 #define BEEARM_QEP_EDGE_TIME_VALUE_MASK 0xFFFFFFFFu
 
-/* QEP_EDGE_PERIOD: RO. Live: cycles between the last two counted edges (saturates at 2^32-1). */
-#define BEEARM_QEP_EDGE_PERIOD_RESET 0x00000000u
+/* QEP_EDGE_PERIOD: RO. Live: cycles between the last two counted edges (saturates at 2^32-1, its value after reset). */
+#define BEEARM_QEP_EDGE_PERIOD_RESET 0xFFFFFFFFu
 #define BEEARM_QEP_EDGE_PERIOD_VALUE_SHIFT 0u
 #define BEEARM_QEP_EDGE_PERIOD_VALUE_MASK 0xFFFFFFFFu
 
