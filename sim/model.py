@@ -149,6 +149,7 @@ def build_xml(
             raise ValueError(f"{name} must be a finite number ≥ 0, got {val!r}")
     lim = joint_limits() if limits is None else np.asarray(limits, float).reshape(N_JOINTS, 2)
     dt = p.ts / p.substeps
+    floor_z = round((DH_TABLE[0].d - sum(abs(r.d) + abs(r.a) for r in DH_TABLE[1:])) / 1000.0 - 0.04, 3)
     out = [
         '<mujoco model="beearm">',
         '  <compiler angle="radian" inertiafromgeom="false"/>',
@@ -157,7 +158,10 @@ def build_xml(
         "  <default><geom contype=\"0\" conaffinity=\"0\" rgba=\"0.7 0.72 0.75 1\"/></default>",
         "  <worldbody>",
         '    <light pos="0 -1 1.5" dir="0 1 -1"/>',
-        '    <geom name="floor" type="plane" pos="0 0 -0.03" size="1 1 0.01" rgba="0.3 0.3 0.32 1"/>',
+        # the arm reaches L0 − (L1 + L2 + L3) below its base: it stands on a post whose
+        # floor lies below that (visual only, no contacts)
+        f'    <geom name="floor" type="plane" pos="0 0 {_f(floor_z)}" size="1.2 1.2 0.01" rgba="0.3 0.3 0.32 1"/>',
+        f'    <geom name="post" type="cylinder" fromto="0 0 {_f(floor_z)} 0 0 -0.01" size="0.04"/>',
         '    <geom name="pedestal" type="cylinder" fromto="0 0 -0.03 0 0 0" size="0.07"/>',
     ]
     indent = "    "

@@ -8,7 +8,8 @@
   <default><geom contype="0" conaffinity="0" rgba="0.7 0.72 0.75 1"/></default>
   <worldbody>
     <light pos="0 -1 1.5" dir="0 1 -1"/>
-    <geom name="floor" type="plane" pos="0 0 -0.03" size="1 1 0.01" rgba="0.3 0.3 0.32 1"/>
+    <geom name="floor" type="plane" pos="0 0 -0.5" size="1.2 1.2 0.01" rgba="0.3 0.3 0.32 1"/>
+    <geom name="post" type="cylinder" fromto="0 0 -0.5 0 0 -0.01" size="0.04"/>
     <geom name="pedestal" type="cylinder" fromto="0 0 -0.03 0 0 0" size="0.07"/>
     <body name="link1" pos="0.0 0.0 0.0" quat="1.0 0.0 0.0 0.0">
       <inertial pos="0.0 0.0 0.025699012410189584" mass="0.2815604755543798" fullinertia="0.0004798988070821822 0.0004798988070821822 0.0002604502836949036 0.0 0.0 0.0"/>
