@@ -32,6 +32,8 @@ def lib() -> C.CDLL:
     L.bk_table_sweep_flips.restype = None
     L.bk_table_sweep_truncations.argtypes = [C.c_char_p, C.c_size_t, C.c_void_p, _u8p]
     L.bk_table_sweep_truncations.restype = None
+    L.bk_table_fuzzy.argtypes = [C.c_void_p, C.c_int32]
+    L.bk_table_fuzzy.restype = C.c_void_p
     return L
 
 
@@ -78,3 +80,23 @@ def sweep_truncations(img: bytes) -> np.ndarray:
     st = np.zeros(len(img), dtype=np.uint8)
     lib().bk_table_sweep_truncations(img, len(img), _work(), st.ctypes.data_as(_u8p))
     return st
+
+
+def schedule(img: bytes, joint: int, e, de) -> np.ndarray:
+    """Gains from joint's scheduler as the C parser built it from img: int64 (n, 3)."""
+    from .fuzzy_c import _i32p
+
+    st, bad, work = parse(img)
+    if st:
+        raise ValueError(f"C parser rejected the image: status {st}, joint {bad}")
+    f = lib().bk_table_fuzzy(work, joint)
+    if not f:
+        raise ValueError(f"joint {joint} has no fuzzy scheduler in this table")
+    e = np.ascontiguousarray(e, dtype=np.int32)
+    de = np.ascontiguousarray(de, dtype=np.int32)
+    out = np.empty((e.size, 3), dtype=np.int32)
+    from .fuzzy_c import lib as flib
+
+    flib().bk_fuzzy_schedule_batch(f, e.ctypes.data_as(_i32p), de.ctypes.data_as(_i32p),
+                                   out.ctypes.data_as(_i32p), e.size)
+    return out.astype(np.int64)

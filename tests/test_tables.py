@@ -43,6 +43,43 @@ def test_default_round_trip(images, kind):
     assert TC.default_image(T.KINDS[kind]) == img
 
 
+@pytest.mark.parametrize("kind", ["fuzzy_pid", "fopid"])
+def test_c_parsed_schedulers_match_reference(images, kind):
+    """The schedulers the C parser builds from an image schedule exactly what the Python
+    reference built from the same image does (the table path end to end)."""
+    img = images[kind]
+    t = T.parse(img)
+    rng = np.random.default_rng(4)
+    e = rng.integers(-(1 << 17), 1 << 17, 20_000).astype(np.int32)
+    de = rng.integers(-(1 << 19), 1 << 19, 20_000).astype(np.int32)
+    for j in range(len(t.joints)):
+        assert np.array_equal(TC.schedule(img, j, e, de), fz.schedule(t.fuzzy(j), e, de))
+    with pytest.raises(ValueError):
+        TC.schedule(images["pid"], 0, e, de)
+
+
+_b = st.integers(0, 255)
+
+
+@settings(max_examples=300, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@given(st.sampled_from(list(T.KINDS)), st.lists(st.tuples(st.integers(0, 5987), _b), min_size=1, max_size=6),
+       st.booleans())
+def test_random_corruptions_same_verdict(kind, patches, seal):
+    """Differential: C and Python parsers give the same reason (and joint) for random byte
+    patches, sealed with a fresh CRC (payload checks) or not (framing checks)."""
+    img = bytearray(T.default_image(kind))
+    for off, v in patches:
+        img[off % len(img)] = v
+    img = T.reseal(img) if seal else bytes(img)
+    st_, bad, _ = TC.parse(img)
+    try:
+        T.parse(img)
+        assert (st_, bad) == (0, -1)
+    except T.TableError as exc:
+        assert st_ == exc.code, str(exc)
+        assert bad == (int(exc.path[6]) if exc.path.startswith("joint[") else -1), str(exc)
+
+
 def _flips(img: bytes):
     buf = bytearray(img)
     for i in range(8 * len(img)):

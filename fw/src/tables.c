@@ -318,6 +318,13 @@ void bk_table_sweep_truncations(const uint8_t *img, size_t len, bk_table_t *work
         status[n] = (uint8_t)bk_table_parse(img, n, work, NULL);
 }
 
+const bk_fuzzy_t *bk_table_fuzzy(const bk_table_t *t, int32_t j)
+{
+    if (j < 0 || j >= BK_TABLE_JOINTS || !is_fuzzy_kind(t->kind))
+        return NULL;
+    return &t->fuzzy[j];
+}
+
 size_t bk_table_sizeof(void)
 {
     return sizeof(bk_table_t);

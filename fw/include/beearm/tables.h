@@ -58,6 +58,10 @@ void bk_table_sweep_flips(const uint8_t *img, size_t len, uint8_t *scratch, bk_t
 void bk_table_sweep_truncations(const uint8_t *img, size_t len, bk_table_t *work,
                                 uint8_t *status);
 
+/* Joint j's validated scheduler in a parsed table (NULL if j is out of range or the
+ * table's kind has none). */
+const bk_fuzzy_t *bk_table_fuzzy(const bk_table_t *t, int32_t j);
+
 size_t bk_table_sizeof(void);
 
 #endif
