@@ -34,8 +34,9 @@ typedef struct {
     bk_fuzzy_t fuzzy[BK_TABLE_JOINTS]; /* validated schedulers; all zero for PID tables */
 } bk_table_t;
 
-/* Parse and validate buf[0..len) into *out.  *bad_joint (may be NULL) receives the
- * offending joint index, or -1 for an image/header-level reason. */
+/* Parse and validate buf[0..len) into *out (must not be NULL; buf may be NULL only with
+ * len 0).  *bad_joint (may be NULL) receives the offending joint index, or -1 for an
+ * image/header-level reason. */
 bk_table_status_t bk_table_parse(const uint8_t *buf, size_t len, bk_table_t *out,
                                  int32_t *bad_joint);
 
