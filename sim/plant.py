@@ -101,6 +101,7 @@ class Plant:
         self.limits = np.array(self.model.jnt_range, dtype=float)
         self.v_bus = p.v_bus
         self.counts_per_rad = np.array([p.counts_per_rad(i) for i in range(N_JOINTS)])
+        self._kt = np.array([p.motor(i).kt for i in range(N_JOINTS)])
         self.encoders = Encoders(self.counts_per_rad, encoder)
         self._ee = mujoco.mj_name2id(self.model, mujoco.mjtObj.mjOBJ_SITE, arm_model.EE_SITE)
         self.reset()
@@ -126,6 +127,13 @@ class Plant:
     def motor_torque(self) -> np.ndarray:
         """Motor-shaft torque (N·m) of each dcmotor in the last step."""
         return self.data.actuator_force.copy()
+
+    @property
+    def current(self) -> np.ndarray:
+        """Motor current (A) as the driver delivers it: torque / K_t.  (MuJoCo's winding-
+        current state is not itself clamped by the current limit — only the torque is —
+        so the state can read above I_max while the delivered torque is limited.)"""
+        return self.data.actuator_force / self._kt
 
     @property
     def sim_time(self) -> float:

@@ -35,10 +35,11 @@ with HELLO/REPLY).  On disconnect, timeout or any error the plant is made safe
 
 Log (``--log FILE``, CSV, one row per plant step, documented in docs/plant.md):
 ``#`` comment lines (format version, plant settings, session starts, events), then the
-header ``tick,time_s,q1..q6,qd1..qd6,counts1..counts6,duty1..duty6,enable,late,
+header ``tick,time_s,q1..q6,qd1..qd6,counts1..counts6,duty1..duty6,i1..i6,enable,late,
 malformed,invalid,wrong_tick,timeouts[,rtt_us]``: the state sensed at ``tick`` (rad,
 rad/s, raw counts), the actuation applied over [tick, tick+1) (duty fractions after
-Q1.15 decoding, enable bitmask) and the session's cumulative counters after that tick.
+Q1.15 decoding, enable bitmask), the motor currents at the end of that step (A) and the
+session's cumulative counters after that tick.
 Floats are written with ``repr`` (exact round trip).  :func:`read_log` loads it.
 """
 
@@ -120,7 +121,7 @@ _SAFE = Actuation(0, (0,) * N_JOINTS, 0)
 def log_columns(paced: bool) -> list[str]:
     j = range(1, N_JOINTS + 1)
     cols = ["tick", "time_s"]
-    for name in ("q", "qd", "counts", "duty"):
+    for name in ("q", "qd", "counts", "duty", "i"):
         cols += [f"{name}{i}" for i in j]
     cols += ["enable", *COUNTERS]
     return cols + (["rtt_us"] if paced else [])
@@ -288,7 +289,7 @@ class PlantServer:
         if self._logf:
             self._logf.write(f"# {text}\n")
 
-    def _row(self, tick, q, qd, counts, duties, enable, stats, rtt_us=None) -> None:
+    def _row(self, tick, q, qd, counts, duties, current, enable, stats, rtt_us=None) -> None:
         if not self._logf:
             return
         vals = [str(tick), repr(tick * self.plant.ts)]
@@ -296,6 +297,7 @@ class PlantServer:
         vals += map(repr, qd.tolist())
         vals += map(str, counts.tolist())
         vals += map(repr, duties.tolist())
+        vals += map(repr, current.tolist())
         vals += [str(enable), *map(str, stats.row())]
         if self.mode == "paced":
             vals.append("" if rtt_us is None else f"{rtt_us:.1f}")
@@ -417,7 +419,7 @@ class PlantServer:
         tick = p.tick
         p.step(duties, act.enable)
         stats.ticks += 1
-        self._row(tick, q, qd, counts, duties, act.enable, stats, rtt_us)
+        self._row(tick, q, qd, counts, duties, p.current, act.enable, stats, rtt_us)
 
     def _run_lockstep(self, conn, stats: Stats) -> None:
         dec = _Decoder()

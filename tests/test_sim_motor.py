@@ -113,3 +113,14 @@ def test_duty_zero_gives_no_drive_torque(plant):
     # disabled drives: 0 V whatever the duty
     plant.step(np.full(N_JOINTS, 1.0), 0)
     assert np.all(plant.voltages == 0.0)
+
+
+def test_current_is_the_delivered_torque_over_kt(plant):
+    """Plant.current reads the driver-limited current: K_t·i = delivered torque, and at a
+    clamped stall |i| = I_max exactly."""
+    plant.reset()
+    plant.lock(ALL)
+    for _ in range(60):
+        plant.step(np.ones(N_JOINTS), ALL)
+    lim = np.array([plant.params.motor(j).current_limit for j in range(N_JOINTS)])
+    assert np.allclose(plant.current, lim, rtol=1e-9)
