@@ -61,6 +61,7 @@ from typing import IO
 import numpy as np
 
 from beearm import protocol as P
+from beearm import protocol_spec as spec
 from beearm.dh import N_JOINTS
 
 from .params import DEFAULT_PATH
@@ -77,17 +78,18 @@ _HELLO = P.BY_NAME["hello"].type_id
 _PING = P.BY_NAME["ping"].type_id
 _NAK = P.BY_NAME["nak"].type_id
 _SENSE_STRUCT = struct.Struct(P.BY_NAME["hil_sense"].struct_format)
-assert _SENSE_STRUCT.size == P.BY_NAME["hil_sense"].fixed_size
 _ACT_SPEC = P.BY_NAME["hil_actuate"]
 _ACT_STRUCT = struct.Struct(_ACT_SPEC.struct_format)
 # per flat value (lo, hi) from the catalogue: the per-tick check without the generic
 # dataclass machinery (whose cost exceeds the MuJoCo step); any failure falls back to
 # beearm.protocol.unpack for the NAK reason, so the verdicts stay the catalogue's.
 _ACT_BOUNDS = tuple(f.bounds for f in _ACT_SPEC.fields for _ in range(f.count))
-assert len(_ACT_BOUNDS) == len(_ACT_STRUCT.unpack(bytes(_ACT_STRUCT.size)))
+if (_SENSE_STRUCT.size != P.BY_NAME["hil_sense"].fixed_size
+        or len(_ACT_BOUNDS) != len(_ACT_STRUCT.unpack(bytes(_ACT_STRUCT.size)))):
+    raise RuntimeError("beearm.protocol_spec's HIL layouts changed: update the server's fast path")
 _HEAD = struct.Struct("<BBH")
 _CRC = struct.Struct("<H")
-_ACT_RAW_LEN = P.spec.HEADER_SIZE + _ACT_STRUCT.size + P.spec.CRC_SIZE
+_ACT_RAW_LEN = spec.HEADER_SIZE + _ACT_STRUCT.size + spec.CRC_SIZE
 
 
 def _crc16(data: bytes) -> int:
@@ -179,7 +181,7 @@ class _Decoder(P.Decoder):
                         and _crc16(raw[:-2]) == _CRC.unpack_from(raw, len(raw) - 2)[0]):
                     # the per-tick frame, already known good: what parse_raw would return
                     verdict = "ok"
-                    frame = P.Frame(raw[0], raw[1], _HEAD.unpack_from(raw)[2], raw[P.spec.HEADER_SIZE:-2])
+                    frame = P.Frame(raw[0], raw[1], _HEAD.unpack_from(raw)[2], raw[spec.HEADER_SIZE:-2])
                 else:
                     verdict, frame = P.parse_raw(raw)
             if verdict == "ok":
