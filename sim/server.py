@@ -215,6 +215,8 @@ class PlantServer:
             raise ValueError(f"mode must be 'lockstep' or 'paced', got {mode!r}")
         if not timeout > 0 or max_timeouts < 1:
             raise ValueError("timeout must be > 0 and max_timeouts ≥ 1")
+        if max_ticks is not None and not (isinstance(max_ticks, int) and max_ticks >= 0):
+            raise ValueError(f"max_ticks must be an int ≥ 0, got {max_ticks!r}")
         self.plant = plant or Plant()
         self.mode = mode
         self.timeout = float(timeout)
@@ -246,7 +248,11 @@ class PlantServer:
                 r, _, _ = select.select([self._sock], [], [], 0.05)
                 if not r:
                     continue
-                conn, _addr = self._sock.accept()
+                try:
+                    conn, _addr = self._sock.accept()
+                except OSError as exc:  # e.g. the peer gave up between select and accept
+                    log.info("accept failed: %s", exc)
+                    continue
                 self._session(conn)
         finally:
             self.plant.safe()
