@@ -39,7 +39,7 @@ class CFopidParams(C.Structure):
 
 class CFopidState(C.Structure):
     _fields_ = [("integral", CFracopState), ("derivative", CFracopState), ("d_filt", I64),
-                ("sat", I32), ("spare", I32)]
+                ("sat", I32), ("d_prev", I32)]
 
 
 def _ptr(a: np.ndarray, ctype):

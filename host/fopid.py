@@ -6,7 +6,7 @@ Math (per joint, per tick; all values Q16.16 unless stated)
     e  = sat(target − measured)                               rad
     I  = D^-λ e            (beearm.fracop, with anti-windup)   rad·s^λ
     D  = LP(D^μ v),  v = e, or −measured when d_on_measurement  rad·s^-μ
-    LP : F ← F + α (D − round(F)),  F in Q16.46, α ∈ (0, 1] (Q2.30), α = Ts/(Tf + Ts)
+    LP : F ← F + α (D − y),  y ← round(F) (Q16.16, kept),  F in Q16.46, α ∈ (0, 1] (Q2.30)
     u* = round(Kp e) + round(Ki I) + round(Kd D);   u = clamp(u*, u_min, u_max)
 
 u is the duty command, ±1.0 = full PWM duty (the HAL maps it onto the DUTY register's
@@ -146,11 +146,12 @@ class FopidState:
     derivative: fracop.FracopState
     d_filt: np.ndarray = field(default=None)
     sat: np.ndarray = field(default=None)
+    d_prev: np.ndarray = field(default=None)
 
     @classmethod
     def zeros(cls, batch: int) -> "FopidState":
         return cls(fracop.FracopState.zeros(batch), fracop.FracopState.zeros(batch),
-                   np.zeros(batch, np.int64), np.zeros(batch, np.int64))
+                   np.zeros(batch, np.int64), np.zeros(batch, np.int64), np.zeros(batch, np.int64))
 
 
 def step(st: FopidState, p: ParamArrays, target, measured, gains) -> np.ndarray:
@@ -164,9 +165,8 @@ def step(st: FopidState, p: ParamArrays, target, measured, gains) -> np.ndarray:
     i_out = fracop.step(st.integral, p.integral, e, block)
     v = np.where(p.d_on_measurement != 0, fx.neg_sat32(measured), e)
     d_raw = fracop.step(st.derivative, p.derivative, v, np.zeros_like(v))
-    y = fx.sat32(fx.round_shr(st.d_filt, fx.COEF_FRAC))
-    st.d_filt = st.d_filt + p.d_alpha * (d_raw - y)
-    d_out = fx.sat32(fx.round_shr(st.d_filt, fx.COEF_FRAC))
+    st.d_filt = st.d_filt + p.d_alpha * (d_raw - st.d_prev)
+    d_out = st.d_prev = fx.sat32(fx.round_shr(st.d_filt, fx.COEF_FRAC))
     u = (fx.round_shr(kp * e, fx.SIG_FRAC) + fx.round_shr(ki * i_out, fx.SIG_FRAC)
          + fx.round_shr(kd * d_out, fx.SIG_FRAC))
     st.sat = np.where(u > p.u_max, 1, np.where(u < p.u_min, -1, 0))

@@ -4,8 +4,8 @@
  *   e = sat(target - measured)                                Q16.16 rad
  *   I = D^-lambda e     (fracop, anti-windup block, below)      Q16.16 rad s^lambda
  *   D = LP(D^mu v),  v = e or -measured (d_on_measurement)      Q16.16 rad s^-mu
- *   LP: F += alpha (D - round(F)) with F in Q16.46: y = round(F) has no dead band for
- *       small alpha (a Q16.16 state would stick once alpha * (D - y) < 1 LSB)
+ *   LP: F += alpha (D - y), y = round(F / 2^30) with F in Q16.46 (y kept in the state):
+ *       no dead band for small alpha (a Q16.16 state would stick once alpha (D - y) < 1 LSB)
  *   u* = round(Kp e) + round(Ki I) + round(Kd D)   (each < 2^47 in int64, sum < 2^49)
  *   u  = clamp(u*, u_min, u_max);  sat = sign of the clamp (+1 high, -1 low, 0 none)
  * Anti-windup (conditional integration): the next sample's integrator increment is
@@ -41,11 +41,12 @@ void bk_fopid_reset(bk_fopid_state_t *s)
     *s = (bk_fopid_state_t){0};
 }
 
-static int32_t lowpass(int64_t *state, int32_t x, int32_t alpha)
+/* y_prev = round(F / 2^30) is kept in the state (it is the previous output). */
+static int32_t lowpass(int64_t *state, int32_t *y_prev, int32_t x, int32_t alpha)
 {
-    int32_t y = bk_sat32(bk_round_shr64(*state, BK_COEF_FRAC));
-    *state += (int64_t)alpha * ((int64_t)x - y); /* |.| < 2^62, state stays within ~2^61 */
-    return bk_sat32(bk_round_shr64(*state, BK_COEF_FRAC));
+    *state += (int64_t)alpha * ((int64_t)x - *y_prev); /* |.| < 2^62, |F| stays <= ~2^61 */
+    *y_prev = bk_sat32(bk_round_shr64(*state, BK_COEF_FRAC));
+    return *y_prev;
 }
 
 int32_t bk_fopid_step(bk_fopid_state_t *s, const bk_fopid_params_t *p, int32_t target,
@@ -57,7 +58,7 @@ int32_t bk_fopid_step(bk_fopid_state_t *s, const bk_fopid_params_t *p, int32_t t
     const int32_t i_out = bk_frac_integral(&s->integral, &p->integral, e, block);
     const int32_t v = p->d_on_measurement ? bk_neg_sat32(measured) : e;
     const int32_t d_raw = bk_frac_derivative(&s->derivative, &p->derivative, v);
-    const int32_t d_out = lowpass(&s->d_filt, d_raw, p->d_alpha);
+    const int32_t d_out = lowpass(&s->d_filt, &s->d_prev, d_raw, p->d_alpha);
 
     const int64_t u = bk_round_shr64((int64_t)kp * e, BK_SIG_FRAC) +
                       bk_round_shr64((int64_t)ki * i_out, BK_SIG_FRAC) +

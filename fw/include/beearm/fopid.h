@@ -106,7 +106,7 @@ typedef struct {
     bk_fracop_state_t integral, derivative;
     int64_t d_filt; /* derivative low-pass state, Q16.46 */
     int32_t sat;    /* -1 / 0 / +1: did the last output clamp low / no / high */
-    int32_t spare;
+    int32_t d_prev; /* last low-pass output = round(d_filt / 2^30), Q16.16 */
 } bk_fopid_state_t;
 
 bk_fopid_status_t bk_fracop_validate(const bk_fracop_coef_t *c, int32_t kind);

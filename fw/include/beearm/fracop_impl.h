@@ -25,15 +25,11 @@ static inline int32_t bk_frac_sections(bk_fracop_state_t *restrict s,
         const int64_t t = (int64_t)c->b0[i] * v + (int64_t)c->b1[i] * x1 -
                           (int64_t)c->a1[i] * y1 + s->r[i] + BK_FRAC_HALF;
         const int64_t y = bk_shr_floor64(t, BK_COEF_FRAC);
-        int32_t ys;
-        if (y > INT32_MAX || y < INT32_MIN) { /* saturated: the residue is meaningless */
-            ys = y > 0 ? INT32_MAX : INT32_MIN;
-            s->r[i] = 0;
-        } else {
-            ys = (int32_t)y;
-            /* residue acc - y 2^30 = (t mod 2^30) - 2^29, in [-2^29, 2^29) */
-            s->r[i] = (int32_t)((uint64_t)t & BK_FRAC_MASK) - (int32_t)BK_FRAC_HALF;
-        }
+        const int32_t ys = bk_sat32(y);
+        /* residue acc - y 2^30 = (t mod 2^30) - 2^29 in [-2^29, 2^29); dropped when the
+         * output saturated (it no longer describes a rounding error) */
+        const int32_t res = (int32_t)((uint64_t)t & BK_FRAC_MASK) - (int32_t)BK_FRAC_HALF;
+        s->r[i] = ys == y ? res : 0;
         s->z[i] = v;
         x1 = y1;
         v = ys;
@@ -64,7 +60,8 @@ static inline int32_t bk_frac_integral(bk_fracop_state_t *restrict s,
     const int64_t inc = bk_round_shr64(((int64_t)v + v1) * c->gain_m, (unsigned)c->gain_shift);
     if (block == 0 || bk_sign64(inc) != block)
         s->acc = bk_clamp64(s->acc + inc, -BK_FRAC_ACC_MAX, BK_FRAC_ACC_MAX);
-    return bk_sat32(bk_round_shr64(s->acc, BK_INTEG_FRAC - BK_SIG_FRAC));
+    /* |acc| <= INT32_MAX * 2^24 (bit 23 clear at the bound): the result fits int32 */
+    return (int32_t)bk_round_shr64(s->acc, BK_INTEG_FRAC - BK_SIG_FRAC);
 }
 
 #endif
