@@ -8,7 +8,7 @@ PY     := $(VENV)/bin/python
 STAMP  := $(VENV)/.installed-dev
 BENCH_STAMP := $(VENV)/.installed-bench
 
-.PHONY: all venv test sim bench generate fw fw-cross clean distclean help
+.PHONY: all venv test sim bench generate fw fw-cross quartus clean distclean help
 
 all: test
 
@@ -17,6 +17,7 @@ help:
 	@echo "make sim       - RTL suite (cocotb) on Verilator and Icarus; prints which simulators ran"
 	@echo "make bench     - benchmarks -> docs/benchmarks.md (BENCH=name for one section)"
 	@echo "make generate  - regenerate committed files derived from one source of truth"
+	@echo "make quartus   - DE1-SoC Quartus project + Platform Designer component -> build/quartus"
 	@echo "make fw        - build the firmware core for this machine (build/fw/host)"
 	@echo "make fw-cross  - cross-build the core for the HPS (armhf) and bare metal (none-eabi)"
 
@@ -47,6 +48,10 @@ bench: $(BENCH_STAMP)
 
 generate: $(STAMP)
 	$(PY) -m beearm.codegen --write
+
+# DE1-SoC project (qpf/qsf/sdc, top level, core + _hw.tcl, README); Quartus not needed.
+quartus: $(STAMP)
+	$(PY) -m beearm.hw.de1soc --out build/quartus
 
 fw:
 	$(MAKE) -C fw VARIANT=host

@@ -21,6 +21,7 @@ from .paths import ROOT
 GENERATORS: list[str] = [
     "beearm.kinematics:generated_files",
     "beearm.hw.regmap:generated_files",
+    "beearm.hw.de1soc:generated_files",
     "beearm.protocol_spec:generated_files",
     "beearm.fixedpoint:generated_files",
     "beearm.trajectory:generated_files",
