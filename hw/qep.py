@@ -25,7 +25,9 @@ then a digital glitch filter, then the decoder:
       Te_min = (L+1)·S + 1 clocks,   f_edge,max = f_clk / ((L+1)·S + 1)   (edges/s = counts/s)
 
   e.g. 25 M counts/s unfiltered; 2.38 M counts/s at S = 5, L = 3.  ``max_edge_rate``
-  computes it; tests/bench/bench_rtl_periph.py measures the threshold in simulation.
+  computes it.  In steady motion (no reversal at speed) a level lasts two spacings, so
+  Te ≥ max(S, (L+1)·S/2) (+1) suffices — the simulated thresholds in
+  tests/bench/bench_rtl_periph.py sit there, below the documented bound.
   Quadrature phase error of a real encoder shrinks the A-to-B spacing: Te is the
   *closest* pair of edges, not a quarter of the line period.
 * Latency: ``count`` (and ``edge_time``) change on the (4 + L·S + φ)-th rising clock

@@ -42,7 +42,8 @@ from xml.etree import ElementTree
 
 HERE = Path(__file__).resolve().parent
 ROOT = HERE.parents[1]
-RTL_BUILD = ROOT / "build" / "rtl"
+# BEEARM_RTL_BUILD moves the simulator builds elsewhere (the bench uses it for cold runs)
+RTL_BUILD = Path(os.environ.get("BEEARM_RTL_BUILD") or ROOT / "build" / "rtl")
 
 SIMULATORS = ("verilator", "icarus")
 TIMESCALE = ("1ns", "1ps")
@@ -63,6 +64,7 @@ class CaseResult:
     passed: bool
     message: str = ""
     sim_time_ns: float = 0.0
+    skipped: bool = False
 
 
 @dataclass
@@ -223,6 +225,7 @@ def _parse_results(xml: Path) -> list[CaseResult]:
                 passed=bad is None and not skipped,
                 message=msg.strip() if bad is not None else ("skipped" if skipped else ""),
                 sim_time_ns=float(tc.get("sim_time_ns", 0) or 0),
+                skipped=skipped,
             )
         )
     return cases
@@ -292,10 +295,10 @@ def run(
     rec = json.loads(records.read_text()) if records.exists() else {}
     result = RtlResult(sim=sim, seed=seed, cases=cases, records=rec, wall_s=wall, build_s=build_s)
     if check:
-        bad = [c for c in cases if not c.passed]
-        if not cases:
-            raise RtlFailure(f"no cocotb test ran {where}")
+        bad = [c for c in cases if not c.passed and not c.skipped]
         if bad:
             lines = [f"{c.name}: {c.message}" for c in bad]
             raise RtlFailure(f"{len(bad)} of {len(cases)} cocotb tests failed {where}\n" + "\n".join(lines))
+        if not any(c.passed for c in cases):
+            raise RtlFailure(f"no cocotb test ran (all skipped or none selected) {where}")
     return result

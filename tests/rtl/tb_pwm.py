@@ -270,3 +270,32 @@ async def bad_config_is_safe(dut):
             await FallingEdge(dut.clk)
         assert int(dut.cfg_error.value) == 0 and int(dut.enable.value) == 1
         dut.arm.value = 0
+
+
+@cocotb.test(skip=param("resolution", 0) == 0)
+async def measure_resolution(dut):
+    """Bench only (BEEARM_RESOLUTION=1): at the periods in BEEARM_PERIODS (comma list)
+    measure, at pin A, the period and the widths for duty 1, 2 and P - 1 in both
+    alignments — the smallest width step is the resolution."""
+    start_clock(dut.clk)
+    periods = param("periods", cast=lambda s: [int(x) for x in s.split(",")])
+    out = {}
+    for p in periods:
+        for align in Align:
+            got = {}
+            for duty in (1, 2, p - 1):
+                await setup(dut, period=p, duty=duty, mode=Mode.PWM_DIR, align=align)
+                mon = Monitor(dut)
+                dut.arm.value = 1
+                for _ in range(3 * p + 5):
+                    await FallingEdge(dut.clk)
+                mon.stop()
+                dut.arm.value = 0
+                a = [s[0] for s in mon.samples]
+                r = runs(a)
+                widths = {n for _, n in r[:-1]}
+                starts = [s for s, _ in r]
+                got[duty] = {"widths": sorted(widths),
+                             "periods": sorted({y - x for x, y in zip(starts, starts[1:])})}
+            out[f"{p}_{align.name}"] = got
+    record("resolution", out)

@@ -353,26 +353,38 @@ async def primed_after_reset(dut):
 
 @cocotb.test(skip=param("sweep", 0) == 0)
 async def max_rate_sweep(dut):
-    """Bench only (BEEARM_SWEEP=1): the smallest uniform edge spacing, in steps of
-    ``step_ns``, that still counts a random walk without error, per filter setting."""
+    """Bench only (BEEARM_SWEEP=1): per filter setting and motion kind, the smallest
+    uniform edge spacing, in whole clocks scanned down from the documented limit, such
+    that it and every larger spacing counted ``walks`` walks of ``edges`` edges exactly,
+    with no error.  Motion kinds: monotone (no reversals: every edge must be counted, a
+    lost one leaves the count behind or raises the error) and random walk (reversal
+    probability 0.5; the filter may legitimately absorb a dither shorter than itself)."""
     start_clock(dut.clk)
-    Timebase(dut)
-    n = param("edges", 400)
-    step_ns = param("step_ns", 2)
+    dut.timebase.value = 0  # timestamps play no part here
+    n = param("edges", 200)
+    walks = param("walks", 2)
+
+    async def passes(div, length, te_ns, p_rev):
+        await setup(dut, div, length)
+        enc = Encoder(dut)
+        await random_walk(dut, enc, n, te_ns * 1000, jitter=0, p_rev=p_rev)
+        await settle(dut, div, length)
+        return count(dut) == enc.pos and int(dut.error.value) == 0
+
     out = {}
-    for div, length in FILTERS + [(9, 7), (0, 1), (0, 7), (3, 0)]:
-        doc = min_edge_interval(div, length) * CLK_NS
-        te_ns = doc + 2 * CLK_NS
-        best = None
-        while te_ns > 0:
-            await setup(dut, div, length)
-            enc = Encoder(dut)
-            await random_walk(dut, enc, n, te_ns * 1000, jitter=0, p_rev=0.5)
-            await settle(dut, div, length)
-            ok = count(dut) == enc.pos and int(dut.error.value) == 0
-            if not ok:
-                break
-            best = te_ns
-            te_ns -= step_ns
-        out[f"{div}/{length}"] = {"doc_ns": doc, "measured_min_ns": best, "failed_at_ns": te_ns}
+    for div, length in [(0, 0), (0, 3), (1, 1), (3, 0), (4, 3), (2, 15)]:
+        doc_clk = min_edge_interval(div, length)
+        res = {"doc_ns": doc_clk * CLK_NS}
+        for kind, p_rev in (("monotone", 0.0), ("random", 0.5)):
+            best = None
+            for te in range(doc_clk, 0, -1):
+                ok = True
+                for _ in range(walks):
+                    ok = ok and await passes(div, length, te * CLK_NS, p_rev)
+                if not ok:
+                    break
+                best = te
+            res[kind] = {"min_ns": None if best is None else best * CLK_NS,
+                         "fails_ns": None if best == 1 else (best or doc_clk + 1) * CLK_NS - CLK_NS}
+        out[f"{div}/{length}"] = res
     record("sweep", out)

@@ -9,6 +9,8 @@ import harness
 from beearm.hw.pwm import PWMChannel
 
 TOP = "beearm_pwm"
+TESTS = {"safe_out_of_reset", "period_duty_alignment_modes", "glitch_free_updates",
+         "force_off_and_disarm", "bad_config_is_safe"}
 
 
 @pytest.fixture(scope="module")
@@ -17,10 +19,9 @@ def pwm_v():
 
 
 def test_pwm_pins(sim, pwm_v):
-    res = harness.run(sim, pwm_v, TOP, "tb_pwm")
-    names = {c.name for c in res.cases}
-    assert names == {"safe_out_of_reset", "period_duty_alignment_modes", "glitch_free_updates",
-                     "force_off_and_disarm", "bad_config_is_safe"}, names
+    res = harness.run(sim, pwm_v, TOP, "tb_pwm", testcase=sorted(TESTS))
+    names = {c.name for c in res.cases if c.passed}
+    assert names == TESTS, names
     assert res.records["glitch_free_periods_checked"] > 50
 
 

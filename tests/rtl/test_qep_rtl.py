@@ -20,7 +20,7 @@ def qep_v():
 
 def test_qep_pins(sim, qep_v):
     res = harness.run(sim, qep_v, TOP, "tb_qep", testcase=sorted(TESTS))
-    assert {c.name for c in res.cases} == TESTS
+    assert {c.name for c in res.cases if c.passed} == TESTS
 
 
 def test_qep_lint(qep_v):
