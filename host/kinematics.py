@@ -60,6 +60,7 @@ SING_TOL_MM = 1e-10  # distance (mm) from a singular set within which a pose cou
 ORTHO_TOL = 1e-6  # max |RᵀR − I| and |bottom row − (0 0 0 1)| accepted for a pose
 DEDUP_TOL_RAD = 1e-10  # candidate solutions closer than this (max |Δq|) are one solution
 MAX_SOLUTIONS = 8
+FREE_GRID = 72  # scan points over a free joint's range when the seeded member is out of limits
 BAND_MIN_RAD = 1e-10  # rad: narrower tolerance bands are not used (regular poses stay exact)
 # Elbow tilt below which |u| cannot resolve θ4: |v(θ4)| = L1 + L2 − K θ4² + O(θ4⁴) with
 # K = L1 L2 / (2 (L1 + L2)), so θ4 <= √(SING_TOL_MM / K) changes the reach by <= SING_TOL_MM.
@@ -259,14 +260,14 @@ def _validate_seed(seed) -> tuple[float, ...] | None:
 
 
 def _seed_t5(seed) -> float:
-    """D-H θ5 for a free wrist roll: the seed's q5 (0 without seed), clamped to the limits."""
-    q5 = 0.0 if seed is None else seed[4]
+    """D-H θ5 for a free wrist roll: the seed's q5, clamped to the limits."""
+    q5 = seed[4]
     return _clamp(q5, float(JOINT_LIMITS[4, 0]), float(JOINT_LIMITS[4, 1])) + _DH_OFF[4]
 
 
 def _seed_t6(seed) -> float:
-    """D-H θ6 for a free θ6: the seed's q6 (0 without seed), clamped to the limits."""
-    q6 = 0.0 if seed is None else seed[5]
+    """D-H θ6 for a free θ6: the seed's q6, clamped to the limits."""
+    q6 = seed[5]
     return _clamp(q6, float(JOINT_LIMITS[5, 0]), float(JOINT_LIMITS[5, 1])) + _DH_OFF[5]
 
 
@@ -285,8 +286,10 @@ def _nearest_sin_at_least(t: float, smin: float) -> float:
     return best
 
 
-def _wrist_solutions(u, seed):
-    """(θ4, θ5, θ6) D-H triples placing S at u (tool frame), or raise Unreachable."""
+def _wrist_solutions(u, seed, seeded: bool = True):
+    """(θ4, θ5, θ6) D-H triples placing S at u (tool frame), and the index of the joint
+    taken from the seed because the pose leaves it free (4, 5, or −1); raises Unreachable."""
+    free = -1
     ux, uy, uz = u
     r = math.sqrt(ux * ux + uy * uy + uz * uz)
     reach = L1 + L2
@@ -298,7 +301,7 @@ def _wrist_solutions(u, seed):
     if r >= reach - SING_TOL_MM and math.fabs(uz) <= SING_TOL_MM:
         # Elbow straight: d = a, θ4 = 0, θ6 = ψ; θ5 free (the shoulder compensates).
         out.append((0.0, _seed_t5(seed), math.atan2(ux, uy)))
-        return out
+        return out, 4
     if r >= reach - SING_TOL_MM and math.fabs(uz) <= L1 * ELBOW_TILT_MAX:
         # Nearly straight (θ4 <= ELBOW_TILT_MAX): |u| no longer resolves the tilt, only
         # u_z = −L1 sin θ4 sin θ5 does, so the poses within 2 SING_TOL_MM form a family
@@ -308,7 +311,7 @@ def _wrist_solutions(u, seed):
         t4 = math.asin(s4)
         vx, vy = math.cos(t5) * L1 * s4, L2 + L1 * math.cos(t4)
         out.append((t4, t5, math.atan2(ux, uy) - math.atan2(vx, vy)))
-        return out
+        return out, 4
     rho = math.sqrt(ux * ux + uy * uy)
     kappa = (r * r + L2 * L2 - L1 * L1) / (2.0 * L2)
     # |u·a(θ6) − κ| <= eps moves the tool by <= SING_TOL_MM (|d| error × L1 = (L2/L1)·eps)
@@ -318,6 +321,7 @@ def _wrist_solutions(u, seed):
     if rho <= SING_TOL_MM:
         # Axis 6 through the shoulder centre (then |κ| <= SING_TOL_MM + eps): θ6 free.
         phis = [_seed_t6(seed)]
+        free = 5
     else:
         psi = math.atan2(ux, uy)
         c_hi, c_lo = (kappa + eps) / rho, (kappa - eps) / rho
@@ -330,11 +334,9 @@ def _wrist_solutions(u, seed):
                 centre, half = 0.0, math.acos(c_lo)
             else:
                 centre, half = _PI, _PI - math.acos(c_hi)
-            if seed is None:
-                phis = [psi + centre]
-            else:
-                x = _wrap(_seed_t6(seed) - psi - centre)
-                phis = [psi + centre + _clamp(x, -half, half)]
+            free = 5  # within the band θ6 is (nearly) free: a limit retry may scan it
+            x = _wrap(_seed_t6(seed) - psi - centre)
+            phis = [psi + centre + _clamp(x, -half, half)]
         else:
             gap = rho - math.fabs(kappa)  # > eps here; ρ² − κ² = gap·(ρ + |κ|)
             delta = math.atan2(math.sqrt(gap * (rho + math.fabs(kappa))), kappa)
@@ -342,7 +344,7 @@ def _wrist_solutions(u, seed):
             # Near the merge each root has a tolerance band θ6 − ψ ∈ ±[a_in, a_out]; when it
             # is wide enough to matter, take the point of the band nearest the seed.
             a_in, a_out = math.acos(c_hi), math.acos(c_lo)
-            if seed is not None and 0.5 * (a_out - a_in) > BAND_MIN_RAD:
+            if seeded and 0.5 * (a_out - a_in) > BAND_MIN_RAD:
                 x = _wrap(_seed_t6(seed) - psi)
                 phis = [psi + _clamp(x, a_in, a_out), psi + _clamp(x, -a_out, -a_in)]
     for phi in phis:
@@ -357,14 +359,15 @@ def _wrist_solutions(u, seed):
         t5 = math.atan2(-dz, ex)
         out.append((t4, t5, phi))
         out.append((-t4, t5 + _PI, phi))
-    return out
+    return out, free
 
 
-def _split_sum(total: float, sign: float, s1: float, s3: float, lim1, lim3):
-    """q1, q3 with q1 + sign·q3 ≡ total (mod 2π), nearest to (s1, s3), within limits.
+def _split_sum(total: float, sign: float, s1: float, s3: float, lim1, lim3, band=None):
+    """q1, q3 with q1 + sign·q3 ≡ total (mod 2π), nearest to (s1, s3), within the limits.
 
     Minimises (q1 − s1)² + (q3 − s3)² along the line q3 = sign·(total_k − q1) for the
-    2π-aliases total_k of total; returns None if no alias meets the limits.
+    2π-aliases total_k of total, optionally with q1 inside band = (centre, half) (mod 2π);
+    returns None if nothing meets the limits.
     """
     best = None
     for k in (-1, 0, 1):
@@ -375,14 +378,23 @@ def _split_sum(total: float, sign: float, s1: float, s3: float, lim1, lim3):
         else:  # q3 = q1 − tk
             t = 0.5 * (s1 + s3 + tk)
             lo, hi = max(lim1[0], tk + lim3[0]), min(lim1[1], tk + lim3[1])
-        if lo > hi:
-            continue
-        q1 = _clamp(t, lo, hi)
-        q3 = sign * (tk - q1)
-        cost = (q1 - s1) ** 2 + (q3 - s3) ** 2
-        if best is None or cost < best[0]:
-            best = (cost, q1, q3)
+        for m in (0,) if band is None else (-1, 0, 1):
+            blo, bhi = lo, hi
+            if band is not None:
+                blo = max(lo, band[0] - band[1] + m * _TWO_PI)
+                bhi = min(hi, band[0] + band[1] + m * _TWO_PI)
+            if blo > bhi:
+                continue
+            q1 = _clamp(t, blo, bhi)
+            q3 = sign * (tk - q1)
+            cost = (q1 - s1) * (q1 - s1) + (q3 - s3) * (q3 - s3)
+            if best is None or cost < best[0]:
+                best = (cost, q1, q3)
     return None if best is None else (best[1], best[2])
+
+
+_LIM1 = (float(JOINT_LIMITS[0, 0]), float(JOINT_LIMITS[0, 1]))
+_LIM3 = (float(JOINT_LIMITS[2, 0]), float(JOINT_LIMITS[2, 1]))
 
 
 def _shoulder_solutions(R, t456, seed):
@@ -393,13 +405,10 @@ def _shoulder_solutions(R, t456, seed):
     M = tuple((row[0], row[2], -row[1]) for row in R03)
     cb = M[2][2]
     sb = math.sqrt(M[0][2] * M[0][2] + M[1][2] * M[1][2])
+    o1, o3 = _DH_OFF[0], _DH_OFF[2]
     out = []
     if sb <= SING_TOL_MM / (L1 + L2 + L3):
         # Axes 1 and 3 aligned: only θ1 + θ3 (θ2 = 0) or θ1 − θ3 (θ2 = π) is fixed.
-        s = (0.0,) * 6 if seed is None else seed
-        lim1 = (float(JOINT_LIMITS[0, 0]), float(JOINT_LIMITS[0, 1]))
-        lim3 = (float(JOINT_LIMITS[2, 0]), float(JOINT_LIMITS[2, 1]))
-        o1, o3 = _DH_OFF[0], _DH_OFF[2]
         if cb > 0.0:
             total = math.atan2(M[1][0] - M[0][1], M[0][0] + M[1][1])  # θ1 + θ3
             sign, b = 1.0, 0.0
@@ -408,21 +417,28 @@ def _shoulder_solutions(R, t456, seed):
             total = math.atan2(-(M[1][0] + M[0][1]), -(M[0][0] - M[1][1]))  # θ1 − θ3
             sign, b = -1.0, _PI
             total_q = total - o1 + o3
-        split = _split_sum(_wrap(total_q), sign, s[0], s[2], lim1, lim3)
+        split = _split_sum(_wrap(total_q), sign, seed[0], seed[2], _LIM1, _LIM3)
         if split is not None:
             out.append((split[0] + o1, b, split[1] + o3))
         return out
     sum13 = math.atan2(M[1][0] - M[0][1], M[0][0] + M[1][1])
     dif13 = math.atan2(-(M[1][0] + M[0][1]), -(M[0][0] - M[1][1]))
     # Near alignment θ1 is weakly determined: moving it by Δ (θ3 following) turns the tool
-    # by <= sin θ2·|Δ|, so with a seed take θ1 within half of the computed one, nearest it.
+    # by <= sin θ2·|Δ|, so θ1 may move by half: take the split nearest the seed there.
     half = SING_TOL_MM / ((L1 + L2 + L3) * sb)
+    if cb >= 0.0:
+        sign, total_q = 1.0, sum13 - o1 - o3
+    else:
+        sign, total_q = -1.0, dif13 - o1 + o3
     for sg in (1.0, -1.0):
         t1 = math.atan2(sg * M[1][2], sg * M[0][2])
-        if seed is not None and half > BAND_MIN_RAD:
-            t1 = t1 + _clamp(_wrap(seed[0] + _DH_OFF[0] - t1), -half, half)
         t2 = math.atan2(sg * sb, cb)
         t3 = sum13 - t1 if cb >= 0.0 else t1 - dif13
+        if half > BAND_MIN_RAD:
+            split = _split_sum(_wrap(total_q), sign, seed[0], seed[2], _LIM1, _LIM3,
+                               band=(_wrap(t1 - o1), half))
+            if split is not None:
+                t1, t3 = split[0] + o1, split[1] + o3
         out.append((t1, t2, t3))
     return out
 
@@ -436,10 +452,38 @@ def _solve(Rt, pt, seed) -> list[tuple[float, ...]]:
         Rt[0][1] * wx + Rt[1][1] * wy + Rt[2][1] * wz,
         Rt[0][2] * wx + Rt[1][2] * wy + Rt[2][2] * wz,
     )
-    lim = [(float(lo) - LIMIT_TOL_RAD, float(hi) + LIMIT_TOL_RAD) for lo, hi in JOINT_LIMITS]
+    # No seed = the zero configuration, for the ordering and for every free angle; only
+    # the θ6 root bands (a refinement towards a real seed) are skipped without one.
+    seeded = seed is not None
+    seed = (0.0,) * N_JOINTS if seed is None else seed
+    s = seed
     cands: list[tuple[float, ...]] = []
+    dists: list[float] = []
+    wrist, free = _wrist_solutions(u, seed, seeded)
+    n_geom = _collect(Rt, wrist, seed, s, cands, dists)
+    if not cands and free >= 0:
+        # A continuum whose seeded member violates a limit: scan the free joint's range
+        # (FREE_GRID points) and keep the in-limit members nearest the seed.
+        lo, hi = float(JOINT_LIMITS[free, 0]), float(JOINT_LIMITS[free, 1])
+        for k in range(FREE_GRID):
+            trial = list(s)
+            trial[free] = lo + (hi - lo) * (k + 0.5) / FREE_GRID
+            wrist, _ = _wrist_solutions(u, tuple(trial), seeded)
+            n_geom += _collect(Rt, wrist, tuple(trial), s, cands, dists)
+    if not cands:
+        if n_geom == 0:
+            raise OutsideLimits("singular pose: no split of the aligned shoulder angles meets the limits")
+        raise OutsideLimits(f"all {n_geom} solutions of the pose violate the joint limits")
+    return cands
+
+
+def _collect(Rt, wrist, seed, s, cands, dists) -> int:
+    """Add the in-limit solutions over the wrist triples to cands (kept sorted by squared
+    distance from s, at most MAX_SOLUTIONS, near-duplicates dropped); returns how many
+    geometric solutions there were.  Same bounded stable insertion as the C code."""
+    lim = [(float(lo) - LIMIT_TOL_RAD, float(hi) + LIMIT_TOL_RAD) for lo, hi in JOINT_LIMITS]
     n_geom = 0
-    for t456 in _wrist_solutions(u, seed):
+    for t456 in wrist:
         for t123 in _shoulder_solutions(Rt, t456, seed):
             n_geom += 1
             th = t123 + t456
@@ -448,15 +492,19 @@ def _solve(Rt, pt, seed) -> list[tuple[float, ...]]:
                 continue
             if any(max(math.fabs(q[i] - c[i]) for i in range(N_JOINTS)) <= DEDUP_TOL_RAD for c in cands):
                 continue
-            cands.append(q)
-    if not cands:
-        if n_geom == 0:
-            raise OutsideLimits("singular pose: no split of the aligned shoulder angles meets the limits")
-        raise OutsideLimits(f"all {n_geom} solutions of the pose violate the joint limits")
-    s = (0.0,) * N_JOINTS if seed is None else seed
-    dist = [sum((c[i] - s[i]) ** 2 for i in range(N_JOINTS)) for c in cands]
-    order = sorted(range(len(cands)), key=lambda k: dist[k])  # stable, as the C insertion sort
-    return [cands[k] for k in order]
+            d = 0.0
+            for i in range(N_JOINTS):
+                e = q[i] - s[i]
+                d += e * e
+            if len(cands) == MAX_SOLUTIONS and not dists[-1] > d:
+                continue
+            pos = len(cands)
+            while pos > 0 and dists[pos - 1] > d:
+                pos -= 1
+            cands.insert(pos, q)
+            dists.insert(pos, d)
+            del cands[MAX_SOLUTIONS:], dists[MAX_SOLUTIONS:]
+    return n_geom
 
 
 def ik(T, seed=None) -> list[np.ndarray]:
@@ -676,6 +724,7 @@ def _consts_header() -> str:
         f"#define BK_IK_DEDUP_TOL_RAD {_c_double(DEDUP_TOL_RAD)} /* solutions closer than this are one */",
         f"#define BK_IK_ELBOW_TILT_MAX {_c_double(ELBOW_TILT_MAX)} /* rad: below, |u| does not resolve theta4 */",
         f"#define BK_IK_BAND_MIN_RAD {_c_double(BAND_MIN_RAD)} /* rad: narrower tolerance bands unused */",
+        f"#define BK_IK_FREE_GRID {FREE_GRID} /* scan points over a free joint when the seeded member is out of limits */",
         f"#define BK_PI {_c_double(math.pi)}",
         "",
         "#endif",

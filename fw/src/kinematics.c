@@ -101,17 +101,17 @@ static int valid_pose(const double T[16])
     return det > 0.0;
 }
 
-/* D-H th5 for a free wrist roll: the seed's q5 (0 without seed), clamped to the limits. */
-static double seed_t5(const double *seed)
+/* D-H th5 for a free wrist roll: the seed's q5, clamped to the limits. */
+static double seed_t5(const double seed[6])
 {
-    double q5 = seed == NULL ? 0.0 : seed[4];
+    double q5 = seed[4];
     return clampd(q5, q_min[4], q_max[4]) + dh_off[4];
 }
 
-/* D-H th6 for a free th6: the seed's q6 (0 without seed), clamped to the limits. */
-static double seed_t6(const double *seed)
+/* D-H th6 for a free th6: the seed's q6, clamped to the limits. */
+static double seed_t6(const double seed[6])
 {
-    double q6 = seed == NULL ? 0.0 : seed[5];
+    double q6 = seed[5];
     return clampd(q6, q_min[5], q_max[5]) + dh_off[5];
 }
 
@@ -134,9 +134,12 @@ static double nearest_sin_at_least(double t, double smin)
 }
 
 /* Wrist sub-problem: (th4, th5, th6) D-H triples placing S at u.  Returns the count
- * (<= 4) or BK_E_UNREACHABLE. */
-static int wrist_solutions(const double u[3], const double *seed, double out[4][3])
+ * (<= 4) or BK_E_UNREACHABLE; *free = index of the joint the pose leaves free and the
+ * seed fixed (4: q5, 5: q6) or -1. */
+static int wrist_solutions(const double u[3], const double seed[6], int seeded, double out[4][3],
+                           int *free)
 {
+    *free = -1;
     const double L1 = BK_DH_L1, L2 = BK_DH_L2;
     double ux = u[0], uy = u[1], uz = u[2];
     double r = sqrt(ux * ux + uy * uy + uz * uz);
@@ -150,6 +153,7 @@ static int wrist_solutions(const double u[3], const double *seed, double out[4][
         out[0][0] = 0.0;
         out[0][1] = seed_t5(seed);
         out[0][2] = atan2(ux, uy);
+        *free = 4;
         return 1;
     }
     if (r >= reach - BK_IK_SING_TOL_MM && fabs(uz) <= L1 * BK_IK_ELBOW_TILT_MAX) {
@@ -162,6 +166,7 @@ static int wrist_solutions(const double u[3], const double *seed, double out[4][
         out[0][0] = t4;
         out[0][1] = t5;
         out[0][2] = atan2(ux, uy) - atan2(vx, vy);
+        *free = 4;
         return 1;
     }
     double rho = sqrt(ux * ux + uy * uy);
@@ -176,6 +181,7 @@ static int wrist_solutions(const double u[3], const double *seed, double out[4][
         /* Axis 6 through the shoulder centre: th6 free. */
         phis[0] = seed_t6(seed);
         nphi = 1;
+        *free = 5;
     } else {
         double psi = atan2(ux, uy);
         double c_hi = (kappa + eps) / rho, c_lo = (kappa - eps) / rho;
@@ -192,12 +198,9 @@ static int wrist_solutions(const double u[3], const double *seed, double out[4][
                 centre = BK_PI;
                 half = BK_PI - acos(c_hi);
             }
-            if (seed == NULL) {
-                phis[0] = psi + centre;
-            } else {
-                double x = wrap(seed_t6(seed) - psi - centre);
-                phis[0] = psi + centre + clampd(x, -half, half);
-            }
+            *free = 5; /* th6 (nearly) free within the band: a limit retry may scan it */
+            double x = wrap(seed_t6(seed) - psi - centre);
+            phis[0] = psi + centre + clampd(x, -half, half);
             nphi = 1;
         } else {
             double gap = rho - fabs(kappa);
@@ -207,7 +210,7 @@ static int wrist_solutions(const double u[3], const double *seed, double out[4][
             nphi = 2;
             /* Near the merge: the point of each root's tolerance band nearest the seed. */
             double a_in = acos(c_hi), a_out = acos(c_lo);
-            if (seed != NULL && 0.5 * (a_out - a_in) > BK_IK_BAND_MIN_RAD) {
+            if (seeded && 0.5 * (a_out - a_in) > BK_IK_BAND_MIN_RAD) {
                 double x = wrap(seed_t6(seed) - psi);
                 phis[0] = psi + clampd(x, a_in, a_out);
                 phis[1] = psi + clampd(x, -a_out, -a_in);
@@ -257,9 +260,11 @@ static void r36(double t4, double t5, double t6, double R[3][3])
     R[2][2] = m22;
 }
 
-/* q1, q3 with q1 + sign q3 = total (mod 2 pi) nearest to (s1, s3) within the limits;
- * 0 on success, -1 if no 2 pi alias of total meets the limits. */
-static int split_sum(double total, double sign, double s1, double s3, double *q1o, double *q3o)
+/* q1, q3 with q1 + sign q3 = total (mod 2 pi) nearest to (s1, s3) within the limits,
+ * q1 optionally inside the band centre +- half (mod 2 pi; half < 0: no band);
+ * 0 on success, -1 if nothing meets the limits. */
+static int split_sum(double total, double sign, double s1, double s3, double centre, double half,
+                     double *q1o, double *q3o)
 {
     int found = 0;
     double best = 0.0, b1 = 0.0, b3 = 0.0;
@@ -275,16 +280,24 @@ static int split_sum(double total, double sign, double s1, double s3, double *q1
             lo = fmax(q_min[0], tk + q_min[2]);
             hi = fmin(q_max[0], tk + q_max[2]);
         }
-        if (lo > hi)
-            continue;
-        double q1 = clampd(t, lo, hi);
-        double q3 = sign * (tk - q1);
-        double cost = (q1 - s1) * (q1 - s1) + (q3 - s3) * (q3 - s3);
-        if (!found || cost < best) {
-            found = 1;
-            best = cost;
-            b1 = q1;
-            b3 = q3;
+        int m0 = half < 0.0 ? 0 : -1, m1 = half < 0.0 ? 0 : 1;
+        for (int m = m0; m <= m1; m++) {
+            double blo = lo, bhi = hi;
+            if (half >= 0.0) {
+                blo = fmax(lo, centre - half + (double)m * TWO_PI);
+                bhi = fmin(hi, centre + half + (double)m * TWO_PI);
+            }
+            if (blo > bhi)
+                continue;
+            double q1 = clampd(t, blo, bhi);
+            double q3 = sign * (tk - q1);
+            double cost = (q1 - s1) * (q1 - s1) + (q3 - s3) * (q3 - s3);
+            if (!found || cost < best) {
+                found = 1;
+                best = cost;
+                b1 = q1;
+                b3 = q3;
+            }
         }
     }
     if (!found)
@@ -295,7 +308,7 @@ static int split_sum(double total, double sign, double s1, double s3, double *q1
 }
 
 /* Shoulder sub-problem: (th1, th2, th3) with Rz Ry Rz = R R36^T Rx(90).  Returns count. */
-static int shoulder_solutions(const double R[3][3], const double t456[3], const double *seed,
+static int shoulder_solutions(const double R[3][3], const double t456[3], const double seed[6],
                               double out[2][3])
 {
     double R36[3][3], R03[3][3], M[3][3];
@@ -310,9 +323,9 @@ static int shoulder_solutions(const double R[3][3], const double t456[3], const 
     }
     double cb = M[2][2];
     double sb = sqrt(M[0][2] * M[0][2] + M[1][2] * M[1][2]);
+    double o1 = dh_off[0], o3 = dh_off[2];
     if (sb <= BK_IK_SING_TOL_MM / (BK_DH_L1 + BK_DH_L2 + BK_DH_L3)) {
-        double s1 = seed == NULL ? 0.0 : seed[0], s3 = seed == NULL ? 0.0 : seed[2];
-        double o1 = dh_off[0], o3 = dh_off[2];
+        /* Axes 1 and 3 aligned: only th1 + th3 (th2 = 0) or th1 - th3 (th2 = pi) fixed. */
         double total, sign, b, total_q;
         if (cb > 0.0) {
             total = atan2(M[1][0] - M[0][1], M[0][0] + M[1][1]);
@@ -326,7 +339,7 @@ static int shoulder_solutions(const double R[3][3], const double t456[3], const 
             total_q = total - o1 + o3;
         }
         double q1, q3;
-        if (split_sum(wrap(total_q), sign, s1, s3, &q1, &q3) != 0)
+        if (split_sum(wrap(total_q), sign, seed[0], seed[2], 0.0, -1.0, &q1, &q3) != 0)
             return 0;
         out[0][0] = q1 + o1;
         out[0][1] = b;
@@ -335,16 +348,23 @@ static int shoulder_solutions(const double R[3][3], const double t456[3], const 
     }
     double sum13 = atan2(M[1][0] - M[0][1], M[0][0] + M[1][1]);
     double dif13 = atan2(-(M[1][0] + M[0][1]), -(M[0][0] - M[1][1]));
-    /* Near alignment: th1 within half of the computed one, nearest the seed (the tool
-     * turns by <= sin th2 |delta th1|). */
+    /* Near alignment th1 may move by half (th3 following; the tool turns by <= sin th2
+     * |delta th1|): the split nearest the seed within that band. */
     double half = BK_IK_SING_TOL_MM / ((BK_DH_L1 + BK_DH_L2 + BK_DH_L3) * sb);
+    double sign = cb >= 0.0 ? 1.0 : -1.0;
+    double total_q = cb >= 0.0 ? sum13 - o1 - o3 : dif13 - o1 + o3;
     for (int k = 0; k < 2; k++) {
         double sg = k == 0 ? 1.0 : -1.0;
         double t1 = atan2(sg * M[1][2], sg * M[0][2]);
-        if (seed != NULL && half > BK_IK_BAND_MIN_RAD)
-            t1 = t1 + clampd(wrap(seed[0] + dh_off[0] - t1), -half, half);
         double t2 = atan2(sg * sb, cb);
         double t3 = cb >= 0.0 ? sum13 - t1 : t1 - dif13;
+        if (half > BK_IK_BAND_MIN_RAD) {
+            double q1, q3;
+            if (split_sum(wrap(total_q), sign, seed[0], seed[2], wrap(t1 - o1), half, &q1, &q3) == 0) {
+                t1 = q1 + o1;
+                t3 = q3 + o3;
+            }
+        }
         out[k][0] = t1;
         out[k][1] = t2;
         out[k][2] = t3;
@@ -352,34 +372,20 @@ static int shoulder_solutions(const double R[3][3], const double t456[3], const 
     return 2;
 }
 
-int bk_ik(const double T[16], const double *seed, double sols[][6], int max_sols)
+/* Add the in-limit solutions over the wrist triples to cand (sorted by squared distance
+ * from s, at most BK_IK_MAX_SOLS, near-duplicates dropped; stable bounded insertion as in
+ * Python).  Returns the number of geometric solutions seen. */
+static int collect(const double R[3][3], const double wrist[4][3], int nw, const double seed[6],
+                   const double s[6], double cand[BK_IK_MAX_SOLS][6], double dist[BK_IK_MAX_SOLS],
+                   int *ncp)
 {
-    if (T == NULL || sols == NULL || max_sols < 1 || !valid_pose(T))
-        return BK_E_BADARG;
-    if (seed != NULL && !finite6(seed))
-        return BK_E_BADARG;
-    double R[3][3];
-    for (int i = 0; i < 3; i++)
-        for (int j = 0; j < 3; j++)
-            R[i][j] = T[4 * i + j];
-    double wx = T[3] - BK_DH_L3 * R[0][0];
-    double wy = T[7] - BK_DH_L3 * R[1][0];
-    double wz = T[11] - BK_DH_L3 * R[2][0] - BK_DH_L0;
-    double u[3] = {R[0][0] * wx + R[1][0] * wy + R[2][0] * wz,
-                   R[0][1] * wx + R[1][1] * wy + R[2][1] * wz,
-                   R[0][2] * wx + R[1][2] * wy + R[2][2] * wz};
-    double wrist[4][3];
-    int nw = wrist_solutions(u, seed, wrist);
-    if (nw < 0)
-        return nw;
-    double cand[BK_IK_MAX_SOLS][6];
-    double dist[BK_IK_MAX_SOLS];
-    int nc = 0;
+    int nc = *ncp, ngeom = 0;
     for (int w = 0; w < nw; w++) {
         double sh[2][3];
         int ns = shoulder_solutions(R, wrist[w], seed, sh);
-        for (int s = 0; s < ns; s++) {
-            double th[6] = {sh[s][0], sh[s][1], sh[s][2], wrist[w][0], wrist[w][1], wrist[w][2]};
+        for (int k = 0; k < ns; k++) {
+            ngeom++;
+            double th[6] = {sh[k][0], sh[k][1], sh[k][2], wrist[w][0], wrist[w][1], wrist[w][2]};
             double q[6];
             int ok = 1;
             for (int i = 0; i < 6; i++) {
@@ -400,11 +406,12 @@ int bk_ik(const double T[16], const double *seed, double sols[][6], int max_sols
                 continue;
             double dd = 0.0;
             for (int i = 0; i < 6; i++) {
-                double e = q[i] - (seed == NULL ? 0.0 : seed[i]);
+                double e = q[i] - s[i];
                 dd += e * e;
             }
-            /* stable insertion by distance */
-            int pos = nc;
+            if (nc == BK_IK_MAX_SOLS && !(dist[nc - 1] > dd))
+                continue;
+            int pos = nc < BK_IK_MAX_SOLS ? nc : BK_IK_MAX_SOLS - 1;
             while (pos > 0 && dist[pos - 1] > dd) {
                 dist[pos] = dist[pos - 1];
                 for (int i = 0; i < 6; i++)
@@ -414,9 +421,56 @@ int bk_ik(const double T[16], const double *seed, double sols[][6], int max_sols
             dist[pos] = dd;
             for (int i = 0; i < 6; i++)
                 cand[pos][i] = q[i];
-            nc++;
+            if (nc < BK_IK_MAX_SOLS)
+                nc++;
         }
     }
+    *ncp = nc;
+    return ngeom;
+}
+
+int bk_ik(const double T[16], const double *seed, double sols[][6], int max_sols)
+{
+    if (T == NULL || sols == NULL || max_sols < 1 || !valid_pose(T))
+        return BK_E_BADARG;
+    if (seed != NULL && !finite6(seed))
+        return BK_E_BADARG;
+    double R[3][3];
+    for (int i = 0; i < 3; i++)
+        for (int j = 0; j < 3; j++)
+            R[i][j] = T[4 * i + j];
+    double wx = T[3] - BK_DH_L3 * R[0][0];
+    double wy = T[7] - BK_DH_L3 * R[1][0];
+    double wz = T[11] - BK_DH_L3 * R[2][0] - BK_DH_L0;
+    double u[3] = {R[0][0] * wx + R[1][0] * wy + R[2][0] * wz,
+                   R[0][1] * wx + R[1][1] * wy + R[2][1] * wz,
+                   R[0][2] * wx + R[1][2] * wy + R[2][2] * wz};
+    const double zero[6] = {0.0, 0.0, 0.0, 0.0, 0.0, 0.0};
+    const double *s = seed == NULL ? zero : seed;
+    double wrist[4][3];
+    int free;
+    int seeded = seed != NULL; /* without a seed the th6 root bands are skipped */
+    int nw = wrist_solutions(u, s, seeded, wrist, &free);
+    if (nw < 0)
+        return nw;
+    double cand[BK_IK_MAX_SOLS][6];
+    double dist[BK_IK_MAX_SOLS];
+    int nc = 0;
+    int ngeom = collect(R, wrist, nw, s, s, cand, dist, &nc);
+    if (nc == 0 && free >= 0) {
+        /* A continuum whose seeded member violates a limit: scan the free joint. */
+        for (int k = 0; k < BK_IK_FREE_GRID; k++) {
+            double trial[6];
+            for (int i = 0; i < 6; i++)
+                trial[i] = s[i];
+            trial[free] = q_min[free] + (q_max[free] - q_min[free]) * ((double)k + 0.5) / BK_IK_FREE_GRID;
+            int fr;
+            nw = wrist_solutions(u, trial, seeded, wrist, &fr);
+            if (nw > 0)
+                ngeom += collect(R, wrist, nw, trial, s, cand, dist, &nc);
+        }
+    }
+    (void)ngeom;
     if (nc == 0)
         return BK_E_LIMITS;
     int n = nc < max_sols ? nc : max_sols;

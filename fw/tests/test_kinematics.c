@@ -268,29 +268,32 @@ static void test_errors(void)
     CHECK(strcmp(bk_strerror(BK_E_LIMITS), bk_strerror(BK_E_UNREACHABLE)) != 0);
 }
 
-/* Driver mode: stdin lines "q1 .. q6" (any strtod format) -> stdout
- * "fk <16 %a>" and "ik <n> <n*6 %a>" (seeded with q), one pair per line. */
+/* Driver mode: stdin lines "q1 .. q6 [T0 .. T15]" (any strtod format, e.g. hex floats)
+ * -> stdout "fk <rc> <16 %a>" (FK of q) and "ik <n> <n*6 %a>": IK seeded with q, of the
+ * given T if present (so every build solves the very same pose), else of FK(q). */
 static int driver(void)
 {
-    char line[1024];
+    char line[2048];
     while (fgets(line, sizeof line, stdin)) {
-        double q[6];
+        double v[22];
         char *p = line, *end;
-        int ok = 1;
-        for (int i = 0; i < 6; i++) {
-            q[i] = strtod(p, &end);
+        int nv = 0;
+        while (nv < 22) {
+            v[nv] = strtod(p, &end);
             if (end == p)
-                ok = 0;
+                break;
             p = end;
+            nv++;
         }
-        if (!ok)
+        if (nv != 6 && nv != 22)
             continue;
+        const double *q = v;
         double T[16], sols[BK_IK_MAX_SOLS][6];
         int rc = bk_fk(q, T);
         printf("fk %d", rc);
         for (int i = 0; i < 16; i++)
             printf(" %a", T[i]);
-        int n = bk_ik(T, q, sols, BK_IK_MAX_SOLS);
+        int n = bk_ik(nv == 22 ? v + 6 : T, q, sols, BK_IK_MAX_SOLS);
         printf("\nik %d", n);
         for (int k = 0; k < n; k++)
             for (int i = 0; i < 6; i++)
