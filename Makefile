@@ -20,6 +20,7 @@ help:
 	@echo "make quartus   - DE1-SoC Quartus project + Platform Designer component -> build/quartus"
 	@echo "make fw        - build the firmware core for this machine (build/fw/host)"
 	@echo "make fw-cross  - cross-build the core for the HPS (armhf) and bare metal (none-eabi)"
+	@echo "make fw-host   - build/fw-host, the firmware on Linux (SIL controller)"
 
 venv: $(STAMP)
 
@@ -55,6 +56,11 @@ quartus: $(STAMP)
 
 fw:
 	$(MAKE) -C fw VARIANT=host
+
+# build/fw-host: the firmware runtime on Linux — the software-in-the-loop controller.
+fw-host:
+	$(MAKE) -C fw VARIANT=host fw-host
+	cp build/fw/host/fw-host build/fw-host
 
 fw-cross:
 	$(MAKE) -C fw VARIANT=armhf

@@ -116,5 +116,25 @@ check: all
 size: $(OUT)/libbeearm.a
 	$(if $(filter none-eabi,$(VARIANT)),arm-none-eabi-size,size) -t $(OUT)/libbeearm.a
 
+# ---- the firmware runtime (fw/runtime + fw/port) -------------------------------------
+# fw/runtime/*.c is OS-independent and built once per port with that port's osal_port.h:
+#   host/sanitize  fw-host: the SIL controller (POSIX OSAL, SIL HAL)     make fw-host
+#   none-eabi      the kernel-less bare-metal image of control path + HAL  make image
+#   fw-arm         the FreeRTOS image (needs FREERTOS_KERNEL_PATH)        make fw-arm
+RT_SRC     := runtime/runtime.c runtime/armio.c
+RT_HEADERS := $(wildcard runtime/*.h port/*/*.h)
+POSIX_SRC  := $(RT_SRC) runtime/hal_sil.c $(sort $(wildcard port/posix/*.c))
+POSIX_OBJ  := $(patsubst %.c,$(OUT)/obj/posix/%.o,$(POSIX_SRC))
+
+.PHONY: fw-host
+fw-host: $(OUT)/fw-host
+
+$(OUT)/obj/posix/%.o: %.c $(HEADERS) $(RT_HEADERS)
+	@mkdir -p $(dir $@)
+	$(CC) $(CFLAGS) -Iruntime -Iport/posix -c $< -o $@
+
+$(OUT)/fw-host: $(POSIX_OBJ) $(OUT)/libbeearm.a
+	$(CC) $(LDFLAGS) -o $@ $(POSIX_OBJ) $(OUT)/libbeearm.a $(LDLIBS) -lpthread
+
 clean:
 	rm -rf $(OUT)

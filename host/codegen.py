@@ -26,6 +26,8 @@ GENERATORS: list[str] = [
     "beearm.fixedpoint:generated_files",
     "beearm.trajectory:generated_files",
     "beearm.tables:generated_files",
+    "beearm.armconfig:generated_files",
+    "beearm.fwparams:generated_files",
     "beearm.sim.model:generated_files",
 ]
 

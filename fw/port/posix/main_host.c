@@ -1,0 +1,483 @@
+/* fw-host: the firmware runtime on Linux, as the software-in-the-loop controller.
+ *
+ *   build/fw-host --plant tcp://127.0.0.1:5600 [--listen PORT] [--serial PATH]
+ *                 [--paced] [--tick-us 1000] [--kind fopid|fuzzy-pid|pid]
+ *                 [--telemetry-every N] [--port-file FILE] [--lockstep-timeout-ms 50]
+ *
+ * The same runtime (fw/runtime) and control core as the board, with the SIL HAL: the
+ * plant's HIL sense frames are the FPGA tick and encoder snapshot, PWM state goes back
+ * as HIL actuate.  Tasks (OSAL, POSIX backend):
+ *   control  (highest)  lockstep: waits for each HIL sense (the plant owns the clock),
+ *                       runs one tick, answers HIL actuate.  If no sense arrives within
+ *                       --lockstep-timeout-ms the tick runs without a fresh snapshot, so
+ *                       a silent plant becomes FAULT LINK_LOSS after LINK_TIMEOUT_TICKS
+ *                       such ticks (drives off).
+ *                       paced: absolute-deadline clock_nanosleep every tick period; the
+ *                       latest sense (read by the plant reader task) is the snapshot.
+ *   link     one reader and one writer per host link (TCP on 127.0.0.1:PORT, and/or a
+ *            serial device / pseudo-terminal); frames from any link are commands, every
+ *            outgoing frame goes to all links.  Writers drain queues, so the control
+ *            task never blocks on a slow link (a full queue drops and counts).
+ * SIGINT/SIGTERM: drives off, a final zero actuation and telemetry record, clean exit. */
+#define _GNU_SOURCE
+#include <errno.h>
+#include <fcntl.h>
+#include <netinet/in.h>
+#include <netinet/tcp.h>
+#include <poll.h>
+#include <signal.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+#include <sys/socket.h>
+#include <termios.h>
+#include <unistd.h>
+#include <arpa/inet.h>
+
+#include "beearm/gen/fw_params.h"
+#include "beearm/osal.h"
+#include "beearm/protocol.h"
+#include "hal_sil.h"
+#include "runtime.h"
+
+int bk_osal_posix_realtime(void);
+
+#define MAX_LINKS 2
+#define TXQ_LEN 512
+
+typedef struct {
+    uint16_t len;
+    uint8_t wire[BK_PROTO_MAX_WIRE];
+} txitem_t;
+
+typedef struct {
+    int fd;
+    volatile int alive;
+    const char *name;
+    bk_osal_queue_t q;
+    txitem_t storage[TXQ_LEN];
+    bk_osal_task_t reader, writer;
+    bk_decoder_t dec;
+    uint32_t tx_dropped;
+} link_t;
+
+static volatile sig_atomic_t stop_flag;
+static volatile int writers_stop; /* set after the final frames were queued */
+static bk_rt_t rt;
+static link_t links[MAX_LINKS];
+static int n_links;
+static int listen_fd = -1;
+static int plant_fd = -1;
+static bk_decoder_t plant_dec;
+static bk_osal_mutex_t plant_tx_lock;
+static uint32_t plant_tick;       /* tick of the latest sense */
+static volatile int plant_have_sense;
+static int opt_paced;
+static uint32_t opt_tick_us = 1000, opt_lockstep_timeout_ms = 50;
+
+static void on_signal(int sig)
+{
+    (void)sig;
+    stop_flag = 1;
+}
+
+static void die(const char *msg)
+{
+    fprintf(stderr, "fw-host: %s\n", msg);
+    exit(2);
+}
+
+static int write_all(int fd, const uint8_t *p, size_t n)
+{
+    while (n) {
+        ssize_t w = write(fd, p, n);
+        if (w < 0 && errno == EINTR) continue;
+        if (w <= 0) return -1;
+        p += w;
+        n -= (size_t)w;
+    }
+    return 0;
+}
+
+/* ---- host links ------------------------------------------------------------------- */
+
+static void host_tx(void *ctx, const uint8_t *wire, size_t len)
+{
+    (void)ctx;
+    txitem_t it;
+    it.len = (uint16_t)len;
+    memcpy(it.wire, wire, len);
+    for (int i = 0; i < n_links; i++) {
+        if (!links[i].alive) continue;
+        if (bk_osal_queue_send(&links[i].q, &it, 0) != BK_OSAL_OK) links[i].tx_dropped++;
+    }
+}
+
+static void writer_task(void *arg)
+{
+    link_t *l = arg;
+    txitem_t it;
+    for (;;) {
+        /* After the stop, drain what is queued (final telemetry) and leave. */
+        if (bk_osal_queue_recv(&l->q, &it, writers_stop ? 0 : 20000000u) != BK_OSAL_OK) {
+            if (writers_stop) break;
+            continue;
+        }
+        if (l->alive && l->fd >= 0 && write_all(l->fd, it.wire, it.len) < 0) l->alive = 0;
+    }
+}
+
+static void reader_task(void *arg)
+{
+    link_t *l = arg;
+    uint8_t buf[4096];
+    while (!stop_flag) {
+        if (l->fd < 0) { /* TCP link waiting for a client */
+            struct pollfd p = {.fd = listen_fd, .events = POLLIN};
+            if (poll(&p, 1, 50) <= 0) continue;
+            int c = accept(listen_fd, NULL, NULL);
+            if (c < 0) continue;
+            int one = 1;
+            setsockopt(c, IPPROTO_TCP, TCP_NODELAY, &one, sizeof one);
+            bk_decoder_init(&l->dec);
+            l->fd = c;
+            l->alive = 1;
+            continue;
+        }
+        struct pollfd p = {.fd = l->fd, .events = POLLIN};
+        int pr = poll(&p, 1, 50);
+        if (pr <= 0) continue;
+        ssize_t n = read(l->fd, buf, sizeof buf);
+        if (n <= 0) {
+            if (n < 0 && (errno == EINTR || errno == EAGAIN)) continue;
+            /* peer gone: a TCP link waits for the next client; a serial link for data */
+            l->alive = 0;
+            if (listen_fd >= 0 && l == &links[0]) {
+                close(l->fd);
+                l->fd = -1;
+            } else {
+                bk_osal_sleep_until(bk_osal_now_ns() + 20000000u);
+                l->alive = 1;
+            }
+            continue;
+        }
+        size_t off = 0;
+        while (off < (size_t)n) {
+            bk_frame_t f;
+            bk_rx_t v;
+            off += bk_decoder_feed(&l->dec, buf + off, (size_t)n - off, &f, &v);
+            if (v == BK_RX_FRAME) bk_rt_host_frame(&rt, &f);
+        }
+        uint32_t dropped = 0;
+        for (int i = 0; i < n_links; i++)
+            for (int k = 0; k < BK_RX_DROP_COUNT; k++) dropped += links[i].dec.dropped[k];
+        rt.host_dropped = dropped;
+    }
+}
+
+static void link_start(link_t *l, const char *name, int fd)
+{
+    static uint8_t stacks[MAX_LINKS][2][256 * 1024];
+    int idx = (int)(l - links);
+    l->name = name;
+    l->fd = fd;
+    l->alive = fd >= 0;
+    bk_decoder_init(&l->dec);
+    if (bk_osal_queue_init(&l->q, l->storage, sizeof(txitem_t), TXQ_LEN)) die("queue init failed");
+    bk_osal_task_start(&l->reader, "link-rx", reader_task, l, BK_PRIO_LINK, stacks[idx][0], sizeof stacks[idx][0]);
+    bk_osal_task_start(&l->writer, "link-tx", writer_task, l, BK_PRIO_LINK, stacks[idx][1], sizeof stacks[idx][1]);
+}
+
+static int open_serial(const char *path)
+{
+    int fd = open(path, O_RDWR | O_NOCTTY);
+    if (fd < 0) return -1;
+    struct termios t;
+    if (tcgetattr(fd, &t) == 0) {
+        cfmakeraw(&t);
+        cfsetispeed(&t, B115200);
+        cfsetospeed(&t, B115200);
+        tcsetattr(fd, TCSANOW, &t);
+    }
+    return fd;
+}
+
+static int open_listen(int port, int *bound_port)
+{
+    int fd = socket(AF_INET, SOCK_STREAM, 0);
+    if (fd < 0) return -1;
+    int one = 1;
+    setsockopt(fd, SOL_SOCKET, SO_REUSEADDR, &one, sizeof one);
+    struct sockaddr_in a;
+    memset(&a, 0, sizeof a);
+    a.sin_family = AF_INET;
+    a.sin_addr.s_addr = htonl(INADDR_LOOPBACK); /* 127.0.0.1 only */
+    a.sin_port = htons((uint16_t)port);
+    if (bind(fd, (struct sockaddr *)&a, sizeof a) < 0 || listen(fd, 1) < 0) {
+        close(fd);
+        return -1;
+    }
+    socklen_t al = sizeof a;
+    getsockname(fd, (struct sockaddr *)&a, &al);
+    *bound_port = ntohs(a.sin_port);
+    return fd;
+}
+
+/* ---- plant link ------------------------------------------------------------------- */
+
+static int connect_plant(const char *url)
+{
+    const char *p = strncmp(url, "tcp://", 6) == 0 ? url + 6 : url;
+    char host[64];
+    const char *colon = strrchr(p, ':');
+    if (!colon || (size_t)(colon - p) >= sizeof host) return -1;
+    memcpy(host, p, (size_t)(colon - p));
+    host[colon - p] = 0;
+    int port = atoi(colon + 1);
+    struct sockaddr_in a;
+    memset(&a, 0, sizeof a);
+    a.sin_family = AF_INET;
+    a.sin_port = htons((uint16_t)port);
+    if (inet_pton(AF_INET, host, &a.sin_addr) != 1) return -1;
+    int fd = socket(AF_INET, SOCK_STREAM, 0);
+    if (fd < 0) return -1;
+    for (int tries = 0; tries < 100; tries++) { /* the plant may still be starting */
+        if (connect(fd, (struct sockaddr *)&a, sizeof a) == 0) {
+            int one = 1;
+            setsockopt(fd, IPPROTO_TCP, TCP_NODELAY, &one, sizeof one);
+            return fd;
+        }
+        close(fd);
+        fd = socket(AF_INET, SOCK_STREAM, 0);
+        bk_osal_sleep_until(bk_osal_now_ns() + 50000000u);
+    }
+    close(fd);
+    return -1;
+}
+
+static void plant_send(uint8_t type, uint8_t flags, uint16_t seq, const uint8_t *body, size_t len)
+{
+    uint8_t wire[BK_PROTO_MAX_WIRE];
+    size_t n = bk_frame_encode(type, flags, seq, body, len, wire, sizeof wire);
+    bk_osal_mutex_lock(&plant_tx_lock);
+    if (n && plant_fd >= 0 && write_all(plant_fd, wire, n) < 0) {
+        close(plant_fd);
+        plant_fd = -1; /* the plant is gone: ticks continue unfed → LINK_LOSS */
+    }
+    bk_osal_mutex_unlock(&plant_tx_lock);
+}
+
+static void send_hello_to_plant(void)
+{
+    bk_msg_hello_t h = {.proto_version = BK_PROTO_VERSION, .role = BK_ROLE_FIRMWARE,
+                        .sw_version = BK_FW_VERSION, .capabilities = BK_CAP_HIL,
+                        .tick_hz = 1000000u / opt_tick_us, .max_body = BK_PROTO_MAX_BODY};
+    uint8_t body[BK_MSG_HELLO_MAX_LEN];
+    plant_send(BK_MSG_HELLO, 0, 0, body, bk_msg_hello_pack(&h, body));
+}
+
+/* Handle one plant frame; returns 1 for a HIL sense (a tick edge). Caller holds rt.lock
+ * semantics through bk_rt_sil_sense. */
+static int plant_frame(const bk_frame_t *f)
+{
+    if (f->flags & BK_FLAG_REPLY) return 0;
+    if (f->type == BK_MSG_HIL_SENSE && bk_msg_validate(f->type, f->body, f->body_len, NULL) == BK_NAK_NONE) {
+        bk_msg_hil_sense_t s;
+        bk_msg_hil_sense_unpack(&s, f->body, f->body_len);
+        bk_osal_mutex_lock(&rt.lock);
+        bk_hal_sil_sense(s.tick, s.sim_time_ns, s.counts, s.qerr_mask);
+        plant_tick = s.tick;
+        plant_have_sense = 1;
+        bk_osal_mutex_unlock(&rt.lock);
+        return 1;
+    }
+    if (f->type == BK_MSG_HELLO) {
+        /* the plant's HELLO: answer with ours as the reply */
+        bk_msg_hello_t h = {.proto_version = BK_PROTO_VERSION, .role = BK_ROLE_FIRMWARE,
+                            .sw_version = BK_FW_VERSION, .capabilities = BK_CAP_HIL,
+                            .tick_hz = 1000000u / opt_tick_us, .max_body = BK_PROTO_MAX_BODY};
+        uint8_t body[BK_MSG_HELLO_MAX_LEN];
+        plant_send(BK_MSG_HELLO, BK_FLAG_REPLY, f->seq, body, bk_msg_hello_pack(&h, body));
+    } else if (f->type == BK_MSG_PING) {
+        plant_send(BK_MSG_PONG, BK_FLAG_REPLY, f->seq, f->body, f->body_len);
+    }
+    return 0;
+}
+
+/* Read plant bytes for up to timeout_ms; returns 1 when a sense arrived. */
+static int plant_poll(int timeout_ms)
+{
+    static uint8_t buf[8192];
+    static size_t have, used;
+    uint64_t deadline = bk_osal_now_ns() + (uint64_t)timeout_ms * 1000000u;
+    for (;;) {
+        while (used < have) {
+            bk_frame_t f;
+            bk_rx_t v;
+            used += bk_decoder_feed(&plant_dec, buf + used, have - used, &f, &v);
+            if (v == BK_RX_FRAME && plant_frame(&f)) return 1;
+        }
+        have = used = 0;
+        uint32_t dropped = 0;
+        for (int k = 0; k < BK_RX_DROP_COUNT; k++) dropped += plant_dec.dropped[k];
+        rt.plant_dropped = dropped;
+        if (plant_fd < 0 || stop_flag) {
+            bk_osal_sleep_until(bk_osal_now_ns() + (uint64_t)timeout_ms * 1000000u);
+            return 0;
+        }
+        uint64_t now = bk_osal_now_ns();
+        if (now >= deadline) return 0;
+        struct pollfd p = {.fd = plant_fd, .events = POLLIN};
+        int pr = poll(&p, 1, (int)((deadline - now) / 1000000u) + 1);
+        if (pr <= 0) continue;
+        ssize_t n = read(plant_fd, buf, sizeof buf);
+        if (n <= 0) {
+            if (n < 0 && errno == EINTR) continue;
+            bk_osal_mutex_lock(&plant_tx_lock);
+            close(plant_fd);
+            plant_fd = -1;
+            bk_osal_mutex_unlock(&plant_tx_lock);
+            fprintf(stderr, "fw-host: plant link closed\n");
+            continue;
+        }
+        have = (size_t)n;
+    }
+}
+
+static void send_actuation(uint32_t tick, int zero)
+{
+    bk_msg_hil_actuate_t a;
+    memset(&a, 0, sizeof a);
+    a.tick = tick;
+    bk_osal_mutex_lock(&rt.lock);
+    if (!zero) bk_hal_sil_actuation(a.duty, &a.enable);
+    bk_osal_mutex_unlock(&rt.lock);
+    uint8_t body[BK_MSG_HIL_ACTUATE_MAX_LEN];
+    plant_send(BK_MSG_HIL_ACTUATE, 0, (uint16_t)tick, body, bk_msg_hil_actuate_pack(&a, body));
+}
+
+static void plant_reader_task(void *arg)
+{
+    (void)arg;
+    while (!stop_flag) plant_poll(20);
+}
+
+static void control_task(void *arg)
+{
+    (void)arg;
+    uint64_t period = (uint64_t)opt_tick_us * 1000u;
+    uint64_t next = bk_osal_now_ns() + period;
+    while (!stop_flag) {
+        if (!opt_paced) {
+            int got = plant_poll((int)opt_lockstep_timeout_ms);
+            if (stop_flag) break;
+            bk_rt_tick(&rt, 0);
+            if (got) send_actuation(plant_tick, 0);
+        } else {
+            bk_osal_sleep_until(next);
+            bk_rt_tick(&rt, next);
+            if (plant_have_sense) send_actuation(plant_tick, 0);
+            next += period;
+            uint64_t now = bk_osal_now_ns();
+            if (now > next + period) next = now + period; /* fell behind: resynchronise */
+        }
+    }
+}
+
+static void usage(void)
+{
+    fprintf(stderr,
+            "usage: fw-host --plant tcp://127.0.0.1:PORT [--listen PORT] [--serial PATH] [--paced]\n"
+            "               [--tick-us US] [--kind fopid|fuzzy-pid|pid] [--telemetry-every N]\n"
+            "               [--port-file FILE] [--lockstep-timeout-ms MS]\n");
+    exit(2);
+}
+
+int main(int argc, char **argv)
+{
+    const char *plant_url = NULL, *serial_path = NULL, *port_file = NULL;
+    int listen_port = -1;
+    uint32_t kind = BK_TABLE_KIND_FOPID, telemetry_every = 10;
+    for (int i = 1; i < argc; i++) {
+        const char *a = argv[i];
+        const char *v = i + 1 < argc ? argv[i + 1] : NULL;
+        if (!strcmp(a, "--plant") && v) plant_url = argv[++i];
+        else if (!strcmp(a, "--listen") && v) listen_port = atoi(argv[++i]);
+        else if (!strcmp(a, "--serial") && v) serial_path = argv[++i];
+        else if (!strcmp(a, "--port-file") && v) port_file = argv[++i];
+        else if (!strcmp(a, "--paced")) opt_paced = 1;
+        else if (!strcmp(a, "--lockstep")) opt_paced = 0;
+        else if (!strcmp(a, "--tick-us") && v) opt_tick_us = (uint32_t)atoi(argv[++i]);
+        else if (!strcmp(a, "--telemetry-every") && v) telemetry_every = (uint32_t)atoi(argv[++i]);
+        else if (!strcmp(a, "--lockstep-timeout-ms") && v) opt_lockstep_timeout_ms = (uint32_t)atoi(argv[++i]);
+        else if (!strcmp(a, "--kind") && v) {
+            const char *k = argv[++i];
+            kind = !strcmp(k, "pid") ? BK_TABLE_KIND_PID : !strcmp(k, "fuzzy-pid") ? BK_TABLE_KIND_FUZZY_PID
+                 : !strcmp(k, "fopid") ? BK_TABLE_KIND_FOPID : 0;
+            if (!kind) usage();
+        } else usage();
+    }
+    if (!plant_url || opt_tick_us < 100 || opt_tick_us > 100000 || opt_lockstep_timeout_ms < 1) usage();
+
+    struct sigaction sa;
+    memset(&sa, 0, sizeof sa);
+    sa.sa_handler = on_signal;
+    sigaction(SIGINT, &sa, NULL);
+    sigaction(SIGTERM, &sa, NULL);
+    signal(SIGPIPE, SIG_IGN);
+
+    bk_hal_sil_reset();
+    bk_rt_config_t cfg = {.tick_ns = opt_tick_us * 1000u, .boot_kind = kind,
+                          .telemetry_every = telemetry_every, .host_tx = host_tx, .host_ctx = NULL};
+    int rc = bk_rt_init(&rt, &cfg);
+    if (rc) {
+        fprintf(stderr, "fw-host: runtime init failed (%d): %s\n", rc,
+                rc == -3 ? "the compiled-in table was designed for another tick period" : "see runtime.c");
+        return 2;
+    }
+    bk_osal_mutex_init(&plant_tx_lock);
+
+    if (listen_port >= 0) {
+        int bound = 0;
+        listen_fd = open_listen(listen_port, &bound);
+        if (listen_fd < 0) die("cannot listen on 127.0.0.1");
+        link_start(&links[n_links++], "tcp", -1);
+        if (port_file) {
+            FILE *pf = fopen(port_file, "w");
+            if (!pf) die("cannot write --port-file");
+            fprintf(pf, "%d\n", bound);
+            fclose(pf);
+        }
+        fprintf(stderr, "fw-host: host link on 127.0.0.1:%d\n", bound);
+    }
+    if (serial_path) {
+        int fd = open_serial(serial_path);
+        if (fd < 0) die("cannot open --serial device");
+        link_start(&links[n_links++], "serial", fd);
+    }
+
+    plant_fd = connect_plant(plant_url);
+    if (plant_fd < 0) die("cannot connect to the plant");
+    bk_decoder_init(&plant_dec);
+    send_hello_to_plant();
+    fprintf(stderr, "fw-host: %s, %u us tick, %s scheduling\n", opt_paced ? "paced" : "lockstep",
+            opt_tick_us, bk_osal_posix_realtime() ? "SCHED_FIFO" : "ordinary (not real-time)");
+
+    static uint8_t stack_ctrl[512 * 1024], stack_plant[256 * 1024];
+    bk_osal_task_t ctrl, preader;
+    if (opt_paced)
+        bk_osal_task_start(&preader, "plant-rx", plant_reader_task, NULL, BK_PRIO_LINK, stack_plant, sizeof stack_plant);
+    bk_osal_task_start(&ctrl, "control", control_task, NULL, BK_PRIO_CONTROL, stack_ctrl, sizeof stack_ctrl);
+    bk_osal_task_join(&ctrl);
+    if (opt_paced) bk_osal_task_join(&preader);
+
+    bk_rt_shutdown(&rt);
+    if (plant_have_sense) send_actuation(plant_tick, 1);
+    writers_stop = 1;
+    for (int i = 0; i < n_links; i++) {
+        bk_osal_task_join(&links[i].reader);
+        bk_osal_task_join(&links[i].writer);
+    }
+    fprintf(stderr, "fw-host: stopped after %u ticks, drives off\n", rt.tick);
+    return 0;
+}
