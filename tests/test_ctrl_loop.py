@@ -146,3 +146,21 @@ def test_config_rejects_bad_setups():
     frac = config(ctrl.KIND_FOPID).joints
     with pytest.raises(ValueError, match="integer orders"):
         ctrl.CtrlConfig(ctrl.KIND_PID, TS_NS, frac)
+
+
+@pytest.mark.parametrize("kind_name", ["pid", "fuzzy_pid", "fopid"])
+def test_default_tables_c_equals_python(kind_name):
+    """The committed default tables (beearm.tables images, as flashed) run identically in
+    C and in the reference: 1500 ticks of random small errors plus full-range spikes."""
+    from beearm import tables
+
+    cfg = ctrl.config_from_table(tables.parse(tables.default_image(kind_name)))
+    r = np.random.default_rng(11)
+    n = 1500
+    tgt = r.integers(-(1 << 17), 1 << 17, size=(n, 6))
+    meas = tgt + r.integers(-(1 << 12), 1 << 12, size=(n, 6))
+    spikes = r.random((n, 6)) < 0.01
+    meas[spikes] = r.choice([fx.INT32_MIN, fx.INT32_MAX, 0], size=spikes.sum())
+    d_c = ctrl_native.NativeCtrl(cfg).run(tgt, meas)
+    d_py = ctrl.Ctrl(cfg).run(tgt, meas)
+    assert np.array_equal(d_c, d_py)

@@ -31,6 +31,8 @@
  *
  * NOTE to the table/fuzzy engineer: the structs below are the table's per-joint payload;
  * every field is an int32 with its range documented; unused section slots must be 0.
+ * CHANGES since first published (bfab2d7): bk_fopid_state_t.spare is now d_prev (same
+ * layout; state only, not table payload).  Nothing in the table payload has changed.
  */
 #ifndef BEEARM_FOPID_H
 #define BEEARM_FOPID_H
