@@ -1,6 +1,6 @@
 /* fw-host: the firmware runtime on Linux, as the software-in-the-loop controller.
  *
- *   build/fw-host --plant tcp://127.0.0.1:5600 [--listen PORT] [--serial PATH]
+ *   build/fw-host --plant tcp://127.0.0.1:5600 [--listen PORT] [--serial PATH|pty]
  *                 [--paced] [--tick-us 1000] [--kind fopid|fuzzy-pid|pid]
  *                 [--telemetry-every N] [--port-file FILE] [--lockstep-timeout-ms 50]
  *
@@ -186,6 +186,30 @@ static void link_start(link_t *l, const char *name, int fd)
     if (bk_osal_queue_init(&l->q, l->storage, sizeof(txitem_t), TXQ_LEN)) die("queue init failed");
     bk_osal_task_start(&l->reader, "link-rx", reader_task, l, BK_PRIO_LINK, stacks[idx][0], sizeof stacks[idx][0]);
     bk_osal_task_start(&l->writer, "link-tx", writer_task, l, BK_PRIO_LINK, stacks[idx][1], sizeof stacks[idx][1]);
+}
+
+/* "--serial pty": make a pseudo-terminal and serve the link on its master side; the
+ * slave's path (printed, and written to --pty-file) is what a host opens as the
+ * board's serial port (e.g. `beearm flash --port /dev/pts/N`). */
+static int open_pty(const char *pty_file)
+{
+    int fd = posix_openpt(O_RDWR | O_NOCTTY);
+    if (fd < 0 || grantpt(fd) || unlockpt(fd)) return -1;
+    const char *name = ptsname(fd);
+    if (!name) return -1;
+    struct termios t;
+    if (tcgetattr(fd, &t) == 0) {
+        cfmakeraw(&t);
+        tcsetattr(fd, TCSANOW, &t);
+    }
+    fprintf(stderr, "fw-host: serial link on %s\n", name);
+    if (pty_file) {
+        FILE *pf = fopen(pty_file, "w");
+        if (!pf) return -1;
+        fprintf(pf, "%s\n", name);
+        fclose(pf);
+    }
+    return fd;
 }
 
 static int open_serial(const char *path)
@@ -387,15 +411,15 @@ static void control_task(void *arg)
 static void usage(void)
 {
     fprintf(stderr,
-            "usage: fw-host --plant tcp://127.0.0.1:PORT [--listen PORT] [--serial PATH] [--paced]\n"
+            "usage: fw-host --plant tcp://127.0.0.1:PORT [--listen PORT] [--serial PATH|pty] [--paced]\n"
             "               [--tick-us US] [--kind fopid|fuzzy-pid|pid] [--telemetry-every N]\n"
-            "               [--port-file FILE] [--lockstep-timeout-ms MS]\n");
+            "               [--port-file FILE] [--pty-file FILE] [--lockstep-timeout-ms MS]\n");
     exit(2);
 }
 
 int main(int argc, char **argv)
 {
-    const char *plant_url = NULL, *serial_path = NULL, *port_file = NULL;
+    const char *plant_url = NULL, *serial_path = NULL, *port_file = NULL, *pty_file = NULL;
     int listen_port = -1;
     uint32_t kind = BK_TABLE_KIND_FOPID, telemetry_every = 10;
     for (int i = 1; i < argc; i++) {
@@ -405,6 +429,7 @@ int main(int argc, char **argv)
         else if (!strcmp(a, "--listen") && v) listen_port = atoi(argv[++i]);
         else if (!strcmp(a, "--serial") && v) serial_path = argv[++i];
         else if (!strcmp(a, "--port-file") && v) port_file = argv[++i];
+        else if (!strcmp(a, "--pty-file") && v) pty_file = argv[++i];
         else if (!strcmp(a, "--paced")) opt_paced = 1;
         else if (!strcmp(a, "--lockstep")) opt_paced = 0;
         else if (!strcmp(a, "--tick-us") && v) opt_tick_us = (uint32_t)atoi(argv[++i]);
@@ -451,7 +476,7 @@ int main(int argc, char **argv)
         fprintf(stderr, "fw-host: host link on 127.0.0.1:%d\n", bound);
     }
     if (serial_path) {
-        int fd = open_serial(serial_path);
+        int fd = !strcmp(serial_path, "pty") ? open_pty(pty_file) : open_serial(serial_path);
         if (fd < 0) die("cannot open --serial device");
         link_start(&links[n_links++], "serial", fd);
     }
@@ -473,6 +498,7 @@ int main(int argc, char **argv)
 
     bk_rt_shutdown(&rt);
     if (plant_have_sense) send_actuation(plant_tick, 1);
+    if (plant_fd >= 0) shutdown(plant_fd, SHUT_WR);
     writers_stop = 1;
     for (int i = 0; i < n_links; i++) {
         bk_osal_task_join(&links[i].reader);
