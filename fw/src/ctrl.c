@@ -13,6 +13,13 @@ void bk_ctrl_reset(bk_ctrl_state_t *s)
 void bk_ctrl_step(bk_ctrl_state_t *s, const bk_table_t *t, const int32_t target[BK_CTRL_JOINTS],
                   const int32_t measured[BK_CTRL_JOINTS], int32_t duty[BK_CTRL_JOINTS])
 {
+    if (t->kind != BK_TABLE_KIND_PID && t->kind != BK_TABLE_KIND_FUZZY_PID &&
+        t->kind != BK_TABLE_KIND_FOPID) {
+        /* Not a parsed table (e.g. the zeroed result of a rejected image): safe state. */
+        for (int j = 0; j < BK_CTRL_JOINTS; j++)
+            duty[j] = 0;
+        return;
+    }
     const int scheduled = t->kind == BK_TABLE_KIND_FUZZY_PID || t->kind == BK_TABLE_KIND_FOPID;
     /* ts_ns >= BK_TABLE_TS_NS_MIN > 0 after validation; guard anyway (a zeroed table). */
     const int64_t rate = t->ts_ns ? (int64_t)((1000000000u + t->ts_ns / 2u) / t->ts_ns) : 0;

@@ -35,7 +35,8 @@ typedef struct {
 
 void bk_ctrl_reset(bk_ctrl_state_t *s);
 
-/* One tick.  t must have passed bk_table_parse (or be a compiled-in default). */
+/* One tick.  t must have passed bk_table_parse (or be a compiled-in default); a table
+ * whose kind is not PID / FUZZY_PID / FOPID (e.g. zeroed) yields zero duty on every joint. */
 void bk_ctrl_step(bk_ctrl_state_t *s, const bk_table_t *t, const int32_t target[BK_CTRL_JOINTS],
                   const int32_t measured[BK_CTRL_JOINTS], int32_t duty[BK_CTRL_JOINTS]);
 
