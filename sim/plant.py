@@ -183,11 +183,16 @@ class Plant:
 
     def step(self, duties, enables) -> Sense:
         """Apply duties/enables for one tick; returns the sensed state at the new tick."""
-        self.data.ctrl[:] = self.voltages_for(duties, enables)
+        self.advance(self.voltages_for(duties, enables))
+        return Sense(self.tick, self.sim_time, self.counts.copy())
+
+    def advance(self, volts: np.ndarray) -> None:
+        """One tick at terminal voltages ``volts`` already in [−V_bus, V_bus] (the
+        plant server's path: its Q1.15 duties cannot be out of range or non-finite)."""
+        self.data.ctrl[:] = volts
         self._mj.mj_step(self.model, self.data, self.params.substeps)
         self.tick += 1
         self.counts = self.encoders.sample(self.data.qpos)
-        return Sense(self.tick, self.sim_time, self.counts.copy())
 
     def lock(self, mask: int) -> None:
         """Hold the joints in bitmask ``mask`` at their current angles (equality

@@ -89,6 +89,7 @@ if (_SENSE_STRUCT.size != P.BY_NAME["hil_sense"].fixed_size
     raise RuntimeError("beearm.protocol_spec's HIL layouts changed: update the server's fast path")
 _HEAD = struct.Struct("<BBH")
 _CRC = struct.Struct("<H")
+_COBS_CODE = [bytes((n + 1,)) for n in range(254)]  # code byte of a zero-free run of n
 _ACT_RAW_LEN = spec.HEADER_SIZE + _ACT_STRUCT.size + spec.CRC_SIZE
 
 
@@ -107,7 +108,7 @@ def fast_frame(type_id: int, seq: int, body: bytes) -> bytes:
     parts = raw.split(b"\x00")
     if max(map(len, parts)) >= 254:
         return P.cobs_encode(raw) + b"\x00"
-    return b"".join(bytes((len(x) + 1,)) + x for x in parts) + b"\x00"
+    return b"".join([_COBS_CODE[len(x)] + x for x in parts]) + b"\x00"
 
 
 @dataclass(frozen=True)
@@ -118,6 +119,7 @@ class Actuation:
 
 
 _SAFE = Actuation(0, (0,) * N_JOINTS, 0)
+_VOLT_MASKS = np.array([[(m >> j) & 1 for j in range(N_JOINTS)] for m in range(1 << N_JOINTS)], dtype=float)
 
 
 def log_columns(paced: bool) -> list[str]:
@@ -422,10 +424,10 @@ class PlantServer:
 
     def _apply(self, act, stats: Stats, rtt_us=None) -> None:
         p = self.plant
-        duties = np.asarray(act.duty, dtype=float) * DUTY_SCALE
-        q, qd, counts = p.q, p.qd, p.counts.copy()
+        duties = np.array(act.duty, dtype=float) * DUTY_SCALE  # |raw| ≤ 32767: |duty| < 1
+        q, qd, counts = p.q, p.qd, p.counts
         tick = p.tick
-        p.step(duties, act.enable)
+        p.advance(duties * _VOLT_MASKS[act.enable] * p.v_bus)
         stats.ticks += 1
         self._row(tick, q, qd, counts, duties, p.current, act.enable, stats, rtt_us)
 

@@ -69,6 +69,14 @@ def test_closed_loop_pd_tracks_within_bound(tmp_path):
     counts = np.stack([log[f"counts{i}"] for i in range(1, 7)], axis=1)
     assert np.array_equal(counts, np.array([s.counts for s in seen[:400]]))
     assert np.all(srv.plant.voltages == 0.0)  # session over: unpowered
+    # the server's stepping path is Plant.step's: replaying the logged actuations through
+    # Plant.step reproduces the logged trajectory bit for bit
+    duties = np.stack([log[f"duty{i}"] for i in range(1, 7)], axis=1)
+    p = Plant()
+    p.reset(Q0)
+    for k in range(399):
+        p.step(duties[k], int(log["enable"][k]))
+        assert np.array_equal(p.q, q[k + 1])
 
 
 def _garbage_hook(rng):
