@@ -126,7 +126,7 @@ RT_HEADERS := $(wildcard runtime/*.h port/*/*.h)
 POSIX_SRC  := $(RT_SRC) runtime/hal_sil.c $(sort $(wildcard port/posix/*.c))
 POSIX_OBJ  := $(patsubst %.c,$(OUT)/obj/posix/%.o,$(POSIX_SRC))
 
-.PHONY: fw-host
+.PHONY: fw-host image fw-arm
 fw-host: $(OUT)/fw-host
 
 $(OUT)/obj/posix/%.o: %.c $(HEADERS) $(RT_HEADERS)
@@ -135,6 +135,62 @@ $(OUT)/obj/posix/%.o: %.c $(HEADERS) $(RT_HEADERS)
 
 $(OUT)/fw-host: $(POSIX_OBJ) $(OUT)/libbeearm.a
 	$(CC) $(LDFLAGS) -o $@ $(POSIX_OBJ) $(OUT)/libbeearm.a $(LDLIBS) -lpthread
+
+# The kernel-less HPS image (VARIANT=none-eabi): control path + MMIO HAL + UART0, super-
+# loop, linked with newlib at 0x00100000 (port/hps/hps.ld).  CI builds it with -Werror.
+HPS_LDFLAGS := -nostartfiles -T port/hps/hps.ld --specs=nosys.specs -Wl,--gc-sections
+IMAGE_SRC   := $(RT_SRC) runtime/hal_mmio.c port/baremetal/osal_baremetal.c port/hps/uart.c port/hps/main_baremetal.c
+IMAGE_OBJ   := $(patsubst %.c,$(OUT)/obj/bm/%.o,$(IMAGE_SRC)) $(OUT)/obj/bm/startup.o
+
+image: $(OUT)/beearm-baremetal.elf
+	arm-none-eabi-size $<
+
+$(OUT)/obj/bm/%.o: %.c $(HEADERS) $(RT_HEADERS)
+	@mkdir -p $(dir $@)
+	$(CC) $(CFLAGS) -Iruntime -Iport/baremetal -Iport/hps -c $< -o $@
+
+$(OUT)/obj/bm/startup.o: port/hps/startup.S
+	@mkdir -p $(dir $@)
+	$(CC) $(filter -mcpu=% -mfpu=% -mfloat-abi=%,$(CFLAGS)) -c $< -o $@
+
+$(OUT)/beearm-baremetal.elf: $(IMAGE_OBJ) $(OUT)/libbeearm.a port/hps/hps.ld
+	$(CC) $(CFLAGS) $(HPS_LDFLAGS) -o $@ $(IMAGE_OBJ) $(OUT)/libbeearm.a -lm
+
+# The FreeRTOS image: make -C fw fw-arm FREERTOS_KERNEL_PATH=/path/to/FreeRTOS-Kernel
+# (a checkout of the FreeRTOS kernel; its GCC/ARM_CA9 port).  Not built in CI: the
+# kernel cannot be fetched there.
+fw-arm:
+	@test -n "$(FREERTOS_KERNEL_PATH)" || { echo "set FREERTOS_KERNEL_PATH to a FreeRTOS-Kernel checkout"; exit 2; }
+	$(MAKE) VARIANT=none-eabi $(ROOT)/build/fw/none-eabi/beearm-freertos.elf
+
+FREERTOS_KERNEL_PATH ?=
+FRT        := $(FREERTOS_KERNEL_PATH)
+FRT_PORT   := $(FRT)/portable/GCC/ARM_CA9
+FRT_INC    := -I$(FRT)/include -I$(FRT_PORT) -Iport/freertos
+FRT_SRC    := $(RT_SRC) runtime/hal_mmio.c port/hps/uart.c $(sort $(wildcard port/freertos/*.c))
+FRT_OBJ    := $(patsubst %.c,$(OUT)/obj/frt/%.o,$(FRT_SRC))
+FRT_KOBJ   := $(patsubst $(FRT)/%.c,$(OUT)/obj/frt/kernel/%.o,$(FRT)/tasks.c $(FRT)/queue.c $(FRT)/list.c $(FRT_PORT)/port.c)
+
+$(OUT)/obj/frt/port/freertos/hps_irq.o: port/freertos/hps_irq.c $(HEADERS) $(RT_HEADERS)
+	@mkdir -p $(dir $@)
+	$(CC) $(CFLAGS) -mgeneral-regs-only -Iruntime -Iport/hps $(FRT_INC) -c $< -o $@
+
+$(OUT)/obj/frt/%.o: %.c $(HEADERS) $(RT_HEADERS)
+	@mkdir -p $(dir $@)
+	$(CC) $(CFLAGS) -Iruntime -Iport/hps $(FRT_INC) -c $< -o $@
+
+# The kernel is third-party code: our warning set is not applied to it.
+$(OUT)/obj/frt/kernel/%.o: $(FRT)/%.c
+	@mkdir -p $(dir $@)
+	$(CC) -std=c11 -O2 -mcpu=cortex-a9 -mfpu=neon -mfloat-abi=hard -ffreestanding $(FRT_INC) -c $< -o $@
+
+$(OUT)/obj/frt/portASM.o: $(FRT_PORT)/portASM.S
+	@mkdir -p $(dir $@)
+	$(CC) -mcpu=cortex-a9 -mfpu=neon -mfloat-abi=hard $(FRT_INC) -c $< -o $@
+
+$(OUT)/beearm-freertos.elf: $(FRT_OBJ) $(FRT_KOBJ) $(OUT)/obj/frt/portASM.o $(OUT)/obj/bm/startup.o $(OUT)/libbeearm.a
+	$(CC) $(CFLAGS) $(HPS_LDFLAGS) -o $@ $^ -lm
+	arm-none-eabi-size $@
 
 clean:
 	rm -rf $(OUT)

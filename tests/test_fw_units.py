@@ -7,6 +7,7 @@ hard float) under qemu-arm-static; the bare-metal arm-none-eabi build must compi
 
 from __future__ import annotations
 
+import subprocess
 from pathlib import Path
 
 import pytest
@@ -40,3 +41,18 @@ def test_bare_metal_core_compiles():
     require_tool("arm-none-eabi-gcc")
     out = fw_build("none-eabi")
     assert (out / "libbeearm.a").stat().st_size > 0
+
+
+def test_bare_metal_image_links_without_heap():
+    """The kernel-less Cortex-A9 image (control path + MMIO HAL + UART) links with
+    -Werror, contains the control path, and uses no heap (no malloc/free/sbrk)."""
+    require_tool("arm-none-eabi-gcc")
+    nm = require_tool("arm-none-eabi-nm")
+    out = fw_build("none-eabi", "image")
+    elf = out / "beearm-baremetal.elf"
+    syms = subprocess.run([nm, str(elf)], capture_output=True, text=True, check=True).stdout
+    names = {line.split()[-1] for line in syms.splitlines() if line.strip()}
+    for needed in ("_start", "main", "bk_rt_tick", "bk_ctrl_step", "bk_table_parse", "bk_decoder_push"):
+        assert needed in names, needed
+    for banned in ("malloc", "free", "_sbrk", "_malloc_r"):
+        assert banned not in names, f"{banned} linked into the image"

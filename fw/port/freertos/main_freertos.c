@@ -1,0 +1,89 @@
+/* The production image: the firmware runtime on FreeRTOS on the Cyclone V HPS.
+ *
+ * Tasks (priorities from beearm/osal.h, rate-monotonic):
+ *   control  BK_PRIO_CONTROL  woken by the FPGA tick IRQ (f2h_irq0 → GIC 72 →
+ *                             hps_irq.c → task notification); runs bk_rt_tick(), then
+ *                             re-enables the (level) IRQ it masked in the ISR.  A
+ *                             wait that times out (no FPGA tick for 10 periods) still
+ *                             runs the tick, so the supervisor sees the silence and
+ *                             faults LINK_LOSS instead of the loop hanging.
+ *   link     BK_PRIO_LINK     UART0: bytes → decoder → bk_rt_host_frame(); drains the
+ *                             TX ring (telemetry, replies) every kernel tick.
+ * Built by `make -C fw fw-arm FREERTOS_KERNEL_PATH=…` (README "Board build"). */
+#include "FreeRTOS.h"
+#include "task.h"
+
+#include "beearm/gen/table_layout.h"
+#include "beearm/osal.h"
+#include "beearm/protocol.h"
+#include "runtime.h"
+#include "uart.h"
+
+int main(void);
+void bk_hps_tick_irq_init(bk_osal_event_t *control_tick);
+void bk_hps_tick_irq_rearm(void);
+
+#define TICK_NS 1000000u
+
+static bk_rt_t rt;
+static bk_osal_event_t tick_event;
+static bk_osal_task_t control_task, link_task;
+static StackType_t control_stack[8192], link_stack[4096];
+static bk_osal_mutex_t uart_lock;
+
+static void host_tx(void *ctx, const uint8_t *wire, size_t len)
+{
+    (void)ctx;
+    bk_osal_mutex_lock(&uart_lock);
+    (void)bk_uart_send(wire, len);
+    bk_osal_mutex_unlock(&uart_lock);
+}
+
+static void control(void *arg)
+{
+    (void)arg;
+    for (;;) {
+        (void)bk_osal_event_wait(&tick_event, 10u * TICK_NS);
+        bk_rt_tick(&rt, 0);
+        bk_hps_tick_irq_rearm();
+    }
+}
+
+static void link(void *arg)
+{
+    (void)arg;
+    static bk_decoder_t dec;
+    bk_decoder_init(&dec);
+    for (;;) {
+        uint8_t b;
+        while (bk_uart_getc(&b)) {
+            bk_frame_t f;
+            bk_rx_t v = bk_decoder_push(&dec, b, &f);
+            if (v == BK_RX_FRAME) bk_rt_host_frame(&rt, &f);
+            else if (v != BK_RX_NONE) rt.host_dropped++;
+        }
+        bk_osal_mutex_lock(&uart_lock);
+        bk_uart_poll_tx();
+        bk_osal_mutex_unlock(&uart_lock);
+        vTaskDelay(1);
+    }
+}
+
+int main(void)
+{
+    bk_uart_init(115200u);
+    bk_osal_mutex_init(&uart_lock);
+    bk_osal_event_init(&tick_event);
+    bk_rt_config_t cfg = {.tick_ns = TICK_NS, .boot_kind = BK_TABLE_KIND_FOPID,
+                          .telemetry_every = 50, .host_tx = host_tx, .host_ctx = 0};
+    if (bk_rt_init(&rt, &cfg) != 0) {
+        for (;;) { /* inert: FPGA outputs stay inactive from reset */
+        }
+    }
+    bk_hps_tick_irq_init(&tick_event);
+    bk_osal_task_start(&control_task, "control", control, 0, BK_PRIO_CONTROL, control_stack, sizeof control_stack);
+    bk_osal_task_start(&link_task, "link", link, 0, BK_PRIO_LINK, link_stack, sizeof link_stack);
+    vTaskStartScheduler(); /* never returns */
+    for (;;) {
+    }
+}
