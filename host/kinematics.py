@@ -393,6 +393,7 @@ def _split_sum(total: float, sign: float, s1: float, s3: float, lim1, lim3, band
     return None if best is None else (best[1], best[2])
 
 
+_LIM_TOL = tuple((float(lo) - LIMIT_TOL_RAD, float(hi) + LIMIT_TOL_RAD) for lo, hi in JOINT_LIMITS)
 _LIM1 = (float(JOINT_LIMITS[0, 0]), float(JOINT_LIMITS[0, 1]))
 _LIM3 = (float(JOINT_LIMITS[2, 0]), float(JOINT_LIMITS[2, 1]))
 
@@ -481,7 +482,7 @@ def _collect(Rt, wrist, seed, s, cands, dists) -> int:
     """Add the in-limit solutions over the wrist triples to cands (kept sorted by squared
     distance from s, at most MAX_SOLUTIONS, near-duplicates dropped); returns how many
     geometric solutions there were.  Same bounded stable insertion as the C code."""
-    lim = [(float(lo) - LIMIT_TOL_RAD, float(hi) + LIMIT_TOL_RAD) for lo, hi in JOINT_LIMITS]
+    lim = _LIM_TOL
     n_geom = 0
     for t456 in wrist:
         for t123 in _shoulder_solutions(Rt, t456, seed):
