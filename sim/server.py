@@ -385,6 +385,10 @@ class PlantServer:
     # ------------------------------------------------------------------ sessions
     def _session(self, conn: socket.socket) -> None:
         conn.setsockopt(socket.IPPROTO_TCP, socket.TCP_NODELAY, 1)
+        # a controller that stops reading fills its receive buffer; sendall then times
+        # out (→ disconnect, plant safe) instead of hanging the server (reads are
+        # select-guarded, so this bounds only the sends)
+        conn.settimeout(max(self.timeout, 0.1))
         stats = Stats()
         self.sessions.append(stats)
         self._seq = 0
