@@ -175,7 +175,9 @@ static void send_telemetry(bk_rt_t *rt)
     bk_sup_metrics_t met;
     memset(&m, 0, sizeof m);
     bk_sup_metrics(&rt->sup, &met);
-    m.tick = rt->tick;
+    /* The FPGA's tick count at the snapshot (in SIL: the plant's tick), so telemetry
+     * joins plant logs and board traces tick for tick. */
+    m.tick = rt->snap.tick_seq;
     m.state = rt->sup.state;
     m.fault = rt->sup.fault.code;
     m.status = (uint8_t)(1u | (rt->have_snapshot && rt->sup.ticks_since_plant == 0 ? 2u : 0u) | 4u |
