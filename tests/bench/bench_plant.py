@@ -90,6 +90,32 @@ def _lockstep(plant, n_ticks: int):
     return wall, rtt, out.strip().splitlines()[-1], server_cpu, client_cpu
 
 
+def _fw_host(n_ticks: int):
+    """Lockstep SIL with the real controller, build/fw/host/fw-host (disarmed: it runs its
+    tick and answers zero duties).  Returns (wall s, server summary, server CPU s) or None
+    with the reason when fw-host cannot be built."""
+    from beearm.native import build
+
+    try:
+        exe = build("host", "fw-host") / "fw-host"
+    except RuntimeError as exc:
+        return None, str(exc).splitlines()[0]
+    cpu0 = _child_cpu()
+    proc, port = _server(["--ticks", str(n_ticks)])
+    t0 = time.perf_counter()
+    fw = subprocess.Popen([str(exe), "--plant", f"tcp://127.0.0.1:{port}"],
+                          stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    out, _ = proc.communicate(timeout=300)
+    wall = time.perf_counter() - t0
+    server_cpu = _child_cpu() - cpu0
+    try:
+        fw.wait(timeout=10)
+    except subprocess.TimeoutExpired:
+        fw.kill()
+        fw.wait()
+    return (wall, out.strip().splitlines()[-1], server_cpu), None
+
+
 def _paced(plant, n_ticks: int):
     sys.path.insert(0, str(HERE.parent))
     from sim_client import PDClient
@@ -111,6 +137,7 @@ def run() -> str:
     srv_us = (scpu - scpu0) / (n - 1) * 1e6
     cli_us = ccpu / n * 1e6
     pwall, psummary = _paced(plant, 3000)
+    fwres, fwerr = _fw_host(n)
     load1 = os.getloadavg()
     sim_s = n * plant.ts
     lines = [
@@ -127,20 +154,25 @@ def run() -> str:
         f"| lockstep round trip per tick, server process ⇄ Python PD client, median / p99 / max "
         f"| {_percentiles(rtt)} µs | — |",
         f"| lockstep SIL real-time factor (simulated s / wall s) over {n} ticks "
-        f"| {sim_s / wall:.2f}× ({sim_s:.1f} s in {wall:.2f} s) | ≥ 10× (issue 6, for fw-host) |",
+        f"| {sim_s / wall:.2f}× ({sim_s:.1f} s in {wall:.2f} s) | — |",
         f"| CPU per tick: server process (start-up subtracted) / Python client | {srv_us:.0f} / {cli_us:.0f} µs | — |",
         f"| CPU-bound lockstep real-time factor, 1 ms / (server + client CPU per tick) | "
-        f"{1e3 / (srv_us + cli_us):.1f}× | ≥ 10× (issue 6, for fw-host) |",
+        f"{1e3 / (srv_us + cli_us):.1f}× | — |",
+        *([f"| lockstep SIL real-time factor with **fw-host** (C firmware, disarmed) over {n} ticks "
+           f"| {sim_s / fwres[0]:.2f}× ({sim_s:.1f} s in {fwres[0]:.2f} s) | ≥ 10× (issue 6) |",
+           f"| server CPU per tick with fw-host (start-up subtracted) | "
+           f"{(fwres[2] - scpu0) / (n - 1) * 1e6:.0f} µs | — |"]
+          if fwres else [f"| lockstep SIL with fw-host | not measured: {fwerr} | ≥ 10× |"]),
         f"| paced 1 kHz, 3000 ticks, Python client: server summary | `{psummary}` | late = 0 |",
         "",
-        f"Lockstep server summary: `{summary}`.",
+        f"Lockstep server summary: `{summary}`." + (f"  With fw-host: `{fwres[1]}`." if fwres else ""),
         "",
-        "The Python PD client stands in for the controller; the issue's ≥ 10× target is for the",
-        "C fw-host controller, which is not built yet (its round trip replaces the Python",
-        "client's share of the tick).  The CPU-bound factor is what the two processes' own work",
-        "allows (measured CPU time, no scheduling waits); the wall-clock factor above it is what",
-        "this run got on the shared machine at the load shown — each tick is two process",
-        "wake-ups, which a loaded 2-core machine delays by up to a scheduler slice.",
+        "The fw-host row is the issue's SIL figure (the C firmware over TCP, disarmed, so it",
+        "answers every tick with zero duties after running its tick); the Python PD client rows",
+        "show the same server with a Python controller.  The CPU-bound factor is what the two",
+        "processes' own work allows (measured CPU time, no scheduling waits); the wall-clock",
+        "factors are what this run got on the shared machine at the load shown — each tick is",
+        "two process wake-ups, which a loaded 2-core machine delays by up to a scheduler slice.",
     ]
     return "\n".join(lines)
 
