@@ -18,18 +18,19 @@ bridge's protection bits carry no meaning here, Platform Designer ties them off)
   which bytes).
 * Reads have no side effects (see regmap).
 
-Per-register hardware port (:class:`RegPort`), for the peripherals:
+Per-register hardware port (:class:`RegPort`), one Signal per field, for the peripherals:
 
-``q``     stored value of the RW and W1C fields (output of the bank).
-``r``     value of the RO fields, and of the whole register if ``external`` (input).
-``set``   W1C set pulses, one bit per flag (input); a set wins over a same-cycle clear.
-``clr``   W1C bits being cleared this cycle (output, combinational); for an ``external``
-          register this is the clear request to the peripheral that owns the flags.
-``wstb``  one-cycle pulse the cycle after a write to a WO register or to an ``external``
-          register with RW fields,
-          with ``wdata`` = the written word merged under WSTRB with the current value
-          (``r`` for external, 0 for WO).  The bank's own storage updates at the same
-          edge, so ``q`` and ``wstb`` become visible together.
+``f(name)``       stored value of an RW or W1C field (bank output).
+``ro(name)``      what an RO field reads — and every field of an ``external`` register
+                  (bank input; drive it).
+``set_bit(name)`` W1C set pulse (input); a set wins over a same-cycle clear.
+``clr_bit(name)`` W1C bits being cleared this cycle (output, combinational); for an
+                  ``external`` register this is the clear request to the flag's owner.
+``wstb``          one-cycle pulse the cycle after a write to a WO register or to an
+                  ``external`` register with RW fields, with ``wfield(name)`` = the
+                  written field merged under WSTRB with the current value (``ro`` for
+                  external, 0 for WO).  The bank's own storage updates at the same edge,
+                  so stored values and ``wstb`` become visible together.
 """
 
 from __future__ import annotations
