@@ -1,7 +1,7 @@
 """The shipped core (hw/core.py → beearm_core.v) on both simulators: AXI4-Lite bank with
 scoreboard under random back-pressure, tick/IRQ/snapshot, watchdog (tests/rtl/tb_bank.py);
-Verilator -Wall lint of the whole core; an Amaranth-simulator check of the bank's write
-path in isolation (cheaper than RTL for exhaustive strobe patterns)."""
+Verilator -Wall lint of the whole core.  The bank alone is also checked, more cheaply and
+on many more random cases, in the Amaranth simulator: tests/test_bank_sim.py."""
 
 from __future__ import annotations
 
