@@ -238,6 +238,43 @@ def test_armhf_build_agrees_with_x86_64_and_python():
         assert np.max(np.abs(a - b)) <= 1e-12 and np.max(np.abs(b - p)) <= 1e-12
 
 
+@settings(max_examples=10, deadline=None)
+@given(seed=st.integers(0, 2**63 - 1))
+def test_arbitrary_poses_solved_or_refused_alike(seed):
+    """Poses not made by FK (random rotation, position in a 1.4 m box; and elbow-straight
+    FK poses pushed radially in or out of reach by 1e-12..1e-6 mm): solved exactly or
+    refused with Unreachable — and the C solver gives the same answer."""
+    from scipy.spatial.transform import Rotation
+
+    rng = np.random.default_rng(seed)
+    n = 200
+    R = Rotation.random(n, random_state=rng).as_matrix()
+    p = rng.uniform(-700.0, 700.0, (n, 3))
+    edge = rng.random(n) < 1 / 3
+    q = rng.uniform(LO, HI, (n, 6))
+    q[:, 3] = 0.0
+    Te = K.fk(q)
+    w = Te[:, :3, 3] - K.L3 * Te[:, :3, 0] - [0.0, 0.0, K.L0]
+    push = rng.choice([-1.0, 1.0], n) * 10.0 ** rng.uniform(-12, -6, n)
+    R[edge] = Te[edge, :3, :3]
+    p[edge] = (Te[:, :3, 3] + w / np.linalg.norm(w, axis=1)[:, None] * push[:, None])[edge]
+    solved = 0
+    for i in range(n):
+        T = np.eye(4)
+        T[:3, :3], T[:3, 3] = R[i], p[i]
+        try:
+            sols = K.ik(T)
+        except K.Unreachable as exc:
+            with pytest.raises(type(exc)):
+                K.c_ik(T)
+            continue
+        solved += 1
+        dp, dr = pose_errors(K.fk(np.array(sols)), T)
+        assert dp.max() <= 1e-9 and dr.max() <= 1e-9
+        assert np.max(np.abs(np.array(K.c_ik(T)) - np.array(sols))) <= 1e-12
+    assert solved > 0
+
+
 # --------------------------------------------------------------------------- errors
 
 def test_status_codes_match_generated_header():
