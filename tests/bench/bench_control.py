@@ -42,6 +42,38 @@ def _build(out: Path) -> Path:
     return exe
 
 
+ARM_CFLAGS = ["-std=c11", "-O2", "-mcpu=cortex-a9", "-mfpu=neon", "-mfloat-abi=hard", "-static"]
+
+
+def _build_arm(out: Path) -> Path | None:
+    """The same driver for the HPS (armhf variant flags), or None without the toolchain."""
+    if not (shutil.which("arm-linux-gnueabihf-gcc") and shutil.which("qemu-arm-static")):
+        return None
+    from beearm.native import build
+
+    lib = build("armhf") / "libbeearm.a"
+    exe = out / "bench_ctrl_arm"
+    subprocess.run(["arm-linux-gnueabihf-gcc", *ARM_CFLAGS, "-I", str(ROOT / "fw" / "include"),
+                    str(ROOT / "fw" / "bench" / "bench_ctrl.c"), str(lib), "-o", str(exe)],
+                   check=True, capture_output=True, text=True)
+    return exe
+
+
+def _arm_count(exe: Path, kind: int, ticks: int, image: Path, tmp: Path) -> int:
+    """Guest instructions executed by the whole program under qemu -singlestep (one
+    instruction per translation block, each logged once by -d exec,nochain)."""
+    log = tmp / "qemu.log"
+    subprocess.run(["qemu-arm-static", "-singlestep", "-d", "exec,nochain", "-D", str(log),
+                    str(exe), str(kind), str(ticks), "1", str(image)], check=True,
+                   capture_output=True, text=True)
+    n = 0
+    with open(log, "rb") as f:
+        for chunk in iter(lambda: f.read(1 << 24), b""):
+            n += chunk.count(b"Trace ")
+    log.unlink()
+    return n
+
+
 def _image(kind: int, sections, tmp: Path) -> tuple[Path, int]:
     """The default parameter file of kind as an image file, optionally with n_sections set
     ('auto' = beearm.fracop.default_sections(ts)); returns (path, sections used)."""
@@ -111,6 +143,7 @@ def run() -> str:
     with tempfile.TemporaryDirectory() as d:
         tmp = Path(d)
         exe = _build(tmp)
+        arm = _build_arm(tmp)
         for kind, name, sections in CASES:
             image, n = _image(kind, sections, tmp)
             ns_med, ns_min = _native_ns(exe, kind, image)
@@ -120,9 +153,12 @@ def run() -> str:
             i2b, _ = _callgrind(exe, kind, 4000, image, tmp)
             per_tick = (i2 - i1) / 2000
             fz_tick = (f2 - f1) / 2000
+            arm_tick = None
+            if arm is not None:
+                arm_tick = (_arm_count(arm, kind, 150, image, tmp) - _arm_count(arm, kind, 50, image, tmp)) / 100
             c_us, py_us = _python_paths(image, 20000)
             label = f"{name}, {n} sections/operator" if kind == 3 else name
-            rows.append((label, per_tick, fz_tick, i2 == i2b, ns_med, ns_min, c_us, py_us))
+            rows.append((label, per_tick, fz_tick, arm_tick, i2 == i2b, ns_med, ns_min, c_us, py_us))
     load = os.getloadavg()[0]
     cc = subprocess.run(["gcc", "--version"], capture_output=True, text=True).stdout.splitlines()[0]
     out = [
@@ -132,17 +168,21 @@ def run() -> str:
         f"accuracy bound, docs/control.md). x86-64 build: {cc}, "
         f"`{' '.join(CFLAGS)}`. Target: ≤ {TARGET_INSTR} instructions per six-joint tick.",
         "",
-        "| controller | instructions / tick (callgrind) | of which fuzzy scheduler | FOPID/PID part | repeatable | ns / tick (median of 7 × 200k) | min ns | ctypes batch µs / tick | Python reference µs / tick |",
-        "| --- | --- | --- | --- | --- | --- | --- | --- | --- |",
+        "| controller | x86-64 instructions / tick (callgrind) | of which fuzzy scheduler | FOPID/PID part | ARMv7 Cortex-A9 build: instructions / tick (qemu) | repeatable | ns / tick (median of 7 × 200k) | min ns | ctypes batch µs / tick | Python reference µs / tick |",
+        "| --- | --- | --- | --- | --- | --- | --- | --- | --- | --- |",
     ]
-    for name, it, fz_it, rep, ns_med, ns_min, c_us, py_us in rows:
+    for name, it, fz_it, arm_it, rep, ns_med, ns_min, c_us, py_us in rows:
         verdict = "meets" if it <= TARGET_INSTR else "MISSES"
-        out.append(f"| {name} | {it:.0f} ({verdict} ≤ {TARGET_INSTR}) | {fz_it:.0f} | {it - fz_it:.0f} | "
+        arm_s = "n/a (no arm-linux-gnueabihf-gcc / qemu-arm-static)" if arm_it is None else f"{arm_it:.0f}"
+        out.append(f"| {name} | {it:.0f} ({verdict} ≤ {TARGET_INSTR}) | {fz_it:.0f} | {it - fz_it:.0f} | {arm_s} | "
                    f"{'yes' if rep else 'NO'} | "
                    f"{ns_med:.0f} | {ns_min:.0f} | {c_us:.2f} | {py_us:.0f} |")
     out += ["", "Instructions per tick = (Ir inside bk_ctrl_step over 4000 ticks − over 2000 ticks) / 2000, "
             "so table parsing and set-up are excluded; 'repeatable' = two 4000-tick runs gave the "
-            "identical count. The ctypes column includes the Python call overhead amortised over "
+            "identical count. ARMv7: the same driver built with the armhf variant's flags "
+            f"(`{' '.join(ARM_CFLAGS)}`) counted by `qemu-arm-static -singlestep -d exec,nochain` "
+            "over 150 − 50 ticks (whole program, so set-up cancels; the loop's input indexing is "
+            "included, a few instructions per tick). The ctypes column includes the Python call overhead amortised over "
             "20 000 ticks per call; the Python column is the bit-exact numpy reference (checked "
             "equal to C on the same 2000 ticks in this run). The 4000-instruction target is missed by "
             "the scheduled kinds: the fuzzy scheduler alone takes the column shown; the FOPID/PID "
