@@ -386,9 +386,13 @@ class PlantServer:
     def _session(self, conn: socket.socket) -> None:
         conn.setsockopt(socket.IPPROTO_TCP, socket.TCP_NODELAY, 1)
         # a controller that stops reading fills its receive buffer; sendall then times
-        # out (→ disconnect, plant safe) instead of hanging the server (reads are
-        # select-guarded, so this bounds only the sends)
-        conn.settimeout(max(self.timeout, 0.1))
+        # out (→ disconnect, plant safe) instead of hanging the server.  Set in the
+        # kernel (SO_SNDTIMEO) rather than with settimeout(), which would add a poll()
+        # before every send and recv; reads are select-guarded already.
+        conn.settimeout(None)
+        t = max(self.timeout, 0.1)
+        conn.setsockopt(socket.SOL_SOCKET, socket.SO_SNDTIMEO,
+                        struct.pack("ll", int(t), int((t - int(t)) * 1e6)))
         stats = Stats()
         self.sessions.append(stats)
         self._seq = 0
