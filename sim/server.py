@@ -389,10 +389,12 @@ class PlantServer:
         # out (→ disconnect, plant safe) instead of hanging the server.  Set in the
         # kernel (SO_SNDTIMEO) rather than with settimeout(), which would add a poll()
         # before every send and recv; reads are select-guarded already.
-        conn.settimeout(None)
         t = max(self.timeout, 0.1)
-        conn.setsockopt(socket.SOL_SOCKET, socket.SO_SNDTIMEO,
-                        struct.pack("ll", int(t), int((t - int(t)) * 1e6)))
+        try:  # struct timeval is two C longs on Linux
+            conn.setsockopt(socket.SOL_SOCKET, socket.SO_SNDTIMEO,
+                            struct.pack("ll", int(t), int((t - int(t)) * 1e6)))
+        except (OSError, AttributeError):
+            conn.settimeout(t)  # portable, one poll() more per call
         stats = Stats()
         self.sessions.append(stats)
         self._seq = 0
