@@ -11,7 +11,9 @@ below the mechanical time constants and comparable to the 0.1 ms electrical one,
 averaged model is the right one at this tick rate), zero-order held over the tick like
 the FPGA's double-buffered duty registers.  Substeps: the default 2 (0.5 ms) with
 MuJoCo's ``implicitfast`` integrator; the winding current (inductance) is integrated by
-MuJoCo's exact first-order update, so it stays stable at any step.
+MuJoCo's exact first-order update, so it stays stable at any step.  Accuracy: first
+order in the step, ≈ 1 mrad over 0.3 s of open-loop drive at the default (docs/plant.md,
+tested); raise ``substeps`` for accuracy studies.
 
 Safe state: enable 0 (or :meth:`safe`) puts 0 V on the motor — the bridge's low side
 shorts the winding (dynamic braking): no drive torque; a moving motor is braked by its
