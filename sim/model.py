@@ -32,7 +32,7 @@ friction (motor F_M reflected: gear·F_M, plus the gearhead's) is the joint's
 
 Locks — each joint has an (inactive) equality constraint ``lock<i>`` holding it at
 ``eq_data[0]``; tests and single-axis experiments switch them on via ``data.eq_active``
-(``Plant.lock``).  solref 2 ms (≥ 4 timesteps, MuJoCo's stability rule): stiff enough
+(``Plant.lock``).  solref 2 ms (4 timesteps; MuJoCo advises ≥ 2 for stability): stiff enough
 that a locked joint settles in ~10 ms, soft enough to stay stable.
 
 Limits: joint ranges are ``beearm.kinematics.JOINT_LIMITS`` (rad).
