@@ -67,8 +67,8 @@ def main() -> int:
     if unknown:
         print(f"unknown benchmarks: {sorted(unknown)}; have {names}")
         return 2
-    old = sections(DOC.read_text()) if DOC.exists() else {}
     failed = []
+    new: dict[str, str] = {}
     for name in chosen:
         mod = load(name)
         print(f"== bench {name}: {mod.TITLE}", flush=True)
@@ -79,12 +79,16 @@ def main() -> int:
             failed.append(name)
             body = f"**This benchmark failed:** `{type(exc).__name__}: {exc}`\n"
         took = time.perf_counter() - t0
-        old[name] = (
+        new[name] = (
             f"## {mod.TITLE}\n\n"
             f"Command: `make bench BENCH={name}` · measured {dt.date.today().isoformat()} "
             f"on {machine()} · took {took:.1f} s\n\n{body.rstrip()}\n\n"
         )
         print(body)
+    # Re-read just before writing: benchmarks run for minutes, and another run may have
+    # rewritten other sections meanwhile (reading at start-up would undo those).
+    old = sections(DOC.read_text()) if DOC.exists() else {}
+    old.update(new)
     out = [PREAMBLE]
     for name in sorted(old):
         if name in names:
