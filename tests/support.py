@@ -1,4 +1,7 @@
-"""Shared pytest helpers.
+"""Shared test helpers (import with ``from support import ...``).
+
+Not named conftest: tests/rtl has its own conftest.py, and a plain ``import conftest``
+would pick whichever pytest imported first.
 
 Tool policy: a check that needs an external tool (iverilog, qemu-arm-static, an ARM
 cross compiler, clang) is *skipped* locally when the tool is missing, so a developer

@@ -323,7 +323,7 @@ def test_control_path_has_no_floating_point(name, tmp_path):
     """Compiled soft-float with -mgeneral-regs-only, the control sources may reference only
     integer helpers and other bk_* functions: float arithmetic would show up as an
     undefined __aeabi_f*/__aeabi_d* helper (nm), float registers are not allowed."""
-    from conftest import require_tool
+    from support import require_tool
 
     cc = require_tool("arm-none-eabi-gcc")
     nm = require_tool("arm-none-eabi-nm")

@@ -15,7 +15,7 @@ import subprocess
 import pytest
 
 import fuzzrun
-from conftest import require_tool
+from support import require_tool
 
 RUNS, SECONDS, MIN_RUNS = 200_000, 10, 2_000
 

@@ -252,7 +252,7 @@ def test_no_floating_point(name, tmp_path):
     """Soft-float, -mgeneral-regs-only Cortex-A9 build: only integer helpers and bk_*."""
     import subprocess
 
-    from conftest import ROOT, require_tool
+    from support import ROOT, require_tool
 
     cc, nm = require_tool("arm-none-eabi-gcc"), require_tool("arm-none-eabi-nm")
     obj = tmp_path / "x.o"

@@ -12,7 +12,7 @@ from pathlib import Path
 
 import pytest
 
-from conftest import ROOT, fw_build, require_tool, run_c_test
+from support import ROOT, fw_build, require_tool, run_c_test
 
 TEST_PROGRAMS = sorted(p.stem for p in (ROOT / "fw" / "tests").glob("test_*.c"))
 

@@ -25,7 +25,7 @@ from hypothesis import strategies as st
 
 from beearm import cli, dh
 from beearm import kinematics as K
-from conftest import ROOT, fw_build, require_tool
+from support import ROOT, fw_build, require_tool
 
 LO, HI = K.JOINT_LIMITS[:, 0], K.JOINT_LIMITS[:, 1]
 THROUGH = math.acos(-K.L2 / K.L1)  # q4 with axis 6 able to pass through the shoulder

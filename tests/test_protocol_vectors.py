@@ -19,7 +19,7 @@ from hypothesis import strategies as st
 from beearm import protocol as P
 from beearm import protocol_c as PC
 from beearm import protocol_spec as S
-from conftest import ROOT
+from support import ROOT
 from protocol_strategies import messages
 
 VEC = json.loads((ROOT / "tests" / "vectors" / "protocol.json").read_text())

@@ -9,7 +9,7 @@ from __future__ import annotations
 import subprocess
 
 import numpy as np
-from conftest import fw_build
+from support import fw_build
 
 from beearm.sim.plant import Plant
 from beearm.sim.server import COUNTERS, PlantServer, read_log

@@ -13,7 +13,7 @@ import pytest
 from beearm import cli
 from beearm import tables as T
 from beearm import tables_cli
-from conftest import ROOT, fw_build
+from support import ROOT, fw_build
 
 
 def run(argv):
