@@ -26,14 +26,23 @@ wrist point W = p − L3·x6 (axes 5, 6 meet there) L2 from the elbow.  In the t
 At most 2 × 2 × 2 = 8 solutions; those within the joint limits are returned, nearest
 to the seed (Euclidean in joint space; no seed = zero configuration) first.
 
-Singular families (D-H θ; within SING_TOL_MM of the singular set a pose is treated as
-singular, which moves the FK by < 2·SING_TOL_MM — far inside the 1e-9 mm target):
+Singular families (D-H θ).  Near a singular set the pose fixes some joints only weakly;
+every choice below stays within a tolerance band that moves the tool by a few
+SING_TOL_MM (1e-10 mm, far inside the 1e-9 mm target) and takes the member nearest the
+seed, so a seeded solve returns the seed's configuration when it is a solution:
 * elbow straight, θ4 = 0 (Table 3 pattern 9): θ5 is free (the shoulder rotates about
-  the S–W line instead) — θ5 := seed's q5;
+  the S–W line instead) — θ5 := seed's q5; nearly straight (θ4 <= ELBOW_TILT_MAX) only
+  u_z resolves the tilt — the θ5 family member nearest the seed's q5;
 * shoulder, θ2 = 0 or π (q2 = ±90°, axes 1 and 3 aligned): only θ1 ± θ3 is fixed —
-  split nearest to the seed (minimises |q − seed| within the limits);
-* wrist, θ5 = ±90° (axis 6 in the arm plane): the two θ6 roots merge (double root);
+  split nearest to the seed within the limits; nearly aligned: the same inside the band
+  that θ1's weak determination allows;
+* wrist, θ5 = ±90° (axis 6 in the arm plane): the two θ6 roots merge — θ6 in the merged
+  band nearest the seed's q6 (near the merge, with a seed, each root's band likewise);
 * axis 6 through S (θ5 = ±90° and cos θ4 = −L2/L1): θ6 is free — θ6 := seed's q6.
+If the seeded member of such a continuum violates a joint limit, the free joint is
+scanned (FREE_GRID points) for in-limit members.  No seed = the zero configuration.
+Known limitation (docs/kinematics.md): with two singularities stacked and no seed the
+solver may report OutsideLimits although an in-limit member exists.
 
 Limits: joint ranges ``beearm.dh.JOINT_LIMITS_DEG`` (+ LIMIT_TOL_RAD).  A pose must be
 finite, R orthonormal with det +1 to ORTHO_TOL, bottom row 0 0 0 1, else BadArgument.
@@ -42,8 +51,6 @@ finite, R orthonormal with det +1 to ORTHO_TOL, bottom row 0 0 0 1, else BadArgu
 from __future__ import annotations
 
 import math
-from typing import Sequence
-
 import numpy as np
 
 from . import dh

@@ -13,9 +13,13 @@
  *    rho cos(th6 - psi) = kappa, rho = |u_xy|, psi = atan2(u_x, u_y): 2 roots, or 1.
  * 2. d = (u - L2 a) / L1 -> th4 = +-atan2(|(d'_x, d'_z)|, d'_y), th5 = atan2(-+d'_z, +-d'_x).
  * 3. M = R R36^T Rx(90) = Rz(th1) Ry(th2) Rz(th3): Z-Y-Z, +-th2; th3 from th1 +- th3.
- * Singular sets (within BK_IK_SING_TOL_MM): elbow straight -> th5 := seed q5; shoulder
- * aligned (sin th2 = 0) -> nearest split of th1 +- th3; double th6 root (wrist) -> one
- * root; axis 6 through S -> th6 := seed q6.  Derivation: docs/kinematics.md. */
+ * Singular sets: every weakly determined angle is taken inside a tolerance band that
+ * moves the tool by a few BK_IK_SING_TOL_MM, at the point nearest the seed: elbow
+ * straight -> th5 := seed q5 (nearly straight: the th5 family member nearest it);
+ * shoulder aligned (sin th2 ~ 0) -> nearest in-limit split of th1 +- th3; merged th6
+ * roots (wrist) -> the band point nearest seed q6; axis 6 through S -> th6 := seed q6;
+ * a continuum whose seeded member violates a limit -> scan of the free joint.
+ * Derivation, tolerances and the one known limitation: docs/kinematics.md. */
 #include "beearm/kinematics.h"
 
 #include <math.h>

@@ -13,10 +13,13 @@
  * IK:  shoulder axes 1-3 meet at S = (0, 0, L0); the wrist point W = p - L3 x6 (x6 =
  *      first column of R).  u = R^T (W - S) fixes theta4..theta6, R03 = R R36^T fixes
  *      theta1..theta3 (a Z-Y-Z Euler set).  Up to 8 solutions.
- * Singular poses (within BK_IK_SING_TOL_MM of the singular set) return solutions whose
- *      FK equals the pose; the free angle comes from the seed (NULL seed: zeros):
- *      elbow straight (q4 = 0): q5 = seed q5;  shoulder aligned (q2 = +-90 deg): the
- *      nearest split of the fixed q1 +- q3;  axis 6 through S: q6 = seed q6.
+ * Singular poses return solutions whose FK equals the pose (to a few
+ *      BK_IK_SING_TOL_MM); the free or weakly determined angle is the member of its
+ *      tolerance band nearest the seed (NULL seed: zeros): elbow straight (q4 = 0):
+ *      q5 = seed q5; shoulder aligned (q2 = +-90 deg): the nearest in-limit split of
+ *      q1 +- q3; wrist (q5 = +-90 deg): the merged q6 root nearest seed q6; axis 6
+ *      through S: q6 = seed q6.  If that member violates a limit the free joint is
+ *      scanned (BK_IK_FREE_GRID points).
  * Limits: |q_i| within BK_JOINT_MIN/MAX (+ BK_LIMIT_TOL_RAD); a pose T must be finite,
  *      its rotation orthonormal with det +1 (to BK_IK_ORTHO_TOL) and bottom row 0 0 0 1.
  * Status: BK_OK (0) or a negative BK_E_* code (beearm/gen/kinematics_consts.h); on
