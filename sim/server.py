@@ -560,6 +560,8 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--ticks", type=int, help="end each session after this many ticks")
     ap.add_argument("--sessions", type=int, help="exit after this many controller sessions")
     ap.add_argument("--q0", type=float, nargs=N_JOINTS, metavar="RAD", help="initial joint angles")
+    ap.add_argument("--ts", type=float, help="tick period in s (default plant.toml's, 1 ms); e.g. 1e-4 for 10 kHz")
+    ap.add_argument("--substeps", type=int, help="MuJoCo steps per tick (default plant.toml's)")
     ap.add_argument("--payload-scale", type=float, default=1.0)
     ap.add_argument("--friction-scale", type=float, default=1.0)
     ap.add_argument("--noise-counts", type=float, default=0.0)
@@ -570,6 +572,7 @@ def main(argv: list[str] | None = None) -> int:
     logging.basicConfig(level=logging.INFO, format="%(name)s: %(message)s")
     try:
         plant = Plant(
+            ts=a.ts, substeps=a.substeps,
             payload_scale=a.payload_scale, friction_scale=a.friction_scale,
             encoder=EncoderConfig(a.noise_counts, a.miss_prob, a.latency_ticks, a.seed),
         )

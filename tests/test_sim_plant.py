@@ -151,3 +151,27 @@ def test_substep_convergence_documented_in_plant_md():
     e2, e4 = (np.abs(run(s) - ref).max() for s in (2, 4))
     assert e2 < 2e-3
     assert 0.3 * e2 < e4 < 0.6 * e2
+
+
+def test_10khz_tick():
+    """DESIGN: ticks up to 10 kHz.  At Ts = 100 µs time stays exact in integer ns and the
+    trajectory agrees with the 1 kHz plant driven by the same constant voltages."""
+    fast, slow = Plant(ts=1e-4, substeps=1), Plant()
+    assert fast.model.opt.timestep == 1e-4 and fast.ts_ns == 100_000
+    d = np.array([0.3, -0.2, 0.25, 0.2, -0.3, 0.4])
+    fast.reset()
+    slow.reset()
+    for k in range(1, 201):
+        s = fast.step(d, ALL)
+        assert s.tick == k and fast.sim_time_ns == k * 100_000
+        if k % 10 == 0:
+            slow.step(d, ALL)
+    assert np.abs(fast.q).max() > 0.05  # it moved
+    assert np.abs(fast.q - slow.q).max() < 5e-4  # first-order steps: 0.5 ms vs 0.1 ms (measured 2e-4)
+
+
+def test_bad_tick_settings_are_refused():
+    with pytest.raises(ValueError, match="nanoseconds"):
+        Plant(ts=1e-3 + 1e-13)
+    with pytest.raises(ValueError):
+        Plant(substeps=0)
