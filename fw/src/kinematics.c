@@ -138,12 +138,12 @@ static double nearest_sin_at_least(double t, double smin)
 }
 
 /* Wrist sub-problem: (th4, th5, th6) D-H triples placing S at u.  Returns the count
- * (<= 4) or BK_E_UNREACHABLE; *free = index of the joint the pose leaves free and the
+ * (<= 4) or BK_E_UNREACHABLE; *free_joint = index of the joint the pose leaves free and the
  * seed fixed (4: q5, 5: q6) or -1. */
 static int wrist_solutions(const double u[3], const double seed[6], int seeded, double out[4][3],
-                           int *free)
+                           int *free_joint)
 {
-    *free = -1;
+    *free_joint = -1;
     const double L1 = BK_DH_L1, L2 = BK_DH_L2;
     double ux = u[0], uy = u[1], uz = u[2];
     double r = sqrt(ux * ux + uy * uy + uz * uz);
@@ -157,7 +157,7 @@ static int wrist_solutions(const double u[3], const double seed[6], int seeded, 
         out[0][0] = 0.0;
         out[0][1] = seed_t5(seed);
         out[0][2] = atan2(ux, uy);
-        *free = 4;
+        *free_joint = 4;
         return 1;
     }
     if (r >= reach - BK_IK_SING_TOL_MM && fabs(uz) <= L1 * BK_IK_ELBOW_TILT_MAX) {
@@ -170,7 +170,7 @@ static int wrist_solutions(const double u[3], const double seed[6], int seeded, 
         out[0][0] = t4;
         out[0][1] = t5;
         out[0][2] = atan2(ux, uy) - atan2(vx, vy);
-        *free = 4;
+        *free_joint = 4;
         return 1;
     }
     double rho = sqrt(ux * ux + uy * uy);
@@ -185,7 +185,7 @@ static int wrist_solutions(const double u[3], const double seed[6], int seeded, 
         /* Axis 6 through the shoulder centre: th6 free. */
         phis[0] = seed_t6(seed);
         nphi = 1;
-        *free = 5;
+        *free_joint = 5;
     } else {
         double psi = atan2(ux, uy);
         double c_hi = (kappa + eps) / rho, c_lo = (kappa - eps) / rho;
@@ -202,7 +202,7 @@ static int wrist_solutions(const double u[3], const double seed[6], int seeded, 
                 centre = BK_PI;
                 half = BK_PI - acos(c_hi);
             }
-            *free = 5; /* th6 (nearly) free within the band: a limit retry may scan it */
+            *free_joint = 5; /* th6 (nearly) free within the band: a limit retry may scan it */
             double x = wrap(seed_t6(seed) - psi - centre);
             phis[0] = psi + centre + clampd(x, -half, half);
             nphi = 1;
@@ -452,22 +452,22 @@ int bk_ik(const double T[16], const double *seed, double sols[][6], int max_sols
     const double zero[6] = {0.0, 0.0, 0.0, 0.0, 0.0, 0.0};
     const double *s = seed == NULL ? zero : seed;
     double wrist[4][3];
-    int free;
+    int free_joint;
     int seeded = seed != NULL; /* without a seed the th6 root bands are skipped */
-    int nw = wrist_solutions(u, s, seeded, wrist, &free);
+    int nw = wrist_solutions(u, s, seeded, wrist, &free_joint);
     if (nw < 0)
         return nw;
     double cand[BK_IK_MAX_SOLS][6];
     double dist[BK_IK_MAX_SOLS];
     int nc = 0;
     int ngeom = collect(R, wrist, nw, s, s, cand, dist, &nc);
-    if (nc == 0 && free >= 0) {
+    if (nc == 0 && free_joint >= 0) {
         /* A continuum whose seeded member violates a limit: scan the free joint. */
         for (int k = 0; k < BK_IK_FREE_GRID; k++) {
             double trial[6];
             for (int i = 0; i < 6; i++)
                 trial[i] = s[i];
-            trial[free] = q_min[free] + (q_max[free] - q_min[free]) * ((double)k + 0.5) / BK_IK_FREE_GRID;
+            trial[free_joint] = q_min[free_joint] + (q_max[free_joint] - q_min[free_joint]) * ((double)k + 0.5) / BK_IK_FREE_GRID;
             int fr;
             nw = wrist_solutions(u, trial, seeded, wrist, &fr);
             if (nw > 0)
