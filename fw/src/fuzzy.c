@@ -12,8 +12,8 @@
  * overlapping, set i and i+2 disjoint (so only sets j, j+1 can be non-zero, where j is the
  * first set whose upper edge exceeds x), membership sum ≥ 1/256 on [-1, 1].  All products
  * are bounded inside 64 bits (d·R < 2^62, μ·μ ≤ 2^60, α·r ≤ 2^62, |Σβ·K| ≤ 2^61).
- * Cost: two edge scans of ≤ 7 compares, ≤ 4 memberships, ≤ 4 products, one 64/32
- * division, ~12 64-bit multiplies.  Reference and rationale: host/fuzzy.py.
+ * Cost: two 3-compare searches over the precomputed upper edges, ≤ 4 memberships, 4
+ * products, one 64-bit division, ≤ 12 multiply-accumulates.  Reference and rationale: host/fuzzy.py.
  */
 #include "beearm/fuzzy.h"
 
@@ -26,7 +26,7 @@
 #define W_MAX ONE
 #define COVER_MIN (ONE >> 8)
 
-static int32_t mu_of(int32_t x, int32_t c, int32_t w, uint64_t r)
+static inline int32_t mu_of(int32_t x, int32_t c, int32_t w, uint64_t r)
 {
     int64_t diff = (int64_t)x - c;
     uint64_t d = (uint64_t)(diff < 0 ? -diff : diff);
@@ -36,7 +36,7 @@ static int32_t mu_of(int32_t x, int32_t c, int32_t w, uint64_t r)
     return ONE - (int32_t)((d * r + (UINT64_C(1) << 31)) >> 32);
 }
 
-int32_t bk_fuzzy_normalise(int32_t v, int32_t scale)
+static inline int32_t normalise(int32_t v, int32_t scale)
 {
     int64_t x = bk_round_shr64((int64_t)v * scale, 2); /* |v·k| ≤ 2^62 */
     if (x > ONE)
@@ -46,19 +46,28 @@ int32_t bk_fuzzy_normalise(int32_t v, int32_t scale)
     return (int32_t)x;
 }
 
-/* j = first set whose upper edge exceeds x; memberships of sets j and j+1. */
-static int active(int32_t x, const int32_t *c, const int32_t *w, const uint64_t *r,
-                  int32_t mu[2])
+int32_t bk_fuzzy_normalise(int32_t v, int32_t scale)
 {
-    int j = 0;
-    while (j < BK_FUZZY_SETS - 1 && (int64_t)c[j] + w[j] <= x)
-        j++;
+    return normalise(v, scale);
+}
+
+/* j = first set whose upper edge c + w exceeds x (exists: hi[6] > 1 ≥ x by the coverage
+ * rule; hi strictly increasing), by a 3-step binary search; memberships of j and j+1. */
+static inline int active(int32_t x, const int32_t *c, const int32_t *w, const int64_t *hi,
+                  const uint64_t *r, int32_t mu[2])
+{
+    int j = hi[3] <= x ? 4 : 0;
+    if (hi[j + 1] <= x)
+        j += 2;
+    if (hi[j] <= x)
+        j += 1;
     mu[0] = mu_of(x, c[j], w[j], r[j]);
     mu[1] = j + 1 < BK_FUZZY_SETS ? mu_of(x, c[j + 1], w[j + 1], r[j + 1]) : 0;
     return j;
 }
 
-static bk_table_status_t check_sets(const int32_t *c, const int32_t *w, uint64_t *r)
+static bk_table_status_t check_sets(const int32_t *c, const int32_t *w, uint64_t *r,
+                                     int64_t *hi)
 {
     for (int i = 0; i < BK_FUZZY_SETS; i++) {
         if (c[i] < -ONE || c[i] > ONE)
@@ -78,8 +87,10 @@ static bk_table_status_t check_sets(const int32_t *c, const int32_t *w, uint64_t
         if ((int64_t)c[i] + w[i] > (int64_t)c[i + 2] - w[i + 2])
             return BK_TABLE_E_MF_OVERLAP3;
     }
-    for (int i = 0; i < BK_FUZZY_SETS; i++)
+    for (int i = 0; i < BK_FUZZY_SETS; i++) {
         r[i] = (UINT64_C(1) << 62) / (uint64_t)w[i];
+        hi[i] = (int64_t)c[i] + w[i];
+    }
     /* The membership sum is piecewise linear with breakpoints at the centres and
      * support edges: its minimum over [-1, 1] is at one of them or at ±1. */
     for (int k = -1; k < 3 * BK_FUZZY_SETS; k++) {
@@ -97,7 +108,7 @@ static bk_table_status_t check_sets(const int32_t *c, const int32_t *w, uint64_t
         /* ordering and the i/i+2 rule hold here, so only sets j, j+1 can be non-zero:
          * the sum over all seven equals the sum of these two */
         int32_t mu[2];
-        (void)active((int32_t)x, c, w, r, mu);
+        (void)active((int32_t)x, c, w, hi, r, mu);
         if ((int64_t)mu[0] + mu[1] < COVER_MIN)
             return BK_TABLE_E_MF_COVERAGE;
     }
@@ -112,13 +123,14 @@ static int gain_ok(int32_t g)
 bk_table_status_t bk_fuzzy_init(bk_fuzzy_t *f, const bk_fuzzy_params_t *p)
 {
     uint64_t r_e[BK_FUZZY_SETS], r_de[BK_FUZZY_SETS];
+    int64_t hi_e[BK_FUZZY_SETS], hi_de[BK_FUZZY_SETS];
     bk_table_status_t st;
     memset(f, 0, sizeof *f); /* a rejected scheduler is all zero (schedules zero gains) */
     if (p->scale_e <= 0 || p->scale_de <= 0)
         return BK_TABLE_E_SCALE_RANGE;
-    if ((st = check_sets(p->c_e, p->w_e, r_e)) != BK_TABLE_OK)
+    if ((st = check_sets(p->c_e, p->w_e, r_e, hi_e)) != BK_TABLE_OK)
         return st;
-    if ((st = check_sets(p->c_de, p->w_de, r_de)) != BK_TABLE_OK)
+    if ((st = check_sets(p->c_de, p->w_de, r_de, hi_de)) != BK_TABLE_OK)
         return st;
     if (p->rule_mask == 0)
         return BK_TABLE_E_RULE_EMPTY;
@@ -139,51 +151,58 @@ bk_table_status_t bk_fuzzy_init(bk_fuzzy_t *f, const bk_fuzzy_params_t *p)
     f->p = *p;
     memcpy(f->r_e, r_e, sizeof r_e);
     memcpy(f->r_de, r_de, sizeof r_de);
+    memcpy(f->hi_e, hi_e, sizeof hi_e);
+    memcpy(f->hi_de, hi_de, sizeof hi_de);
     return BK_TABLE_OK;
 }
+
+/* One candidate cell (je + a, jd + b).  A zero membership (including the j + 1 = 7
+ * "set" past PL) gives α = 0 and is skipped before its cell index is used, so k ≤ 48
+ * whenever the mask or rule_k is read. */
+#define CANDIDATE(a, b)                                                                   \
+    do {                                                                                  \
+        uint64_t al_ = ((uint64_t)(uint32_t)me[a] * (uint32_t)md[b] + (UINT64_C(1) << 29)) >> 30; \
+        int k_ = (je + (a)) * BK_FUZZY_SETS + jd + (b);                                   \
+        if (al_ != 0 && ((p->rule_mask >> k_) & 1u)) {                                    \
+            alpha[n] = al_;                                                               \
+            cell[n] = k_;                                                                 \
+            den += al_; /* ≤ 4·2^30 */                                                    \
+            n++;                                                                          \
+        }                                                                                 \
+    } while (0)
 
 void bk_fuzzy_schedule(const bk_fuzzy_t *f, int32_t e, int32_t de, int32_t out[3])
 {
     const bk_fuzzy_params_t *p = &f->p;
     int32_t me[2], md[2];
-    int je = active(bk_fuzzy_normalise(e, p->scale_e), p->c_e, p->w_e, f->r_e, me);
-    int jd = active(bk_fuzzy_normalise(de, p->scale_de), p->c_de, p->w_de, f->r_de, md);
-    uint64_t alpha[4];
-    int cell[4];
-    uint64_t den = 0;
-    int n = 0;
-    for (int a = 0; a < 2; a++) {
-        for (int b = 0; b < 2; b++) {
-            int ie = je + a, id = jd + b;
-            if (me[a] == 0 || md[b] == 0 || ie >= BK_FUZZY_SETS || id >= BK_FUZZY_SETS)
-                continue;
-            int k = ie * BK_FUZZY_SETS + id;
-            if (!((p->rule_mask >> k) & 1u))
-                continue;
-            uint64_t al = ((uint64_t)(uint32_t)me[a] * (uint32_t)md[b] + (UINT64_C(1) << 29)) >> 30;
-            if (al == 0)
-                continue;
-            alpha[n] = al;
-            cell[n] = k;
-            den += al; /* ≤ 4·2^30 */
-            n++;
-        }
-    }
+    int je = active(normalise(e, p->scale_e), p->c_e, p->w_e, f->hi_e, f->r_e, me);
+    int jd = active(normalise(de, p->scale_de), p->c_de, p->w_de, f->hi_de, f->r_de, md);
+    uint64_t alpha[4], den = 0;
+    int cell[4], n = 0;
+    CANDIDATE(0, 0);
+    CANDIDATE(0, 1);
+    CANDIDATE(1, 0);
+    CANDIDATE(1, 1);
     if (den == 0) {
         out[0] = p->fallback[0];
         out[1] = p->fallback[1];
         out[2] = p->fallback[2];
         return;
     }
+    /* Consequents are ≥ 0 (validated), so the sums are unsigned and rounding half up is
+     * an add and a shift: Σβ·K ≤ 2^30·(2^31 − 1), the result ≤ max K_k fits int32. */
     uint64_t r = (UINT64_C(1) << 62) / den;
-    int64_t acc[3] = {0, 0, 0};
+    uint64_t acc0 = 0, acc1 = 0, acc2 = 0;
     for (int i = 0; i < n; i++) {
-        int64_t beta = (int64_t)((alpha[i] * r) >> 32); /* ≤ 2^30, Σβ ≤ 2^30 */
-        for (int g = 0; g < 3; g++)
-            acc[g] += beta * p->rule_k[cell[i]][g];
+        uint64_t beta = (alpha[i] * r) >> 32; /* ≤ 2^30, Σβ ≤ 2^30 */
+        const int32_t *k = p->rule_k[cell[i]];
+        acc0 += beta * (uint32_t)k[0];
+        acc1 += beta * (uint32_t)k[1];
+        acc2 += beta * (uint32_t)k[2];
     }
-    for (int g = 0; g < 3; g++)
-        out[g] = bk_sat32(bk_round_shr64(acc[g], 30)); /* within [0, max K_k]: no-op sat */
+    out[0] = (int32_t)((acc0 + (UINT64_C(1) << 29)) >> 30);
+    out[1] = (int32_t)((acc1 + (UINT64_C(1) << 29)) >> 30);
+    out[2] = (int32_t)((acc2 + (UINT64_C(1) << 29)) >> 30);
 }
 
 void bk_fuzzy_schedule_batch(const bk_fuzzy_t *f, const int32_t *e, const int32_t *de,

@@ -35,11 +35,14 @@ typedef struct {
     int32_t fallback[3];                   /* gains when no rule fires */
 } bk_fuzzy_params_t;
 
-/* Validated scheduler: parameters plus reciprocal widths (2^62 / w_i). */
+/* Validated scheduler: parameters plus derived constants (reciprocal widths 2^62 / w_i,
+ * upper support edges c_i + w_i). */
 typedef struct {
     bk_fuzzy_params_t p;
     uint64_t r_e[BK_FUZZY_SETS];
     uint64_t r_de[BK_FUZZY_SETS];
+    int64_t hi_e[BK_FUZZY_SETS];
+    int64_t hi_de[BK_FUZZY_SETS];
 } bk_fuzzy_t;
 
 /* Validate p and build f.  Returns BK_TABLE_OK, or the reason p is rejected (f is then
