@@ -213,7 +213,6 @@ def hw_tcl(core) -> str:
         "set_interface_property s_axi writeAcceptanceCapability 1",
         "set_interface_property s_axi combinedAcceptanceCapability 1",
         "set_interface_property s_axi readDataReorderingDepth 1",
-        f"set_interface_assignment s_axi embeddedsw.configuration.isFlash 0",
     ]
     for name, member in sig.items():
         if name.startswith("s_axi_"):

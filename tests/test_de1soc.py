@@ -104,6 +104,7 @@ def test_hw_tcl_names_the_core_ports(project):
         assert port not in got, f"{port} listed twice"
         got[port] = (iface, d, int(w))
     core = Core()
+    core._MustUse__silence = True  # inspected, never elaborated
     want = {"clk": ("clock", "Input", 1), "rst": ("reset", "Input", 1)}
     for name, member in core.signature.members.items():
         iface = "s_axi" if name.startswith("s_axi_") else "irq" if name == "irq" else "pins"

@@ -73,6 +73,7 @@ def test_lint_filter_still_catches_dead_logic(tmp_path):
 
 def test_core_ports_match_the_map():
     c = Core()
+    c._MustUse__silence = True  # inspected, never elaborated
     names = set(c.signature.members.keys())
     for n in ("s_axi_awaddr", "s_axi_wstrb", "s_axi_rdata", "irq", "drv_a", "drv_b", "drv_en",
               "enc_a", "enc_b", "enc_z"):
