@@ -17,6 +17,7 @@ COMMAND_MODULES: list[str] = [
     "beearm.kinematics_cli",
     "beearm.control_cli",
     "beearm.tables_cli",
+    "beearm.flash_cli",
 ]
 
 

@@ -14,9 +14,10 @@
  *                       such ticks (drives off).
  *                       paced: absolute-deadline clock_nanosleep every tick period; the
  *                       latest sense (read by the plant reader task) is the snapshot.
- *   link     one reader and one writer per host link (TCP on 127.0.0.1:PORT, and/or a
- *            serial device / pseudo-terminal); frames from any link are commands, every
- *            outgoing frame goes to all links.  Writers drain queues, so the control
+ *   link     one reader and one writer per host link (up to TCP_CLIENTS clients on
+ *            127.0.0.1:PORT at once, and/or a serial device / pseudo-terminal); frames
+ *            from any link are commands, every outgoing frame goes to all links (each
+ *            client ignores replies to sequence numbers it did not send).  Writers drain queues, so the control
  *            task never blocks on a slow link (a full queue drops and counts).
  * SIGINT/SIGTERM: drives off, a final zero actuation and telemetry record, clean exit. */
 #define _GNU_SOURCE
@@ -42,7 +43,8 @@
 
 int bk_osal_posix_realtime(void);
 
-#define MAX_LINKS 2
+#define TCP_CLIENTS 3 /* e.g. a HIL runner, a flash tool and a telemetry viewer at once */
+#define MAX_LINKS (TCP_CLIENTS + 1)
 #define TXQ_LEN 512
 
 typedef struct {
@@ -52,6 +54,7 @@ typedef struct {
 
 typedef struct {
     int fd;
+    int is_tcp; /* a TCP slot: after a disconnect it waits for the next client */
     volatile int alive;
     const char *name;
     bk_osal_queue_t q;
@@ -135,8 +138,9 @@ static void reader_task(void *arg)
         if (l->fd < 0) { /* TCP link waiting for a client */
             struct pollfd p = {.fd = listen_fd, .events = POLLIN};
             if (poll(&p, 1, 50) <= 0) continue;
-            int c = accept(listen_fd, NULL, NULL);
+            int c = accept(listen_fd, NULL, NULL); /* non-blocking: another slot may win */
             if (c < 0) continue;
+            fcntl(c, F_SETFL, fcntl(c, F_GETFL) & ~O_NONBLOCK);
             int one = 1;
             setsockopt(c, IPPROTO_TCP, TCP_NODELAY, &one, sizeof one);
             bk_decoder_init(&l->dec);
@@ -152,7 +156,7 @@ static void reader_task(void *arg)
             if (n < 0 && (errno == EINTR || errno == EAGAIN)) continue;
             /* peer gone: a TCP link waits for the next client; a serial link for data */
             l->alive = 0;
-            if (listen_fd >= 0 && l == &links[0]) {
+            if (l->is_tcp) {
                 close(l->fd);
                 l->fd = -1;
             } else {
@@ -175,11 +179,12 @@ static void reader_task(void *arg)
     }
 }
 
-static void link_start(link_t *l, const char *name, int fd)
+static void link_start(link_t *l, const char *name, int fd, int is_tcp)
 {
     static uint8_t stacks[MAX_LINKS][2][256 * 1024];
     int idx = (int)(l - links);
     l->name = name;
+    l->is_tcp = is_tcp;
     l->fd = fd;
     l->alive = fd >= 0;
     bk_decoder_init(&l->dec);
@@ -237,7 +242,7 @@ static int open_listen(int port, int *bound_port)
     a.sin_family = AF_INET;
     a.sin_addr.s_addr = htonl(INADDR_LOOPBACK); /* 127.0.0.1 only */
     a.sin_port = htons((uint16_t)port);
-    if (bind(fd, (struct sockaddr *)&a, sizeof a) < 0 || listen(fd, 1) < 0) {
+    if (bind(fd, (struct sockaddr *)&a, sizeof a) < 0 || listen(fd, TCP_CLIENTS) < 0) {
         close(fd);
         return -1;
     }
@@ -466,7 +471,8 @@ int main(int argc, char **argv)
         int bound = 0;
         listen_fd = open_listen(listen_port, &bound);
         if (listen_fd < 0) die("cannot listen on 127.0.0.1");
-        link_start(&links[n_links++], "tcp", -1);
+        fcntl(listen_fd, F_SETFL, fcntl(listen_fd, F_GETFL) | O_NONBLOCK);
+        for (int c = 0; c < TCP_CLIENTS; c++) link_start(&links[n_links++], "tcp", -1, 1);
         if (port_file) {
             FILE *pf = fopen(port_file, "w");
             if (!pf) die("cannot write --port-file");
@@ -478,7 +484,7 @@ int main(int argc, char **argv)
     if (serial_path) {
         int fd = !strcmp(serial_path, "pty") ? open_pty(pty_file) : open_serial(serial_path);
         if (fd < 0) die("cannot open --serial device");
-        link_start(&links[n_links++], "serial", fd);
+        link_start(&links[n_links++], "serial", fd, 0);
     }
 
     plant_fd = connect_plant(plant_url);
