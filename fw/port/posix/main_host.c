@@ -19,7 +19,9 @@
  *            from any link are commands, every outgoing frame goes to all links (each
  *            client ignores replies to sequence numbers it did not send).  Writers drain queues, so the control
  *            task never blocks on a slow link (a full queue drops and counts).
- * SIGINT/SIGTERM: drives off, a final zero actuation and telemetry record, clean exit. */
+ * SIGINT/SIGTERM: drives off, a final zero actuation and telemetry record, clean exit.
+ * A closed plant link is a LINK_LOSS fault like on the board (the loop keeps running,
+ * drives off); --exit-with-plant makes it a clean shutdown instead, for SIL runs. */
 #define _GNU_SOURCE
 #include <errno.h>
 #include <fcntl.h>
@@ -75,7 +77,7 @@ static bk_decoder_t plant_dec;
 static bk_osal_mutex_t plant_tx_lock;
 static uint32_t plant_tick;       /* tick of the latest sense */
 static volatile int plant_have_sense;
-static int opt_paced;
+static int opt_paced, opt_exit_with_plant;
 static uint32_t opt_tick_us = 1000, opt_lockstep_timeout_ms = 50;
 
 static void on_signal(int sig)
@@ -367,6 +369,7 @@ static int plant_poll(int timeout_ms)
             plant_fd = -1;
             bk_osal_mutex_unlock(&plant_tx_lock);
             fprintf(stderr, "fw-host: plant link closed\n");
+            if (opt_exit_with_plant) stop_flag = 1; /* SIL run over: clean shutdown */
             continue;
         }
         have = (size_t)n;
@@ -418,7 +421,8 @@ static void usage(void)
     fprintf(stderr,
             "usage: fw-host --plant tcp://127.0.0.1:PORT [--listen PORT] [--serial PATH|pty] [--paced]\n"
             "               [--tick-us US] [--kind fopid|fuzzy-pid|pid] [--telemetry-every N]\n"
-            "               [--port-file FILE] [--pty-file FILE] [--lockstep-timeout-ms MS]\n");
+            "               [--port-file FILE] [--pty-file FILE] [--lockstep-timeout-ms MS]\n"
+            "               [--exit-with-plant]\n");
     exit(2);
 }
 
@@ -437,6 +441,7 @@ int main(int argc, char **argv)
         else if (!strcmp(a, "--pty-file") && v) pty_file = argv[++i];
         else if (!strcmp(a, "--paced")) opt_paced = 1;
         else if (!strcmp(a, "--lockstep")) opt_paced = 0;
+        else if (!strcmp(a, "--exit-with-plant")) opt_exit_with_plant = 1;
         else if (!strcmp(a, "--tick-us") && v) opt_tick_us = (uint32_t)atoi(argv[++i]);
         else if (!strcmp(a, "--telemetry-every") && v) telemetry_every = (uint32_t)atoi(argv[++i]);
         else if (!strcmp(a, "--lockstep-timeout-ms") && v) opt_lockstep_timeout_ms = (uint32_t)atoi(argv[++i]);
