@@ -8,7 +8,7 @@ PY     := $(VENV)/bin/python
 STAMP  := $(VENV)/.installed-dev
 BENCH_STAMP := $(VENV)/.installed-bench
 
-.PHONY: all venv test sim bench generate fw fw-cross quartus clean distclean help
+.PHONY: all venv test sim bench generate fw fw-cross quartus demo clean distclean help
 
 all: test
 
@@ -21,6 +21,7 @@ help:
 	@echo "make fw        - build the firmware core for this machine (build/fw/host)"
 	@echo "make fw-cross  - cross-build the core for the HPS (armhf) and bare metal (none-eabi)"
 	@echo "make fw-host   - build/fw-host, the firmware on Linux (SIL controller)"
+	@echo "make demo      - SIL circle for PID, fuzzy-PID, ABC-fuzzy FOPID vs MuJoCo -> build/report"
 
 venv: $(STAMP)
 
@@ -61,6 +62,11 @@ fw:
 fw-host:
 	$(MAKE) -C fw VARIANT=host fw-host
 	cp build/fw/host/fw-host build/fw-host
+
+# The main job: the circle experiment for the three controllers in lockstep against the
+# MuJoCo plant, from the committed default tables -> build/report/index.md + metrics table.
+demo: $(STAMP) fw-host
+	MPLBACKEND=Agg $(PY) -m beearm.cli demo --out build/report
 
 fw-cross:
 	$(MAKE) -C fw VARIANT=armhf

@@ -18,6 +18,7 @@ COMMAND_MODULES: list[str] = [
     "beearm.control_cli",
     "beearm.tables_cli",
     "beearm.flash_cli",
+    "beearm.hil_cli",
 ]
 
 

@@ -1,0 +1,120 @@
+"""SIL runner (beearm.hil) with the real firmware (fw-host) against the MuJoCo plant:
+lockstep determinism of whole runs, a closed-loop tracking bound, the demo pipeline on a
+shortened circle, the host link over a pty (the pyserial path of `beearm hil --port`),
+and a controller that dies mid-run.  Budget: about a minute on the 2-core machine."""
+
+from __future__ import annotations
+
+import math
+import re
+
+import numpy as np
+import pytest
+from conftest import fw_build
+
+from beearm import experiments as E
+from beearm import hil, metrics, tables
+from beearm.hil import Command, RunSpec
+
+HOME = np.array(E.HOME_Q)
+
+
+@pytest.fixture(scope="module")
+def fw_exe():
+    return fw_build("host", "fw-host") / "fw-host"
+
+
+def step_spec(kind="fopid", ticks=700, table=None):
+    goal = HOME + np.array([0.12, -0.08, 0.0, 0.1, 0.0, -0.15])
+    return RunSpec("det", kind, E.HOME_Q, ticks,
+                   [Command(E.ARM_TICK, "arm"), Command(150, "target_joint", (tuple(goal),)),
+                    Command(450, "target_joint", (tuple(HOME),))],
+                   table_image=table, meta={"experiment": "step", "motion_tick": 150})
+
+
+def test_whole_sil_run_is_deterministic(tmp_path, fw_exe):
+    """Same inputs → byte-identical plant logs and identical merged logs (the controller's
+    wall-clock exec-time columns excepted: they measure this machine, not the loop).
+    The fuzzy-PID table is downloaded at tick 1, so the download path is in the replay."""
+    image = tables.default_image("fuzzy_pid")
+    runs = [hil.run(step_spec("fuzzy_pid", table=image), controller=fw_exe, workdir=tmp_path / f"r{i}")
+            for i in range(2)]
+    a, b = (r.plant_log_path.read_bytes() for r in runs)
+    assert a == b and len(a) > 100_000
+    for k in hil.LOG_FIELDS:
+        if k in hil.WALL_CLOCK_FIELDS:
+            continue
+        assert np.array_equal(runs[0].log[k], runs[1].log[k], equal_nan=True), k
+    m = runs[0].meta
+    assert m["telemetry_missing"] == 0 and m["table_ok"] and m["table"] == "downloaded"
+    log = runs[0].log
+    # the step was executed: ARMED from tick 3 on, the set-point moved at tick 150
+    assert np.all(log["state"][E.ARM_TICK + 1:] == 1) and not m["faults"]
+    assert np.allclose(log["q_target"][151], step_spec().commands[1].args[0], atol=1e-4)
+    # telemetry and plant agree tick for tick: the duties the firmware reported are the
+    # ones the plant applied (Q16.16 → Q1.15 rounding), its angles the encoders' reading
+    assert np.nanmax(np.abs(log["duty"] - log["duty_applied"])) < 1e-3
+    assert np.nanmax(np.abs(log["q_measured"] - log["q"])) < 1e-3
+
+
+def test_short_circle_tracks_within_bound(tmp_path, fw_exe):
+    """PID, committed default table, 20 mm circle in 1.5 s from HOME_Q: the tool stays
+    within the bound documented in docs/experiments.md (RMS ≤ 5 mm, max ≤ 10 mm), the
+    firmware's set-points lie on the commanded circle, nothing saturates or faults."""
+    r = hil.run(E.circle_spec("pid", radius_mm=20, period_s=1.5, settle_s=0.2), controller=fw_exe,
+                workdir=tmp_path)
+    m = metrics.metrics(r.log, r.meta)
+    assert not m["fault"] and m["telemetry_missing"] == 0
+    assert m["path_dev_mm"] < 0.05, m
+    assert m["cart_rms_mm"] <= 5.0 and m["cart_max_mm"] <= 10.0, m
+    assert m["saturation_pct"] == 0.0
+    # the circle really was driven: the commanded tool point swept the whole circle
+    _, p_cmd, _ = metrics.cartesian_error(r.log, r.meta)
+    c = np.asarray(r.meta["circle"]["centre_mm"])
+    ang = np.unwrap(np.arctan2(p_cmd[:, 1] - c[1], p_cmd[:, 0] - c[0]))
+    assert ang.max() - ang.min() > 2 * math.pi - 1e-3
+
+
+def test_demo_pipeline_on_a_short_circle(tmp_path, fw_exe):
+    from beearm.cli import main
+
+    out = tmp_path / "report"
+    assert main(["demo", "--radius", "15", "--period", "1", "--out", str(out)]) == 0
+    index = (out / "index.md").read_text()
+    for f in ("fig11_circle.png", "fig12_xyz_error.png", "gains_joint2.png"):
+        assert (out / f).stat().st_size > 10_000 and f in index
+    assert ("render_circle.png" in index and (out / "render_circle.png").exists()) or "Rendering skipped" in index
+    assert "committed default table" in index and "NOT verified" not in index
+    rows = [ln for ln in index.splitlines() if re.match(r"\| (PID|fuzzy-PID|ABC-fuzzy FOPID) \|", ln)]
+    assert [r.split("|")[1].strip() for r in rows] == ["PID", "fuzzy-PID", "ABC-fuzzy FOPID"]
+    for row in rows:
+        nums = [float(x) for x in re.findall(r"-?\d+\.\d+", row)]
+        assert len(nums) >= 14 and all(math.isfinite(x) for x in nums), row
+    log, meta = hil.load(out / "circle-fopid.npz")
+    assert meta["kind"] == "fopid" and log["q"].shape == (meta["ticks"], 6)
+
+
+def test_host_link_over_a_pty(tmp_path, fw_exe):
+    """fw-host's serial mode with pyserial on the runner's side (as `--port` uses)."""
+    r = hil.run(step_spec("pid", ticks=600), controller=fw_exe, workdir=tmp_path, host_link="pty")
+    assert r.meta["telemetry_missing"] == 0 and not r.meta["faults"]
+    goal = np.asarray(step_spec().commands[1].args[0])
+    assert np.max(np.abs(r.log["q"][449] - goal)) < 0.03
+
+
+def test_controller_dying_mid_run_is_a_clear_error_and_the_plant_is_safe(tmp_path, fw_exe):
+    """The controller process is killed (SIGKILL) while the arm moves: the runner reports
+    it with the tick, the plant session ends on the disconnect, every drive is at 0 V."""
+    wrapper = tmp_path / "dying-controller"
+    wrapper.write_text(f"#!/bin/sh\n{fw_exe} \"$@\" &\npid=$!\nsleep 2\nkill -9 $pid\nwait $pid\nexit 137\n")
+    wrapper.chmod(0o755)
+    spec = E.circle_spec("pid", radius_mm=20, period_s=30.0)  # far longer than 2 s of wall time
+    with pytest.raises(hil.HilError) as e:
+        hil.run(spec, controller=wrapper, workdir=tmp_path)
+    msg = str(e.value)
+    assert "controller exited" in msg and "plant left unpowered" in msg, msg
+    tick = int(re.search(r"at plant tick (\d+)", msg).group(1))
+    assert 0 < tick < spec.ticks
+    assert np.all(e.value.plant.voltages == 0.0)
+    text = (tmp_path / f"{spec.name}.plant.csv").read_text()
+    assert "end=disconnect" in text
