@@ -34,7 +34,10 @@ def pch_workaround(monkeypatch):
     # enough for Verilator to split its C++ (the core is) fails to compile
     # ("Vtop__pch.h.fast: linker input file not found").  Give make the flag GCC needs.
     flags = os.environ.get("MAKEFLAGS", "")
-    monkeypatch.setenv("MAKEFLAGS", (flags + " CFG_CXXFLAGS_PCH_I=-include").strip())
+    # -O0: the C++ compile of this design costs far more than the few seconds it saves
+    # in simulation (measured: ~2 min at -Os on the 2-core machine).
+    extra = "CFG_CXXFLAGS_PCH_I=-include OPT_FAST=-O0 OPT_SLOW=-O0 OPT_GLOBAL=-O0"
+    monkeypatch.setenv("MAKEFLAGS", f"{flags} {extra}".strip())
 
 
 def test_core_benches(sim, core_v, pch_workaround):
