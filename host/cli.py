@@ -19,6 +19,7 @@ COMMAND_MODULES: list[str] = [
     "beearm.tables_cli",
     "beearm.flash_cli",
     "beearm.hil_cli",
+    "beearm.protocol_cli",
 ]
 
 
