@@ -39,6 +39,7 @@ from __future__ import annotations
 
 import json
 import os
+import struct
 import subprocess
 import tempfile
 import threading
@@ -51,7 +52,7 @@ import numpy as np
 
 from beearm import protocol as P
 from beearm.dh import N_JOINTS
-from beearm.link import Link, LinkError, NakError
+from beearm.link import Q16, Link, LinkError, NakError
 from beearm.paths import BUILD
 
 TELEMETRY_EVERY = 1
@@ -84,6 +85,46 @@ LOG_FIELDS = {
     "deadline_misses": ((), "-", "controller deadline misses (cumulative)"),
 }
 WALL_CLOCK_FIELDS = ("exec_mean_ns", "exec_max_ns", "deadline_misses")
+
+
+_TEL = P.BY_NAME["telemetry"]
+_TEL_SIZE = struct.calcsize(_TEL.struct_format)
+_NP_CODE = {"I": "<u4", "i": "<i4", "H": "<u2", "h": "<i2", "B": "u1", "b": "i1"}
+
+
+def _telemetry_dtype() -> np.dtype:
+    codes = [c for c in _TEL.struct_format.lstrip("<") if c.isalpha()]
+    fields = []
+    for f, c in zip(_TEL.fields, codes):
+        fields.append((f.name, _NP_CODE[c]) if f.count == 1 else (f.name, _NP_CODE[c], (f.count,)))
+    dt = np.dtype(fields)
+    assert dt.itemsize == _TEL_SIZE
+    return dt
+
+
+TELEMETRY_DTYPE = _telemetry_dtype()
+
+
+class RecordingLink(Link):
+    """Link that keeps TELEMETRY bodies raw and decodes them in bulk after the run:
+    decoding one record per tick in the reader thread (dataclasses) competes with the
+    in-process plant server for the interpreter and cost about 1 ms per tick."""
+
+    def __init__(self, *a, **kw):
+        self.raw_telemetry: list[bytes] = []
+        super().__init__(*a, **kw)
+
+    def _dispatch(self, f: P.Frame) -> None:
+        if f.type == _TEL.type_id and len(f.body) == _TEL_SIZE:
+            self.raw_telemetry.append(f.body)
+            return
+        super()._dispatch(f)
+
+    def last_tick(self) -> int:
+        return struct.unpack_from("<I", self.raw_telemetry[-1])[0] if self.raw_telemetry else -1
+
+    def telemetry_array(self) -> np.ndarray:
+        return np.frombuffer(b"".join(self.raw_telemetry), dtype=TELEMETRY_DTYPE)
 
 
 class HilError(RuntimeError):
@@ -120,6 +161,7 @@ class RunResult:
     meta: dict
     plant_log_path: Path
     npz_path: Path | None = None
+    tick_wall_s: np.ndarray | None = None  # wall time at each tick's sense (not saved)
 
 
 # ----------------------------------------------------------------------------- plant
@@ -132,12 +174,15 @@ def _plant_server_class():
 
         on_tick: Callable[[int], None] | None = None
         _last_hooked = -1
+        tick_wall: list[float]  # perf_counter at each first sense of a tick (round-trip figures)
 
         def _send_sense(self, conn, restarted: bool = False) -> None:
             k = self.plant.tick
-            if self.on_tick is not None and k != self._last_hooked:
+            if k != self._last_hooked:
                 self._last_hooked = k
-                self.on_tick(k)
+                if self.on_tick is not None:
+                    self.on_tick(k)
+                self.tick_wall.append(time.perf_counter())
             super()._send_sense(conn, restarted)
 
     return SchedulingPlantServer
@@ -261,6 +306,8 @@ def run(spec: RunSpec, *, controller: str | Path | None = None, serial_port: str
         state["by_tick"].setdefault(c.tick, []).append(c)
 
     def on_tick(k: int) -> None:
+        if k == 1:
+            state["t_first"] = time.perf_counter()
         if k == 0:
             if not ready.wait(30.0):
                 state["error"] = HilError("host link not ready within 30 s")
@@ -275,6 +322,7 @@ def run(spec: RunSpec, *, controller: str | Path | None = None, serial_port: str
                 raise state["error"] from None
 
     srv.on_tick = on_tick
+    srv.tick_wall = []
     srv.start(max_sessions=1)
     fw = None
     link = None
@@ -283,12 +331,13 @@ def run(spec: RunSpec, *, controller: str | Path | None = None, serial_port: str
             fw = FwHostProcess(fw_host_exe(controller), srv.port, spec.kind, workdir, host_link)
             where = fw.wait_link()
             try:
-                link = Link.serial(where) if host_link == "pty" else Link.tcp("127.0.0.1", where, timeout=10.0)
+                link = (RecordingLink.serial(where) if host_link == "pty"
+                        else RecordingLink.tcp("127.0.0.1", where, timeout=10.0))
             except (LinkError, OSError) as exc:
                 raise HilError(f"cannot open the controller's host link: {exc}") from None
         else:
             try:
-                link = Link.serial(serial_port, timeout=10.0)
+                link = RecordingLink.serial(serial_port, timeout=10.0)
             except Exception as exc:  # pyserial's SerialException, OSError
                 raise HilError(f"cannot open {serial_port}: {exc}") from None
         state["link"] = link
@@ -307,6 +356,7 @@ def run(spec: RunSpec, *, controller: str | Path | None = None, serial_port: str
             if time.monotonic() > deadline:
                 srv.stop()
                 raise HilError(f"run {spec.name} exceeded {wall_timeout} s of wall time")
+        state["t_end"] = time.perf_counter()
         srv.stop()
         st = srv.sessions[0] if srv.sessions else None
         if state["error"]:
@@ -347,28 +397,28 @@ def run(spec: RunSpec, *, controller: str | Path | None = None, serial_port: str
         "table_crc": crc, "table_crc_expected": expected_crc,
         "table_ok": crc == expected_crc,
         "telemetry_missing": int(np.isnan(log["state"]).sum()),
+        "session_wall_s": state["t_end"] - state["t_first"] if "t_first" in state else None,
         "commands": [{"tick": c.tick, "name": c.name,
                       "args": [a if not isinstance(a, bytes) else f"<{len(a)} bytes>" for a in c.args],
                       "kwargs": c.kwargs} for c in cmds],
         "faults": sorted({int(f) for f in log["fault"][np.isfinite(log["fault"])] if f}),
         **spec.meta,
     }
-    res = RunResult(spec, log, meta, plant_log)
+    res = RunResult(spec, log, meta, plant_log, tick_wall_s=np.asarray(srv.tick_wall))
     if out is not None:
         save(res, out)
     return res
 
 
-def _collect_telemetry(link: Link, last_tick: int, timeout: float = 3.0) -> list:
-    recs = link.drain_telemetry()
+def _collect_telemetry(link: RecordingLink, last_tick: int, timeout: float = 3.0) -> np.ndarray:
     deadline = time.monotonic() + timeout
-    while not any(r.tick >= last_tick for r in recs[-50:]) and time.monotonic() < deadline:
-        recs += list(link.telemetry(timeout=0.2))
-    return recs
+    while link.last_tick() < last_tick and time.monotonic() < deadline:
+        time.sleep(0.01)  # the records of the last ticks may still be in flight
+    return link.telemetry_array()
 
 
-def merge(plant: dict, telemetry: list, ticks: int) -> dict:
-    """Join the plant log and the telemetry records on the plant tick."""
+def merge(plant: dict, tel: np.ndarray, ticks: int) -> dict:
+    """Join the plant log and the telemetry records (TELEMETRY_DTYPE) on the plant tick."""
     n = ticks
     out: dict = {}
     tick = plant["tick"].astype(np.int64)
@@ -381,28 +431,20 @@ def merge(plant: dict, telemetry: list, ticks: int) -> dict:
     out["duty_applied"], out["current"] = cols("duty"), cols("i")
     out["enable"] = plant["enable"]
     out["plant_counters"] = np.stack([plant[c] for c in ("late", "malformed", "invalid", "wrong_tick", "timeouts")], 1)
-    for k in ("q_target", "q_measured", "duty", "kp", "ki", "kd"):
-        out[k] = np.full((n, N_JOINTS), np.nan)
-    for k in ("state", "fault", "exec_mean_ns", "exec_max_ns", "deadline_misses"):
-        out[k] = np.full(n, np.nan)
-    seen = set()
-    for r in telemetry:
-        k = r.tick
-        if not 0 <= k < n or k in seen:  # the SIGTERM record repeats the last tick
-            continue
-        seen.add(k)
-        for name in ("q_target", "q_measured", "duty", "kp", "ki", "kd"):
-            out[name][k] = getattr(r, name)
-        out["state"][k] = _enum(P.STATE, r.state)
-        out["fault"][k] = _enum(P.FAULT, r.fault)
-        out["exec_mean_ns"][k] = r.exec_mean_ns
-        out["exec_max_ns"][k] = r.exec_max_ns
-        out["deadline_misses"][k] = r.deadline_misses
+    # first record per tick (the SIGTERM record repeats the last tick); ticks outside the run dropped
+    t = tel["tick"].astype(np.int64)
+    _, first = np.unique(t, return_index=True)
+    rec = tel[first]
+    rec = rec[(rec["tick"] < n)]
+    k = rec["tick"].astype(np.int64)
+    scale = {"q_target": Q16, "q_measured": Q16, "duty": 32768.0, "kp": Q16, "ki": Q16, "kd": Q16}
+    for name, sc in scale.items():
+        out[name] = np.full((n, N_JOINTS), np.nan)
+        out[name][k] = rec[name] / sc
+    for name in ("state", "fault", "exec_mean_ns", "exec_max_ns", "deadline_misses"):
+        out[name] = np.full(n, np.nan)
+        out[name][k] = rec[name]
     return out
-
-
-def _enum(e, name: str) -> int:
-    return int(getattr(e, name))
 
 
 def save(res: RunResult, path: Path) -> Path:
