@@ -29,6 +29,7 @@ GENERATORS: list[str] = [
     "beearm.armconfig:generated_files",
     "beearm.fwparams:generated_files",
     "beearm.sim.model:generated_files",
+    "beearm.hil:generated_files",
 ]
 
 
