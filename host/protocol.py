@@ -30,6 +30,7 @@ as ``int`` or ``tuple[int, ...]`` for arrays, ``bytes`` for a table chunk's data
 
 from __future__ import annotations
 
+import binascii
 import dataclasses
 import struct
 import zlib
@@ -72,24 +73,12 @@ class ProtocolError(ValueError):
 
 # ----------------------------------------------------------------------------- CRC
 
-def _crc16_table() -> list[int]:
-    table = []
-    for i in range(256):
-        c = i << 8
-        for _ in range(8):
-            c = ((c << 1) ^ spec.CRC16_POLY) if c & 0x8000 else (c << 1)
-        table.append(c & 0xFFFF)
-    return table
-
-
-_CRC16 = _crc16_table()
-
-
 def crc16(data: bytes, crc: int = spec.CRC16_INIT) -> int:
-    """CRC-16/CCITT-FALSE: poly 0x1021, init 0xFFFF, MSB first, no xorout."""
-    for b in data:
-        crc = ((crc << 8) & 0xFFFF) ^ _CRC16[(crc >> 8) ^ b]
-    return crc
+    """CRC-16/CCITT-FALSE: poly 0x1021, init 0xFFFF, MSB first, no xorout.
+
+    binascii.crc_hqx is exactly this CRC (non-reflected 0x1021, caller's initial value,
+    no final xor), computed in C; tests check it against the bitwise definition."""
+    return binascii.crc_hqx(data, crc)
 
 
 def crc32(data: bytes, crc: int = 0) -> int:
@@ -100,25 +89,25 @@ def crc32(data: bytes, crc: int = 0) -> int:
 # ----------------------------------------------------------------------------- COBS
 
 def cobs_encode(data: bytes) -> bytes:
-    """Consistent Overhead Byte Stuffing (Cheshire & Baker 1999); no delimiter added."""
-    out = bytearray([0])
-    code_at, code = 0, 1
-    n = len(data)
-    for i, b in enumerate(data):
-        if b == 0:
-            out[code_at] = code
-            code_at, code = len(out), 1
-            out.append(0)
+    """Consistent Overhead Byte Stuffing (Cheshire & Baker 1999); no delimiter added.
+
+    Works on the runs between zeros: each run becomes 0xFF blocks of 254 bytes plus a
+    final block whose code implies the zero that ended the run.  The last run has no
+    zero after it, so if it ends on a full block no empty block follows."""
+    out = bytearray()
+    pieces = bytes(data).split(b"\x00")
+    last = len(pieces) - 1
+    for i, piece in enumerate(pieces):
+        while len(piece) > 254 or (len(piece) == 254 and i < last):
+            out.append(0xFF)
+            out += piece[:254]
+            piece = piece[254:]
+        if i == last and len(piece) == 254:
+            out.append(0xFF)
+            out += piece
         else:
-            out.append(b)
-            code += 1
-            # A full block (254 data bytes) ends without an implied zero; a new block
-            # starts only if more data follows.
-            if code == 0xFF and i + 1 < n:
-                out[code_at] = code
-                code_at, code = len(out), 1
-                out.append(0)
-    out[code_at] = code
+            out.append(len(piece) + 1)
+            out += piece
     return bytes(out)
 
 
@@ -430,8 +419,12 @@ class MessageBase:
     SPEC: ClassVar[spec.Message]
     TYPE: ClassVar[int]
 
+    def fields(self) -> dict[str, Any]:
+        """Field values (a shallow dict; dataclasses.asdict would deep-copy, slowly)."""
+        return {f.name: getattr(self, f.name) for f in self.SPEC.fields}
+
     def body(self) -> bytes:
-        return pack(self.SPEC.name, **dataclasses.asdict(self))
+        return pack(self.SPEC.name, **self.fields())
 
     def encode(self, seq: int, flags: int = 0) -> bytes:
         return encode_frame(self.TYPE, seq, self.body(), flags)
@@ -445,7 +438,7 @@ class MessageBase:
             v = getattr(self, f.name)
             if f.count > 1 and not isinstance(v, tuple):
                 object.__setattr__(self, f.name, tuple(v))
-        _check_values(self.SPEC, dataclasses.asdict(self))
+        _check_values(self.SPEC, self.fields())
 
 
 def _class_name(name: str) -> str:
