@@ -44,7 +44,6 @@ from .protocol_spec import (
     FLAG_ACK_REQ,
     FLAG_REPLY,
     HEADER_SIZE,
-    KINDS,
     MAX_BODY,
     MAX_RAW,
     MAX_WIRE,
