@@ -16,6 +16,8 @@ Window: from the motion command's tick (``meta["motion_tick"]``) to the end of t
   step.
 * Settling time, per step: time from the step until |q − b| stays ≤ max(2 % |s|,
   1 mrad) up to the next step (∞ if never); reported: the worst step.
+* Final error, per step: |q − b| at the last tick before the next step (what a slow
+  integrator or Coulomb friction leaves); reported: the worst step.
 * Control effort: sqrt(mean Σ_j duty_j²) (duty, 1 = full on one joint), and the
   electrical energy delivered, Σ_k Σ_j V_bus·duty_j·i_j·Ts (J; braking returns show
   as negative contributions).
@@ -119,12 +121,14 @@ def square_metrics(log: dict, meta: dict) -> dict:
         k1 = steps[i + 1]["tick"] if i + 1 < len(steps) else n
         t = log["time_s"][k0:k1]
         ov, ts = step_response(t, log["q"][k0:k1, j], s["target"], s["size"])
-        d = per_joint.setdefault(j, {"overshoot_pct": 0.0, "settling_s": 0.0})
+        d = per_joint.setdefault(j, {"overshoot_pct": 0.0, "settling_s": 0.0, "final_err_rad": 0.0})
         d["overshoot_pct"] = max(d["overshoot_pct"], ov)
         d["settling_s"] = max(d["settling_s"], ts)
+        d["final_err_rad"] = max(d["final_err_rad"], abs(float(log["q"][k1 - 1, j]) - s["target"]))
     out = {"per_joint": {str(j): v for j, v in sorted(per_joint.items())},
            "overshoot_pct": max(v["overshoot_pct"] for v in per_joint.values()),
-           "settling_s": max(v["settling_s"] for v in per_joint.values())}
+           "settling_s": max(v["settling_s"] for v in per_joint.values()),
+           "final_err_rad": max(v["final_err_rad"] for v in per_joint.values())}
     out.update(common(log, meta))
     return out
 

@@ -204,7 +204,7 @@ def _render_child(npz: str, path: str, frames: int, size) -> None:
 
 def _f(x, nd=2) -> str:
     if isinstance(x, float) and math.isinf(x):
-        return "∞ (not settled)"
+        return "∞"
     return f"{x:.{nd}f}"
 
 
@@ -232,8 +232,9 @@ def _faults(m) -> str:
 
 def square_table(results: list[RunResult]) -> str:
     rows = ["| controller | worst overshoot (%) | worst settling (s) | overshoot per joint 1–6 (%) "
-            "| settling per joint 1–6 (s) | joint RMS 1–6 (mrad) | saturated (%) | faults |",
-            "| --- | --- | --- | --- | --- | --- | --- | --- |"]
+            "| settling per joint 1–6 (s) | final error per joint 1–6 (mrad) | joint RMS 1–6 (mrad) "
+            "| saturated (%) | faults |",
+            "| --- | --- | --- | --- | --- | --- | --- | --- | --- |"]
     for r in results:
         m = M.metrics(r.log, r.meta)
         pj = m["per_joint"]
@@ -241,6 +242,7 @@ def square_table(results: list[RunResult]) -> str:
             f"| {LABEL[r.spec.kind]} | {_f(m['overshoot_pct'], 1)} | {_f(m['settling_s'], 3)} | "
             + " ".join(_f(v["overshoot_pct"], 1) for v in pj.values()) + " | "
             + " ".join(_f(v["settling_s"], 3) for v in pj.values()) + " | "
+            + " ".join(f"{1000 * v['final_err_rad']:.1f}" for v in pj.values()) + " | "
             + " ".join(f"{1000 * x:.1f}" for x in m["joint_rms_rad"])
             + f" | {_f(m['saturation_pct'], 1)} | {_faults(m)} |")
     return "\n".join(rows)
@@ -310,7 +312,8 @@ def write_report(out: Path, *, circle: list[RunResult], square: list[RunResult] 
         md += ["## Square wave per joint (Fig. 10)", "",
                f"Steps of ±{square[0].meta['amplitude']:g} rad about q0, each held "
                f"{square[0].meta['half_period_s']:g} s, one joint after another.  Overshoot and "
-               "settling (2 % band, at least 1 mrad) per step; the table gives the worst step.", "",
+               "settling (2 % band, at least 1 mrad; ∞ = still outside it when the next step came) "
+               "and final error per step; the table gives the worst step.", "",
                square_table(square), "", f"![fig10]({plot_square(square, out).name})", ""]
     if robustness:
         md += ["## Robustness (payload and friction ±50 %)", "", robustness_table(robustness), ""]

@@ -118,3 +118,42 @@ def test_controller_dying_mid_run_is_a_clear_error_and_the_plant_is_safe(tmp_pat
     assert np.all(e.value.plant.voltages == 0.0)
     text = (tmp_path / f"{spec.name}.plant.csv").read_text()
     assert "end=disconnect" in text
+
+
+# ----------------------------------------------------------------------------- metrics alone
+
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+
+@settings(max_examples=60, deadline=None)
+@given(zeta=st.floats(0.2, 0.9), wn=st.floats(8.0, 60.0), size=st.floats(-0.4, 0.4).filter(lambda s: abs(s) > 0.05))
+def test_step_metrics_match_the_second_order_formulas(zeta, wn, size):
+    """Under-damped 2nd-order step: overshoot = exp(−πζ/√(1−ζ²)); the settling time is the
+    last exit from the band, found by the metric within one tick of a dense search."""
+    t = np.arange(0, 3.0, 1e-3)
+    wd = wn * math.sqrt(1 - zeta ** 2)
+    y = 1 - np.exp(-zeta * wn * t) * (np.cos(wd * t) + zeta / math.sqrt(1 - zeta ** 2) * np.sin(wd * t))
+    q = 0.3 + size * y
+    ov, ts = metrics.step_response(t, q, 0.3 + size, size)
+    assert ov == pytest.approx(100 * math.exp(-math.pi * zeta / math.sqrt(1 - zeta ** 2)), rel=2e-3, abs=2e-3)
+    band = max(metrics.SETTLE_FRAC * abs(size), metrics.SETTLE_MIN_RAD)
+    out = np.nonzero(np.abs(q - (0.3 + size)) > band)[0]
+    assert ts == pytest.approx(t[out[-1] + 1], abs=1.5e-3)
+    # the envelope e^(−ζωn t)/√(1−ζ²) bounds |1 − y|: settled once it is below 2 %
+    assert ts <= math.log(1 / (metrics.SETTLE_FRAC * math.sqrt(1 - zeta ** 2))) / (zeta * wn) + 1e-3
+
+
+def test_cartesian_error_is_fk_difference():
+    rng = np.random.default_rng(5)
+    n = 50
+    qt = HOME + rng.uniform(-0.2, 0.2, (n, 6))
+    dq = rng.normal(0, 1e-3, (n, 6))
+    log = {"q_target": qt, "q": qt + dq, "time_s": np.arange(n) * 1e-3, "tick": np.arange(n)}
+    _, p_cmd, e = metrics.cartesian_error(log, {"motion_tick": 0})
+    from beearm import kinematics
+
+    for k in range(0, n, 7):
+        assert np.allclose(e[k], kinematics.fk(qt[k] + dq[k])[:3, 3] - kinematics.fk(qt[k])[:3, 3], atol=1e-12)
+    log["q"] = qt
+    assert np.all(metrics.cartesian_error(log, {"motion_tick": 0})[2] == 0)
