@@ -91,6 +91,7 @@ static void configure_io(bk_rt_t *rt)
     uint32_t tick_cycles = (uint32_t)((uint64_t)rt->cfg.tick_ns * BEEARM_CLK_HZ / 1000000000u);
     uint32_t wdog = tick_cycles * (uint32_t)rt->params_rw[BK_PARAM_WDOG_TIMEOUT_TICKS];
     bk_io_configure(tick_cycles, wdog, BEEARM_PWM_PERIOD_RESET);
+    rt->wdog_cycles = wdog;
     rt->drives_on = 0;
 }
 
@@ -248,8 +249,11 @@ void bk_rt_tick(bk_rt_t *rt, uint64_t t_sched_ns)
     in.plant_fresh = (uint8_t)fresh;
     in.host_fresh = rt->host_fresh;
     rt->host_fresh = 0;
-    in.tables_valid = 1; /* only validated tables are ever active */
-    in.watchdog_configured = 1;
+    /* Only tables that passed bk_table_parse are ever made active; a zero kind would mean
+     * the active slot was never filled. */
+    in.tables_valid = rt->tables[rt->active].kind != 0;
+    /* Read back what the FPGA holds, not what we meant to write. */
+    in.watchdog_configured = rt->wdog_cycles != 0 && bk_hal_read(BEEARM_WDOG_TIMEOUT_OFFSET) == rt->wdog_cycles;
     in.watchdog_bitten = (uint8_t)bk_io_bitten();
     in.qerr_mask = rt->snap.qerr_mask;
     memcpy(in.q_target, rt->q_target, sizeof in.q_target);

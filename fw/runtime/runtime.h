@@ -93,6 +93,7 @@ typedef struct {
     int32_t q_target[BK_ARM_JOINTS];
     int32_t duty[BK_ARM_JOINTS];
     uint8_t drives_on;
+    uint32_t wdog_cycles;      /* watchdog timeout written to the FPGA (read back each tick) */
     uint8_t host_fresh;
     uint32_t tick;
     uint32_t overruns;
