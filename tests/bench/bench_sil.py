@@ -84,18 +84,44 @@ def run() -> str:
 
     spec = E.circle_spec("fopid", radius_mm=40, period_s=4.0)
     prof = cProfile.Profile()
+    base = hil._plant_server_class
+
+    def profiled_class():  # cProfile follows one thread: profile the plant server's
+        cls = base()
+
+        class Profiled(cls):
+            def serve(self, max_sessions=None):
+                prof.enable()
+                try:
+                    super().serve(max_sessions)
+                finally:
+                    prof.disable()
+
+        return Profiled
+
+    hil._plant_server_class = profiled_class
     t = time.perf_counter()
-    prof.enable()
-    res = hil.run(spec, controller=exe)
-    prof.disable()
+    try:
+        res = hil.run(spec, controller=exe)
+    finally:
+        hil._plant_server_class = base
     total = time.perf_counter() - t
     sess = res.meta["session_wall_s"]
     sim_s = spec.ticks * res.meta["ts_s"]
     rtt = np.diff(res.tick_wall_s) * 1e6
     s = io.StringIO()
-    pstats.Stats(prof, stream=s).sort_stats("tottime").print_stats(8)
-    top = [ln for ln in s.getvalue().splitlines() if ln.strip() and ln.strip()[0].isdigit()][:8]
+    pstats.Stats(prof, stream=s).sort_stats("tottime").print_stats(10)
+    top = [ln for ln in s.getvalue().splitlines() if ln.strip() and ln.strip()[0].isdigit()][:11]
 
+    st = pstats.Stats(prof).stats  # (file, line, name) → (cc, nc, tottime, cumtime, callers)
+
+    def own_us(name: str) -> float:
+        hits = [v for k, v in st.items() if k[2] == name]
+        return sum(v[2] for v in hits) / max(1, sum(v[1] for v in hits)) * 1e6 if hits else float("nan")
+
+    split = {n: own_us(n) for n in ("<method 'sendall' of '_socket.socket' objects>",
+                                    "<built-in method select.select>",
+                                    "<built-in method mujoco._functions.mj_step>")}
     rec = _link_variant(hil.RecordingLink, 3000, exe)
     plain = _link_variant(Link, 3000, exe)
     load1 = os.getloadavg()
@@ -117,20 +143,27 @@ def run() -> str:
         f"| ticks/s, fw-host disarmed + telemetry every tick, records kept raw (`RecordingLink`) | {rec:.0f} | — |",
         f"| same, records decoded one by one in the reader thread (`Link`) | {plain:.0f} | — |",
         "",
-        "cProfile of the runner process during that run (top functions by own time; the plant "
-        "server runs in a thread of this process, fw-host in its own):",
+        "cProfile of the plant server's thread during that run (top functions by own time; "
+        "`select`/`poll` waits are the time spent waiting for fw-host's answer; the profiler "
+        "itself slows the thread, so the real-time factor above is a lower bound):",
         "",
         "```",
         *top,
         "```",
         "",
-        "**The ≥ 10× target is missed.**  The round trip is two process wake-ups per tick "
-        "(plant server ⇄ fw-host over loopback TCP) plus the Python plant server's own work "
-        "around the MuJoCo step; on this shared 2-core machine the scheduler latency of "
-        "those wake-ups dominates (compare the median round trip with the MuJoCo step).  "
-        "Cheap win taken: telemetry kept raw in the reader thread and decoded in bulk after "
-        "the run (last two rows).  What remains would need the plant loop out of Python "
-        "(a C plant server around MuJoCo, or the controller linked into the plant process "
-        "via libbeearm) — not done.",
+        f"Per tick in the server thread (profiled): sending the sense {split[list(split)[0]]:.0f} µs, "
+        f"waiting in `select` for the actuation {split[list(split)[1]]:.0f} µs, `mj_step` "
+        f"{split[list(split)[2]]:.0f} µs.  The send is where the kernel hands the CPU to the woken "
+        "fw-host control task (SCHED_FIFO) and its telemetry writer, then to the runner's link reader, "
+        "before the Python thread gets its core and the interpreter back: on this shared 2-core machine "
+        "the round trip is scheduling, not computation (fw-host's tick is a few µs, docs/control.md).",
+        "",
+        "**The ≥ 10× target is missed** (measured above; the MuJoCo step alone would allow "
+        "the bound in the table).  Cheap win taken: telemetry records kept raw in the reader "
+        "thread and decoded in bulk after the run (the last two rows: per-record decoding "
+        "competed with the in-process plant server for the interpreter).  What remains needs "
+        "fewer wake-ups per tick: the plant loop out of Python (a C plant server around MuJoCo) "
+        "or the controller core linked into the plant process through libbeearm for tuning "
+        "sweeps — not done.",
     ]
     return "\n".join(lines)
