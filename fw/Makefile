@@ -126,8 +126,16 @@ RT_HEADERS := $(wildcard runtime/*.h port/*/*.h)
 POSIX_SRC  := $(RT_SRC) runtime/hal_sil.c $(sort $(wildcard port/posix/*.c))
 POSIX_OBJ  := $(patsubst %.c,$(OUT)/obj/posix/%.o,$(POSIX_SRC))
 
-.PHONY: fw-host image fw-arm
+.PHONY: fw-host image fw-arm osal-test
 fw-host: $(OUT)/fw-host
+
+# Unit test of the POSIX OSAL backend (tests/test_fw_host.py runs it natively and under
+# sanitizers).
+osal-test: $(OUT)/tests/posix/test_osal_posix
+
+$(OUT)/tests/posix/test_osal_posix: tests/posix/test_osal_posix.c $(OUT)/obj/posix/port/posix/osal_posix.o
+	@mkdir -p $(dir $@)
+	$(CC) $(CFLAGS) -Iport/posix $(LDFLAGS) -o $@ $^ -lpthread
 
 $(OUT)/obj/posix/%.o: %.c $(HEADERS) $(RT_HEADERS)
 	@mkdir -p $(dir $@)

@@ -215,3 +215,13 @@ def test_serial_pty_with_pyserial(tmp_path):
     finally:
         fw.stop()
         plant.close()
+
+
+@pytest.mark.parametrize("variant", ["host", "sanitize"])
+def test_posix_osal_unit(variant):
+    """The OSAL semantics the runtime relies on (FIFO, non-blocking send, counted
+    events, never-early absolute sleep), natively and under ASan/UBSan."""
+    from support import fw_build, run_c_test
+
+    out = fw_build(variant, "osal-test")
+    run_c_test(out / "tests" / "posix" / "test_osal_posix")
