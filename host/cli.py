@@ -20,6 +20,7 @@ COMMAND_MODULES: list[str] = [
     "beearm.flash_cli",
     "beearm.hil_cli",
     "beearm.protocol_cli",
+    "beearm.tune_cli",
 ]
 
 

@@ -1,0 +1,272 @@
+"""The controller-tuning problem: agent vector → valid controller → tracking MSE on the plant.
+
+Agent (paper: {λ, μ, c_i, w_i, L}; here also the base gains and input scaling), every
+gene a box coordinate the optimisers search (``space(kind)`` lists them with bounds):
+
+  lambda, mu        fractional orders λ ∈ [0.5, 1.5], μ ∈ [0.3, 1.2]      (FOPID only)
+  log_kp_s, log_ki_s, log_kd_s   log10 of the shoulder (J1-J3) base gains
+  log_kp_w, log_ki_w, log_kd_w   log10 of the wrist (J4-J6) base gains
+                    kp ∈ [1, 40] duty/rad, ki ∈ [0.05, 20], kd ∈ [0.005, 2]
+  log_scale_e, log_scale_de      log10 of the fuzzy input scalings, scale_e ∈ [1, 16] 1/rad,
+                    scale_de ∈ [0.1, 4] s/rad                            (fuzzy kinds)
+  g_e, rho_e, g_de, rho_de       MF geometry per input (below)           (fuzzy kinds)
+  L                 rule count, floor of a gene in [9, 50) → 9..49        (fuzzy kinds)
+
+MF decoding, valid by construction (the checks of ``beearm.fuzzy._validate_sets``:
+ordered centres in [-1, 1], strictly increasing support edges, neighbours overlap, no
+three sets active at once, coverage ≥ 1/256): centres symmetric about AZ = 0 with the
+gaps between consecutive centres outwards a, a·g, a·g² (g ∈ [1, 1.5]: resolution finest
+near zero, the usual fuzzy-PID layout) scaled so that PL = 1; each set's half-width is
+ρ × its gap towards AZ (AZ: ρ·a), ρ ∈ [0.68, 0.95].  With gaps a ≤ b ≤ c:
+  overlap  ρ(a + a) > a,  ρ(a + b) > b,  ρ(b + c) > c   ⇐ ρ > g/(1+g) ≤ 0.6;
+  no triple overlap  2ρa ≤ 2a, ρ(a + b) ≤ a + b, ρ(a + c) ≤ b + c   ⇐ ρ ≤ 1;
+  increasing edges   ρ(b − a) < b, ρ(c − b) < c                       ⇐ ρ < 1;
+the margins (0.68 vs 0.6, 0.95 vs 1) cover the Q2.30 rounding, and the coverage minimum,
+(w_i + w_{i+1} − Δ)/w_i ≥ 0.13, is far above 1/256.  Every decoded agent is therefore
+accepted by ``beearm.tables.from_params`` (the same checks as the firmware's parser);
+``decode`` still runs them, so a violated assumption raises instead of scoring.
+
+Rule base: the L cells nearest the centre AZ/AZ (ranked by max(|i_e|, |i_ė|), then
+|i_e| + |i_ė|, then cell index; levels i ∈ −3..3) keep the consequent factors of the
+committed default rule surface (``host/data/default_fopid.toml``); the other cells are
+absent and the firmware uses the fallback (base) gains there.
+
+Fitness (paper eq. 13): MSE = mean over ticks k and joints j of (q*_j(k) − q_j(k))², in
+rad², with q_j the encoder reading, over the training set below, run on the MuJoCo plant
+(``beearm.sim.plant.Plant``, default parameters, 1 kHz) closed through the firmware's
+own fixed-point tick (``beearm.ctrl_native.NativeCtrl``: bk_ctrl_run via ctypes):
+
+  step         from q = 0 every joint steps by STEP_RAD (per joint) at t = 20 ms, 0.6 s;
+  disturbance  hold q = 0 while a torque pulse of DIST_NM (J2, J3) acts for 0.1 s from
+               t = 0.1 s, 0.4 s.
+
+Evaluation is parallel over processes (``Evaluator``; ``workers=1`` runs in-process).
+"""
+
+from __future__ import annotations
+
+import math
+import os
+from concurrent.futures import ProcessPoolExecutor
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from . import tables as T
+
+KINDS = ("pid", "fuzzy_pid", "fopid")
+TS = 0.001
+STEP_RAD = np.array([0.3, 0.25, 0.25, 0.4, 0.4, 0.4])
+DIST_NM = np.array([0.0, 2.0, 1.5, 0.0, 0.0, 0.0])
+STEP_T, STEP_AT = 0.6, 0.02
+DIST_T, DIST_AT, DIST_LEN = 0.4, 0.1, 0.1
+
+_GAINS = [("log_kp", 0.0, math.log10(40.0)), ("log_ki", math.log10(0.05), math.log10(20.0)),
+          ("log_kd", math.log10(0.005), math.log10(2.0))]
+
+
+@dataclass(frozen=True)
+class Gene:
+    name: str
+    lo: float
+    hi: float
+
+
+def space(kind: str) -> list[Gene]:
+    """The agent's genes for a controller kind (the optimiser's box)."""
+    if kind not in KINDS:
+        raise ValueError(f"kind must be one of {KINDS}, not {kind!r}")
+    g: list[Gene] = []
+    if kind == "fopid":
+        g += [Gene("lambda", 0.5, 1.5), Gene("mu", 0.3, 1.2)]
+    for grp in ("s", "w"):
+        g += [Gene(f"{n}_{grp}", lo, hi) for n, lo, hi in _GAINS]
+    if kind != "pid":
+        g += [Gene("log_scale_e", 0.0, math.log10(16.0)), Gene("log_scale_de", -1.0, math.log10(4.0)),
+              Gene("g_e", 1.0, 1.5), Gene("rho_e", 0.68, 0.95), Gene("g_de", 1.0, 1.5), Gene("rho_de", 0.68, 0.95),
+              Gene("L", 9.0, 49.999)]
+    return g
+
+
+def bounds(kind: str) -> tuple[np.ndarray, np.ndarray]:
+    s = space(kind)
+    return np.array([x.lo for x in s]), np.array([x.hi for x in s])
+
+
+def mf_sets(g: float, rho: float) -> tuple[list[float], list[float]]:
+    """Seven symmetric triangles NL..PL (centres, half-widths), valid by construction."""
+    a = 1.0 / (1.0 + g + g * g)
+    gaps = [a, a * g, a * g * g]
+    pos = np.cumsum(gaps)
+    pos[-1] = 1.0
+    centres = [-pos[2], -pos[1], -pos[0], 0.0, pos[0], pos[1], 1.0]
+    inner = [gaps[2], gaps[1], gaps[0], gaps[0], gaps[0], gaps[1], gaps[2]]
+    return [round(float(c), 9) for c in centres], [round(float(rho * w), 9) for w in inner]
+
+
+def _default_rules() -> list[list]:
+    return T.load_params(T.DEFAULT_FILES["fopid"])["defaults"]["fuzzy"]["rules"]
+
+
+def rule_order() -> list[tuple[int, int]]:
+    """All 49 cells (e level, ė level indices 0..6), nearest AZ/AZ first (documented rank)."""
+    cells = [(ie, ide) for ie in range(7) for ide in range(7)]
+    return sorted(cells, key=lambda c: (max(abs(c[0] - 3), abs(c[1] - 3)), abs(c[0] - 3) + abs(c[1] - 3), c[0] * 7 + c[1]))
+
+
+def params(kind: str, x) -> dict:
+    """Agent → parameter file dict (the tables schema's TOML structure)."""
+    s = space(kind)
+    x = np.asarray(x, dtype=float)
+    if x.shape != (len(s),):
+        raise ValueError(f"{kind} agent needs {len(s)} genes, got shape {x.shape}")
+    lo, hi = bounds(kind)
+    if not (np.all(np.isfinite(x)) and np.all(x >= lo) and np.all(x <= hi)):
+        raise ValueError("agent outside its bounds")
+    v = dict(zip((g.name for g in s), x.tolist()))
+    base = T.load_params(T.DEFAULT_FILES[kind])
+    d = {k: val for k, val in base["defaults"].items() if k != "fuzzy"}
+    if kind == "fopid":
+        d["lambda"], d["mu"] = round(v["lambda"], 6), round(v["mu"], 6)
+    if kind != "pid":
+        ce, we = mf_sets(v["g_e"], v["rho_e"])
+        cd, wd = mf_sets(v["g_de"], v["rho_de"])
+        L = int(math.floor(v["L"]))
+        names = ["NL", "NM", "NS", "AZ", "PS", "PM", "PL"]
+        table = {(r[0], r[1]): r for r in _default_rules()}
+        rules = [list(table[(names[ie], names[ide])]) for ie, ide in rule_order()[:L]]
+        d["fuzzy"] = {"scale_e": round(10 ** v["log_scale_e"], 6), "scale_de": round(10 ** v["log_scale_de"], 6),
+                      "centres_e": ce, "widths_e": we, "centres_de": cd, "widths_de": wd, "rules": rules}
+    joints = []
+    for j in range(6):
+        grp = "s" if j < 3 else "w"
+        joints.append({"name": f"J{j + 1}", "kp": round(10 ** v[f"log_kp_{grp}"], 6),
+                       "ki": round(10 ** v[f"log_ki_{grp}"], 6), "kd": round(10 ** v[f"log_kd_{grp}"], 6)})
+    return {"kind": kind, "ts": TS, "defaults": d, "joint": joints}
+
+
+def decode(kind: str, x):
+    """Agent → validated controller configuration (raises if the construction failed)."""
+    from .ctrl import config_from_table
+    return config_from_table(T.from_params(params(kind, x)))
+
+
+# -- the plant runs -----------------------------------------------------------------------
+
+_PLANT = None
+
+
+def _plant():
+    global _PLANT
+    if _PLANT is None:
+        from beearm.sim.plant import Plant
+        _PLANT = Plant(ts=TS)
+    return _PLANT
+
+
+def _episode(ctrl, target_at, duration: float, torque_at=None) -> tuple[float, int]:
+    from .fixedpoint import to_q16
+    plant = _plant()
+    plant.reset()
+    plant.data.qfrc_applied[:] = 0.0
+    ctrl.reset()
+    n = int(round(duration / TS))
+    cpr = plant.counts_per_rad
+    q16 = float(1 << 16)
+    se = 0.0
+    counts = plant.counts.copy()
+    for k in range(n):
+        tgt = target_at(k * TS)
+        q = counts.astype(np.float64) / cpr
+        duty = ctrl.step(np.round(tgt * q16).astype(np.int64), np.round(q * q16).astype(np.int64))
+        if torque_at is not None:
+            plant.data.qfrc_applied[:6] = torque_at(k * TS)
+        s = plant.step(duty / q16, 0x3F)
+        counts = s.counts
+        e = tgt - counts.astype(np.float64) / cpr
+        se += float(e @ e)
+    plant.data.qfrc_applied[:] = 0.0
+    del to_q16
+    return se, n * 6
+
+
+def mse(kind: str, x) -> float:
+    """Eq. 13 over the training set for one agent (rad²); inf if the plant blew up."""
+    from .ctrl_native import NativeCtrl
+    ctrl = NativeCtrl(decode(kind, x))
+    se1, n1 = _episode(ctrl, lambda t: STEP_RAD if t >= STEP_AT else np.zeros(6), STEP_T)
+    se2, n2 = _episode(ctrl, lambda t: np.zeros(6), DIST_T,
+                       torque_at=lambda t: DIST_NM if DIST_AT <= t < DIST_AT + DIST_LEN else np.zeros(6))
+    v = (se1 + se2) / (n1 + n2)
+    return v if math.isfinite(v) else math.inf
+
+
+def _rows(kind: str, X: np.ndarray) -> list[float]:
+    return [mse(kind, x) for x in X]
+
+
+class Evaluator:
+    """Batch objective for ``beearm.optim``: rows split over a process pool."""
+
+    def __init__(self, kind: str, workers: int | None = None):
+        space(kind)
+        self.kind = kind
+        self.workers = max(1, int(workers or os.cpu_count() or 1))
+        self.pool = ProcessPoolExecutor(self.workers) if self.workers > 1 else None
+
+    def __call__(self, X: np.ndarray) -> np.ndarray:
+        X = np.asarray(X, dtype=float)
+        if self.pool is None:
+            return np.array(_rows(self.kind, X))
+        chunks = [c for c in np.array_split(X, min(self.workers, len(X))) if len(c)]
+        out = []
+        for r in self.pool.map(_rows, [self.kind] * len(chunks), chunks):
+            out += r
+        return np.array(out)
+
+    def close(self):
+        if self.pool is not None:
+            self.pool.shutdown()
+            self.pool = None
+
+    def __enter__(self):
+        return self
+
+    def __exit__(self, *exc):
+        self.close()
+
+
+# -- parameter file output -----------------------------------------------------------------
+
+def _toml_value(v) -> str:
+    if isinstance(v, bool):
+        return "true" if v else "false"
+    if isinstance(v, (int, float)):
+        return repr(float(v)) if isinstance(v, float) else str(v)
+    if isinstance(v, str):
+        return '"' + v.replace("\\", "\\\\").replace('"', '\\"') + '"'
+    if isinstance(v, list):
+        return "[" + ", ".join(_toml_value(e) for e in v) + "]"
+    raise TypeError(f"cannot write {type(v).__name__} to TOML")
+
+
+def to_toml(p: dict, header: str = "") -> str:
+    """The parameter dict as a TOML parameter file (the subset the schema uses)."""
+    out = [f"# {line}" if line else "#" for line in header.splitlines()]
+    for k in ("kind", "ts"):
+        out.append(f"{k} = {_toml_value(p[k])}")
+    d = p["defaults"]
+    out += ["", "[defaults]"] + [f"{k} = {_toml_value(v)}" for k, v in d.items() if k != "fuzzy"]
+    if "fuzzy" in d:
+        out += ["", "[defaults.fuzzy]"] + [f"{k} = {_toml_value(v)}" for k, v in d["fuzzy"].items()]
+    for j in p["joint"]:
+        out += ["", "[[joint]]"] + [f"{k} = {_toml_value(v)}" for k, v in j.items()]
+    return "\n".join(out) + "\n"
+
+
+def write_params(path: str | Path, kind: str, x, header: str = "") -> None:
+    p = params(kind, x)
+    text = to_toml(p, header)
+    T.from_params(T.tomllib.loads(text))  # what is written must load
+    Path(path).write_text(text)
