@@ -100,3 +100,22 @@ def test_bad_config_is_an_error(tmp_path, capsys):
     assert cli.main(["tune", "--config", str(cfg)]) == 1
     assert "unknown key" in capsys.readouterr().err
     assert cli.main(["tune", "--method", "abc", "--budget", "0", "--workers", "1"]) == 1
+
+
+def test_tune_resume_continues_the_same_run(tmp_path):
+    """Budgets on cycle boundaries (classic ABC, SN = 2: 2 + 4 per cycle, no scout this
+    early): 6 evaluations then a resume to 14 give the controller of a direct 14."""
+    from beearm import cli
+    cfg = tmp_path / "tune.toml"
+    cfg.write_text('[tune]\nkind = "pid"\nmethod = "abc"\nworkers = 2\nseed = 4\n[optimiser]\nsn = 2\n')
+    ck = tmp_path / "ck.npz"
+    base = ["tune", "--config", str(cfg)]
+    assert cli.main(base + ["--budget", "6", "--out", str(tmp_path / "a.toml"), "--checkpoint", str(ck)]) == 0
+    assert cli.main(base + ["--budget", "14", "--out", str(tmp_path / "b.toml"), "--checkpoint", str(ck),
+                            "--resume"]) == 0
+    assert cli.main(base + ["--budget", "14", "--out", str(tmp_path / "c.toml")]) == 0
+    img = [tables.encode(tables.from_params(tables.load_params(tmp_path / f"{n}.toml"))) for n in "bc"]
+    assert img[0] == img[1]
+    # and it did resume: its log starts after the checkpoint (a fresh run's starts at 2)
+    rows = (tmp_path / "b.log.csv").read_text().splitlines()[1:]
+    assert [int(r.split(",")[1]) for r in rows] == [10, 14]
