@@ -290,7 +290,11 @@ def run(spec: RunSpec, *, controller: str | Path | None = None, serial_port: str
         raise HilError("commands start at tick 1 (tick 0 waits for the host link)")
     if spec.table_image is not None:
         cmds = [Command(1, "table", (spec.table_image,))] + cmds
-    expected_crc = P.crc32(spec.table_image or tables.default_image(spec.kind))
+    # The image ends with its own CRC-32, so the CRC-32 of a whole image (what TABLE_CRC
+    # reports) is the constant residue 0x2144DF1C for EVERY valid image: it proves an intact
+    # image, not which one.  The run is checked against kind and length as well.
+    expected_image = spec.table_image or tables.default_image(spec.kind)
+    expected = {"crc": P.crc32(expected_image), "kind": tables.KINDS[spec.kind], "len": len(expected_image)}
 
     own_dir = workdir is None
     workdir = Path(tempfile.mkdtemp(prefix="beearm-hil-")) if own_dir else Path(workdir)
@@ -359,11 +363,13 @@ def run(spec: RunSpec, *, controller: str | Path | None = None, serial_port: str
         state["t_end"] = time.perf_counter()
         srv.stop()
         st = srv.sessions[0] if srv.sessions else None
-        if state["error"]:
+        rc = None if fw is None else fw.proc.poll()
+        if state["error"] and rc is None:
             raise state["error"]
         if st is None or st.end != "ticks":
-            rc = None if fw is None else fw.proc.poll()
             what = f"controller exited (rc {rc})" if rc is not None else "controller link lost"
+            if state["error"]:
+                what += f" ({state['error']})"
             srv.stop()
             unpowered = bool(np.all(plant.voltages == 0.0))
             err = HilError(
@@ -376,9 +382,10 @@ def run(spec: RunSpec, *, controller: str | Path | None = None, serial_port: str
         # the records of the last ticks may still be in flight
         tel = _collect_telemetry(link, spec.ticks - 1)
         try:
-            crc = link.get_param("TABLE_CRC") & 0xFFFFFFFF
+            active = {"crc": link.get_param("TABLE_CRC") & 0xFFFFFFFF, "kind": link.get_param("TABLE_KIND"),
+                      "len": link.get_param("TABLE_LEN")}
         except (LinkError, NakError):
-            crc = None
+            active = None
     finally:
         srv.stop()
         ready.set()
@@ -394,8 +401,9 @@ def run(spec: RunSpec, *, controller: str | Path | None = None, serial_port: str
         "ticks": spec.ticks, "ts_s": plant.ts, "v_bus": plant.v_bus, "payload_scale": spec.payload_scale,
         "friction_scale": spec.friction_scale,
         "table": "downloaded" if spec.table_image is not None else "compiled-in default",
-        "table_crc": crc, "table_crc_expected": expected_crc,
-        "table_ok": crc == expected_crc,
+        "table_active": active, "table_expected": expected,
+        "table_image_crc": int.from_bytes(expected_image[-4:], "little"),  # the image's own CRC field
+        "table_ok": active == expected,
         "telemetry_missing": int(np.isnan(log["state"]).sum()),
         "session_wall_s": state["t_end"] - state["t_first"] if "t_first" in state else None,
         "commands": [{"tick": c.tick, "name": c.name,

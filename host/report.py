@@ -268,10 +268,15 @@ def tables_statement(results: list[RunResult]) -> str:
                    f"fw-host), until the tuning issue's tools produce tuned tables")
         else:
             src = "a table downloaded by the runner"
-        ok = "verified" if meta["table_ok"] else "**NOT verified**"
-        crc = meta["table_crc"]
-        lines.append(f"- {LABEL[r.spec.kind]}: {src}; active table CRC-32 "
-                     f"{'n/a' if crc is None else f'0x{crc:08x}'} ({ok} against the expected image)")
+        ok = "matches" if meta["table_ok"] else "does **NOT** match"
+        a = meta["table_active"]
+        lines.append(f"- {LABEL[r.spec.kind]}: {src}; image CRC field 0x{meta['table_image_crc']:08x}; the "
+                     f"firmware's active table (kind {a['kind'] if a else '?'}, {a['len'] if a else '?'} bytes, "
+                     f"intact: TABLE_CRC = residue 0x{a['crc'] if a else 0:08x}) {ok} the expected image")
+    lines.append("")
+    lines.append("(The firmware's TABLE_CRC is the CRC-32 over the whole image including its CRC "
+                 "field, i.e. the constant residue for any intact image: it cannot tell two valid "
+                 "images apart; kind and length are checked as well.)")
     return "\n".join(dict.fromkeys(lines))
 
 

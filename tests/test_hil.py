@@ -84,7 +84,7 @@ def test_demo_pipeline_on_a_short_circle(tmp_path, fw_exe):
     for f in ("fig11_circle.png", "fig12_xyz_error.png", "gains_joint2.png"):
         assert (out / f).stat().st_size > 10_000 and f in index
     assert ("render_circle.png" in index and (out / "render_circle.png").exists()) or "Rendering skipped" in index
-    assert "committed default table" in index and "NOT verified" not in index
+    assert "committed default table" in index and "NOT" not in index
     rows = [ln for ln in index.splitlines() if re.match(r"\| (PID|fuzzy-PID|ABC-fuzzy FOPID) \|", ln)]
     assert [r.split("|")[1].strip() for r in rows] == ["PID", "fuzzy-PID", "ABC-fuzzy FOPID"]
     for row in rows:
@@ -106,7 +106,13 @@ def test_controller_dying_mid_run_is_a_clear_error_and_the_plant_is_safe(tmp_pat
     """The controller process is killed (SIGKILL) while the arm moves: the runner reports
     it with the tick, the plant session ends on the disconnect, every drive is at 0 V."""
     wrapper = tmp_path / "dying-controller"
-    wrapper.write_text(f"#!/bin/sh\n{fw_exe} \"$@\" &\npid=$!\nsleep 2\nkill -9 $pid\nwait $pid\nexit 137\n")
+    # kill 1.5 s after the host link is up (its port file written), whatever the load
+    wrapper.write_text(
+        "#!/bin/sh\n"
+        f"{fw_exe} \"$@\" &\npid=$!\n"
+        "pf=''; prev=''; for a in \"$@\"; do [ \"$prev\" = --port-file ] && pf=$a; prev=$a; done\n"
+        "while [ ! -s \"$pf\" ]; do sleep 0.05; done\n"
+        "sleep 1.5\nkill -9 $pid\nwait $pid\nexit 137\n")
     wrapper.chmod(0o755)
     spec = E.circle_spec("pid", radius_mm=20, period_s=30.0)  # far longer than 2 s of wall time
     with pytest.raises(hil.HilError) as e:
