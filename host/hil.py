@@ -275,8 +275,14 @@ def _issue(link: Link, cmd: Command) -> None:
 
 def run(spec: RunSpec, *, controller: str | Path | None = None, serial_port: str | None = None,
         plant_port: int = 0, host_link: str = "tcp", workdir: Path | None = None,
-        out: Path | None = None, wall_timeout: float = 600.0) -> RunResult:
-    """Run one experiment in lockstep; returns the merged log (and writes ``out`` .npz)."""
+        out: Path | None = None, wall_timeout: float = 600.0,
+        on_plant_ready: Callable[[int], str | None] | None = None) -> RunResult:
+    """Run one experiment in lockstep; returns the merged log (and writes ``out`` .npz).
+
+    External controller (``serial_port`` given, or returned by ``on_plant_ready``): no
+    process is started; ``on_plant_ready(plant_port)`` runs once the plant server listens
+    (e.g. to start a bridge or a controller that connects to it) and may return the serial
+    device of the controller's host link."""
     from beearm import tables
     from beearm.sim.plant import Plant
     from beearm.sim.server import read_log
@@ -331,6 +337,10 @@ def run(spec: RunSpec, *, controller: str | Path | None = None, serial_port: str
     fw = None
     link = None
     try:
+        if on_plant_ready is not None:
+            serial_port = on_plant_ready(srv.port) or serial_port
+            if serial_port is None:
+                raise HilError("external controller: no serial port for its host link")
         if serial_port is None:
             fw = FwHostProcess(fw_host_exe(controller), srv.port, spec.kind, workdir, host_link)
             where = fw.wait_link()

@@ -163,3 +163,35 @@ def test_cartesian_error_is_fk_difference():
         assert np.allclose(e[k], kinematics.fk(qt[k] + dq[k])[:3, 3] - kinematics.fk(qt[k])[:3, 3], atol=1e-12)
     log["q"] = qt
     assert np.all(metrics.cartesian_error(log, {"motion_tick": 0})[2] == 0)
+
+
+def test_external_controller_over_serial(tmp_path, fw_exe):
+    """`beearm hil --port DEV`: the runner starts no controller; one started outside (here
+    fw-host with its host link on a pty) connects its plant link to the runner's plant
+    server, and the runner drives it over pyserial."""
+    import subprocess
+    import time
+
+    procs = []
+
+    def start(port: int) -> str:
+        pty = tmp_path / "ext.pty"
+        procs.append(subprocess.Popen(
+            [str(fw_exe), "--plant", f"tcp://127.0.0.1:{port}", "--serial", "pty", "--pty-file", str(pty),
+             "--kind", "pid", "--telemetry-every", "1", "--lockstep-timeout-ms", "1000"],
+            stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL))
+        deadline = time.monotonic() + 10
+        while not (pty.exists() and pty.read_text().strip()):
+            assert time.monotonic() < deadline and procs[0].poll() is None
+            time.sleep(0.01)
+        return pty.read_text().strip()
+
+    try:
+        r = hil.run(step_spec("pid", ticks=600), workdir=tmp_path, on_plant_ready=start)
+    finally:
+        for p in procs:
+            p.terminate()
+            p.wait(timeout=10)
+    assert r.meta["telemetry_missing"] == 0 and r.meta["table_ok"] and not r.meta["faults"]
+    goal = np.asarray(step_spec().commands[1].args[0])
+    assert np.max(np.abs(r.log["q"][449] - goal)) < 0.03
