@@ -52,28 +52,20 @@ def _run(args, experiments: tuple[str, ...]) -> int:
     except hil.HilError as exc:
         print(f"error: {exc}", file=sys.stderr)
         return 1
-    circle = groups.get("circle") or groups.get("robustness")
-    if circle is None:  # square only: report needs a circle section; write the square table
-        print(report.square_table(groups["square"]))
-        return 0
-    index = report.write_report(out, circle=groups.get("circle") or circle, square=groups.get("square"),
-                                robustness=groups.get("robustness") if "circle" in groups else None,
-                                render=not args.no_render, command="beearm " + " ".join(sys.argv[1:]))
+    index = report.write_report(out, circle=groups.get("circle"), square=groups.get("square"),
+                                robustness=groups.get("robustness"), render=not args.no_render,
+                                command="beearm " + " ".join(sys.argv[1:]))
     print(f"report: {index}  ({time.monotonic() - t0:.1f} s)")
-    print(report.circle_table(groups.get("circle") or circle))
-    if "square" in groups:
-        print()
-        print(report.square_table(groups["square"]))
-    if "robustness" in groups:
-        print()
-        print(report.robustness_table(groups["robustness"]))
+    for name, fmt in (("circle", report.circle_table), ("square", report.square_table),
+                        ("robustness", report.robustness_table)):
+        if groups.get(name):
+            print(fmt(groups[name]))
+            print()
     return 0
 
 
 def cmd_hil(args) -> int:
     exps = ("circle", "square", "robustness") if args.experiment == "all" else (args.experiment,)
-    if args.experiment == "robustness":
-        exps = ("circle", "robustness")
     return _run(args, exps)
 
 

@@ -287,13 +287,36 @@ def write_report(out: Path, *, circle: list[RunResult], square: list[RunResult] 
     md = ["# beearm SIL report", ""]
     if command:
         md += [f"Command: `{command}`", ""]
-    c0 = circle[0]
-    circ = c0.meta["circle"]
+    circle = circle or []
     md += [
         "Lockstep software-in-the-loop: the firmware (`build/fw-host`, the same C as the board) "
         "against the MuJoCo plant (`beearm.sim`), Ts = 1 ms; every tick logged "
         "(docs/experiments.md has the log format and the metric definitions).", "",
         "## Tables used", "", tables_statement(circle + (square or []) + (robustness or [])), "",
+    ]
+    if circle:
+        md += _circle_section(circle, out, render)
+    if square:
+        md += ["## Square wave per joint (Fig. 10)", "",
+               f"Steps of ±{square[0].meta['amplitude']:g} rad about q0, each held "
+               f"{square[0].meta['half_period_s']:g} s, one joint after another.  Overshoot and "
+               "settling (2 % band, at least 1 mrad; ∞ = still outside it when the next step came) "
+               "and final error per step; the table gives the worst step.", "",
+               square_table(square), "", f"![fig10]({plot_square(square, out).name})", ""]
+    if robustness:
+        md += ["## Robustness (payload and friction ±50 %)", "", robustness_table(robustness), ""]
+    md += ["## Logs", "", "Merged per-tick logs (`.npz`, `beearm.hil.load`) next to this file: "
+           + ", ".join(f"`{r.npz_path.name}`" for r in circle + (square or []) + (robustness or [])
+                       if r.npz_path is not None), ""]
+    index = out / "index.md"
+    index.write_text("\n".join(md))
+    return index
+
+
+def _circle_section(circle: list[RunResult], out: Path, render: bool) -> list[str]:
+    c0 = circle[0]
+    circ = c0.meta["circle"]
+    md = [
         "## Circle (Figs. 11, 12)", "",
         f"Start pose q0 = {tuple(round(x, 3) for x in c0.spec.q0)} rad; circle in the XY plane, centre "
         f"{tuple(round(x, 1) for x in circ['centre_mm'])} mm, radius {circ['radius_mm']:g} mm, "
@@ -313,18 +336,4 @@ def write_report(out: Path, *, circle: list[RunResult], square: list[RunResult] 
                    f"the tool's path so far), {note}.", "", f"![render]({path.name})", ""]
         else:
             md += [f"Rendering skipped — {note}.", ""]
-    if square:
-        md += ["## Square wave per joint (Fig. 10)", "",
-               f"Steps of ±{square[0].meta['amplitude']:g} rad about q0, each held "
-               f"{square[0].meta['half_period_s']:g} s, one joint after another.  Overshoot and "
-               "settling (2 % band, at least 1 mrad; ∞ = still outside it when the next step came) "
-               "and final error per step; the table gives the worst step.", "",
-               square_table(square), "", f"![fig10]({plot_square(square, out).name})", ""]
-    if robustness:
-        md += ["## Robustness (payload and friction ±50 %)", "", robustness_table(robustness), ""]
-    md += ["## Logs", "", "Merged per-tick logs (`.npz`, `beearm.hil.load`) next to this file: "
-           + ", ".join(f"`{r.npz_path.name}`" for r in circle + (square or []) + (robustness or [])
-                       if r.npz_path is not None), ""]
-    index = out / "index.md"
-    index.write_text("\n".join(md))
-    return index
+    return md
