@@ -52,7 +52,7 @@ class TickTimer(wiring.Component):
         with m.If(~self.enable):
             m.d.sync += [ctr.eq(0), cur.eq(clamped)]
         with m.Elif(~was_en):
-            m.d.sync += [ctr.eq(1), cur.eq(clamped), self.count.eq(0)]
+            m.d.sync += [ctr.eq(0), cur.eq(clamped), self.count.eq(0)]
         with m.Elif(end):
             m.d.sync += [ctr.eq(0), cur.eq(clamped), self.count.eq(self.count + 1)]
         with m.Else():
