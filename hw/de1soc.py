@@ -295,7 +295,8 @@ def readme(rows: list[dict]) -> str:
         "5. Export `beearm_0.pins` as **`beearm_pins`**. Generate HDL (Verilog)."
         " Platform Designer adapts the AXI3 bridge to the AXI4-Lite slave.",
         "6. Run `hps_sdram_p0_pin_assignments.tcl` (Tools > Tcl Scripts) after the first"
-        " Analysis & Synthesis, then compile. Reset: KEY0.",
+        " Analysis & Synthesis, then compile (GUI, or `build_beearm_de1soc.sh`: quartus_map,"
+        " fit, asm, sta). Reset: KEY0.",
         "",
         "## GPIO pin plan",
         "",
