@@ -273,6 +273,10 @@ def tables_statement(results: list[RunResult]) -> str:
         lines.append(f"- {LABEL[r.spec.kind]}: {src}; image CRC field 0x{meta['table_image_crc']:08x}; the "
                      f"firmware's active table (kind {a['kind'] if a else '?'}, {a['len'] if a else '?'} bytes, "
                      f"intact: TABLE_CRC = residue 0x{a['crc'] if a else 0:08x}) {ok} the expected image")
+    if any(r.meta["table"] == "compiled-in default" for r in results):
+        lines += ["", "The default tables are hand-picked starting points (docs/tables.md), not tuned: "
+                      "differences between the controllers below say nothing yet about the paper's "
+                      "claim for the ABC-tuned FOPID."]
     lines.append("")
     lines.append("(The firmware's TABLE_CRC is the CRC-32 over the whole image including its CRC "
                  "field, i.e. the constant residue for any intact image: it cannot tell two valid "
