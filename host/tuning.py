@@ -166,7 +166,6 @@ def _plant():
 
 
 def _episode(ctrl, target_at, duration: float, torque_at=None) -> tuple[float, int]:
-    from .fixedpoint import to_q16
     plant = _plant()
     plant.reset()
     plant.data.qfrc_applied[:] = 0.0
@@ -187,7 +186,6 @@ def _episode(ctrl, target_at, duration: float, torque_at=None) -> tuple[float, i
         e = tgt - counts.astype(np.float64) / cpr
         se += float(e @ e)
     plant.data.qfrc_applied[:] = 0.0
-    del to_q16
     return se, n * 6
 
 
