@@ -375,6 +375,7 @@ def run(spec: RunSpec, *, controller: str | Path | None = None, serial_port: str
         st = srv.sessions[0] if srv.sessions else None
         rc = None if fw is None else fw.proc.poll()
         if state["error"] and rc is None:
+            state["error"].plant = plant  # the session ended on it: the plant is unpowered
             raise state["error"]
         if st is None or st.end != "ticks":
             what = f"controller exited (rc {rc})" if rc is not None else "controller link lost"

@@ -195,3 +195,14 @@ def test_external_controller_over_serial(tmp_path, fw_exe):
     assert r.meta["telemetry_missing"] == 0 and r.meta["table_ok"] and not r.meta["faults"]
     goal = np.asarray(step_spec().commands[1].args[0])
     assert np.max(np.abs(r.log["q"][449] - goal)) < 0.03
+
+
+def test_refused_command_is_a_clear_error(tmp_path, fw_exe):
+    """A circle the arm cannot finish (far outside the workspace) is NAKed by the
+    firmware's dry run: the runner stops with the command, tick and reason."""
+    spec = E.circle_spec("pid", radius_mm=600.0, period_s=2.0)
+    with pytest.raises(hil.HilError) as e:
+        hil.run(spec, controller=fw_exe, workdir=tmp_path)
+    msg = str(e.value)
+    assert f"tick {E.MOTION_TICK}: traj_circle failed" in msg and "OUT_OF_RANGE" in msg, msg
+    assert np.all(e.value.plant.voltages == 0.0)
