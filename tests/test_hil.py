@@ -97,7 +97,9 @@ def test_demo_pipeline_on_a_short_circle(tmp_path, fw_exe):
 def test_host_link_over_a_pty(tmp_path, fw_exe):
     """fw-host's serial mode with pyserial on the runner's side (as `--port` uses)."""
     r = hil.run(step_spec("pid", ticks=600), controller=fw_exe, workdir=tmp_path, host_link="pty")
-    assert r.meta["telemetry_missing"] == 0 and not r.meta["faults"]
+    # a pty buffers a few kB only: if this process's reader is starved, fw-host drops (and
+    # counts) telemetry rather than block its control task — allowed here, not on TCP
+    assert r.meta["telemetry_missing"] < 30 and not r.meta["faults"]
     goal = np.asarray(step_spec().commands[1].args[0])
     assert np.max(np.abs(r.log["q"][449] - goal)) < 0.03
 
@@ -192,7 +194,7 @@ def test_external_controller_over_serial(tmp_path, fw_exe):
         for p in procs:
             p.terminate()
             p.wait(timeout=10)
-    assert r.meta["telemetry_missing"] == 0 and r.meta["table_ok"] and not r.meta["faults"]
+    assert r.meta["telemetry_missing"] < 30 and r.meta["table_ok"] and not r.meta["faults"]  # pty: see above
     goal = np.asarray(step_spec().commands[1].args[0])
     assert np.max(np.abs(r.log["q"][449] - goal)) < 0.03
 
