@@ -361,6 +361,8 @@ def run(spec: RunSpec, *, controller: str | Path | None = None, serial_port: str
         except (NakError, LinkError) as exc:
             state["error"] = HilError(f"controller host link: {exc}")
         ready.set()
+        if state["error"] and not srv.sessions:  # no controller to wait for: fail now
+            raise state["error"]
         deadline = time.monotonic() + wall_timeout
         while srv._thread.is_alive():
             srv.join(0.05)
