@@ -39,7 +39,7 @@ PARAMS: tuple[Param, ...] = (
     Param(4, "FAULT", "RO", 0, 255, 0, "FAULT_*", "latched fault code (0: none)"),
     Param(5, "TABLE_KIND", "RO", 0, 255, 0, "KIND_*", "controller kind of the active table"),
     Param(6, "TABLE_CRC", "RO", -(2**31), I32_MAX, 0, "—",
-          "CRC-32 of the active table image (as int32): the flash read-back check"),
+          "the active table image's own CRC-32 field (its last 4 bytes, as int32): which table is active — the flash read-back check"),
     Param(7, "TABLE_LEN", "RO", 0, I32_MAX, 0, "bytes", "length of the active table image"),
     Param(8, "HOST_DROPPED", "RO", 0, I32_MAX, 0, "frames",
           "host-link frames dropped by the decoder (all reasons)"),

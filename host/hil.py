@@ -296,11 +296,11 @@ def run(spec: RunSpec, *, controller: str | Path | None = None, serial_port: str
         raise HilError("commands start at tick 1 (tick 0 waits for the host link)")
     if spec.table_image is not None:
         cmds = [Command(1, "table", (spec.table_image,))] + cmds
-    # The image ends with its own CRC-32, so the CRC-32 of a whole image (what TABLE_CRC
-    # reports) is the constant residue 0x2144DF1C for EVERY valid image: it proves an intact
-    # image, not which one.  The run is checked against kind and length as well.
+    # TABLE_CRC reports the active image's own CRC-32 field (its last four bytes), which
+    # identifies the table; kind and length are checked as well.
     expected_image = spec.table_image or tables.default_image(spec.kind)
-    expected = {"crc": P.crc32(expected_image), "kind": tables.KINDS[spec.kind], "len": len(expected_image)}
+    expected = {"crc": int.from_bytes(expected_image[-4:], "little"), "kind": tables.KINDS[spec.kind],
+                "len": len(expected_image)}
 
     own_dir = workdir is None
     workdir = Path(tempfile.mkdtemp(prefix="beearm-hil-")) if own_dir else Path(workdir)

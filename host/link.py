@@ -255,7 +255,8 @@ class Link:
 
     def download_table(self, image: bytes, chunk: int = P.spec.MAX_CHUNK,
                        progress: Callable[[int, int], None] | None = None) -> int:
-        """Download a table image and verify it by CRC read-back; returns the CRC-32."""
+        """Download a table image and verify it by read-back of the active table's own
+        CRC-32 field and length; returns that CRC (the image's last four bytes)."""
         from beearm import tables
 
         crc = P.crc32(image)
@@ -266,13 +267,14 @@ class Link:
             if progress:
                 progress(min(off + chunk, len(image)), len(image))
         self.request(P.TableCommit(total_len=len(image), crc32=crc))
-        # The swap happens at the next tick boundary: poll the active table's CRC.
+        # The swap happens at the next tick boundary: poll the active table's identity.
+        own = int.from_bytes(image[-4:], "little")
         deadline = time.monotonic() + max(self.timeout, 2.0)
-        while (self.get_param("TABLE_CRC") & 0xFFFFFFFF) != crc:
+        while (self.get_param("TABLE_CRC") & 0xFFFFFFFF) != own or self.get_param("TABLE_LEN") != len(image):
             if time.monotonic() > deadline:
                 raise LinkError("table committed but not active (no control ticks running?)")
             time.sleep(0.005)
-        return crc
+        return own
 
     def telemetry(self, timeout: float = 1.0) -> Iterator[Telemetry]:
         """Telemetry records as they arrive, until none came for `timeout` s."""

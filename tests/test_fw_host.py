@@ -112,8 +112,14 @@ def test_plant_silence_faults_with_drives_off(rig):
 def test_corrupted_table_is_refused_and_old_stays(rig):
     plant, fw, link = rig
     link.hello()
+    first = default_image("pid")
     good = default_image("fuzzy_pid")
+    assert link.download_table(first) == int.from_bytes(first[-4:], "little")
     crc_good = link.download_table(good)
+    # TABLE_CRC names WHICH table is active (the image's own CRC field), not just "intact"
+    assert crc_good == int.from_bytes(good[-4:], "little") != int.from_bytes(first[-4:], "little")
+    assert link.get_param("TABLE_KIND") == tables.KINDS["fuzzy_pid"]
+    transfer_crc = P.crc32(good)
     bad = bytearray(good)
     bad[100] ^= 0x10
     # the sender's CRC matches the corrupted bytes: the firmware's own check must catch it
@@ -121,14 +127,14 @@ def test_corrupted_table_is_refused_and_old_stays(rig):
         link.download_table(bytes(bad))
     assert e.value.reason_name == "TABLE_INVALID"
     # a transfer whose bytes do not match the announced CRC
-    link.request(P.TableBegin(total_len=len(good), crc32=crc_good ^ 1, schema_version=tables.VERSION))
+    link.request(P.TableBegin(total_len=len(good), crc32=transfer_crc ^ 1, schema_version=tables.VERSION))
     for off in range(0, len(good), 256):
         link.request(P.TableChunk(offset=off, data=good[off:off + 256]))
     with pytest.raises(NakError) as e:
-        link.request(P.TableCommit(total_len=len(good), crc32=crc_good ^ 1))
+        link.request(P.TableCommit(total_len=len(good), crc32=transfer_crc ^ 1))
     assert e.value.reason_name == "TABLE_CRC"
     # out-of-order chunk
-    link.request(P.TableBegin(total_len=len(good), crc32=crc_good, schema_version=tables.VERSION))
+    link.request(P.TableBegin(total_len=len(good), crc32=transfer_crc, schema_version=tables.VERSION))
     with pytest.raises(NakError) as e:
         link.request(P.TableChunk(offset=256, data=good[256:512]))
     assert e.value.reason_name == "TABLE_OFFSET"

@@ -42,6 +42,14 @@ static void send(bk_rt_t *rt, uint8_t type, uint8_t flags, uint16_t seq, const u
 
 static uint16_t next_seq(bk_rt_t *rt) { return rt->tx_seq++; }
 
+/* The image's own CRC-32 (its last four bytes, little-endian: CRC-32 of everything before
+ * them, checked by bk_table_parse).  This identifies WHICH table is active; the CRC-32 of
+ * a whole image would be the same residue constant for every intact image. */
+static uint32_t image_crc(const uint8_t *img, size_t len)
+{
+    return len >= 4 ? (uint32_t)bk_get_le(img + len - 4, 4) : 0u;
+}
+
 static void reply_ack(bk_rt_t *rt, const bk_frame_t *f)
 {
     if (!(f->flags & BK_FLAG_ACK_REQ)) return;
@@ -118,7 +126,7 @@ int bk_rt_init(bk_rt_t *rt, const bk_rt_config_t *cfg)
     if (rt->tables[0].ts_ns != cfg->tick_ns) return -3; /* operators designed for another Ts */
     rt->active = 0;
     rt->active_len = (uint32_t)len;
-    rt->active_crc = bk_crc32(0, img, len);
+    rt->active_crc = image_crc(img, len);
 
     int io = bk_io_probe();
     if (io != BK_IO_OK) return -10 + io;
@@ -576,7 +584,7 @@ static void cmd_table(bk_rt_t *rt, const bk_frame_t *f)
         bk_osal_mutex_unlock(&rt->lock);
         return reply_nak(rt, f, BK_NAK_BAD_STATE, rt->sup.state);
     }
-    rt->staged_crc = rt->dl_crc;
+    rt->staged_crc = image_crc(rt->dl_buf, rt->dl_total);
     rt->staged_len = rt->dl_total;
     rt->swap_pending = 1;
     bk_osal_mutex_unlock(&rt->lock);

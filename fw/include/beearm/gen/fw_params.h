@@ -13,7 +13,7 @@
 #define BK_PARAM_STATE 3u /* STATE_*: supervisor state */
 #define BK_PARAM_FAULT 4u /* FAULT_*: latched fault code (0: none) */
 #define BK_PARAM_TABLE_KIND 5u /* KIND_*: controller kind of the active table */
-#define BK_PARAM_TABLE_CRC 6u /* —: CRC-32 of the active table image (as int32): the flash read-back check */
+#define BK_PARAM_TABLE_CRC 6u /* —: the active table image's own CRC-32 field (its last 4 bytes, as int32): which table is active — the flash read-back check */
 #define BK_PARAM_TABLE_LEN 7u /* bytes: length of the active table image */
 #define BK_PARAM_HOST_DROPPED 8u /* frames: host-link frames dropped by the decoder (all reasons) */
 #define BK_PARAM_PLANT_DROPPED 9u /* frames: plant-link frames dropped by the decoder (all reasons; 0 on the board) */
