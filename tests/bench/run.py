@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import argparse
 import datetime as dt
+import fcntl
 import importlib.util
 import os
 import platform
@@ -87,13 +88,16 @@ def main() -> int:
         print(body)
     # Re-read just before writing: benchmarks run for minutes, and another run may have
     # rewritten other sections meanwhile (reading at start-up would undo those).
-    old = sections(DOC.read_text()) if DOC.exists() else {}
-    old.update(new)
-    out = [PREAMBLE]
-    for name in sorted(old):
-        if name in names:
-            out.append(f"<!-- bench:{name} -->\n{old[name]}<!-- /bench:{name} -->\n")
-    DOC.write_text("\n".join(out))
+    # The lock makes concurrent runs (two terminals) serialise their read-modify-write.
+    with open(DOC.with_suffix(".lock"), "w") as lock:
+        fcntl.flock(lock, fcntl.LOCK_EX)
+        old = sections(DOC.read_text()) if DOC.exists() else {}
+        old.update(new)
+        out = [PREAMBLE]
+        for name in sorted(old):
+            if name in names:
+                out.append(f"<!-- bench:{name} -->\n{old[name]}<!-- /bench:{name} -->\n")
+        DOC.write_text("\n".join(out))
     print(f"wrote {DOC.relative_to(ROOT)}")
     return 1 if failed else 0
 
