@@ -111,7 +111,9 @@ def run() -> str:
     rtt = np.diff(res.tick_wall_s) * 1e6
     s = io.StringIO()
     pstats.Stats(prof, stream=s).sort_stats("tottime").print_stats(10)
-    top = [ln for ln in s.getvalue().splitlines() if ln.strip() and ln.strip()[0].isdigit()][:11]
+    # Paths relative to the checkout: docs never name a machine's directories.
+    root = str(Path(__file__).resolve().parents[2]) + "/"
+    top = [ln.replace(root, "") for ln in s.getvalue().splitlines() if ln.strip() and ln.strip()[0].isdigit()][:11]
 
     st = pstats.Stats(prof).stats  # (file, line, name) → (cc, nc, tottime, cumtime, callers)
 
