@@ -12,9 +12,10 @@ it usually meets well before the cap; DE runs with tol = 0, polish off).
 Reference (Karaboga & Akay 2009 / the reference C code, 10 runs at this setting):
 Sphere, Rastrigin, Griewank < 1e-12, Ackley ≈ 3e-14, Rosenbrock mean 0.17 (sd 0.26).
 
-Environment: BEEARM_OPTIM_RUNS (ours, default 30), BEEARM_OPTIM_EXT_RUNS (DE, CMA-ES,
-default 3), BEEARM_OPTIM_NIAPY_RUNS (default 1) and BEEARM_OPTIM_NIAPY_FUNCS (default
-sphere,rosenbrock,rastrigin), BEEARM_OPTIM_WORKERS (default 2),
+Environment: BEEARM_OPTIM_RUNS (ours, default 30), BEEARM_OPTIM_EXT_RUNS (DE, default
+2), BEEARM_OPTIM_CMA_RUNS (default 1), BEEARM_OPTIM_NIAPY_RUNS (default 1) and
+BEEARM_OPTIM_NIAPY_FUNCS (default sphere,rastrigin), BEEARM_OPTIM_WORKERS (default 2),
+BEEARM_OPTIM_DEADLINE (s, default 1800: jobs not started by then are reported as not run),
 BEEARM_OPTIM_EVALS (default 500000; smaller only for trying the bench out).
 The table is also written into docs/abc.md between its bench markers.
 """
@@ -41,10 +42,13 @@ TITLE = "Optimisers: literature check (D = 30, 500,000 evaluations)"
 D = 30
 EVALS = int(os.environ.get("BEEARM_OPTIM_EVALS", "500000"))
 RUNS = int(os.environ.get("BEEARM_OPTIM_RUNS", "30"))
-EXT_RUNS = int(os.environ.get("BEEARM_OPTIM_EXT_RUNS", "3"))
+EXT_RUNS = int(os.environ.get("BEEARM_OPTIM_EXT_RUNS", "2"))
+CMA_RUNS = int(os.environ.get("BEEARM_OPTIM_CMA_RUNS", "1"))
+# jobs not started this many seconds after the bench began are cancelled and reported
+DEADLINE = float(os.environ.get("BEEARM_OPTIM_DEADLINE", "1800"))
 NIAPY_RUNS = int(os.environ.get("BEEARM_OPTIM_NIAPY_RUNS", "1"))
 # niapy's ABC deep-copies an individual per move (~0.7 ms per evaluation here)
-NIAPY_FUNCS = os.environ.get("BEEARM_OPTIM_NIAPY_FUNCS", "sphere,rosenbrock,rastrigin").split(",")
+NIAPY_FUNCS = os.environ.get("BEEARM_OPTIM_NIAPY_FUNCS", "sphere,rastrigin").split(",")
 WORKERS = int(os.environ.get("BEEARM_OPTIM_WORKERS", "2"))
 OURS = ["abc", "mabc", "ga", "acor"]
 LABEL = {"abc": "classic ABC (beearm)", "mabc": "modified ABC (beearm)", "ga": "real-coded GA (beearm)",
@@ -53,6 +57,10 @@ LABEL = {"abc": "classic ABC (beearm)", "mabc": "modified ABC (beearm)", "ga": "
 FUNCS = ["sphere", "rosenbrock", "rastrigin", "griewank", "ackley"]
 KARABOGA = {"sphere": "< 1e-12", "rosenbrock": "0.17 (sd 0.26)", "rastrigin": "< 1e-12",
             "griewank": "< 1e-12", "ackley": "≈ 3e-14"}
+# GA population 100 and ACO_R 50 ants per iteration (not the interactive defaults 50 and
+# 10): half / a fifth of the steps, the per-step Python overhead being the bench's cost
+PARAMS = {"abc": {"sn": 25, "limit": 25 * D}, "mabc": {"sn": 25, "limit": 25 * D}, "ga": {"pop": 100},
+          "acor": {"ants": 50}}
 ROOT = Path(__file__).resolve().parents[2]
 ABC_DOC = ROOT / "docs" / "abc.md"
 
@@ -63,7 +71,7 @@ def _ours(method: str, fname: str, seed: int):
     f, h = FUNCTIONS[fname]
     t = time.perf_counter()
     opt = optim.make(method, f, -h * np.ones(D), h * np.ones(D), budget=EVALS, seed=seed, runs=RUNS,
-                     **({"sn": 25, "limit": 25 * D} if method in ("abc", "mabc") else {}))
+                     **PARAMS[method])
     opt.run()
     assert int(opt.evaluations.max()) <= EVALS
     return method, fname, opt.best_f.tolist(), time.perf_counter() - t, int(opt.evaluations.min())
@@ -139,22 +147,31 @@ def run() -> str:
     if here not in sys.path:
         sys.path.insert(0, here)
     jobs = []
-    for i, fname in enumerate(FUNCS):
+    for i, fname in enumerate(FUNCS):  # ours first (they are the check), longest first
         for j, m in enumerate(OURS):
             jobs.insert(0 if m in ("acor", "ga") else len(jobs), (_ours, m, fname, 1000 + 10 * i + j))
+    for fname in FUNCS:
         for r in range(EXT_RUNS):
             jobs.append((_external, "scipy_de", fname, r))
+        for r in range(CMA_RUNS):
             jobs.append((_external, "cma", fname, r))
+    for fname in FUNCS:
         for r in range(NIAPY_RUNS if fname in NIAPY_FUNCS else 0):
-            jobs.insert(0, (_external, "niapy_abc", fname, r))  # the longest jobs first
+            jobs.append((_external, "niapy_abc", fname, r))
     res: dict[tuple[str, str], list[float]] = {}
     wall: dict[tuple[str, str], float] = {}
     used: dict[tuple[str, str], list[int]] = {}
     missing: dict[str, str] = {}
+    cancelled = 0
     t0 = time.perf_counter()
     with ProcessPoolExecutor(max_workers=WORKERS, mp_context=multiprocessing.get_context("spawn")) as pool:
         futs = [(job[1], pool.submit(*job)) for job in jobs]
         for name, fu in futs:
+            if time.perf_counter() - t0 > DEADLINE:
+                for _, f in futs:
+                    f.cancel()
+            if fu.cancelled():
+                continue
             try:
                 n, fname, vals, took, ev = fu.result()
             except ImportError as exc:
@@ -163,12 +180,15 @@ def run() -> str:
             res.setdefault((n, fname), []).extend(vals)
             wall[(n, fname)] = wall.get((n, fname), 0.0) + took
             used.setdefault((n, fname), []).append(ev)
+        cancelled = sum(f.cancelled() for _, f in futs)
     total = time.perf_counter() - t0
     lines = [
         f"{EVALS:,} evaluations per run, D = {D}; ABC: SN = 25 food sources (colony 50), limit = SN·D = {25 * D}. "
         f"Modified ABC: w(0) = 0.9 → w(n_t) = 0.4, centre = bounds (= eq. 4 on these symmetric boxes), "
-        f"mutation every cycle. GA: population 50, 2 elites, binary tournament, SBX η = 15 p = 0.9, "
-        f"polynomial mutation η = 20 p = 1/D. ACO_R: k = 50, 10 ants, q = 1e-4, ξ = 0.85. "
+        f"mutation every cycle. GA: population 100, 2 elites, binary tournament, SBX η = 15 p = 0.9, "
+        f"polynomial mutation η = 20 p = 1/D. ACO_R: k = 50, 50 ants per iteration, q = 1e-4, ξ = 0.85. "
+        f"External references with fewer runs than ours (bench time; stated per row); "
+        f"{cancelled} queued reference jobs were cancelled at the {DEADLINE:.0f} s deadline. "
         f"Wall time = CPU seconds of the worker that ran them ({WORKERS} worker processes, total "
         f"{total:.0f} s wall, machine shared with other jobs).",
         "",
