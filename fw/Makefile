@@ -25,7 +25,7 @@ CFLAGS_COMMON := $(STD) $(WARN) $(INC)
 
 ifeq ($(VARIANT),host)
   CC      ?= gcc
-  CFLAGS  := $(CFLAGS_COMMON) -O2 -g -fPIC
+  CFLAGS  := $(CFLAGS_COMMON) -O3 -g -fPIC
   LDLIBS  := -lm
   RUN     :=
   SHARED  := 1
@@ -46,13 +46,13 @@ else ifeq ($(VARIANT),fuzz)
   FUZZERS := 1
 else ifeq ($(VARIANT),armhf)
   CC      := arm-linux-gnueabihf-gcc
-  CFLAGS  := $(CFLAGS_COMMON) -O2 -mcpu=cortex-a9 -mfpu=neon -mfloat-abi=hard
+  CFLAGS  := $(CFLAGS_COMMON) -O3 -mcpu=cortex-a9 -mfpu=neon -mfloat-abi=hard
   LDFLAGS := -static
   LDLIBS  := -lm
   RUN     := qemu-arm-static
 else ifeq ($(VARIANT),none-eabi)
   CC      := arm-none-eabi-gcc
-  CFLAGS  := $(CFLAGS_COMMON) -O2 -mcpu=cortex-a9 -mfpu=neon -mfloat-abi=hard -ffreestanding -ffunction-sections -fdata-sections
+  CFLAGS  := $(CFLAGS_COMMON) -O3 -mcpu=cortex-a9 -mfpu=neon -mfloat-abi=hard -ffreestanding -ffunction-sections -fdata-sections
   NOTESTS := 1
 else
   $(error unknown VARIANT=$(VARIANT))

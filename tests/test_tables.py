@@ -190,7 +190,7 @@ REASON_CASES = {
     "FRAC_ORDER": _joint("fopid", 0, "controller", "derivative.order", fx.ONE_SIG),
     "FRAC_SECTIONS": _joint("pid", 5, "controller", "integral.n_sections", -1),
     "FRAC_COEF": _joint("fopid", 1, "controller", "integral.b1", fx.ONE_COEF + 1, index=2),
-    "FRAC_UNSTABLE": _joint("fopid", 3, "controller", "derivative.a1", -fx.ONE_COEF, index=5),
+    "FRAC_UNSTABLE": _joint("fopid", 3, "controller", "derivative.a1", -fx.ONE_COEF, index=3),  # a used section (default: 4 per operator)
     "FRAC_GAIN": _joint("pid", 0, "controller", "derivative.gain_shift", 63),
     "GAIN_RANGE": _joint("fuzzy_pid", 4, "fuzzy", "rule_k", -5, index=100),
     "D_ALPHA": _joint("pid", 1, "controller", "d_alpha", fx.ONE_COEF + 1),

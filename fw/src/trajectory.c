@@ -353,7 +353,7 @@ int bk_path_circle_init(bk_path *path, const bk_circle_spec *c)
 
 int bk_path_eval(const bk_path *path, double t, double T_out[16])
 {
-    double s, Rm[9];
+    double s = 0.0, Rm[9]; /* set by bk_traj_joint_eval; initialised for -O3 -Wmaybe-uninitialized */
     if (path == NULL || T_out == NULL) return BK_TRAJ_ENULL;
     if (path->kind != BK_PATH_LINE && path->kind != BK_PATH_CIRCLE) return BK_TRAJ_EGEOM;
     bk_traj_joint_eval(&path->prof, t, &s, NULL, NULL);

@@ -1,7 +1,7 @@
 """Cost of one six-joint control tick: ABC-fuzzy FOPID, fuzzy-PID, PID.
 
 Builds fw/bench/bench_ctrl.c against the host build of the core (same flags as
-``make -C fw VARIANT=host``: gcc -O2), runs it natively (ns per tick: median of 7 runs of
+``make -C fw VARIANT=host``: gcc -O3), runs it natively (ns per tick: median of 7 runs of
 200 000 ticks) and under ``valgrind --tool=callgrind --toggle-collect=bk_ctrl_step``
 (instructions per tick, inclusive of the fuzzy scheduler and the operators; repeatable to
 the instruction).  Also the ctypes batch path (``bk_ctrl_run``, what host tools use) and
@@ -24,11 +24,12 @@ import numpy as np
 TITLE = "Control tick (six joints): PID, fuzzy-PID, ABC-fuzzy FOPID"
 ROOT = Path(__file__).resolve().parents[2]
 # (kind, label, n_sections override or None = the committed default parameter file's)
-CASES = [(3, "ABC-fuzzy FOPID", None), (3, "ABC-fuzzy FOPID", "auto"), (2, "fuzzy-PID", None),
+# FOPID as committed, and with 6 sections per operator to show what accuracy margin costs.
+CASES = [(3, "ABC-fuzzy FOPID", None), (3, "ABC-fuzzy FOPID", 6), (2, "fuzzy-PID", None),
          (1, "PID", None)]
 KIND_FILE = {1: "pid", 2: "fuzzy_pid", 3: "fopid"}
 TARGET_INSTR = 4000
-CFLAGS = ["-std=c11", "-O2", "-g", "-Wall", "-Wextra", "-Werror"]
+CFLAGS = ["-std=c11", "-O3", "-g", "-Wall", "-Wextra", "-Werror"]  # as fw/Makefile builds the core
 
 
 def _build(out: Path) -> Path:
@@ -42,7 +43,7 @@ def _build(out: Path) -> Path:
     return exe
 
 
-ARM_CFLAGS = ["-std=c11", "-O2", "-mcpu=cortex-a9", "-mfpu=neon", "-mfloat-abi=hard", "-static"]
+ARM_CFLAGS = ["-std=c11", "-O3", "-mcpu=cortex-a9", "-mfpu=neon", "-mfloat-abi=hard", "-static"]
 
 
 def _build_arm(out: Path) -> Path | None:
@@ -80,8 +81,9 @@ def _image(kind: int, sections, tmp: Path) -> tuple[Path, int]:
     from beearm import fracop, tables
 
     p = tables.load_params(tables.DEFAULT_FILES[KIND_FILE[kind]])
-    if sections == "auto":
-        p.setdefault("defaults", {})["n_sections"] = fracop.default_sections(p["ts"])
+    if sections is not None:
+        n = fracop.default_sections(p["ts"]) if sections == "auto" else int(sections)
+        p.setdefault("defaults", {})["n_sections"] = n
         for j in p.get("joint", []):
             j.pop("n_sections", None)
     t = tables.from_params(p)
@@ -163,9 +165,9 @@ def run() -> str:
     cc = subprocess.run(["gcc", "--version"], capture_output=True, text=True).stdout.splitlines()[0]
     out = [
         f"Six-joint tick `bk_ctrl_step` on tables built from the committed default parameter files "
-        f"(host/data/default_*.toml: Ts = 1 ms, fuzzy scheduler with 49 rules), the FOPID both as "
-        f"committed and with `beearm.fracop.default_sections` (the fewest sections meeting the "
-        f"accuracy bound, docs/control.md). x86-64 build: {cc}, "
+        f"(host/data/default_*.toml: Ts = 1 ms, fuzzy scheduler with 49 rules; the committed FOPID "
+        f"uses 4 sections per operator, the fewest meeting the accuracy bound, docs/control.md), and "
+        f"the FOPID with 6 sections for comparison. x86-64 build: {cc}, "
         f"`{' '.join(CFLAGS)}`. Target: ≤ {TARGET_INSTR} instructions per six-joint tick.",
         "",
         "| controller | x86-64 instructions / tick (callgrind) | of which fuzzy scheduler | FOPID/PID part | ARMv7 Cortex-A9 build: instructions / tick (qemu) | repeatable | ns / tick (median of 7 × 200k) | min ns | ctypes batch µs / tick | Python reference µs / tick |",
@@ -177,6 +179,10 @@ def run() -> str:
         out.append(f"| {name} | {it:.0f} ({verdict} ≤ {TARGET_INSTR}) | {fz_it:.0f} | {it - fz_it:.0f} | {arm_s} | "
                    f"{'yes' if rep else 'NO'} | "
                    f"{ns_med:.0f} | {ns_min:.0f} | {c_us:.2f} | {py_us:.0f} |")
+    missed = [r[0] for r in rows if r[1] > TARGET_INSTR]
+    verdict_text = (f"The {TARGET_INSTR}-instruction target (x86-64) is met by every kind." if not missed else
+                    f"The {TARGET_INSTR}-instruction target is missed by: {', '.join(missed)} "
+                    "(the fuzzy scheduler takes the column shown; the FOPID/PID part is the rest).")
     out += ["", "Instructions per tick = (Ir inside bk_ctrl_step over 4000 ticks − over 2000 ticks) / 2000, "
             "so table parsing and set-up are excluded; 'repeatable' = two 4000-tick runs gave the "
             "identical count. ARMv7: the same driver built with the armhf variant's flags "
@@ -184,9 +190,8 @@ def run() -> str:
             "over 150 − 50 ticks (whole program, so set-up cancels; the loop's input indexing is "
             "included, a few instructions per tick). The ctypes column includes the Python call overhead amortised over "
             "20 000 ticks per call; the Python column is the bit-exact numpy reference (checked "
-            "equal to C on the same 2000 ticks in this run). The 4000-instruction target is missed by "
-            "the scheduled kinds: the fuzzy scheduler alone takes the column shown; the FOPID/PID "
-            f"part is the rest. Timing is wall-clock on a shared machine (1-min load average "
+            f"equal to C on the same 2000 ticks in this run). {verdict_text} "
+            f"Timing is wall-clock on a shared machine (1-min load average "
             f"{load:.1f} at the end of this run); instruction counts do not depend on load."]
     return "\n".join(out) + "\n"
 
