@@ -17,6 +17,7 @@ def run() -> str:
     elf = out / "beearm-baremetal.elf"
     sz = subprocess.run(["arm-none-eabi-size", "-A", str(elf)], capture_output=True, text=True, check=True).stdout
     sz = "\n".join(l for l in sz.splitlines() if not l.startswith((".debug", ".comment", ".ARM.attributes")))
+    sz = sz.replace(str(out) + "/", "build/fw/none-eabi/")  # no machine paths in docs
     berk = subprocess.run(["arm-none-eabi-size", str(elf)], capture_output=True, text=True, check=True).stdout
     text, data, bss = (int(x) for x in berk.splitlines()[1].split()[:3])
     lib = subprocess.run(["arm-none-eabi-size", "-t", str(out / "libbeearm.a")], capture_output=True,
