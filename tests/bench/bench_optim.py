@@ -58,9 +58,13 @@ FUNCS = ["sphere", "rosenbrock", "rastrigin", "griewank", "ackley"]
 KARABOGA = {"sphere": "< 1e-12", "rosenbrock": "0.17 (sd 0.26)", "rastrigin": "< 1e-12",
             "griewank": "< 1e-12", "ackley": "≈ 3e-14"}
 # GA population 100 and ACO_R 50 ants per iteration (not the interactive defaults 50 and
-# 10): half / a fifth of the steps, the per-step Python overhead being the bench's cost
+# 10): half / a fifth of the steps, the per-step Python overhead being the bench's cost.
+# ACO_R q = 0.1: Socha & Dorigo's q = 1e-4 is for 2 ants; with 50 ants every ant samples
+# around the best solution and the archive collapses (measured at 100,000 evaluations,
+# 10 runs, median: Sphere 0.67 / 3e-78 / 2e-44, Rastrigin 128 / 101 / 164, Ackley
+# 8.3 / 5.6 / 7e-15 for q = 1e-4 / 0.01 / 0.1)
 PARAMS = {"abc": {"sn": 25, "limit": 25 * D}, "mabc": {"sn": 25, "limit": 25 * D}, "ga": {"pop": 100},
-          "acor": {"ants": 50}}
+          "acor": {"ants": 50, "q": 0.1}}
 ROOT = Path(__file__).resolve().parents[2]
 ABC_DOC = ROOT / "docs" / "abc.md"
 
@@ -186,7 +190,7 @@ def run() -> str:
         f"{EVALS:,} evaluations per run, D = {D}; ABC: SN = 25 food sources (colony 50), limit = SN·D = {25 * D}. "
         f"Modified ABC: w(0) = 0.9 → w(n_t) = 0.4, centre = bounds (= eq. 4 on these symmetric boxes), "
         f"mutation every cycle. GA: population 100, 2 elites, binary tournament, SBX η = 15 p = 0.9, "
-        f"polynomial mutation η = 20 p = 1/D. ACO_R: k = 50, 50 ants per iteration, q = 1e-4, ξ = 0.85. "
+        f"polynomial mutation η = 20 p = 1/D. ACO_R: k = 50, 50 ants per iteration, q = 0.1, ξ = 0.85. "
         f"External references with fewer runs than ours (bench time; stated per row); "
         f"{cancelled} queued reference jobs were cancelled at the {DEADLINE:.0f} s deadline. "
         f"Wall time = CPU seconds of the worker that ran them ({WORKERS} worker processes, total "
