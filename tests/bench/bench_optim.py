@@ -193,7 +193,7 @@ def run() -> str:
         f"polynomial mutation η = 20 p = 1/D. ACO_R: k = 50, 50 ants per iteration, q = 0.1, ξ = 0.85. "
         f"External references with fewer runs than ours (bench time; stated per row); "
         f"{cancelled} queued reference jobs were cancelled at the {DEADLINE:.0f} s deadline. "
-        f"Wall time = CPU seconds of the worker that ran them ({WORKERS} worker processes, total "
+        f"time (s) = wall seconds of each job in its worker ({WORKERS} worker processes, total "
         f"{total:.0f} s wall, machine shared with other jobs).",
         "",
         "| function | algorithm | runs | mean | sd | best | worst | evals/run | time (s) |",
