@@ -119,3 +119,52 @@ def test_tune_resume_continues_the_same_run(tmp_path):
     # and it did resume: its log starts after the checkpoint (a fresh run's starts at 2)
     rows = (tmp_path / "b.log.csv").read_text().splitlines()[1:]
     assert [int(r.split(",")[1]) for r in rows] == [10, 14]
+
+
+def _bench_tuning():
+    import functools
+    import importlib.util
+    from pathlib import Path
+
+    @functools.cache
+    def load():
+        spec = importlib.util.spec_from_file_location("bench_tuning_t", Path(__file__).parent / "bench" / "bench_tuning.py")
+        mod = importlib.util.module_from_spec(spec)
+        spec.loader.exec_module(mod)
+        return mod
+    return load()
+
+
+@settings(max_examples=40, deadline=None)
+@given(vals=st.lists(st.lists(st.one_of(st.floats(1e-6, 1.0), st.just(float("inf"))), min_size=6, max_size=6),
+                     min_size=2, max_size=5),
+       pick=st.integers(0, 5))
+def test_fig13_bench_statistics(vals, pick):
+    """The Fig. 13 bench's curve, band, threshold and time-to-target (not the long run)."""
+    b = _bench_tuning()
+    C = np.stack([b.curve(v, 6) for v in vals])
+    for v, c in zip(vals, C):  # running minimum, by brute force
+        assert [c[i] for i in range(6)] == [min(v[: i + 1]) for i in range(6)]
+    with pytest.raises(ValueError):
+        b.curve(vals[0][:5], 6)
+    bd = b.band(C)
+    assert np.array_equal(bd["min"], C.min(axis=0)) and np.array_equal(bd["max"], C.max(axis=0))
+    assert np.all(bd["min"] <= bd["median"]) and np.all(bd["median"] <= bd["max"])
+    thr = float(np.sort(C[:, -1])[pick % len(vals)])
+    t = b.time_to_target(C, thr)
+    for c, ti in zip(C, t):
+        if ti < 0:
+            assert np.all(c > thr)
+        else:
+            assert c[ti - 1] <= thr and np.all(c[: ti - 1] > thr)
+    assert (t > 0).sum() >= 1 + pick % len(vals)  # the runs at or below it reach it
+    finals = {"x": C[:, -1], "y": C[:, -1] * 0.5}
+    assert b.target(finals) == ("x", float(np.median(C[:, -1])))
+
+
+def test_fig13_bench_plot(tmp_path):
+    b = _bench_tuning()
+    C = np.minimum.accumulate(np.random.default_rng(1).random((3, 20)) + 1e-3, axis=1)
+    png = tmp_path / "f.png"
+    b.plot({"mabc": b.band(C), "ga": b.band(C * 2)}, png, "t")
+    assert png.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
