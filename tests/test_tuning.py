@@ -17,7 +17,8 @@ from beearm import fixedpoint as fx
        corner=st.integers(0, 3))
 def test_every_agent_decodes_to_a_valid_controller(kind, u, corner):
     lo, hi = tuning.bounds(kind)
-    x = lo + np.array(u[: lo.size]) * (hi - lo)
+    # lo + u·(hi − lo) can round one ulp past hi for u = 1: clip, as an optimiser's move does
+    x = np.clip(lo + np.array(u[: lo.size]) * (hi - lo), lo, hi)
     if corner == 1:
         x = lo.copy()
     elif corner == 2:
