@@ -1,18 +1,21 @@
 """``beearm tune``: tune a controller on the plant with one of beearm's optimisers.
 
     beearm tune [--config tune.toml] [--kind fopid] [--method mabc] [--seed N]
-                [--budget EVALS] [--workers N] [--out PARAMS.toml] [--log LOG.csv]
+                [--budget EVALS] [--workers N | --scheduler tcp://HOST:PORT]
+                [--out PARAMS.toml] [--log LOG.csv]
                 [--checkpoint FILE [--resume]]
 
 The config file (TOML) may hold a ``[tune]`` table with the same keys as the options
-(kind, method, seed, budget, workers, out, log) and an ``[optimiser]`` table of method
+(kind, method, seed, budget, workers, scheduler, out, log) and an ``[optimiser]`` table of method
 parameters (e.g. ``sn = 10``); command-line options override the file.  Writes the best
 controller as a parameter file (the tables schema; ``beearm export`` takes it) and a
 convergence log (CSV: step, evaluations, best MSE in rad², elapsed s).  With
 ``--checkpoint`` the optimiser state is saved every step; ``--resume`` continues from it
-exactly.  Progress (tqdm) goes to stderr.
+exactly.  Progress (tqdm) goes to stderr.  ``--scheduler`` evaluates each population on
+the workers of a running Dask ``distributed`` scheduler instead of local processes (needs
+the ``cluster`` extra and beearm installed on the workers); the result is bit-identical.
 
-Exit codes: 0 done; 1 bad config / parameters; 2 usage (argparse); 3 output not writable.
+Exit codes: 0 done; 1 bad config / parameters / scheduler unreachable (10 s timeout); 2 usage (argparse); 3 output not writable.
 """
 
 from __future__ import annotations
@@ -21,7 +24,7 @@ import sys
 import time
 from pathlib import Path
 
-OPTS = ("kind", "method", "seed", "budget", "workers", "out", "log")
+OPTS = ("kind", "method", "seed", "budget", "workers", "scheduler", "out", "log")
 
 
 def _tune(args) -> int:
@@ -47,15 +50,18 @@ def _tune(args) -> int:
     seed, budget = cfg.get("seed", 0), cfg.get("budget", 2000)
     out = Path(cfg.get("out", f"tuned_{kind}.toml"))
     log = Path(cfg.get("log", out.with_suffix(".log.csv")))
+    ev = None
     try:
         lo, hi = tuning.bounds(kind)
-        ev = tuning.Evaluator(kind, cfg.get("workers"))
+        ev = tuning.evaluator(kind, cfg.get("workers"), cfg.get("scheduler"))
         opt = optim.make(method, ev, lo, hi, budget=budget, seed=seed, **oparams)
         if args.resume:
             if not args.checkpoint:
                 raise ValueError("--resume needs --checkpoint")
             opt.load(args.checkpoint)
-    except (ValueError, TypeError, OSError) as exc:
+    except (ValueError, TypeError, OSError, ImportError) as exc:
+        if ev is not None:
+            ev.close()
         print(f"error: {exc}", file=sys.stderr)
         return 1
     from tqdm import tqdm
@@ -95,6 +101,8 @@ def register(sub) -> None:
     p.add_argument("--seed", type=int)
     p.add_argument("--budget", type=int, help="objective evaluations")
     p.add_argument("--workers", type=int, help="evaluation processes (default: all cores)")
+    p.add_argument("--scheduler", metavar="ADDRESS",
+                   help="evaluate on a Dask distributed cluster (scheduler tcp://host:port)")
     p.add_argument("--out", help="parameter file to write (default tuned_KIND.toml)")
     p.add_argument("--log", help="convergence log CSV (default OUT with .log.csv)")
     p.add_argument("--checkpoint", help="optimiser state file, saved every step")

@@ -40,20 +40,23 @@ own fixed-point tick (``beearm.ctrl_native.NativeCtrl``: bk_ctrl_run via ctypes)
   disturbance  hold q = 0 while a torque pulse of DIST_NM (J2, J3) acts for 0.1 s from
                t = 0.1 s, 0.4 s.
 
-Evaluation is parallel over processes (``Evaluator``; ``workers=1`` runs in-process).
+Evaluation is parallel over processes (``Evaluator``; ``workers=1`` runs in-process) or
+over a Dask cluster (``DaskEvaluator``, ``beearm tune --scheduler tcp://host:port``); both
+are ``beearm.evaluators`` back-ends and give bit-identical values in population order.
 """
 
 from __future__ import annotations
 
 import math
-import os
-from concurrent.futures import ProcessPoolExecutor
 from dataclasses import dataclass
+from functools import partial
 from pathlib import Path
 
 import numpy as np
 
+from . import evaluators
 from . import tables as T
+from .evaluators import PoolEvaluator
 
 KINDS = ("pid", "fuzzy_pid", "fopid")
 TS = 0.001
@@ -204,35 +207,31 @@ def _rows(kind: str, X: np.ndarray) -> list[float]:
     return [mse(kind, x) for x in X]
 
 
-class Evaluator:
-    """Batch objective for ``beearm.optim``: rows split over a process pool."""
+class Evaluator(PoolEvaluator):
+    """Batch objective for ``beearm.optim``: rows split over a local process pool."""
 
     def __init__(self, kind: str, workers: int | None = None):
         space(kind)
         self.kind = kind
-        self.workers = max(1, int(workers or os.cpu_count() or 1))
-        self.pool = ProcessPoolExecutor(self.workers) if self.workers > 1 else None
+        super().__init__(partial(_rows, kind), workers)
 
-    def __call__(self, X: np.ndarray) -> np.ndarray:
-        X = np.asarray(X, dtype=float)
-        if self.pool is None:
-            return np.array(_rows(self.kind, X))
-        chunks = [c for c in np.array_split(X, min(self.workers, len(X))) if len(c)]
-        out = []
-        for r in self.pool.map(_rows, [self.kind] * len(chunks), chunks):
-            out += r
-        return np.array(out)
 
-    def close(self):
-        if self.pool is not None:
-            self.pool.shutdown()
-            self.pool = None
+class DaskEvaluator(evaluators.DaskEvaluator):
+    """Batch objective evaluated on a Dask ``distributed`` cluster (``tcp://host:port``)."""
 
-    def __enter__(self):
-        return self
+    def __init__(self, kind: str, scheduler, connect_timeout: float | None = None):
+        space(kind)
+        self.kind = kind
+        super().__init__(partial(_rows, kind), scheduler, connect_timeout=connect_timeout)
 
-    def __exit__(self, *exc):
-        self.close()
+
+def evaluator(kind: str, workers: int | None = None, scheduler=None):
+    """The batch objective for ``kind``: on the scheduler's cluster if given, else local."""
+    if scheduler is not None:
+        if workers is not None:
+            raise ValueError("workers and scheduler exclude each other (the cluster's workers evaluate)")
+        return DaskEvaluator(kind, scheduler)
+    return Evaluator(kind, workers)
 
 
 # -- parameter file output -----------------------------------------------------------------
