@@ -15,7 +15,14 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-distributed = pytest.importorskip("distributed")  # in the dev extra: present under `make test`
+from conftest import IN_CI  # noqa: E402
+
+try:
+    import distributed
+except ImportError:  # in the dev extra, so `make test` has it; CI must never skip this
+    if IN_CI:
+        raise
+    pytest.skip("distributed not installed (pip install -e '.[dev]')", allow_module_level=True)
 
 from beearm import evaluators, optim, tuning  # noqa: E402
 
