@@ -25,7 +25,7 @@ COMMAND_MODULES: list[str] = [
 
 
 def build_parser() -> argparse.ArgumentParser:
-    ap = argparse.ArgumentParser(prog="beearm", description=__doc__.split("\n")[0].strip("`"))
+    ap = argparse.ArgumentParser(prog="beearm", description=__doc__.split("\n")[0].replace("``", ""))
     ap.add_argument("--version", action="version", version=f"beearm {__version__}")
     sub = ap.add_subparsers(dest="command", metavar="COMMAND")
     for name in COMMAND_MODULES:
