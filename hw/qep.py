@@ -49,8 +49,9 @@ Index (rising edge of filtered Z = ``index_event``, a 1-cycle strobe): sets the 
 ``index_seen`` (cleared by ``index_clear``); with ``latch_on_index`` the count *before*
 this cycle's update is copied to ``index_count``; with ``clear_on_index`` the count
 becomes 0 (a concurrent A/B edge is absorbed: the index defines position 0).  Both act
-on every index while enabled; one-shot behaviour belongs to the register bank, which
-clears its enable bits on ``index_event``.
+on every index while enabled.  A one-shot mode (clear the enables on the first
+``index_event``) is not implemented in the bank yet: software clears INDEX_CTRL after it
+has seen INDEX in QEP_STATUS.
 
 Edge timing, for low-speed velocity: on every counted edge ``edge_time`` := ``timebase``
 (a free-running counter input shared by all channels, advancing by at most 1 per clock)
