@@ -87,6 +87,9 @@ def generated_files() -> dict[str, str]:
 
 {ids}
 
+/* ids are < BK_PARAM_ID_LIMIT: the firmware keeps its values in an array indexed by id */
+#define BK_PARAM_ID_LIMIT {max(p.id for p in PARAMS) + 1}u
+
 /* X(id, NAME, access, lo, hi, default, disarmed_only) */
 #define BK_PARAM_LIST(X) \\
 {rows}

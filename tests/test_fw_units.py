@@ -52,7 +52,7 @@ def test_bare_metal_image_links_without_heap():
     elf = out / "beearm-baremetal.elf"
     syms = subprocess.run([nm, str(elf)], capture_output=True, text=True, check=True).stdout
     names = {line.split()[-1] for line in syms.splitlines() if line.strip()}
-    for needed in ("_start", "main", "bk_rt_tick", "bk_ctrl_step", "bk_table_parse", "bk_decoder_push"):
+    for needed in ("_start", "main", "bk_rt_tick", "bk_ctrl_step", "bk_table_parse", "bk_decoder_feed", "bk_rt_host_bytes"):
         assert needed in names, needed
     for banned in ("malloc", "free", "_sbrk", "_malloc_r"):
         assert banned not in names, f"{banned} linked into the image"

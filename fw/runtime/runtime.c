@@ -17,7 +17,7 @@ static const double arm_vmax[BK_ARM_JOINTS] = BK_ARM_VMAX_INIT;
 static const double arm_amax[BK_ARM_JOINTS] = BK_ARM_AMAX_INIT;
 
 #define Q16 65536.0
-#define NPARAMS ((int)(sizeof(((bk_rt_t *)0)->params_rw) / sizeof(int32_t)))
+#define NPARAMS ((int)BK_PARAM_ID_LIMIT)
 
 /* ---- helpers --------------------------------------------------------------------- */
 
@@ -194,9 +194,8 @@ static void send_telemetry(bk_rt_t *rt)
     for (int j = 0; j < BK_ARM_JOINTS; j++) {
         m.q_target[j] = rt->q_target[j];
         m.q_measured[j] = rt->snap.q[j];
-        int32_t d = bk_round_shr64((int64_t)rt->duty[j] * 32767, 16) > 32767 ? 32767
-                    : (int32_t)bk_round_shr64((int64_t)rt->duty[j] * 32767, 16);
-        m.duty[j] = (int16_t)bk_clamp32(d, -32767, 32767);
+        /* Q16.16 (±1.0 = full) → the protocol's Q1.15, symmetric ±32767 */
+        m.duty[j] = (int16_t)bk_clamp64(bk_round_shr64((int64_t)rt->duty[j] * 32767, 16), -32767, 32767);
         m.kp[j] = rt->ctrl.gains[j][BK_GAIN_KP];
         m.ki[j] = rt->ctrl.gains[j][BK_GAIN_KI];
         m.kd[j] = rt->ctrl.gains[j][BK_GAIN_KD];
@@ -665,6 +664,23 @@ static void cmd_state(bk_rt_t *rt, const bk_frame_t *f)
     bk_osal_mutex_unlock(&rt->lock);
     if (nak) return reply_nak(rt, f, nak, missing);
     reply_ack(rt, f);
+}
+
+void bk_rt_host_bytes(bk_rt_t *rt, bk_decoder_t *dec, const uint8_t *data, size_t n)
+{
+    size_t off = 0;
+    while (off < n) {
+        bk_frame_t f;
+        bk_rx_t v;
+        off += bk_decoder_feed(dec, data + off, n - off, &f, &v);
+        if (v == BK_RX_FRAME) {
+            bk_rt_host_frame(rt, &f);
+        } else if (v != BK_RX_NONE) {
+            bk_osal_mutex_lock(&rt->lock);
+            rt->host_dropped++;
+            bk_osal_mutex_unlock(&rt->lock);
+        }
+    }
 }
 
 void bk_rt_host_frame(bk_rt_t *rt, const bk_frame_t *f)

@@ -36,6 +36,7 @@
 
 #include "armio.h"
 #include "beearm/ctrl.h"
+#include "beearm/gen/fw_params.h"
 #include "beearm/osal.h"
 #include "beearm/protocol.h"
 #include "beearm/supervisor.h"
@@ -68,7 +69,7 @@ typedef struct {
     bk_osal_mutex_t lock;     /* control tick vs command handling */
     bk_osal_mutex_t cmd_lock; /* serialises command handlers of several links */
     bk_rt_config_t cfg;
-    int32_t params_rw[32];    /* RW parameter values by id (fw_params.h) */
+    int32_t params_rw[BK_PARAM_ID_LIMIT]; /* RW parameter values by id (fw_params.h) */
 
     bk_sup_t sup;
     bk_ctrl_state_t ctrl;
@@ -97,7 +98,8 @@ typedef struct {
     uint8_t host_fresh;
     uint32_t tick;
     uint32_t overruns;
-    uint32_t host_dropped, plant_dropped; /* reported by the ports */
+    uint32_t host_dropped;     /* malformed host frames, all links (bk_rt_host_bytes) */
+    uint32_t plant_dropped;    /* malformed plant frames (reported by the SIL port) */
     uint16_t tx_seq;
 } bk_rt_t;
 
@@ -106,6 +108,9 @@ int bk_rt_init(bk_rt_t *rt, const bk_rt_config_t *cfg);
  * construction). */
 void bk_rt_tick(bk_rt_t *rt, uint64_t t_sched_ns);
 void bk_rt_host_frame(bk_rt_t *rt, const bk_frame_t *f);
+/* Bytes from a host link (one decoder per link): valid frames go to bk_rt_host_frame,
+ * malformed ones are dropped and counted in host_dropped (parameter HOST_DROPPED). */
+void bk_rt_host_bytes(bk_rt_t *rt, bk_decoder_t *dec, const uint8_t *data, size_t n);
 /* A host link went quiet/away or came up: counts as host silence for the supervisor. */
 void bk_rt_shutdown(bk_rt_t *rt);
 /* Duties as the drives see them (after supervisor), Q16.16. */

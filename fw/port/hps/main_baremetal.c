@@ -39,12 +39,7 @@ int main(void)
     for (;;) {
         if (bk_io_tick_pending()) bk_rt_tick(&rt, 0);
         uint8_t b;
-        while (bk_uart_getc(&b)) {
-            bk_frame_t f;
-            bk_rx_t v = bk_decoder_push(&dec, b, &f);
-            if (v == BK_RX_FRAME) bk_rt_host_frame(&rt, &f);
-            else if (v != BK_RX_NONE) rt.host_dropped++;
-        }
+        while (bk_uart_getc(&b)) bk_rt_host_bytes(&rt, &dec, &b, 1);
         bk_uart_poll_tx();
     }
 }

@@ -167,17 +167,7 @@ static void reader_task(void *arg)
             }
             continue;
         }
-        size_t off = 0;
-        while (off < (size_t)n) {
-            bk_frame_t f;
-            bk_rx_t v;
-            off += bk_decoder_feed(&l->dec, buf + off, (size_t)n - off, &f, &v);
-            if (v == BK_RX_FRAME) bk_rt_host_frame(&rt, &f);
-        }
-        uint32_t dropped = 0;
-        for (int i = 0; i < n_links; i++)
-            for (int k = 0; k < BK_RX_DROP_COUNT; k++) dropped += links[i].dec.dropped[k];
-        rt.host_dropped = dropped;
+        bk_rt_host_bytes(&rt, &l->dec, buf, (size_t)n);
     }
 }
 
@@ -307,8 +297,9 @@ static void send_hello_to_plant(void)
     plant_send(BK_MSG_HELLO, 0, 0, body, bk_msg_hello_pack(&h, body));
 }
 
-/* Handle one plant frame; returns 1 for a HIL sense (a tick edge). Caller holds rt.lock
- * semantics through bk_rt_sil_sense. */
+/* Handle one plant frame; returns 1 for a HIL sense (a tick edge).  The SIL register
+ * model is shared with the control tick and the command handlers, so it is fed under
+ * the runtime's lock. */
 static int plant_frame(const bk_frame_t *f)
 {
     if (f->flags & BK_FLAG_REPLY) return 0;

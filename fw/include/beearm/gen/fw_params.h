@@ -24,6 +24,9 @@
 #define BK_PARAM_MAX_CONSECUTIVE_MISSES 20u /* ticks: missed deadlines tolerated in a row before FAULT DEADLINE_MISS */
 #define BK_PARAM_WDOG_TIMEOUT_TICKS 21u /* ticks: FPGA watchdog timeout in control periods */
 
+/* ids are < BK_PARAM_ID_LIMIT: the firmware keeps its values in an array indexed by id */
+#define BK_PARAM_ID_LIMIT 22u
+
 /* X(id, NAME, access, lo, hi, default, disarmed_only) */
 #define BK_PARAM_LIST(X) \
     X(1, FW_VERSION, BK_PARAM_RO, 0, 2147483647, 0, 0) \
