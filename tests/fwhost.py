@@ -20,6 +20,7 @@ import time
 from pathlib import Path
 
 import numpy as np
+import pytest
 
 from beearm import protocol as P
 from beearm.armconfig import derive
@@ -28,6 +29,14 @@ ROOT = Path(__file__).resolve().parents[1]
 TS = 1e-3
 GAIN = 40.0
 DAMP = 2.0
+
+
+@pytest.fixture(scope="module")
+def fw_host_built():
+    """Build fw-host once per module (before any plant starts waiting for it)."""
+    from beearm.native import build
+
+    build("host", "fw-host")
 
 
 class LockstepTestPlant:

@@ -10,14 +10,10 @@ import pytest
 from beearm import tables
 from beearm.cli import main
 from beearm.link import Link
-from fwhost import FwHost, LockstepTestPlant
+from fwhost import FwHost, LockstepTestPlant, fw_host_built  # noqa: F401 (fixture)
 
 
-@pytest.fixture(scope="module", autouse=True)
-def fw_host_built():
-    from beearm.native import build
-
-    build("host", "fw-host")
+pytestmark = pytest.mark.usefixtures("fw_host_built")
 
 
 @pytest.fixture

@@ -16,14 +16,10 @@ import pytest
 from beearm import protocol as P
 from beearm import tables
 from beearm.link import Link, NakError
-from fwhost import FwHost, LockstepTestPlant
+from fwhost import FwHost, LockstepTestPlant, fw_host_built  # noqa: F401 (fixture)
 
 
-@pytest.fixture(scope="module", autouse=True)
-def fw_host_built():
-    from beearm.native import build
-
-    build("host", "fw-host")
+pytestmark = pytest.mark.usefixtures("fw_host_built")
 
 
 @pytest.fixture

@@ -8,7 +8,6 @@ from __future__ import annotations
 
 import json
 import re
-import shutil
 import subprocess
 import sys
 
@@ -18,6 +17,7 @@ from hypothesis import strategies as st
 
 from beearm.hw import regmap
 from beearm.paths import ROOT
+from support import require_tool
 
 RM = regmap.MAP
 
@@ -89,9 +89,7 @@ def test_json_cli_rejects_bad_counts():
 
 def _c_macros(tmp_path) -> dict[str, int]:
     """Compile a program printing every macro of the committed header; return name->value."""
-    cc = shutil.which("cc") or shutil.which("gcc")
-    if cc is None:
-        pytest.skip("no C compiler")
+    cc = require_tool("gcc")  # skip locally, fail under CI (tests/support.py)
     header = ROOT / "fw/include/beearm/gen/regmap.h"
     names = re.findall(r"^#define (BEEARM_\w+) ", header.read_text(), re.M)
     funcs = re.findall(r"^#define (BEEARM_\w+)\(ch\)", header.read_text(), re.M)

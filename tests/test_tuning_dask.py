@@ -15,7 +15,7 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from conftest import IN_CI  # noqa: E402
+from support import IN_CI  # noqa: E402
 
 try:
     import distributed
