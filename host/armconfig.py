@@ -48,13 +48,6 @@ def derive(params=None) -> dict:
     }
 
 
-def counts_to_q16(counts, j: int, cfg: dict | None = None) -> int:
-    """Python twin of bk_counts_to_q16 (round half up of counts·K / 2^24)."""
-    cfg = cfg or derive()
-    v = int(counts) * cfg["count_to_q16"][j]
-    return (v >> K_SHIFT) + ((v >> (K_SHIFT - 1)) & 1)
-
-
 def _arr(vals, fmt="{!r}") -> str:
     return "{ " + ", ".join(fmt.format(v) for v in vals) + " }"
 
