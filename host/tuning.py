@@ -157,6 +157,46 @@ def decode(kind: str, x):
 
 # -- the plant runs -----------------------------------------------------------------------
 
+@dataclass(frozen=True)
+class Case:
+    """One training episode: the plant starts at rest at ``q0`` (rad), tick k has joint
+    targets ``target[k]`` (rad) and, if given, applied joint torques ``torque[k]`` (N·m)."""
+
+    name: str
+    q0: np.ndarray
+    target: np.ndarray
+    torque: np.ndarray | None = None
+
+    @property
+    def ticks(self) -> int:
+        return self.target.shape[0]
+
+
+def _step_case() -> Case:
+    n, at = int(round(STEP_T / TS)), int(round(STEP_AT / TS))
+    tgt = np.zeros((n, 6))
+    tgt[at:] = STEP_RAD
+    return Case("step", np.zeros(6), tgt)
+
+
+def _disturbance_case() -> Case:
+    n = int(round(DIST_T / TS))
+    trq = np.zeros((n, 6))
+    trq[int(round(DIST_AT / TS)):int(round((DIST_AT + DIST_LEN) / TS))] = DIST_NM
+    return Case("disturbance", np.zeros(6), np.zeros((n, 6)), trq)
+
+
+_CASES: tuple[Case, ...] | None = None
+
+
+def training_set() -> tuple[Case, ...]:
+    """The cases of the fitness, in summation order (built once per process)."""
+    global _CASES
+    if _CASES is None:
+        _CASES = (_step_case(), _disturbance_case())
+    return _CASES
+
+
 _PLANT = None
 
 
@@ -168,38 +208,61 @@ def _plant():
     return _PLANT
 
 
-def _episode(ctrl, target_at, duration: float, torque_at=None) -> tuple[float, int]:
+def _episode(ctrl, case: Case) -> tuple[float, int]:
+    """Reference: the episode stepped from Python (Plant.step, NativeCtrl.step); returns
+    (Σ squared error in rad², number of terms).  The squares of a tick are summed joint 0
+    to 5 left to right, then added to the running sum (the C episode's order)."""
     plant = _plant()
-    plant.reset()
+    plant.reset(case.q0)
     plant.data.qfrc_applied[:] = 0.0
     ctrl.reset()
-    n = int(round(duration / TS))
     cpr = plant.counts_per_rad
     q16 = float(1 << 16)
     se = 0.0
     counts = plant.counts.copy()
-    for k in range(n):
-        tgt = target_at(k * TS)
+    for k in range(case.ticks):
+        tgt = case.target[k]
         q = counts.astype(np.float64) / cpr
         duty = ctrl.step(np.round(tgt * q16).astype(np.int64), np.round(q * q16).astype(np.int64))
-        if torque_at is not None:
-            plant.data.qfrc_applied[:6] = torque_at(k * TS)
+        if case.torque is not None:
+            plant.data.qfrc_applied[:6] = case.torque[k]
         s = plant.step(duty / q16, 0x3F)
         counts = s.counts
         e = tgt - counts.astype(np.float64) / cpr
-        se += float(e @ e)
+        sk = 0.0
+        for v in e.tolist():
+            sk += v * v
+        se += sk
     plant.data.qfrc_applied[:] = 0.0
-    return se, n * 6
+    return se, case.ticks * 6
 
 
-def mse(kind: str, x) -> float:
-    """Eq. 13 over the training set for one agent (rad²); inf if the plant blew up."""
+def _episode_c(ctrl, case: Case) -> tuple[float, int]:
+    """The same episode in one C call (beearm.sim.episode): bit-identical to _episode."""
+    from beearm.sim import episode
+    plant = _plant()
+    plant.reset(case.q0)
+    plant.data.qfrc_applied[:] = 0.0
+    ctrl.reset()
+    try:
+        se = episode.run(plant, ctrl, case.target, case.torque)
+    finally:
+        plant.data.qfrc_applied[:] = 0.0
+    return se, case.ticks * 6
+
+
+def mse(kind: str, x, engine: str = "c") -> float:
+    """Eq. 13 over the training set for one agent (rad²); inf if the plant blew up.
+    ``engine`` "c" (default, one C call per case) or "python" (the reference)."""
     from .ctrl_native import NativeCtrl
+    run = {"c": _episode_c, "python": _episode}[engine]
     ctrl = NativeCtrl(decode(kind, x))
-    se1, n1 = _episode(ctrl, lambda t: STEP_RAD if t >= STEP_AT else np.zeros(6), STEP_T)
-    se2, n2 = _episode(ctrl, lambda t: np.zeros(6), DIST_T,
-                       torque_at=lambda t: DIST_NM if DIST_AT <= t < DIST_AT + DIST_LEN else np.zeros(6))
-    v = (se1 + se2) / (n1 + n2)
+    se = n = 0
+    for case in training_set():
+        s, m = run(ctrl, case)
+        se += s
+        n += m
+    v = se / n
     return v if math.isfinite(v) else math.inf
 
 

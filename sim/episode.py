@@ -1,0 +1,110 @@
+"""One closed-loop tuning episode in C (sim/cplant/episode.c): plant + firmware tick + sum.
+
+:func:`run` steps the Python :class:`beearm.sim.plant.Plant`'s own MuJoCo model and data
+(through the bindings' ``_address`` pointers) under the firmware's fixed-point tick
+(:class:`beearm.ctrl_native.NativeCtrl`'s table and state) for ``len(target)`` ticks and
+returns the summed squared tracking error Σ_k Σ_j (q*_j(k) − c_j(k)/cpr_j)² in rad² — the
+eq. 13 numerator of :mod:`beearm.tuning`.  ``beearm.tuning._episode`` (pure Python
+stepping) stays the reference; ``tests/test_tuning_episode.py`` holds the two to
+bit-identical sums.
+
+The library is built on first use (gcc against the ``mujoco`` wheel's headers and
+library and the firmware's ``libbeearm.so``, dynamically linked, so a rebuilt firmware
+core is picked up without relinking), under a file lock, and rebuilt when episode.c is
+newer than it.  Only the noise-free encoder (the tuning plant's) is modelled.
+"""
+
+from __future__ import annotations
+
+import ctypes as C
+import fcntl
+import subprocess
+from functools import lru_cache
+from pathlib import Path
+
+import numpy as np
+
+from beearm.dh import N_JOINTS
+from beearm.paths import BUILD, ROOT
+
+SOURCE = ROOT / "sim" / "cplant" / "episode.c"
+LIB = BUILD / "sim" / "libepisode.so"
+ABI = 1
+
+
+def build() -> Path:
+    """Compile libepisode.so if it is missing or older than its source."""
+    import mujoco
+
+    from beearm.native import build as fw_build
+
+    fw = fw_build("host")
+    if not (fw / "libbeearm.so").exists():
+        raise RuntimeError(f"{fw / 'libbeearm.so'} was not built")
+    mj = Path(mujoco.__file__).parent
+    so = sorted(mj.glob("libmujoco.so*"))
+    if not so or not (mj / "include" / "mujoco" / "mujoco.h").exists():
+        raise RuntimeError("the mujoco wheel has no C headers/library to build the episode against")
+    LIB.parent.mkdir(parents=True, exist_ok=True)
+    with open(BUILD / ".episode.lock", "w") as lock:
+        fcntl.flock(lock, fcntl.LOCK_EX)
+        if LIB.exists() and LIB.stat().st_mtime >= SOURCE.stat().st_mtime:
+            return LIB
+        tmp = LIB.with_suffix(".so.tmp")
+        r = subprocess.run(["gcc", "-O2", "-std=c11", "-fPIC", "-shared", "-ffp-contract=off", "-Wall", "-Wextra",
+                            "-Werror", "-Wconversion", f"-I{mj / 'include'}", f"-I{ROOT / 'fw' / 'include'}",
+                            str(SOURCE), f"-L{fw}", "-l:libbeearm.so", f"-Wl,-rpath,{fw}",
+                            f"-L{mj}", f"-l:{so[0].name}", f"-Wl,-rpath,{mj}", "-lm", "-o", str(tmp)],
+                           capture_output=True, text=True)
+        if r.returncode != 0:
+            raise RuntimeError(f"building {LIB.name} failed:\n{r.stderr}")
+        tmp.replace(LIB)  # atomic: a process loading the old file keeps its mapping
+    return LIB
+
+
+@lru_cache(maxsize=None)
+def lib() -> C.CDLL:
+    from beearm.ctrl_native import lib as ctrl_lib
+
+    ctrl_lib()  # libbeearm.so loaded (and its layouts checked) first
+    L = C.CDLL(str(build()))
+    L.bk_episode_abi.restype = C.c_int
+    if L.bk_episode_abi() != ABI:
+        raise RuntimeError(f"{LIB} has ABI {L.bk_episode_abi()}, expected {ABI}: delete it to rebuild")
+    P = C.POINTER
+    L.bk_episode.argtypes = [C.c_void_p, C.c_void_p, C.c_int, C.c_double, P(C.c_double), C.c_void_p,
+                             C.c_void_p, C.c_size_t, P(C.c_double), P(C.c_double), P(C.c_int32),
+                             P(C.c_double)]
+    L.bk_episode.restype = C.c_int
+    return L
+
+
+def _f64(a, shape, what) -> np.ndarray:
+    a = np.ascontiguousarray(a, dtype=np.float64)
+    if a.shape != shape or not np.all(np.isfinite(a)):
+        raise ValueError(f"{what} must be finite with shape {shape}, got {a.shape}")
+    return a
+
+
+def run(plant, ctrl, target, torque=None) -> float:
+    """Σ squared error (rad²) of ``len(target)`` ticks from the plant's and ctrl's current
+    state (the caller resets both); ``target`` (n, 6) rad, ``torque`` (n, 6) N·m or None.
+    The plant's MuJoCo state advances; its Python-side tick/counts do not (reset it next)."""
+    if plant.encoders.config.noise_counts or plant.encoders.config.miss_prob or plant.encoders.config.latency_ticks:
+        raise ValueError("the C episode models the ideal encoder only")
+    tgt = np.ascontiguousarray(target, dtype=np.float64)
+    n = tgt.shape[0] if tgt.ndim == 2 else -1
+    tgt = _f64(tgt, (n, N_JOINTS), "target")
+    trq = None if torque is None else _f64(torque, (n, N_JOINTS), "torque")
+    cpr = _f64(plant.counts_per_rad, (N_JOINTS,), "counts_per_rad")
+    c0 = np.ascontiguousarray(plant.counts, dtype=np.int32)
+    se = C.c_double()
+    P = C.POINTER
+    rc = lib().bk_episode(plant.model._address, plant.data._address, int(plant.params.substeps),
+                          float(plant.v_bus), cpr.ctypes.data_as(P(C.c_double)), C.addressof(ctrl.state),
+                          C.addressof(ctrl.table), n, tgt.ctypes.data_as(P(C.c_double)),
+                          None if trq is None else trq.ctypes.data_as(P(C.c_double)),
+                          c0.ctypes.data_as(P(C.c_int32)), C.byref(se))
+    if rc != 0:
+        raise ValueError(f"bk_episode refused its arguments ({rc})")
+    return se.value
