@@ -14,6 +14,11 @@ Defaults follow Socha & Dorigo's continuous benchmarks (k = 50, q = 1e-4, xi = 0
 except the number of ants: m = 10 instead of 2, so each iteration is one batch worth
 evaluating in parallel (Python overhead per batch dominates at m = 2).  The paper's
 optional coordinate rotation of the kernels is not used.  Evaluations per iteration: m.
+q = 1e-4 (nearly always the best kernel) collapses the archive when many ants sample it
+at once (50 ants: the literature bench uses q = 0.1 there, docs/abc.md), but not at the
+default 10 ants and interactive budgets: median of 3 seeds at 5000–6000 evaluations,
+q = 1e-4 / 0.1: Sphere D10 8e-29 / 6e-15, Rastrigin D10 22.9 / 40.6, Ackley D15 6e-8 /
+2.4e-3, Rosenbrock D15 10.5 / 12.4 (measured); so the default stays Socha's.
 """
 
 from __future__ import annotations

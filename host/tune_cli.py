@@ -24,6 +24,7 @@ import sys
 import time
 from pathlib import Path
 
+DEFAULT_BUDGET = 5000  # ≈ 3.5 min on 2 idle cores at ≈ 25 evaluations/s (docs/benchmarks.md)
 OPTS = ("kind", "method", "seed", "budget", "workers", "scheduler", "out", "log")
 
 
@@ -47,7 +48,7 @@ def _tune(args) -> int:
         if getattr(args, k) is not None:
             cfg[k] = getattr(args, k)
     kind, method = cfg.get("kind", "fopid"), cfg.get("method", "mabc")
-    seed, budget = cfg.get("seed", 0), cfg.get("budget", 2000)
+    seed, budget = cfg.get("seed", 0), cfg.get("budget", DEFAULT_BUDGET)
     out = Path(cfg.get("out", f"tuned_{kind}.toml"))
     log = Path(cfg.get("log", out.with_suffix(".log.csv")))
     ev = None
@@ -82,7 +83,7 @@ def _tune(args) -> int:
     cmd = "beearm tune " + " ".join(sys.argv[2:]) if len(sys.argv) > 2 else "beearm tune"
     header = (f"beearm controller parameters: {kind}, tuned by `{cmd}`\n"
               f"method {method}, seed {seed}, budget {budget} evaluations ({res.evaluations} used), "
-              f"best training MSE {res.f:.6g} rad² (beearm.tuning, eq. 13)")
+              f"best training MSE {res.f!r} rad² (beearm.tuning, eq. 13; {tuning.describe()})")
     try:
         tuning.write_params(out, kind, res.x, header)
         log.write_text("\n".join(rows) + "\n")
@@ -99,7 +100,7 @@ def register(sub) -> None:
     p.add_argument("--kind", choices=["pid", "fuzzy_pid", "fopid"])
     p.add_argument("--method", choices=["mabc", "abc", "ga", "acor"])
     p.add_argument("--seed", type=int)
-    p.add_argument("--budget", type=int, help="objective evaluations")
+    p.add_argument("--budget", type=int, help=f"objective evaluations (default {DEFAULT_BUDGET})")
     p.add_argument("--workers", type=int, help="evaluation processes (default: all cores)")
     p.add_argument("--scheduler", metavar="ADDRESS",
                    help="evaluate on a Dask distributed cluster (scheduler tcp://host:port)")

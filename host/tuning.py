@@ -34,11 +34,36 @@ absent and the firmware uses the fallback (base) gains there.
 Fitness (paper eq. 13): MSE = mean over ticks k and joints j of (q*_j(k) − q_j(k))², in
 rad², with q_j the encoder reading, over the training set below, run on the MuJoCo plant
 (``beearm.sim.plant.Plant``, default parameters, 1 kHz) closed through the firmware's
-own fixed-point tick (``beearm.ctrl_native.NativeCtrl``: bk_ctrl_run via ctypes):
+own fixed-point tick (``beearm.ctrl_native.NativeCtrl``: bk_ctrl_step on the table
+bk_ctrl_table_build makes).  Each case starts at rest, unpowered, at its start pose, with
+the controller reset:
 
-  step         from q = 0 every joint steps by STEP_RAD (per joint) at t = 20 ms, 0.6 s;
+  step         from q = 0 every joint steps by STEP_RAD (per joint) at t = 20 ms; 0.6 s
+               (600 ticks).
+  circle       a Cartesian circle, r = 30 mm, 1.5 s per turn (cruise 126 mm/s), in the
+               vertical XZ plane, one turn starting at phase 0 = FK(CIRCLE_Q0), tool
+               orientation held, 0.25 s tangential ramps; joint targets by the seeded IK
+               of ``beearm.trajectory.path_to_joints`` (every sample checked against the
+               planner's v/a limits, ``beearm.armconfig``), held 0.15 s at the start and
+               0.1 s at the end; 2.001 s (2001 ticks).  Built once per process (≈ 0.5 s).
   disturbance  hold q = 0 while a torque pulse of DIST_NM (J2, J3) acts for 0.1 s from
-               t = 0.1 s, 0.4 s.
+               t = 0.1 s; 0.4 s (400 ticks).
+
+Weighting: eq. 13 is kept literally, one mean over all 3001 ticks × 6 joints, so a case
+weighs by its length (step 20 %, circle 67 %, disturbance 13 % of the terms); the steps'
+large transient errors still dominate the value (typically ≈ 90 % of it), the circle
+decides between controllers that step alike.  The circle is deliberately NOT the demo's
+evaluation circle (``beearm.experiments.circle_spec``: XY plane, 40 mm, 4 s, from
+HOME_Q = (0, −0.4, 0, −0.9, 0, 0)), which is the test set: a different pose (other side
+of the base, different elbow/wrist bend), a vertical plane (gravity load changes along
+the path), a smaller and 2.7× faster circle (more dynamic, shorter to simulate).  A
+tuned table that does well here and on the demo generalises; one that does well only
+here would show up in the demo's metrics.  The start from rest under gravity (no
+integrator state) is part of every case, as it is of the demo's arm-and-hold.
+
+Engines: ``mse`` runs each case in one C call (``beearm.sim.episode``, ≈ 25 µs per tick);
+``_episode`` steps the same plant from Python and is the reference (bit-identical sums,
+tests/test_tuning_episode.py).
 
 Evaluation is parallel over processes (``Evaluator``; ``workers=1`` runs in-process) or
 over a Dask cluster (``DaskEvaluator``, ``beearm tune --scheduler tcp://host:port``); both
@@ -64,6 +89,9 @@ STEP_RAD = np.array([0.3, 0.25, 0.25, 0.4, 0.4, 0.4])
 DIST_NM = np.array([0.0, 2.0, 1.5, 0.0, 0.0, 0.0])
 STEP_T, STEP_AT = 0.6, 0.02
 DIST_T, DIST_AT, DIST_LEN = 0.4, 0.1, 0.1
+CIRCLE_Q0 = (-0.5, -0.6, 0.2, -0.8, 0.3, 0.4)  # rad: start pose (tool ≈ (275, −115, 548) mm)
+CIRCLE_R_MM, CIRCLE_PERIOD, CIRCLE_RAMP = 30.0, 1.5, 0.25  # mm, s per turn, s of tangential ramp
+CIRCLE_HOLD, CIRCLE_SETTLE = 0.15, 0.1  # s holding the start before, the end after the turn
 
 _GAINS = [("log_kp", 0.0, math.log10(40.0)), ("log_ki", math.log10(0.05), math.log10(20.0)),
           ("log_kd", math.log10(0.005), math.log10(2.0))]
@@ -186,6 +214,22 @@ def _disturbance_case() -> Case:
     return Case("disturbance", np.zeros(6), np.zeros((n, 6)), trq)
 
 
+def _circle_case() -> Case:
+    from . import armconfig, kinematics
+    from . import trajectory as tr
+    q0 = np.array(CIRCLE_Q0)
+    T = kinematics.fk(q0)
+    r = CIRCLE_R_MM
+    v = tr.TWO_PI * r / CIRCLE_PERIOD  # mm/s at cruise
+    path = tr.Circle(T[:3, 3] - np.array([r, 0.0, 0.0]), r, T[:3, :3], axes=([1.0, 0.0, 0.0], [0.0, 0.0, 1.0]),
+                     period=CIRCLE_PERIOD, accel=v / CIRCLE_RAMP, ts=TS)
+    lim = armconfig.derive()
+    q = tr.path_to_joints(path, q0, lim["vmax"], lim["amax"]).q  # seeded IK, every sample checked
+    tgt = np.concatenate([np.repeat(q[:1], int(round(CIRCLE_HOLD / TS)), axis=0), q,
+                          np.repeat(q[-1:], int(round(CIRCLE_SETTLE / TS)), axis=0)])
+    return Case("circle", q0, tgt)
+
+
 _CASES: tuple[Case, ...] | None = None
 
 
@@ -193,7 +237,7 @@ def training_set() -> tuple[Case, ...]:
     """The cases of the fitness, in summation order (built once per process)."""
     global _CASES
     if _CASES is None:
-        _CASES = (_step_case(), _disturbance_case())
+        _CASES = (_step_case(), _circle_case(), _disturbance_case())
     return _CASES
 
 
@@ -251,12 +295,24 @@ def _episode_c(ctrl, case: Case) -> tuple[float, int]:
     return se, case.ticks * 6
 
 
+def describe() -> str:
+    """One line naming the training set (written into tuned files' headers)."""
+    return "training set: " + ", ".join(f"{c.name} {c.ticks} ticks" for c in training_set()) + f" at Ts = {TS:g} s"
+
+
 def mse(kind: str, x, engine: str = "c") -> float:
     """Eq. 13 over the training set for one agent (rad²); inf if the plant blew up.
     ``engine`` "c" (default, one C call per case) or "python" (the reference)."""
+    return mse_params(params(kind, x), engine)
+
+
+def mse_params(p: dict, engine: str = "c") -> float:
+    """Eq. 13 for a parameter-file dict (e.g. a loaded tuned file): the same number
+    ``mse`` gave the agent it was written from (``params`` already rounds what it writes)."""
+    from .ctrl import config_from_table
     from .ctrl_native import NativeCtrl
     run = {"c": _episode_c, "python": _episode}[engine]
-    ctrl = NativeCtrl(decode(kind, x))
+    ctrl = NativeCtrl(config_from_table(T.from_params(p)))
     se = n = 0
     for case in training_set():
         s, m = run(ctrl, case)
