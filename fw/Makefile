@@ -120,13 +120,14 @@ size: $(OUT)/libbeearm.a
 # fw/runtime/*.c is OS-independent and built once per port with that port's osal_port.h:
 #   host/sanitize  fw-host: the SIL controller (POSIX OSAL, SIL HAL)     make fw-host
 #   none-eabi      the kernel-less bare-metal image of control path + HAL  make image
+#   none-eabi      the same image as a board in HIL mode (SIL HAL, plant on UART0)  make image-hil
 #   fw-arm         the FreeRTOS image (needs FREERTOS_KERNEL_PATH)        make fw-arm
 RT_SRC     := runtime/runtime.c runtime/armio.c
 RT_HEADERS := $(wildcard runtime/*.h port/*/*.h)
-POSIX_SRC  := $(RT_SRC) runtime/hal_sil.c $(sort $(wildcard port/posix/*.c))
+POSIX_SRC  := $(RT_SRC) runtime/hal_sil.c runtime/hil_link.c $(sort $(wildcard port/posix/*.c))
 POSIX_OBJ  := $(patsubst %.c,$(OUT)/obj/posix/%.o,$(POSIX_SRC))
 
-.PHONY: fw-host image fw-arm osal-test
+.PHONY: fw-host image image-hil fw-arm osal-test
 fw-host: $(OUT)/fw-host
 
 # Unit test of the POSIX OSAL backend (tests/test_fw_host.py runs it natively and under
@@ -163,6 +164,23 @@ $(OUT)/obj/bm/startup.o: port/hps/startup.S
 
 $(OUT)/beearm-baremetal.elf: $(IMAGE_OBJ) $(OUT)/libbeearm.a port/hps/hps.ld
 	$(CC) $(CFLAGS) $(HPS_LDFLAGS) -o $@ $(IMAGE_OBJ) $(OUT)/libbeearm.a -lm
+
+# The board in HIL mode (VARIANT=none-eabi): the same super-loop built with -DBK_HIL_BOARD
+# over the SIL HAL (nothing writes the FPGA bank: its outputs stay inert) and the HIL
+# plant link sharing UART0 with the host link at BK_HIL_BAUD (docs/runtime.md).  The
+# link map lists every object linked (tests/test_hil_board.py checks hal_mmio is not).
+HIL_IMAGE_SRC := $(RT_SRC) runtime/hal_sil.c runtime/hil_link.c port/baremetal/osal_baremetal.c port/hps/uart.c port/hps/main_baremetal.c
+HIL_IMAGE_OBJ := $(patsubst %.c,$(OUT)/obj/bmhil/%.o,$(HIL_IMAGE_SRC)) $(OUT)/obj/bm/startup.o
+
+image-hil: $(OUT)/beearm-baremetal-hil.elf
+	arm-none-eabi-size $<
+
+$(OUT)/obj/bmhil/%.o: %.c $(HEADERS) $(RT_HEADERS)
+	@mkdir -p $(dir $@)
+	$(CC) $(CFLAGS) -DBK_HIL_BOARD -Iruntime -Iport/baremetal -Iport/hps -c $< -o $@
+
+$(OUT)/beearm-baremetal-hil.elf: $(HIL_IMAGE_OBJ) $(OUT)/libbeearm.a port/hps/hps.ld
+	$(CC) $(CFLAGS) $(HPS_LDFLAGS) -Wl,-Map=$(OUT)/beearm-baremetal-hil.map -o $@ $(HIL_IMAGE_OBJ) $(OUT)/libbeearm.a -lm
 
 # The FreeRTOS image: make -C fw fw-arm FREERTOS_KERNEL_PATH=/path/to/FreeRTOS-Kernel
 # (a checkout of the FreeRTOS kernel; its GCC/ARM_CA9 port).  Not built in CI: the

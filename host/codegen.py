@@ -30,6 +30,7 @@ GENERATORS: list[str] = [
     "beearm.fwparams:generated_files",
     "beearm.sim.model:generated_files",
     "beearm.hil:generated_files",
+    "beearm.hilmux:generated_files",
 ]
 
 

@@ -1,6 +1,6 @@
 /* fw-host: the firmware runtime on Linux, as the software-in-the-loop controller.
  *
- *   build/fw-host --plant tcp://127.0.0.1:5600 [--listen PORT] [--serial PATH|pty]
+ *   build/fw-host --plant tcp://127.0.0.1:5600|shared [--listen PORT] [--serial PATH|pty]
  *                 [--paced] [--tick-us 1000] [--kind fopid|fuzzy-pid|pid]
  *                 [--telemetry-every N] [--port-file FILE] [--lockstep-timeout-ms 50]
  *
@@ -19,6 +19,16 @@
  *            from any link are commands, every outgoing frame goes to all links (each
  *            client ignores replies to sequence numbers it did not send).  Writers drain queues, so the control
  *            task never blocks on a slow link (a full queue drops and counts).
+ * Plant link: fw/runtime/hil_link.c (the board's HIL image runs the same code).
+ *   --plant tcp://HOST:PORT  a dedicated TCP connection to the plant server;
+ *   --plant shared           the plant's frames travel on the --serial line with the host
+ *                            link, as on a board with one UART: the control task reads the
+ *                            line (one decoder, frames routed by type: HIL_SENSE → plant,
+ *                            the rest → commands) and the actuation is queued on the
+ *                            line's writer behind that tick's telemetry.  The host side
+ *                            is host/hilmux.py.  A closed peer cannot be seen on a serial
+ *                            line: a silent plant is LINK_LOSS after LINK_TIMEOUT_TICKS
+ *                            lockstep timeouts.
  * SIGINT/SIGTERM: drives off, a final zero actuation and telemetry record, clean exit.
  * A closed plant link is a LINK_LOSS fault like on the board (the loop keeps running,
  * drives off); --exit-with-plant makes it a clean shutdown instead, for SIL runs. */
@@ -41,6 +51,7 @@
 #include "beearm/osal.h"
 #include "beearm/protocol.h"
 #include "hal_sil.h"
+#include "hil_link.h"
 #include "runtime.h"
 
 int bk_osal_posix_realtime(void);
@@ -64,6 +75,7 @@ typedef struct {
     bk_osal_task_t reader, writer;
     bk_decoder_t dec;
     uint32_t tx_dropped;
+    int has_reader;
 } link_t;
 
 static volatile sig_atomic_t stop_flag;
@@ -72,10 +84,10 @@ static bk_rt_t rt;
 static link_t links[MAX_LINKS];
 static int n_links;
 static int listen_fd = -1;
-static int plant_fd = -1;
-static bk_decoder_t plant_dec;
+static int plant_fd = -1;          /* the plant socket, or the serial fd of a shared line */
 static bk_osal_mutex_t plant_tx_lock;
-static uint32_t plant_tick;       /* tick of the latest sense */
+static bk_hil_link_t hil;
+static link_t *shared_link;        /* --plant shared: the serial link that carries the plant too */
 static volatile int plant_have_sense;
 static int opt_paced, opt_exit_with_plant;
 static uint32_t opt_tick_us = 1000, opt_lockstep_timeout_ms = 50;
@@ -171,7 +183,8 @@ static void reader_task(void *arg)
     }
 }
 
-static void link_start(link_t *l, const char *name, int fd, int is_tcp)
+/* with_reader = 0: a shared line, read by the plant poll (one decoder for the line). */
+static void link_start(link_t *l, const char *name, int fd, int is_tcp, int with_reader)
 {
     static uint8_t stacks[MAX_LINKS][2][256 * 1024];
     int idx = (int)(l - links);
@@ -181,7 +194,9 @@ static void link_start(link_t *l, const char *name, int fd, int is_tcp)
     l->alive = fd >= 0;
     bk_decoder_init(&l->dec);
     if (bk_osal_queue_init(&l->q, l->storage, sizeof(txitem_t), TXQ_LEN)) die("queue init failed");
-    bk_osal_task_start(&l->reader, "link-rx", reader_task, l, BK_PRIO_LINK, stacks[idx][0], sizeof stacks[idx][0]);
+    if (with_reader)
+        bk_osal_task_start(&l->reader, "link-rx", reader_task, l, BK_PRIO_LINK, stacks[idx][0], sizeof stacks[idx][0]);
+    l->has_reader = with_reader;
     bk_osal_task_start(&l->writer, "link-tx", writer_task, l, BK_PRIO_LINK, stacks[idx][1], sizeof stacks[idx][1]);
 }
 
@@ -276,57 +291,29 @@ static int connect_plant(const char *url)
     return -1;
 }
 
-static void plant_send(uint8_t type, uint8_t flags, uint16_t seq, const uint8_t *body, size_t len)
+/* Plant-bound frames: straight to the plant socket, or, on a shared line, into the
+ * serial link's transmit queue behind the host frames already queued (one FIFO keeps
+ * whole frames in order: a tick's telemetry, then its actuation). */
+static void plant_tx(void *ctx, const uint8_t *wire, size_t len)
 {
-    uint8_t wire[BK_PROTO_MAX_WIRE];
-    size_t n = bk_frame_encode(type, flags, seq, body, len, wire, sizeof wire);
+    (void)ctx;
+    if (shared_link) {
+        txitem_t it;
+        it.len = (uint16_t)len;
+        memcpy(it.wire, wire, len);
+        if (bk_osal_queue_send(&shared_link->q, &it, 0) != BK_OSAL_OK) shared_link->tx_dropped++;
+        return;
+    }
     bk_osal_mutex_lock(&plant_tx_lock);
-    if (n && plant_fd >= 0 && write_all(plant_fd, wire, n) < 0) {
+    if (plant_fd >= 0 && write_all(plant_fd, wire, len) < 0) {
         close(plant_fd);
         plant_fd = -1; /* the plant is gone: ticks continue unfed → LINK_LOSS */
     }
     bk_osal_mutex_unlock(&plant_tx_lock);
 }
 
-static void send_hello_to_plant(void)
-{
-    bk_msg_hello_t h = {.proto_version = BK_PROTO_VERSION, .role = BK_ROLE_FIRMWARE,
-                        .sw_version = BK_FW_VERSION, .capabilities = BK_CAP_HIL,
-                        .tick_hz = 1000000u / opt_tick_us, .max_body = BK_PROTO_MAX_BODY};
-    uint8_t body[BK_MSG_HELLO_MAX_LEN];
-    plant_send(BK_MSG_HELLO, 0, 0, body, bk_msg_hello_pack(&h, body));
-}
-
-/* Handle one plant frame; returns 1 for a HIL sense (a tick edge).  The SIL register
- * model is shared with the control tick and the command handlers, so it is fed under
- * the runtime's lock. */
-static int plant_frame(const bk_frame_t *f)
-{
-    if (f->flags & BK_FLAG_REPLY) return 0;
-    if (f->type == BK_MSG_HIL_SENSE && bk_msg_validate(f->type, f->body, f->body_len, NULL) == BK_NAK_NONE) {
-        bk_msg_hil_sense_t s;
-        bk_msg_hil_sense_unpack(&s, f->body, f->body_len);
-        bk_osal_mutex_lock(&rt.lock);
-        bk_hal_sil_sense(s.tick, s.sim_time_ns, s.counts, s.qerr_mask);
-        plant_tick = s.tick;
-        plant_have_sense = 1;
-        bk_osal_mutex_unlock(&rt.lock);
-        return 1;
-    }
-    if (f->type == BK_MSG_HELLO) {
-        /* the plant's HELLO: answer with ours as the reply */
-        bk_msg_hello_t h = {.proto_version = BK_PROTO_VERSION, .role = BK_ROLE_FIRMWARE,
-                            .sw_version = BK_FW_VERSION, .capabilities = BK_CAP_HIL,
-                            .tick_hz = 1000000u / opt_tick_us, .max_body = BK_PROTO_MAX_BODY};
-        uint8_t body[BK_MSG_HELLO_MAX_LEN];
-        plant_send(BK_MSG_HELLO, BK_FLAG_REPLY, f->seq, body, bk_msg_hello_pack(&h, body));
-    } else if (f->type == BK_MSG_PING) {
-        plant_send(BK_MSG_PONG, BK_FLAG_REPLY, f->seq, f->body, f->body_len);
-    }
-    return 0;
-}
-
-/* Read plant bytes for up to timeout_ms; returns 1 when a sense arrived. */
+/* Read plant bytes (or the shared line's) for up to timeout_ms; returns 1 when a sense
+ * arrived.  Bytes after the sense stay buffered for the next call. */
 static int plant_poll(int timeout_ms)
 {
     static uint8_t buf[8192];
@@ -334,15 +321,14 @@ static int plant_poll(int timeout_ms)
     uint64_t deadline = bk_osal_now_ns() + (uint64_t)timeout_ms * 1000000u;
     for (;;) {
         while (used < have) {
-            bk_frame_t f;
-            bk_rx_t v;
-            used += bk_decoder_feed(&plant_dec, buf + used, have - used, &f, &v);
-            if (v == BK_RX_FRAME && plant_frame(&f)) return 1;
+            int sensed;
+            used += bk_hil_link_bytes(&hil, buf + used, have - used, &sensed);
+            if (sensed) {
+                plant_have_sense = 1;
+                return 1;
+            }
         }
         have = used = 0;
-        uint32_t dropped = 0;
-        for (int k = 0; k < BK_RX_DROP_COUNT; k++) dropped += plant_dec.dropped[k];
-        rt.plant_dropped = dropped;
         if (plant_fd < 0 || stop_flag) {
             bk_osal_sleep_until(bk_osal_now_ns() + (uint64_t)timeout_ms * 1000000u);
             return 0;
@@ -355,6 +341,13 @@ static int plant_poll(int timeout_ms)
         ssize_t n = read(plant_fd, buf, sizeof buf);
         if (n <= 0) {
             if (n < 0 && errno == EINTR) continue;
+            if (shared_link) {
+                /* a serial line has no end: nobody on the other side (a pty not opened
+                 * yet or closed again) is silence, which the supervisor turns into
+                 * LINK_LOSS; poll() reports the hang-up at once, so do not spin */
+                bk_osal_sleep_until(bk_osal_now_ns() + 10000000u);
+                continue;
+            }
             bk_osal_mutex_lock(&plant_tx_lock);
             close(plant_fd);
             plant_fd = -1;
@@ -363,20 +356,14 @@ static int plant_poll(int timeout_ms)
             if (opt_exit_with_plant) stop_flag = 1; /* SIL run over: clean shutdown */
             continue;
         }
+        if (shared_link) shared_link->alive = 1; /* someone is there again */
         have = (size_t)n;
     }
 }
 
-static void send_actuation(uint32_t tick, int zero)
+static void send_actuation(int zero)
 {
-    bk_msg_hil_actuate_t a;
-    memset(&a, 0, sizeof a);
-    a.tick = tick;
-    bk_osal_mutex_lock(&rt.lock);
-    if (!zero) bk_hal_sil_actuation(a.duty, &a.enable);
-    bk_osal_mutex_unlock(&rt.lock);
-    uint8_t body[BK_MSG_HIL_ACTUATE_MAX_LEN];
-    plant_send(BK_MSG_HIL_ACTUATE, 0, (uint16_t)tick, body, bk_msg_hil_actuate_pack(&a, body));
+    bk_hil_link_actuate(&hil, zero);
 }
 
 static void plant_reader_task(void *arg)
@@ -395,11 +382,11 @@ static void control_task(void *arg)
             int got = plant_poll((int)opt_lockstep_timeout_ms);
             if (stop_flag) break;
             bk_rt_tick(&rt, 0);
-            if (got) send_actuation(plant_tick, 0);
+            if (got) send_actuation(0);
         } else {
             bk_osal_sleep_until(next);
             bk_rt_tick(&rt, next);
-            if (plant_have_sense) send_actuation(plant_tick, 0);
+            if (plant_have_sense) send_actuation(0);
             next += period;
             uint64_t now = bk_osal_now_ns();
             if (now > next + period) next = now + period; /* fell behind: resynchronise */
@@ -410,7 +397,7 @@ static void control_task(void *arg)
 static void usage(void)
 {
     fprintf(stderr,
-            "usage: fw-host --plant tcp://127.0.0.1:PORT [--listen PORT] [--serial PATH|pty] [--paced]\n"
+            "usage: fw-host --plant tcp://127.0.0.1:PORT|shared [--listen PORT] [--serial PATH|pty] [--paced]\n"
             "               [--tick-us US] [--kind fopid|fuzzy-pid|pid] [--telemetry-every N]\n"
             "               [--port-file FILE] [--pty-file FILE] [--lockstep-timeout-ms MS]\n"
             "               [--exit-with-plant]\n");
@@ -443,6 +430,12 @@ int main(int argc, char **argv)
             if (!kind) usage();
         } else usage();
     }
+    int plant_shared = plant_url && !strcmp(plant_url, "shared");
+    if (plant_shared && (!serial_path || opt_exit_with_plant)) {
+        fprintf(stderr, "fw-host: --plant shared needs --serial (the line it shares) and cannot end with the plant "
+                        "(a serial line has no end: a silent plant is LINK_LOSS)\n");
+        usage();
+    }
     if (!plant_url || opt_tick_us < 100 || opt_tick_us > 100000 || opt_lockstep_timeout_ms < 1) usage();
 
     struct sigaction sa;
@@ -468,7 +461,7 @@ int main(int argc, char **argv)
         listen_fd = open_listen(listen_port, &bound);
         if (listen_fd < 0) die("cannot listen on 127.0.0.1");
         fcntl(listen_fd, F_SETFL, fcntl(listen_fd, F_GETFL) | O_NONBLOCK);
-        for (int c = 0; c < TCP_CLIENTS; c++) link_start(&links[n_links++], "tcp", -1, 1);
+        for (int c = 0; c < TCP_CLIENTS; c++) link_start(&links[n_links++], "tcp", -1, 1, 1);
         if (port_file) {
             FILE *pf = fopen(port_file, "w");
             if (!pf) die("cannot write --port-file");
@@ -480,13 +473,20 @@ int main(int argc, char **argv)
     if (serial_path) {
         int fd = !strcmp(serial_path, "pty") ? open_pty(pty_file) : open_serial(serial_path);
         if (fd < 0) die("cannot open --serial device");
-        link_start(&links[n_links++], "serial", fd, 0);
+        link_t *l = &links[n_links++];
+        link_start(l, "serial", fd, 0, !plant_shared);
+        if (plant_shared) {
+            shared_link = l;
+            plant_fd = fd;
+        }
     }
 
-    plant_fd = connect_plant(plant_url);
-    if (plant_fd < 0) die("cannot connect to the plant");
-    bk_decoder_init(&plant_dec);
-    send_hello_to_plant();
+    if (!plant_shared) {
+        plant_fd = connect_plant(plant_url);
+        if (plant_fd < 0) die("cannot connect to the plant");
+    }
+    bk_hil_link_init(&hil, &rt, plant_shared, plant_tx, NULL);
+    bk_hil_link_hello(&hil);
     fprintf(stderr, "fw-host: %s, %u us tick, %s scheduling\n", opt_paced ? "paced" : "lockstep",
             opt_tick_us, bk_osal_posix_realtime() ? "SCHED_FIFO" : "ordinary (not real-time)");
 
@@ -499,11 +499,11 @@ int main(int argc, char **argv)
     if (opt_paced) bk_osal_task_join(&preader);
 
     bk_rt_shutdown(&rt);
-    if (plant_have_sense) send_actuation(plant_tick, 1);
-    if (plant_fd >= 0) shutdown(plant_fd, SHUT_WR);
+    if (plant_have_sense) send_actuation(1);
+    if (plant_fd >= 0 && !shared_link) shutdown(plant_fd, SHUT_WR);
     writers_stop = 1;
     for (int i = 0; i < n_links; i++) {
-        bk_osal_task_join(&links[i].reader);
+        if (links[i].has_reader) bk_osal_task_join(&links[i].reader);
         bk_osal_task_join(&links[i].writer);
     }
     fprintf(stderr, "fw-host: stopped after %u ticks, drives off\n", rt.tick);
