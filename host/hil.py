@@ -1,9 +1,24 @@
 """SIL/HIL runner: the MuJoCo plant server, a controller, a command schedule, one log.
 
-One run = one plant session (lockstep, docs/plant.md) against one controller:
+One run = one plant session (lockstep, docs/plant.md) against one controller, on one of
+two plant backends with the same model, arithmetic and wire protocol (``plant=`` of
+:func:`run`, else ``$BEEARM_PLANT``, else "fast"):
+
+* **fast** (default): ``sim/cplant/plant_fast.c`` (MuJoCo's C API) in a child process
+  (:mod:`beearm.sim.fast`); the command schedule runs at its *holds*: before the first
+  sense of tick 0 and of every command tick the plant writes ``HOLD k`` on its control
+  pipe and waits; the runner greets the host link (tick 0) or issues the commands, then
+  answers ``GO`` — or ``ABORT`` when a command fails or the controller is gone (drives
+  unpowered, session end "abort").  Its binary log is mapped onto the Python server's
+  columns, so the merged log is the same (tested field for field).
+* **python**: the reference :class:`beearm.sim.server.PlantServer` in this process (its
+  ``on_tick(k)`` hook plays the role of the hold); ~1.3× real time.  Paced mode and the
+  encoder noise/robustness knobs live there only (not used by this runner).
+
+Controllers:
 
 * **SIL** (default): the runner starts ``build/fw-host`` (the firmware on Linux) with its
-  plant link on the in-process plant server and its host link on TCP (or on a pty with
+  plant link on the plant server and its host link on TCP (or on a pty with
   ``host_link="pty"``, which exercises the pyserial path a board uses);
 * **HIL/external** (``serial_port=...``, ``beearm hil --port /dev/ttyUSB0``): the runner
   does not start a controller; it serves the plant on ``plant_port`` and talks to the
@@ -13,8 +28,8 @@ One run = one plant session (lockstep, docs/plant.md) against one controller:
   this mode needs a serial↔TCP bridge on the board's side; docs/experiments.md says so.
 
 **Determinism.**  Host commands (arm, set-points, circles, table downloads) are issued at
-fixed *plant ticks*: the plant server calls the schedule before it sends the sense of
-tick k, waits for each command's ACK, and only then sends the sense.  The controller,
+fixed *plant ticks*: the plant holds before it sends the sense of tick k, the runner
+waits for each command's ACK, and only then is the sense sent.  The controller,
 which in lockstep blocks on that sense, therefore sees the command at the same tick on
 every run, and with the same inputs the plant log is byte-identical (tested).  fw-host
 is started with ``--lockstep-timeout-ms`` = :data:`LOCKSTEP_TIMEOUT_MS`: a command hook
@@ -31,8 +46,10 @@ deterministic), currents A.  Ticks without a telemetry record carry NaN and are
 counted in ``meta["telemetry_missing"]``.
 
 **Safety.**  A controller that exits or drops its links mid-run ends the plant session
-(disconnect); the plant is unpowered (0 V on every motor) and :class:`HilError` says
-which tick it happened at and what the controller printed.
+(disconnect; during a hold the failed command makes the runner abort the plant); the
+plant is unpowered (0 V on every motor: the Python plant's voltages, or plant_fast's
+read-back in its summary line, attached as ``HilError.plant``) and :class:`HilError`
+says which tick it happened at and what the controller printed.
 """
 
 from __future__ import annotations
@@ -105,26 +122,89 @@ def _telemetry_dtype() -> np.dtype:
 TELEMETRY_DTYPE = _telemetry_dtype()
 
 
+class _TelemetrySkimmer(P.Decoder):
+    """Stream decoder for the runner's host link that sets TELEMETRY frames aside still
+    COBS-encoded (a frame's type is its second wire byte when the first COBS code is
+    ≥ 2) and fully decodes everything else (replies, FAULT records) on arrival.  At
+    many times real time the byte-wise decoder (~20 µs per record) would keep a third
+    of a core busy next to the plant and the controller; the set-aside records are
+    decoded and CRC-checked after the run (:meth:`records`)."""
+
+    def __init__(self):
+        super().__init__()
+        self._tail = b""
+        self.telemetry_wire: list[bytes] = []
+
+    def feed(self, data) -> list[P.Frame]:
+        pieces = (self._tail + bytes(data)).split(b"\x00")
+        self._tail = pieces.pop()  # bytes after the last delimiter: an unfinished frame
+        if len(self._tail) > P.spec.MAX_WIRE:
+            self._tail = b""
+            self.dropped["oversize"] += 1
+        out = []
+        for piece in pieces:
+            if not piece:
+                continue  # idle fill
+            if len(piece) >= 2 and piece[0] >= 2 and piece[1] == _TEL.type_id:
+                self.telemetry_wire.append(piece)
+                continue
+            if len(piece) > P.spec.MAX_WIRE:
+                self.dropped["oversize"] += 1
+                continue
+            try:
+                raw = P.cobs_decode(piece)
+            except ValueError:
+                self.dropped["bad_cobs"] += 1
+                continue
+            verdict, frame = P.parse_raw(raw)
+            if verdict == "ok":
+                self.frames += 1
+                out.append(frame)
+            else:
+                self.dropped[verdict] += 1
+        return out
+
+    def records(self) -> list[bytes]:
+        """Bodies of the set-aside TELEMETRY frames that decode and pass their CRC."""
+        out = []
+        for piece in self.telemetry_wire:
+            try:
+                verdict, frame = P.parse_raw(P.cobs_decode(piece))
+            except ValueError:
+                continue
+            if verdict == "ok" and frame.type == _TEL.type_id and len(frame.body) == _TEL_SIZE:
+                out.append(frame.body)
+        return out
+
+
 class RecordingLink(Link):
-    """Link that keeps TELEMETRY bodies raw and decodes them in bulk after the run:
-    decoding one record per tick in the reader thread (dataclasses) competes with the
-    in-process plant server for the interpreter and cost about 1 ms per tick."""
+    """Link that keeps TELEMETRY records aside, undecoded, and decodes them in bulk after
+    the run (:class:`_TelemetrySkimmer`): decoding one record per tick in the reader
+    thread competes with the plant and the controller for the CPU (and, with the Python
+    plant server in-process, for the interpreter: about 1 ms per tick)."""
 
-    def __init__(self, *a, **kw):
-        self.raw_telemetry: list[bytes] = []
-        super().__init__(*a, **kw)
+    @property
+    def decoder(self) -> _TelemetrySkimmer:
+        return self._skimmer
 
-    def _dispatch(self, f: P.Frame) -> None:
-        if f.type == _TEL.type_id and len(f.body) == _TEL_SIZE:
-            self.raw_telemetry.append(f.body)
-            return
-        super()._dispatch(f)
+    @decoder.setter
+    def decoder(self, _value) -> None:
+        # Link.__init__ installs the byte-wise decoder before its reader starts; this
+        # link reads through the skimmer instead, created here at that same point.
+        self._skimmer = _TelemetrySkimmer()
 
     def last_tick(self) -> int:
-        return struct.unpack_from("<I", self.raw_telemetry[-1])[0] if self.raw_telemetry else -1
+        for piece in reversed(self._skimmer.telemetry_wire):
+            try:
+                raw = P.cobs_decode(piece)
+            except ValueError:
+                continue
+            if len(raw) >= 8:
+                return struct.unpack_from("<I", raw, 4)[0]
+        return -1
 
     def telemetry_array(self) -> np.ndarray:
-        return np.frombuffer(b"".join(self.raw_telemetry), dtype=TELEMETRY_DTYPE)
+        return np.frombuffer(b"".join(self._skimmer.records()), dtype=TELEMETRY_DTYPE)
 
 
 class HilError(RuntimeError):
@@ -159,9 +239,9 @@ class RunResult:
     spec: RunSpec
     log: dict  # field → ndarray (LOG_FIELDS)
     meta: dict
-    plant_log_path: Path
+    plant_log_path: Path  # the plant's own log: CSV (python backend) or binary (fast, sim/fast.py LOG_DTYPE)
     npz_path: Path | None = None
-    tick_wall_s: np.ndarray | None = None  # wall time at each tick's sense (not saved)
+    tick_wall_s: np.ndarray | None = None  # wall time (s, monotonic) at each tick's first sense (not saved)
 
 
 # ----------------------------------------------------------------------------- plant
@@ -273,20 +353,52 @@ def _issue(link: Link, cmd: Command) -> None:
     getattr(link, cmd.name)(*cmd.args, **cmd.kwargs)
 
 
+PLANT_BACKENDS = ("fast", "python")
+PLANT_ENV = "BEEARM_PLANT"  # user switch: BEEARM_PLANT=python|fast (default fast)
+PLANT_TIMEOUT_S = 2.0  # lockstep: no actuation within this → drives safe, sense re-sent ...
+PLANT_MAX_TIMEOUTS = 3  # ... and after this many in a row the controller is dropped
+
+
+def plant_backend(plant: str | None = None) -> str:
+    """The plant backend a run uses: ``plant`` if given, else $BEEARM_PLANT, else "fast"."""
+    b = plant or os.environ.get(PLANT_ENV) or "fast"
+    if b not in PLANT_BACKENDS:
+        raise HilError(f"plant backend {b!r} unknown (one of {', '.join(PLANT_BACKENDS)}; "
+                       f"from {'the plant= argument' if plant else '$' + PLANT_ENV})")
+    return b
+
+
+@dataclass
+class PlantEnd:
+    """How a plant_fast session ended, read back from its summary line (not assumed)."""
+
+    tick: int  # ticks completed
+    end: str  # done | timeout | disconnect | abort | error
+    voltages: np.ndarray  # terminal voltages (V) left in MuJoCo's ctrl after the session
+    summary: dict
+
+
+def _plant_end(summary: dict) -> PlantEnd:
+    return PlantEnd(summary["ticks"], summary["end"], summary["ctrl"], summary)
+
+
 def run(spec: RunSpec, *, controller: str | Path | None = None, serial_port: str | None = None,
         plant_port: int = 0, host_link: str = "tcp", workdir: Path | None = None,
         out: Path | None = None, wall_timeout: float = 600.0,
-        on_plant_ready: Callable[[int], str | None] | None = None) -> RunResult:
+        on_plant_ready: Callable[[int], str | None] | None = None, plant: str | None = None) -> RunResult:
     """Run one experiment in lockstep; returns the merged log (and writes ``out`` .npz).
+
+    ``plant``: "fast" (sim/cplant/plant_fast.c, the default) or "python" (the reference
+    PlantServer in this process); default from $BEEARM_PLANT, else "fast".  Both give the
+    same merged log (tested field for field).
 
     External controller (``serial_port`` given, or returned by ``on_plant_ready``): no
     process is started; ``on_plant_ready(plant_port)`` runs once the plant server listens
     (e.g. to start a bridge or a controller that connects to it) and may return the serial
     device of the controller's host link."""
     from beearm import tables
-    from beearm.sim.plant import Plant
-    from beearm.sim.server import read_log
 
+    backend = plant_backend(plant)
     if spec.kind not in CONTROLLERS:
         raise HilError(f"unknown controller kind {spec.kind!r} (one of {', '.join(CONTROLLERS)})")
     if spec.ticks < 1:
@@ -294,6 +406,9 @@ def run(spec: RunSpec, *, controller: str | Path | None = None, serial_port: str
     cmds = sorted(spec.commands, key=lambda c: c.tick)
     if cmds and cmds[0].tick < 1:
         raise HilError("commands start at tick 1 (tick 0 waits for the host link)")
+    if cmds and cmds[-1].tick >= spec.ticks:
+        raise HilError(f"command {cmds[-1].name} at tick {cmds[-1].tick} would never run: the run has "
+                       f"ticks 0..{spec.ticks - 1}")
     if spec.table_image is not None:
         cmds = [Command(1, "table", (spec.table_image,))] + cmds
     # TABLE_CRC reports the active image's own CRC-32 field (its last four bytes), which
@@ -301,19 +416,239 @@ def run(spec: RunSpec, *, controller: str | Path | None = None, serial_port: str
     expected_image = spec.table_image or tables.default_image(spec.kind)
     expected = {"crc": int.from_bytes(expected_image[-4:], "little"), "kind": tables.KINDS[spec.kind],
                 "len": len(expected_image)}
+    by_tick: dict[int, list[Command]] = {}
+    for c in cmds:
+        by_tick.setdefault(c.tick, []).append(c)
 
     own_dir = workdir is None
     workdir = Path(tempfile.mkdtemp(prefix="beearm-hil-")) if own_dir else Path(workdir)
     workdir.mkdir(parents=True, exist_ok=True)
-    plant_log = workdir / f"{spec.name}.plant.csv"
+    ctx = _Controller(spec, controller, serial_port, host_link, workdir, on_plant_ready)
+    runner = _run_fast if backend == "fast" else _run_python
+    r = runner(spec, by_tick, ctx, plant_port, wall_timeout)
+    log = merge(r["plant_log"], r["telemetry"], spec.ticks)
+    active = r["table_active"]
+    meta = {
+        "name": spec.name, "kind": spec.kind, "label": LABEL[spec.kind], "q0": list(map(float, spec.q0)),
+        "ticks": spec.ticks, "ts_s": r["ts_s"], "v_bus": r["v_bus"], "payload_scale": spec.payload_scale,
+        "friction_scale": spec.friction_scale,
+        "table": "downloaded" if spec.table_image is not None else "compiled-in default",
+        "table_active": active, "table_expected": expected,
+        "table_image_crc": int.from_bytes(expected_image[-4:], "little"),  # the image's own CRC field
+        "table_ok": active == expected,
+        "telemetry_missing": int(np.isnan(log["state"]).sum()),
+        "session_wall_s": r["session_wall_s"],
+        "plant_backend": backend,
+        "commands": [{"tick": c.tick, "name": c.name,
+                      "args": [a if not isinstance(a, bytes) else f"<{len(a)} bytes>" for a in c.args],
+                      "kwargs": c.kwargs} for c in cmds],
+        "faults": sorted({int(f) for f in log["fault"][np.isfinite(log["fault"])] if f}),
+        **spec.meta,
+    }
+    res = RunResult(spec, log, meta, r["plant_log_path"], tick_wall_s=r["tick_wall_s"])
+    if out is not None:
+        save(res, out)
+    return res
 
+
+class _Controller:
+    """The controller side of one run: fw-host started here (SIL) or an external one
+    (``serial_port`` / ``on_plant_ready``), and the host link to it."""
+
+    def __init__(self, spec, controller, serial_port, host_link, workdir, on_plant_ready):
+        self.spec, self.controller, self.serial_port = spec, controller, serial_port
+        self.host_link, self.workdir, self.on_plant_ready = host_link, workdir, on_plant_ready
+        self.fw: FwHostProcess | None = None
+        self.link: RecordingLink | None = None
+
+    def start(self, plant_port: int) -> None:
+        """Start (or have started) the controller against ``plant_port``; open its host link."""
+        serial_port = self.serial_port
+        if self.on_plant_ready is not None:
+            serial_port = self.on_plant_ready(plant_port) or serial_port
+            if serial_port is None:
+                raise HilError("external controller: no serial port for its host link")
+        if serial_port is None:
+            self.fw = FwHostProcess(fw_host_exe(self.controller), plant_port, self.spec.kind, self.workdir,
+                                    self.host_link)
+            where = self.fw.wait_link()
+            try:
+                self.link = (RecordingLink.serial(where) if self.host_link == "pty"
+                             else RecordingLink.tcp("127.0.0.1", where, timeout=10.0))
+            except (LinkError, OSError) as exc:
+                raise HilError(f"cannot open the controller's host link: {exc}") from None
+        else:
+            try:
+                self.link = RecordingLink.serial(serial_port, timeout=10.0)
+            except Exception as exc:  # pyserial's SerialException, OSError
+                raise HilError(f"cannot open {serial_port}: {exc}") from None
+
+    def greet(self) -> None:
+        """HELLO and TELEMETRY_EVERY on the host link (HilError if the controller fails)."""
+        try:
+            self.link.hello()
+            self.link.set_param("TELEMETRY_EVERY", TELEMETRY_EVERY)
+        except (NakError, LinkError) as exc:
+            raise HilError(f"controller host link: {exc}") from None
+
+    def alive(self) -> bool:
+        return self.fw is None or self.fw.alive()
+
+    def rc(self, wait: float = 0.0) -> int | None:
+        """The controller's exit status, None while it runs; ``wait``: the plant often sees
+        the link drop before the process is reaped, so give it that long."""
+        if self.fw is None:
+            return None
+        try:
+            return self.fw.proc.wait(timeout=wait) if wait else self.fw.proc.poll()
+        except subprocess.TimeoutExpired:
+            return None
+
+    def output(self) -> str:
+        return f"\ncontroller output:\n{self.fw.output()}" if self.fw is not None else ""
+
+    def finish(self, last_tick: int) -> tuple[np.ndarray, dict | None]:
+        """After a complete session: the telemetry records and the active table's identity."""
+        tel = _collect_telemetry(self.link, last_tick)
+        try:
+            active = {"crc": self.link.get_param("TABLE_CRC") & 0xFFFFFFFF,
+                      "kind": self.link.get_param("TABLE_KIND"), "len": self.link.get_param("TABLE_LEN")}
+        except (LinkError, NakError):
+            active = None
+        return tel, active
+
+    def close(self) -> None:
+        if self.link is not None:
+            self.link.close()
+        if self.fw is not None:
+            self.fw.stop()
+
+
+def _issue_all(ctx: _Controller, k: int, cmds: list[Command]) -> None:
+    for c in cmds:
+        try:
+            _issue(ctx.link, c)
+        except (NakError, LinkError) as exc:
+            raise HilError(f"tick {k}: {c.name} failed: {exc}") from None
+
+
+def _run_fast(spec: RunSpec, by_tick: dict, ctx: _Controller, plant_port: int, wall_timeout: float) -> dict:
+    """The run on plant_fast: its holds (tick 0 and every command tick) are where the
+    host link is greeted and the commands are issued; the plant waits at each for GO."""
+    from beearm.sim.fast import FastPlant, FastPlantError, LOG_DTYPE
+    from beearm.sim.plant import Plant
+
+    ref = Plant(payload_scale=spec.payload_scale, friction_scale=spec.friction_scale)  # q0 checked, ts, v_bus
+    ref.reset(np.asarray(spec.q0, float))
+    try:
+        fp = FastPlant(ticks=spec.ticks, q0=spec.q0, payload_scale=spec.payload_scale,
+                       friction_scale=spec.friction_scale, timeout_ms=round(PLANT_TIMEOUT_S * 1000),
+                       max_timeouts=PLANT_MAX_TIMEOUTS, workdir=ctx.workdir / f"{spec.name}.fast",
+                       holds=[0, *by_tick], wall_log=True, port=plant_port)
+    except (FastPlantError, RuntimeError) as exc:
+        raise HilError(f"plant_fast: {exc}") from None
+    error: HilError | None = None
+    held_at = None
+    t_end_ns = None
+    summary = None
+    try:
+        try:
+            ctx.start(fp.port)
+        except HilError as exc:
+            error = exc
+        deadline = time.monotonic() + wall_timeout
+        grace = None  # the controller is gone: time for the plant to see it
+        while error is None:
+            ev = fp.next_event(0.05)
+            if ev is None:
+                if not ctx.alive() and grace is None:
+                    grace = time.monotonic() + 5.0
+                if grace is not None and time.monotonic() > grace:
+                    break  # still no end: aborted below
+                if time.monotonic() > deadline:
+                    error = HilError(f"run {spec.name} exceeded {wall_timeout} s of wall time")
+                continue
+            if ev[0] == "end":
+                t_end_ns = time.clock_gettime_ns(time.CLOCK_MONOTONIC)
+                break
+            held_at = k = ev[1]
+            try:
+                if k == 0:
+                    ctx.greet()
+                _issue_all(ctx, k, by_tick.get(k, []))
+            except HilError as exc:
+                error = exc
+                break
+            fp.go()
+            held_at = None
+        fp.abort()  # at a hold or before the controller came: unpowered; no-op once ended
+        try:
+            summary = fp.wait(timeout=10)
+        except subprocess.TimeoutExpired:
+            fp.kill()
+            raise HilError(f"{spec.name}: plant_fast did not end after ABORT (killed)") from None
+        except FastPlantError as exc:
+            raise HilError(str(exc)) from None
+        pe = _plant_end(summary)
+        unpowered = bool(np.all(pe.voltages == 0.0))
+        if error is None and pe.end != "done":
+            rc = ctx.rc(wait=1.0)
+            what = f"controller exited (rc {rc})" if rc is not None else "controller link lost"
+            error = HilError(
+                f"{spec.name}: {what} at plant tick {pe.tick} of {spec.ticks}; session end {pe.end}; "
+                + ("plant left unpowered" if unpowered else "PLANT STILL POWERED") + ctx.output())
+        elif error is not None:
+            where = f" (held before tick {held_at})" if held_at is not None else ""
+            error = HilError(f"{error}{where}; plant session end {pe.end} at tick {pe.tick}; "
+                             + ("plant left unpowered" if unpowered else "PLANT STILL POWERED")
+                             + (ctx.output() if not ctx.alive() else ""))
+        if error is not None:
+            error.plant = pe
+            raise error
+        if not unpowered:
+            raise HilError("plant not unpowered after the run")  # plant_fast's contract
+        tel, active = ctx.finish(spec.ticks - 1)
+    finally:
+        ctx.close()
+        fp.close()
+    wall = fp.wall_ns()
+    rec = fp.log()
+    assert rec.dtype == LOG_DTYPE
+    return {"plant_log": _fast_columns(rec, ref.ts), "telemetry": tel, "table_active": active,
+            "ts_s": ref.ts, "v_bus": ref.v_bus, "plant_log_path": fp.log_path,
+            "tick_wall_s": wall / 1e9,
+            "session_wall_s": (t_end_ns - int(wall[1])) / 1e9 if len(wall) > 1 and t_end_ns else None}
+
+
+def _fast_columns(rec: np.ndarray, ts: float) -> dict:
+    """plant_fast's binary log as the columns beearm.sim.server.read_log gives for the
+    Python server's CSV log (float64, same arithmetic: duty = raw·2^-15, time = k·Ts)."""
+    from beearm.sim.server import COUNTERS
+
+    out: dict = {"tick": rec["tick"].astype(float), "time_s": rec["tick"].astype(float) * ts}
+    for name, col in (("q", "q"), ("qd", "qd"), ("counts", "counts"), ("i", "current")):
+        for j in range(N_JOINTS):
+            out[f"{name}{j + 1}"] = rec[col][:, j].astype(float)
+    for j in range(N_JOINTS):
+        out[f"duty{j + 1}"] = rec["duty_raw"][:, j].astype(float) * (1.0 / 32768.0)
+    out["enable"] = rec["enable"].astype(float)
+    for i, c in enumerate(COUNTERS):
+        out[c] = rec["counters"][:, i].astype(float)
+    return out
+
+
+def _run_python(spec: RunSpec, by_tick: dict, ctx: _Controller, plant_port: int, wall_timeout: float) -> dict:
+    """The run on the in-process Python PlantServer (the reference): ``on_tick(k)`` in its
+    thread greets the host link at tick 0 and issues the commands of tick k."""
+    from beearm.sim.plant import Plant
+    from beearm.sim.server import read_log
+
+    plant_log = ctx.workdir / f"{spec.name}.plant.csv"
     plant = Plant(payload_scale=spec.payload_scale, friction_scale=spec.friction_scale)
     srv = _plant_server_class()(plant, port=plant_port, q0=np.asarray(spec.q0, float), max_ticks=spec.ticks,
-                                log_path=plant_log, timeout=2.0, max_timeouts=3)
+                                log_path=plant_log, timeout=PLANT_TIMEOUT_S, max_timeouts=PLANT_MAX_TIMEOUTS)
     ready = threading.Event()
-    state: dict = {"link": None, "error": None, "by_tick": {}}
-    for c in cmds:
-        state["by_tick"].setdefault(c.tick, []).append(c)
+    state: dict = {"error": None}
 
     def on_tick(k: int) -> None:
         if k == 1:
@@ -324,49 +659,28 @@ def run(spec: RunSpec, *, controller: str | Path | None = None, serial_port: str
                 raise state["error"]
             if state["error"]:
                 raise state["error"]
-        for c in state["by_tick"].get(k, ()):
-            try:
-                _issue(state["link"], c)
-            except (NakError, LinkError) as exc:
-                state["error"] = HilError(f"tick {k}: {c.name} failed: {exc}")
-                raise state["error"] from None
+        try:
+            _issue_all(ctx, k, by_tick.get(k, []))
+        except HilError as exc:
+            state["error"] = exc
+            raise
 
     srv.on_tick = on_tick
     srv.tick_wall = []
     srv.start(max_sessions=1)
-    fw = None
-    link = None
     try:
-        if on_plant_ready is not None:
-            serial_port = on_plant_ready(srv.port) or serial_port
-            if serial_port is None:
-                raise HilError("external controller: no serial port for its host link")
-        if serial_port is None:
-            fw = FwHostProcess(fw_host_exe(controller), srv.port, spec.kind, workdir, host_link)
-            where = fw.wait_link()
-            try:
-                link = (RecordingLink.serial(where) if host_link == "pty"
-                        else RecordingLink.tcp("127.0.0.1", where, timeout=10.0))
-            except (LinkError, OSError) as exc:
-                raise HilError(f"cannot open the controller's host link: {exc}") from None
-        else:
-            try:
-                link = RecordingLink.serial(serial_port, timeout=10.0)
-            except Exception as exc:  # pyserial's SerialException, OSError
-                raise HilError(f"cannot open {serial_port}: {exc}") from None
-        state["link"] = link
+        ctx.start(srv.port)
         try:
-            link.hello()
-            link.set_param("TELEMETRY_EVERY", TELEMETRY_EVERY)
-        except (NakError, LinkError) as exc:
-            state["error"] = HilError(f"controller host link: {exc}")
+            ctx.greet()
+        except HilError as exc:
+            state["error"] = exc
         ready.set()
         if state["error"] and not srv.sessions:  # no controller to wait for: fail now
             raise state["error"]
         deadline = time.monotonic() + wall_timeout
         while srv._thread.is_alive():
             srv.join(0.05)
-            if fw is not None and not fw.alive() and srv._thread.is_alive():
+            if not ctx.alive() and srv._thread.is_alive():
                 srv.join(5.0)  # let the plant see the disconnect and go safe
                 break
             if time.monotonic() > deadline:
@@ -375,7 +689,7 @@ def run(spec: RunSpec, *, controller: str | Path | None = None, serial_port: str
         state["t_end"] = time.perf_counter()
         srv.stop()
         st = srv.sessions[0] if srv.sessions else None
-        rc = None if fw is None else fw.proc.poll()
+        rc = ctx.rc(wait=1.0 if st is None or st.end != "ticks" else 0.0)
         if state["error"] and rc is None:
             state["error"].plant = plant  # the session ended on it: the plant is unpowered
             raise state["error"]
@@ -388,47 +702,20 @@ def run(spec: RunSpec, *, controller: str | Path | None = None, serial_port: str
             err = HilError(
                 f"{spec.name}: {what} at plant tick {plant.tick} of {spec.ticks}; session end "
                 f"{st.end if st else 'none'}; "
-                + ("plant left unpowered" if unpowered else "PLANT STILL POWERED")
-                + (f"\ncontroller output:\n{fw.output()}" if fw is not None else ""))
+                + ("plant left unpowered" if unpowered else "PLANT STILL POWERED") + ctx.output())
             err.plant = plant
             raise err
-        # the records of the last ticks may still be in flight
-        tel = _collect_telemetry(link, spec.ticks - 1)
-        try:
-            active = {"crc": link.get_param("TABLE_CRC") & 0xFFFFFFFF, "kind": link.get_param("TABLE_KIND"),
-                      "len": link.get_param("TABLE_LEN")}
-        except (LinkError, NakError):
-            active = None
+        tel, active = ctx.finish(spec.ticks - 1)  # the records of the last ticks may still be in flight
     finally:
         srv.stop()
         ready.set()
-        if link is not None:
-            link.close()
-        if fw is not None:
-            fw.stop()
+        ctx.close()
     if not np.all(plant.voltages == 0.0):
         raise HilError("plant not unpowered after the run")  # the server's contract
-    log = merge(read_log(plant_log), tel, spec.ticks)
-    meta = {
-        "name": spec.name, "kind": spec.kind, "label": LABEL[spec.kind], "q0": list(map(float, spec.q0)),
-        "ticks": spec.ticks, "ts_s": plant.ts, "v_bus": plant.v_bus, "payload_scale": spec.payload_scale,
-        "friction_scale": spec.friction_scale,
-        "table": "downloaded" if spec.table_image is not None else "compiled-in default",
-        "table_active": active, "table_expected": expected,
-        "table_image_crc": int.from_bytes(expected_image[-4:], "little"),  # the image's own CRC field
-        "table_ok": active == expected,
-        "telemetry_missing": int(np.isnan(log["state"]).sum()),
-        "session_wall_s": state["t_end"] - state["t_first"] if "t_first" in state else None,
-        "commands": [{"tick": c.tick, "name": c.name,
-                      "args": [a if not isinstance(a, bytes) else f"<{len(a)} bytes>" for a in c.args],
-                      "kwargs": c.kwargs} for c in cmds],
-        "faults": sorted({int(f) for f in log["fault"][np.isfinite(log["fault"])] if f}),
-        **spec.meta,
-    }
-    res = RunResult(spec, log, meta, plant_log, tick_wall_s=np.asarray(srv.tick_wall))
-    if out is not None:
-        save(res, out)
-    return res
+    return {"plant_log": read_log(plant_log), "telemetry": tel, "table_active": active,
+            "ts_s": plant.ts, "v_bus": plant.v_bus, "plant_log_path": plant_log,
+            "tick_wall_s": np.asarray(srv.tick_wall),
+            "session_wall_s": state["t_end"] - state["t_first"] if "t_first" in state else None}
 
 
 def _collect_telemetry(link: RecordingLink, last_tick: int, timeout: float = 3.0) -> np.ndarray:

@@ -1,12 +1,17 @@
 """SIL runner (beearm.hil) with the real firmware (fw-host) against the MuJoCo plant:
-lockstep determinism of whole runs, a closed-loop tracking bound, the demo pipeline on a
+lockstep determinism of whole runs, the fast C plant and the Python reference plant
+giving the same merged log, a closed-loop tracking bound, the demo pipeline on a
 shortened circle, the host link over a pty (the pyserial path of `beearm hil --port`),
-and a controller that dies mid-run.  Budget: about a minute on the 2-core machine."""
+and a controller that dies mid-run — between holds and during one — on both plant
+backends.  Tests without a `backend` parameter run the default backend (fast).
+Budget: about a minute and a half on the 2-core machine."""
 
 from __future__ import annotations
 
 import math
+import os
 import re
+import signal
 
 import numpy as np
 import pytest
@@ -57,6 +62,40 @@ def test_whole_sil_run_is_deterministic(tmp_path, fw_exe):
     assert np.nanmax(np.abs(log["q_measured"] - log["q"])) < 1e-3
 
 
+def test_fast_and_python_plants_give_the_same_merged_log(tmp_path, fw_exe):
+    """One RunSpec (arm, two set-points, a table download at tick 1) on plant_fast and on
+    the in-process Python PlantServer: every merged-log field is identical (dtype and
+    value) except the controller's wall-clock columns, and so is the metadata."""
+    spec = step_spec("fuzzy_pid", ticks=600, table=tables.default_image("fuzzy_pid"))
+    fast = hil.run(spec, controller=fw_exe, workdir=tmp_path / "fast", plant="fast")
+    py = hil.run(spec, controller=fw_exe, workdir=tmp_path / "py", plant="python")
+    assert set(fast.log) == set(py.log) == set(hil.LOG_FIELDS)
+    for k in hil.LOG_FIELDS:
+        if k in hil.WALL_CLOCK_FIELDS:
+            continue
+        assert fast.log[k].dtype == py.log[k].dtype and fast.log[k].shape == py.log[k].shape, k
+        assert np.array_equal(fast.log[k], py.log[k], equal_nan=True), k
+    assert (fast.meta.pop("plant_backend"), py.meta.pop("plant_backend")) == ("fast", "python")
+    for m in (fast.meta, py.meta):
+        assert m.pop("session_wall_s") > 0
+    assert fast.meta == py.meta and fast.meta["table_ok"] and fast.meta["telemetry_missing"] == 0
+    assert np.abs(fast.log["current"]).max() > 0.05 and fast.log["state"][-1] == 1  # armed, driven
+    # one entry per tick's first sense (the Python server also sends the sense of tick 600)
+    assert (len(fast.tick_wall_s), len(py.tick_wall_s)) == (600, 601)
+
+
+def test_plant_backend_choice(monkeypatch):
+    monkeypatch.delenv(hil.PLANT_ENV, raising=False)
+    assert hil.plant_backend() == "fast" and hil.plant_backend("python") == "python"
+    monkeypatch.setenv(hil.PLANT_ENV, "python")
+    assert hil.plant_backend() == "python" and hil.plant_backend("fast") == "fast"
+    monkeypatch.setenv(hil.PLANT_ENV, "mujoco-gui")
+    with pytest.raises(hil.HilError, match="BEEARM_PLANT"):
+        hil.plant_backend()
+    with pytest.raises(hil.HilError, match="never run"):
+        hil.run(RunSpec("late", "pid", E.HOME_Q, 100, [Command(100, "arm")]), plant="fast")
+
+
 def test_short_circle_tracks_within_bound(tmp_path, fw_exe):
     """PID, committed default table, 20 mm circle in 1.5 s from HOME_Q: the tool stays
     within the bound documented in docs/experiments.md (RMS ≤ 5 mm, max ≤ 10 mm), the
@@ -104,28 +143,82 @@ def test_host_link_over_a_pty(tmp_path, fw_exe):
     assert np.max(np.abs(r.log["q"][449] - goal)) < 0.03
 
 
-def test_controller_dying_mid_run_is_a_clear_error_and_the_plant_is_safe(tmp_path, fw_exe):
-    """The controller process is killed (SIGKILL) while the arm moves: the runner reports
-    it with the tick, the plant session ends on the disconnect, every drive is at 0 V."""
+def _dying_wrapper(tmp_path, fw_exe, after_s: float | None):
+    """A controller script: fw-host, killed (SIGKILL) ``after_s`` s after its host link is
+    up (None: never by the script; it leaves fw-host's pid in ``fw.pid``)."""
     wrapper = tmp_path / "dying-controller"
-    # kill 1.5 s after the host link is up (its port file written), whatever the load
-    wrapper.write_text(
-        "#!/bin/sh\n"
-        f"{fw_exe} \"$@\" &\npid=$!\n"
-        "pf=''; prev=''; for a in \"$@\"; do [ \"$prev\" = --port-file ] && pf=$a; prev=$a; done\n"
-        "while [ ! -s \"$pf\" ]; do sleep 0.05; done\n"
-        "sleep 1.5\nkill -9 $pid\nwait $pid\nexit 137\n")
+    pidfile = tmp_path / "fw.pid"
+    if after_s is None:
+        wrapper.write_text(f"#!/bin/sh\necho $$ > {pidfile}\nexec {fw_exe} \"$@\"\n")
+    else:  # kill after_s after the host link is up (its port file written), whatever the load
+        wrapper.write_text(
+            "#!/bin/sh\n"
+            f"{fw_exe} \"$@\" &\npid=$!\n"
+            "pf=''; prev=''; for a in \"$@\"; do [ \"$prev\" = --port-file ] && pf=$a; prev=$a; done\n"
+            "while [ ! -s \"$pf\" ]; do sleep 0.05; done\n"
+            f"sleep {after_s}\nkill -9 $pid\nwait $pid\nexit 137\n")
     wrapper.chmod(0o755)
-    spec = E.circle_spec("pid", radius_mm=20, period_s=30.0)  # far longer than 2 s of wall time
+    return wrapper, pidfile
+
+
+def _assert_unpowered(err, backend: str, tmp_path, spec) -> None:
+    assert np.all(err.plant.voltages == 0.0)  # read back from the plant, not assumed
+    if backend == "python":
+        assert "end=disconnect" in (tmp_path / f"{spec.name}.plant.csv").read_text() or \
+            "end=error" in (tmp_path / f"{spec.name}.plant.csv").read_text()
+
+
+@pytest.mark.parametrize("backend", ["fast", "python"])
+def test_controller_dying_mid_run_is_a_clear_error_and_the_plant_is_safe(tmp_path, fw_exe, backend):
+    """The controller process is killed (SIGKILL) while the arm moves, between holds:
+    the runner reports it with the tick, the plant session ends on the disconnect, every
+    drive is at 0 V (plant_fast: its summary's read-back voltages)."""
+    wrapper, _ = _dying_wrapper(tmp_path, fw_exe, 1.5)
+    if backend == "python":
+        spec = E.circle_spec("pid", radius_mm=20, period_s=30.0)  # far longer than 2 s of wall time
+    else:  # far longer than 1.5 s of wall time at 20x, and no hold after tick 450
+        spec = step_spec("pid", ticks=200_000)
     with pytest.raises(hil.HilError) as e:
-        hil.run(spec, controller=wrapper, workdir=tmp_path)
+        hil.run(spec, controller=wrapper, workdir=tmp_path, plant=backend)
     msg = str(e.value)
     assert "controller exited" in msg and "plant left unpowered" in msg, msg
     tick = int(re.search(r"at plant tick (\d+)", msg).group(1))
     assert 0 < tick < spec.ticks
-    assert np.all(e.value.plant.voltages == 0.0)
-    text = (tmp_path / f"{spec.name}.plant.csv").read_text()
-    assert "end=disconnect" in text
+    _assert_unpowered(e.value, backend, tmp_path, spec)
+    if backend == "fast":
+        assert e.value.plant.end == "disconnect" and e.value.plant.tick == tick and tick > 450
+        assert "session end disconnect" in msg
+
+
+@pytest.mark.parametrize("backend", ["fast", "python"])
+def test_controller_dying_during_a_hold(tmp_path, fw_exe, backend, monkeypatch):
+    """SIGKILL while the plant holds before tick 450 for that tick's command: the command
+    fails on the dead link, the runner aborts the held plant — HilError naming the
+    command and the tick, the plant unpowered, its log ending at tick 449."""
+    wrapper, pidfile = _dying_wrapper(tmp_path, fw_exe, None)
+    real_issue = hil._issue
+
+    def issue(link, cmd):
+        if cmd.tick == 450:
+            os.kill(int(pidfile.read_text()), signal.SIGKILL)
+        real_issue(link, cmd)
+
+    monkeypatch.setattr(hil, "_issue", issue)
+    spec = step_spec("pid", ticks=700)
+    with pytest.raises(hil.HilError) as e:
+        hil.run(spec, controller=wrapper, workdir=tmp_path, plant=backend)
+    msg = str(e.value)
+    assert "tick 450: target_joint failed" in msg, msg
+    _assert_unpowered(e.value, backend, tmp_path, spec)
+    if backend == "fast":
+        assert (e.value.plant.end, e.value.plant.tick) == ("abort", 450), e.value.plant
+        assert "held before tick 450" in msg and "plant left unpowered" in msg, msg
+        from beearm.sim.fast import LOG_DTYPE
+
+        log = np.fromfile(tmp_path / f"{spec.name}.fast" / "plant.bin", dtype=LOG_DTYPE)
+        assert list(log["tick"]) == list(range(450))
+    else:
+        assert e.value.plant.tick == 450
 
 
 # ----------------------------------------------------------------------------- metrics alone
@@ -167,10 +260,12 @@ def test_cartesian_error_is_fk_difference():
     assert np.all(metrics.cartesian_error(log, {"motion_tick": 0})[2] == 0)
 
 
-def test_external_controller_over_serial(tmp_path, fw_exe):
+@pytest.mark.parametrize("backend", ["fast", "python"])
+def test_external_controller_over_serial(tmp_path, fw_exe, backend):
     """`beearm hil --port DEV`: the runner starts no controller; one started outside (here
     fw-host with its host link on a pty) connects its plant link to the runner's plant
-    server, and the runner drives it over pyserial."""
+    server (`on_plant_ready` gets its port, on either backend), and the runner drives it
+    over pyserial."""
     import subprocess
     import time
 
@@ -189,7 +284,7 @@ def test_external_controller_over_serial(tmp_path, fw_exe):
         return pty.read_text().strip()
 
     try:
-        r = hil.run(step_spec("pid", ticks=600), workdir=tmp_path, on_plant_ready=start)
+        r = hil.run(step_spec("pid", ticks=600), workdir=tmp_path, on_plant_ready=start, plant=backend)
     finally:
         for p in procs:
             p.terminate()
