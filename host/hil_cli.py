@@ -2,7 +2,7 @@
 ``beearm demo`` (the circle for the three controllers → build/report, metrics printed).
 
     beearm hil [--experiment circle|square|robustness|all] [--kinds pid,fuzzy_pid,fopid]
-               [--controller build/fw-host | --port /dev/ttyUSB0 --plant-port 5600]
+               [--controller build/fw-host | --port /dev/ttyUSB0 [--baud N] [--plant-port 5600]]
                [--radius 40] [--period 4] [--out build/report] [--no-render]
     beearm demo [--period 4] [--out build/report]
 """
@@ -14,7 +14,7 @@ import time
 from pathlib import Path
 
 from beearm import experiments as E
-from beearm import hil, report
+from beearm import hil, hilmux, report
 from beearm.paths import BUILD
 
 
@@ -36,22 +36,26 @@ def _run(args, experiments: tuple[str, ...]) -> int:
             return 2
         table = Path(args.table).read_bytes()  # `beearm export` output; the firmware validates it
     circle_kw = {"radius_mm": args.radius, "period_s": args.period, "table_image": table}
-    run_kw = {"controller": getattr(args, "controller", None), "serial_port": getattr(args, "port", None),
-              "plant_port": getattr(args, "plant_port", 0) or 0}
-    if run_kw["serial_port"] and not run_kw["plant_port"]:
-        run_kw["plant_port"] = 5600
+    run_kw, mux = _controller_kw(args)
+    # a board boots one table and outlives its runs: download each run's kind first
+    own = _with_tables if mux is not None or run_kw.get("serial_port") else (lambda specs: specs)
     t0 = time.monotonic()
     groups: dict[str, list] = {}
     try:
         if "circle" in experiments:
-            groups["circle"] = E.run_all(E.circle_suite(kinds, **circle_kw), out, **run_kw)
+            groups["circle"] = E.run_all(own(E.circle_suite(kinds, **circle_kw)), out, **run_kw)
         if "square" in experiments:
-            groups["square"] = E.run_all(E.square_suite(kinds, table_image=table), out, **run_kw)
+            groups["square"] = E.run_all(own(E.square_suite(kinds, table_image=table)), out, **run_kw)
         if "robustness" in experiments:
-            groups["robustness"] = E.run_all(E.robustness_suite(kinds, **circle_kw), out, **run_kw)
-    except hil.HilError as exc:
+            groups["robustness"] = E.run_all(own(E.robustness_suite(kinds, **circle_kw)), out, **run_kw)
+    except (hil.HilError, hilmux.MuxError) as exc:
         print(f"error: {exc}", file=sys.stderr)
+        if mux is not None and mux.session is not None and mux.session.error:
+            print(f"error: {mux.session.error}", file=sys.stderr)
         return 1
+    finally:
+        if mux is not None:
+            mux.close()
     index = report.write_report(out, circle=groups.get("circle"), square=groups.get("square"),
                                 robustness=groups.get("robustness"), render=not args.no_render,
                                 command="beearm " + " ".join(sys.argv[1:]))
@@ -62,6 +66,31 @@ def _run(args, experiments: tuple[str, ...]) -> int:
             print(fmt(groups[name]))
             print()
     return 0
+
+
+def _with_tables(specs):
+    """External controllers: each run downloads its kind's table (the committed default
+    unless --table gave one) at tick 1, so a board runs the controller the run names."""
+    from beearm import tables
+
+    for s in specs:
+        if s.table_image is None:
+            s.table_image = tables.default_image(s.kind)
+    return specs
+
+
+def _controller_kw(args) -> tuple[dict, "hilmux.HilMux | None"]:
+    """hil.run keywords for the controller: SIL (fw-host started here), a board on one
+    serial line (--port: host link and plant through beearm.hilmux), or split mode
+    (--port with --plant-port: the controller connects its own plant link there)."""
+    port = getattr(args, "port", None)
+    plant_port = getattr(args, "plant_port", 0) or 0
+    if port is None:
+        return {"controller": getattr(args, "controller", None), "plant_port": plant_port}, None
+    if plant_port:
+        return {"serial_port": port, "plant_port": plant_port}, None
+    mux = hilmux.HilMux(port, getattr(args, "baud", None) or hilmux.BAUD)
+    return {"on_plant_ready": mux, "plant_port": 0}, mux
 
 
 def cmd_hil(args) -> int:
@@ -87,9 +116,12 @@ def register(sub) -> None:
     p.add_argument("--kinds", default=",".join(hil.CONTROLLERS), help="comma list: pid,fuzzy_pid,fopid")
     g = p.add_mutually_exclusive_group()
     g.add_argument("--controller", help="SIL controller executable (default: build/fw-host, built on demand)")
-    g.add_argument("--port", help="serial device of an external controller's host link (HIL)")
+    g.add_argument("--port", help="serial device of a board in HIL mode: host link and plant on one line (HIL)")
+    p.add_argument("--baud", type=int, default=hilmux.BAUD,
+                   help=f"board mode: baud rate of --port (default {hilmux.BAUD}, the HIL image's UART rate)")
     p.add_argument("--plant-port", type=int, default=0,
-                   help="plant server port (with --port the controller connects here; default 5600)")
+                   help="split mode with --port: the controller connects its own plant link to this port "
+                        "(--port is then its host link only)")
     p.add_argument("--table", help="table image (.bin) to download before the run (one kind)")
     _common(p)
     p.set_defaults(func=cmd_hil)

@@ -20,12 +20,19 @@ HIL_SENSE and HIL_ACTUATE are the plant's, every other type the host's.
   its PING with PONG.  Plant NAKs (an actuation it refused) are counted and logged,
   never forwarded; anything else is counted as unexpected.
 * board → plant: HIL_ACTUATE.  board → runner: everything else (replies, telemetry,
-  fault records).
+  fault records) — except telemetry of a tick this session's plant has not sensed yet:
+  a board outlives its runs and, unfed after the previous one, keeps ticking on its
+  lockstep timeout; those records (counted as ``stale_telemetry``) would be joined to
+  the new run's ticks.
 * runner → board: every frame except HIL_SENSE/HIL_ACTUATE, which are refused with
   NAK UNKNOWN_TYPE (no host tool can pose as the plant).
 * Malformed bytes from any of the three are dropped and counted per source and reason
   (:meth:`MuxSession.stats`); frames are forwarded whole, re-encoded (the encoding is
   canonical, so the bytes are the sender's).
+
+**How a session starts**: the board must answer HELLO, and it is DISARMED and its fault
+cleared (a board outlives its runs; a fresh fw-host starts that way too), all before
+the plant connection is made; then the plant server's HELLO and sense of tick 0 flow.
 
 **How a session ends** (one session per plant session, i.e. per run):
 
@@ -62,6 +69,7 @@ import logging
 import os
 import select
 import socket
+import struct
 import threading
 import time
 import tty
@@ -81,6 +89,7 @@ _HELLO = P.BY_NAME["hello"].type_id
 _PING = P.BY_NAME["ping"].type_id
 _PONG = P.BY_NAME["pong"].type_id
 _NAK = P.BY_NAME["nak"].type_id
+_TELEMETRY = P.BY_NAME["telemetry"].type_id
 PLANT_TYPES = frozenset((_SENSE, _ACTUATE))
 
 
@@ -119,7 +128,7 @@ class MuxSession:
     """One plant session's multiplexer (see the module docstring)."""
 
     def __init__(self, port: str, baud: int, plant_port: int, *, connect_timeout: float = 10.0,
-                 write_timeout: float = 2.0):
+                 write_timeout: float = 2.0, reset_timeout: float = 2.0):
         import serial  # pyserial
 
         self.port, self.baud, self.plant_port = port, baud, plant_port
@@ -129,18 +138,20 @@ class MuxSession:
         self.counts = {k: 0 for k in ("to_board_bytes", "from_board_bytes", "senses", "actuations",
                                       "host_to_board", "board_to_host", "plant_hello_answered",
                                       "plant_ping_answered", "plant_naks", "plant_unexpected",
-                                      "host_refused")}
+                                      "host_refused", "stale_telemetry")}
         self._dec = {"board": P.Decoder(), "plant": P.Decoder(), "host": P.Decoder()}
         self._closing = threading.Event()
         self._ser_lock = threading.Lock()
         self._sock_lock = threading.Lock()
         self._host_lock = threading.Lock()
         self._host_seen = False
+        self._last_sense: int | None = None  # tick of the latest sense sent to the board
         try:
             self.ser = serial.Serial(port, baudrate=baud, timeout=0.05, write_timeout=write_timeout)
         except (serial.SerialException, OSError, ValueError) as exc:
             raise MuxError(f"cannot open the board's port {port} at {baud} baud: {exc}") from None
         self._serial_errors = (serial.SerialException, OSError)
+        self.board_hello = self._reset_board(reset_timeout)
         deadline = time.monotonic() + connect_timeout
         while True:
             try:
@@ -164,6 +175,26 @@ class MuxSession:
             t.start()
         log.info("hilmux: board %s @ %d baud, plant 127.0.0.1:%d, host link %s", port, baud, plant_port,
                  self.pty_path)
+
+    def _reset_board(self, timeout: float):
+        """Before the plant is connected: the board must answer, and each run starts
+        DISARMED with no fault latched, as a freshly started fw-host does (a board
+        outlives its runs: the last one left it ARMED or in LINK_LOSS).  Returns its
+        HELLO; a board that does not answer is a MuxError, before any plant session."""
+        from beearm.link import Link, LinkError, NakError
+
+        self.ser.reset_input_buffer()  # whatever the last session left unread
+        link = Link(self.ser.write, lambda: self.ser.read(self.ser.in_waiting or 1), lambda: None, timeout)
+        try:
+            hello = link.hello()
+            link.disarm()
+            link.clear_fault()
+        except (LinkError, NakError, *self._serial_errors) as exc:
+            self.ser.close()
+            raise MuxError(f"the board on {self.port} did not answer at {self.baud} baud: {exc}") from None
+        finally:
+            link.close()
+        return hello
 
     # ----------------------------------------------------------------- writers
     def _to_board(self, data: bytes) -> None:
@@ -202,6 +233,8 @@ class MuxSession:
                             self._to_plant(_wire(f))
                         except OSError as exc:
                             self._plant_closed(f"send to the plant failed: {exc}")
+                    elif f.type == _TELEMETRY and self._stale(f):
+                        self.counts["stale_telemetry"] += 1
                     else:
                         self.counts["board_to_host"] += 1
                         self._to_host(_wire(f))
@@ -209,6 +242,12 @@ class MuxSession:
             # (pyserial raises TypeError/AttributeError when the port is closed under it)
             if not self._closing.is_set():
                 self._fail(f"board vanished: the serial port {self.port} failed ({exc})")
+
+    def _stale(self, f: P.Frame) -> bool:
+        """A telemetry record of a tick this session's plant has not sensed yet: the
+        board ticking on its lockstep timeout after the previous session.  The runner
+        joins records to plant ticks, so it must never see one."""
+        return self._last_sense is None or struct.unpack_from("<I", f.body)[0] > self._last_sense
 
     def _plant_loop(self) -> None:
         dec = self._dec["plant"]
@@ -237,6 +276,7 @@ class MuxSession:
     def _plant_frame(self, f: P.Frame) -> None:
         if f.type == _SENSE:
             self.counts["senses"] += 1
+            self._last_sense = struct.unpack_from("<I", f.body)[0]  # before the board can answer
             self._to_board(_wire(f))
         elif f.type == _HELLO and not f.flags & P.FLAG_REPLY:
             tick_hz = P.decode(f).tick_hz

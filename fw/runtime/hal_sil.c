@@ -115,7 +115,13 @@ int bk_hal_sil_sense(uint32_t tick, uint64_t sim_time_ns, const int32_t counts[B
                      uint8_t qerr_mask)
 {
     /* 50 MHz cycles of plant time: ns * 50e6 / 1e9 = ns / 20. */
-    now_cycles = sim_time_ns / (1000000000u / (uint64_t)BEEARM_CLK_HZ);
+    uint64_t t = sim_time_ns / (1000000000u / (uint64_t)BEEARM_CLK_HZ);
+    /* Plant time going backwards is a new plant session (a controller that outlives its
+     * runs, e.g. a board in HIL mode): the watchdog's interval restarts in the new
+     * timebase instead of reading the wrap-around as a missed pet.  The FPGA's own
+     * timebase never goes back, so the gateware has no such case. */
+    if (t < now_cycles) last_pet_cycles = t;
+    now_cycles = t;
     watchdog_advance();
     if (!(R(BEEARM_TICK_CONTROL_OFFSET) & BEEARM_TICK_CONTROL_ENABLE_MASK)) return 0;
     for (unsigned ch = 0; ch < BK_SIL_CHANNELS; ch++) {
