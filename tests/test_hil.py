@@ -245,6 +245,43 @@ def test_step_metrics_match_the_second_order_formulas(zeta, wn, size):
     assert ts <= math.log(1 / (metrics.SETTLE_FRAC * math.sqrt(1 - zeta ** 2))) / (zeta * wn) + 1e-3
 
 
+@settings(max_examples=60, deadline=None)
+@given(items=st.lists(st.tuples(st.sampled_from(["telemetry", "ack", "fault", "garbage"]),
+                                st.binary(min_size=0, max_size=200)), min_size=1, max_size=25),
+       cuts=st.lists(st.integers(1, 400), min_size=1, max_size=30))
+def test_telemetry_skimmer_delivers_what_the_reference_decoder_does(items, cuts):
+    """Random mixes of TELEMETRY, ACK, FAULT frames and garbage, cut into random chunks:
+    the skimmer delivers the same non-telemetry frames on arrival and, after the run,
+    the same telemetry bodies as beearm.protocol.Decoder."""
+    from beearm import protocol as P
+
+    stream = b""
+    for kind, payload in items:
+        if kind == "garbage":
+            stream += payload + b"\x00"
+            continue
+        m = P.BY_NAME[kind]
+        size = m.max_len
+        body = (payload * (size // max(1, len(payload)) + 1))[:size] if payload else bytes(size)
+        if kind != "telemetry":
+            body = bytes(size)  # enum/reserved fields: keep the frame valid
+        stream += P.encode_frame(m.type_id, len(stream) & 0xFFFF, body)
+    chunks, i = [], 0
+    for c in cuts * (len(stream) // max(1, sum(cuts)) + 1):
+        if i >= len(stream):
+            break
+        chunks.append(stream[i:i + c])
+        i += c
+    ref, sk = P.Decoder(), hil._TelemetrySkimmer()
+    ref_frames, sk_frames = [], []
+    for c in chunks:
+        ref_frames += ref.feed(c)
+        sk_frames += sk.feed(c)
+    tel = P.BY_NAME["telemetry"].type_id
+    assert [f for f in ref_frames if f.type != tel] == sk_frames
+    assert [f.body for f in ref_frames if f.type == tel] == sk.records()
+
+
 def test_cartesian_error_is_fk_difference():
     rng = np.random.default_rng(5)
     n = 50

@@ -1,21 +1,20 @@
-"""SIL speed, side by side in one run: the real-time factor of the whole runner at 1 kHz
-(beearm.hil: in-process plant server + build/fw-host + host link with telemetry every
-tick), its per-tick round trip (wall time between consecutive senses = plant step +
-server + wire + controller tick + wire), the MuJoCo step alone, and a cProfile of the
-runner's process (the plant server's thread is where its CPU goes).
+"""SIL speed, side by side in one run, on both plant backends of beearm.hil: the real-time
+factor of the whole runner at 1 kHz on the demo's experiment (the circle, r = 40 mm,
+4 s/turn, for PID, fuzzy-PID and ABC-fuzzy FOPID, build/fw-host as the controller, its
+telemetry read by the runner every tick), the per-tick round trip (wall time between the
+first senses of consecutive ticks = plant step + plant loop + wire + controller tick +
+wire; the ticks where the plant holds for a command are in it), and the MuJoCo step.
 
-Also the cheap win this issue made: telemetry records kept raw and decoded in bulk
-(beearm.hil.RecordingLink) versus decoded one by one in the reader thread
-(beearm.link.Link), same rig (fw-host disarmed, TELEMETRY_EVERY = 1).
+Real-time factor = simulated s / wall s of the session (first sense of tick 1 to the
+end of the session: holds for commands included, process start/stop excluded; the
+whole ``hil.run`` call including start-up, the controller's stop and the log merge is
+given too).  The same three runs on both backends also check that the merged logs are
+identical (the wall-clock columns excepted), as tests/test_hil.py does on a short run.
 """
 
 from __future__ import annotations
 
-import cProfile
-import io
 import os
-import pstats
-import subprocess
 import tempfile
 import time
 from pathlib import Path
@@ -45,127 +44,64 @@ def _mj_step(n: int) -> tuple[float, float]:
     return raw, (time.perf_counter() - t) / n * 1e6
 
 
-def _link_variant(link_cls, n: int, exe: Path) -> float:
-    """ticks per wall s: plant server in-process, fw-host disarmed, telemetry every tick."""
-    from beearm.experiments import HOME_Q
-    from beearm.sim.plant import Plant
-    from beearm.sim.server import PlantServer
-
-    tmp = Path(tempfile.mkdtemp(prefix="bench-sil-"))
-    srv = PlantServer(Plant(), max_ticks=n, q0=np.array(HOME_Q)).start(max_sessions=1)
-    pf = tmp / "port"
-    fw = subprocess.Popen([str(exe), "--plant", f"tcp://127.0.0.1:{srv.port}", "--telemetry-every", "1",
-                           "--listen", "0", "--port-file", str(pf), "--lockstep-timeout-ms", "1000"],
-                          stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
-    try:
-        while not (pf.exists() and pf.read_text().strip()):
-            time.sleep(0.01)
-        link = link_cls.tcp("127.0.0.1", int(pf.read_text()))
-        t0, k0 = time.perf_counter(), srv.plant.tick
-        srv.join(120)
-        rate = (srv.plant.tick - k0) / (time.perf_counter() - t0)
-        link.close()
-    finally:
-        fw.terminate()
-        fw.wait(timeout=10)
-        srv.stop()
-    return rate
-
-
 def run() -> str:
     from beearm import experiments as E
     from beearm import hil
-    from beearm.link import Link
     from beearm.native import build
 
     exe = build("host", "fw-host") / "fw-host"
+    from beearm.sim.fast import build as build_fast
+
+    build_fast()
     load0 = os.getloadavg()
     raw_us, adv_us = _mj_step(3000)
-
-    spec = E.circle_spec("fopid", radius_mm=40, period_s=4.0)
-    prof = cProfile.Profile()
-    base = hil._plant_server_class
-
-    def profiled_class():  # cProfile follows one thread: profile the plant server's
-        cls = base()
-
-        class Profiled(cls):
-            def serve(self, max_sessions=None):
-                prof.enable()
-                try:
-                    super().serve(max_sessions)
-                finally:
-                    prof.disable()
-
-        return Profiled
-
-    hil._plant_server_class = profiled_class
-    t = time.perf_counter()
-    try:
-        res = hil.run(spec, controller=exe)
-    finally:
-        hil._plant_server_class = base
-    total = time.perf_counter() - t
-    sess = res.meta["session_wall_s"]
-    sim_s = spec.ticks * res.meta["ts_s"]
-    rtt = np.diff(res.tick_wall_s) * 1e6
-    s = io.StringIO()
-    pstats.Stats(prof, stream=s).sort_stats("tottime").print_stats(10)
-    # Paths relative to the checkout: docs never name a machine's directories.
-    root = str(Path(__file__).resolve().parents[2]) + "/"
-    top = [ln.replace(root, "") for ln in s.getvalue().splitlines() if ln.strip() and ln.strip()[0].isdigit()][:11]
-
-    st = pstats.Stats(prof).stats  # (file, line, name) → (cc, nc, tottime, cumtime, callers)
-
-    def own_us(name: str) -> float:
-        hits = [v for k, v in st.items() if k[2] == name]
-        return sum(v[2] for v in hits) / max(1, sum(v[1] for v in hits)) * 1e6 if hits else float("nan")
-
-    split = {n: own_us(n) for n in ("<method 'sendall' of '_socket.socket' objects>",
-                                    "<built-in method select.select>",
-                                    "<built-in method mujoco._functions.mj_step>")}
-    rec = _link_variant(hil.RecordingLink, 3000, exe)
-    plain = _link_variant(Link, 3000, exe)
+    tmp = Path(tempfile.mkdtemp(prefix="bench-sil-"))
+    rows, logs, rtts = [], {}, {}
+    for backend in ("fast", "python"):
+        for kind in hil.CONTROLLERS:
+            spec = E.circle_spec(kind, radius_mm=40, period_s=4.0)
+            t = time.perf_counter()
+            res = hil.run(spec, controller=exe, plant=backend, workdir=tmp / f"{backend}-{kind}")
+            total = time.perf_counter() - t
+            sess = res.meta["session_wall_s"]
+            sim_s = spec.ticks * res.meta["ts_s"]
+            rtt = np.diff(res.tick_wall_s[: spec.ticks]) * 1e6
+            rtts.setdefault(backend, []).append(rtt)
+            logs[backend, kind] = res.log
+            rows.append(
+                f"| {backend} | {hil.LABEL[kind]} | {spec.ticks} | {res.meta['telemetry_missing']} | "
+                f"{sess:.2f} | **{sim_s / sess:.1f}×** | {total:.2f} | "
+                f"{np.median(rtt):.0f} / {np.percentile(rtt, 90):.0f} / {np.percentile(rtt, 99):.0f} / "
+                f"{rtt.max():.0f} |")
+    same = all(np.array_equal(logs["fast", k][f], logs["python", k][f], equal_nan=True)
+               for k in hil.CONTROLLERS for f in hil.LOG_FIELDS if f not in hil.WALL_CLOCK_FIELDS)
     load1 = os.getloadavg()
-
+    fast_rtt = np.concatenate(rtts["fast"])
     lines = [
-        f"One circle run (ABC-fuzzy FOPID, r = 40 mm, 4 s/turn, {spec.ticks} ticks at Ts = 1 ms, "
-        f"telemetry every tick), 2 MuJoCo substeps.  Load average before/after: "
-        f"{load0[0]:.2f} / {load1[0]:.2f} (2-core machine shared with other engineers' builds).",
+        f"`hil.run` on each backend, the demo's circle ({E.circle_spec('pid').ticks} ticks at Ts = 1 ms, "
+        f"2 MuJoCo substeps per tick), fw-host with telemetry every tick read by the runner.  "
+        f"Load average before/after: {load0[0]:.2f} / {load1[0]:.2f} (2-core machine shared with "
+        "other engineers' builds and tests).",
         "",
-        "| quantity | measured | target |",
-        "| --- | --- | --- |",
-        f"| SIL real-time factor, whole runner (simulated s / wall s of the session) | "
-        f"**{sim_s / sess:.2f}×** ({sim_s:.2f} s in {sess:.2f} s; run incl. start/stop {total:.2f} s) | ≥ 10× |",
-        f"| per-tick round trip (sense → next sense), median / p90 / p99 / max | "
-        f"{np.median(rtt):.0f} / {np.percentile(rtt, 90):.0f} / {np.percentile(rtt, 99):.0f} / {rtt.max():.0f} µs | — |",
-        f"| MuJoCo `mj_step` × 2 per tick (C only) | {raw_us:.1f} µs | — |",
-        f"| `Plant.advance` per tick (MuJoCo + encoders, Python) | {adv_us:.1f} µs | — |",
-        f"| MuJoCo-only bound on the real-time factor (1 ms / `Plant.advance`) | {1000 / adv_us:.1f}× | — |",
-        f"| ticks/s, fw-host disarmed + telemetry every tick, records kept raw (`RecordingLink`) | {rec:.0f} | — |",
-        f"| same, records decoded one by one in the reader thread (`Link`) | {plain:.0f} | — |",
+        "| plant | controller | ticks | telemetry missing | session wall s | real-time factor | "
+        "`hil.run` wall s | round trip µs: median / p90 / p99 / max |",
+        "| --- | --- | ---: | ---: | ---: | ---: | ---: | --- |",
+        *rows,
         "",
-        "cProfile of the plant server's thread during that run (top functions by own time; "
-        "`select`/`poll` waits are the time spent waiting for fw-host's answer; the profiler "
-        "itself slows the thread, so the real-time factor above is a lower bound):",
+        "| quantity | measured |",
+        "| --- | --- |",
+        f"| merged logs of the fast and the Python backend identical (all fields but "
+        f"{', '.join(hil.WALL_CLOCK_FIELDS)}) | **{'yes' if same else 'NO'}** |",
+        f"| MuJoCo `mj_step` × 2 per tick (C, through the Python binding) | {raw_us:.1f} µs |",
+        f"| `Plant.advance` per tick (MuJoCo + encoders, Python) | {adv_us:.1f} µs |",
+        f"| fast backend: round trip minus the MuJoCo step (median) | "
+        f"{np.median(fast_rtt) - raw_us:.0f} µs |",
         "",
-        "```",
-        *top,
-        "```",
-        "",
-        f"Per tick in the server thread (profiled): sending the sense {split[list(split)[0]]:.0f} µs, "
-        f"waiting in `select` for the actuation {split[list(split)[1]]:.0f} µs, `mj_step` "
-        f"{split[list(split)[2]]:.0f} µs.  The send is where the kernel hands the CPU to the woken "
-        "fw-host control task (SCHED_FIFO) and its telemetry writer, then to the runner's link reader, "
-        "before the Python thread gets its core and the interpreter back: on this shared 2-core machine "
-        "the round trip is scheduling, not computation (fw-host's tick is a few µs, docs/control.md).",
-        "",
-        "**The ≥ 10× target is missed** (measured above; the MuJoCo step alone would allow "
-        "the bound in the table).  Cheap win taken: telemetry records kept raw in the reader "
-        "thread and decoded in bulk after the run (the last two rows: per-record decoding "
-        "competed with the in-process plant server for the interpreter).  What remains needs "
-        "fewer wake-ups per tick: the plant loop out of Python (a C plant server around MuJoCo) "
-        "or the controller core linked into the plant process through libbeearm for tuning "
-        "sweeps — not done.",
+        "Target (issue 6): ≥ 10× real time.  The session time includes the holds at the "
+        "command ticks (the circle's IK dry-run in fw-host, ≈ 10 ms, is the max round trip).  "
+        "The `hil.run` column adds process start-up, fw-host's stop (≈ 1 s: after the plant has "
+        "closed, its control task sleeps out its 1 s lockstep timeout before it sees SIGTERM) "
+        "and the log merge.  The fast backend's ceiling with nobody reading telemetry is "
+        "section `sil_fast`.",
     ]
     return "\n".join(lines)

@@ -11,7 +11,7 @@ TICKS = 20000
 HOME = [0.0, -0.4, 0.0, -0.9, 0.0, 0.0]
 
 
-def _run(exe, extra, armed_circle: bool) -> tuple[float, str]:
+def _run(exe, extra) -> tuple[float, dict]:
     from beearm.sim.fast import FastPlant
 
     fp = FastPlant(ticks=TICKS, q0=HOME)
@@ -32,7 +32,7 @@ def run() -> str:
     rows = []
     for label, extra in (("telemetry off", ["--telemetry-every", "0"]),
                          ("telemetry every tick (no host reading it)", ["--telemetry-every", "1"])):
-        best = min(_run(exe, extra, False)[0] for _ in range(3))
+        best = min(_run(exe, extra)[0] for _ in range(3))
         rows.append(f"| {label} | {TICKS} | {best:.2f} | {TICKS / best:,.0f} | **{TICKS * 1e-3 / best:.1f}×** |")
     load = os.getloadavg()[0]
     return (
@@ -43,7 +43,7 @@ def run() -> str:
         f"{load:.1f}.\n\n"
         "| fw-host | ticks | wall s | ticks/s | real-time factor |\n| --- | ---: | ---: | ---: | ---: |\n"
         + "\n".join(rows) + "\n\n"
-        "The Python plant server (section `sil`) is the full-featured reference (paced mode, "
-        "encoder noise, CSV logs, command scheduling for `beearm hil`); its per-tick "
-        "interpreter and thread wake-ups cap it near 1–3× here.\n"
+        "This is the ceiling of the fast backend (nobody reads the telemetry, no command "
+        "holds); section `sil` measures `beearm hil` itself on it and on the Python plant "
+        "server (the reference: paced mode, encoder noise, CSV logs).\n"
     )
