@@ -183,7 +183,8 @@ $(OUT)/beearm-baremetal-hil.elf: $(HIL_IMAGE_OBJ) $(OUT)/libbeearm.a port/hps/hp
 	$(CC) $(CFLAGS) $(HPS_LDFLAGS) -Wl,-Map=$(OUT)/beearm-baremetal-hil.map -o $@ $(HIL_IMAGE_OBJ) $(OUT)/libbeearm.a -lm
 
 # The FreeRTOS image: make -C fw fw-arm FREERTOS_KERNEL_PATH=/path/to/FreeRTOS-Kernel
-# (a checkout of the FreeRTOS kernel; its GCC/ARM_CA9 port).  Not built in CI: the
+# (a checkout of the FreeRTOS kernel; its GCC/ARM_CA9 port) [HIL=1 for HIL mode; use
+# a clean build dir when switching, the objects share names].  Not built in CI: the
 # kernel cannot be fetched there.
 fw-arm:
 	@test -n "$(FREERTOS_KERNEL_PATH)" || { echo "set FREERTOS_KERNEL_PATH to a FreeRTOS-Kernel checkout"; exit 2; }
@@ -193,7 +194,14 @@ FREERTOS_KERNEL_PATH ?=
 FRT        := $(FREERTOS_KERNEL_PATH)
 FRT_PORT   := $(FRT)/portable/GCC/ARM_CA9
 FRT_INC    := -I$(FRT)/include -I$(FRT_PORT) -Iport/freertos
-FRT_SRC    := $(RT_SRC) runtime/hal_mmio.c port/hps/uart.c $(sort $(wildcard port/freertos/*.c))
+# HIL=1: the board in HIL mode (main_freertos.c BK_HIL_BOARD: SIL HAL, plant on UART0).
+ifeq ($(HIL),1)
+  FRT_SRC  := $(RT_SRC) runtime/hal_sil.c runtime/hil_link.c port/hps/uart.c $(sort $(wildcard port/freertos/*.c))
+  FRT_DEFS := -DBK_HIL_BOARD
+else
+  FRT_SRC  := $(RT_SRC) runtime/hal_mmio.c port/hps/uart.c $(sort $(wildcard port/freertos/*.c))
+  FRT_DEFS :=
+endif
 FRT_OBJ    := $(patsubst %.c,$(OUT)/obj/frt/%.o,$(FRT_SRC))
 FRT_KOBJ   := $(patsubst $(FRT)/%.c,$(OUT)/obj/frt/kernel/%.o,$(FRT)/tasks.c $(FRT)/queue.c $(FRT)/list.c $(FRT_PORT)/port.c)
 
@@ -203,7 +211,7 @@ $(OUT)/obj/frt/port/freertos/hps_irq.o: port/freertos/hps_irq.c $(HEADERS) $(RT_
 
 $(OUT)/obj/frt/%.o: %.c $(HEADERS) $(RT_HEADERS)
 	@mkdir -p $(dir $@)
-	$(CC) $(CFLAGS) -Iruntime -Iport/hps $(FRT_INC) -c $< -o $@
+	$(CC) $(CFLAGS) $(FRT_DEFS) -Iruntime -Iport/hps $(FRT_INC) -c $< -o $@
 
 # The kernel is third-party code: our warning set is not applied to it.
 $(OUT)/obj/frt/kernel/%.o: $(FRT)/%.c

@@ -9,7 +9,16 @@
  *                             faults LINK_LOSS instead of the loop hanging.
  *   link     BK_PRIO_LINK     UART0: bytes → decoder → bk_rt_host_frame(); drains the
  *                             TX ring (telemetry, replies) every kernel tick.
- * Built by `make -C fw fw-arm FREERTOS_KERNEL_PATH=…` (README "Board build"). */
+ * Built by `make -C fw fw-arm FREERTOS_KERNEL_PATH=…` (README "Board build").
+ *
+ * HIL mode (`make -C fw fw-arm HIL=1 …`, -DBK_HIL_BOARD): the board against the MuJoCo
+ * plant over its one UART (fw/runtime/hil_link.c, shared wiring; host/hilmux.py on the
+ * PC), as the kernel-less image-hil does: SIL HAL instead of MMIO (nothing writes the
+ * FPGA bank), UART0 at BK_HIL_BAUD, no FPGA tick IRQ — the link task signals the
+ * control task for each HIL sense and the control task answers the actuation; it
+ * busy-polls the UART (taskYIELD, below the control task's priority) because at
+ * 1 Mbaud a 1 ms vTaskDelay could overrun the 128-byte RX FIFO with a table chunk.
+ * Not built here: no FreeRTOS kernel sources in CI (the kernel-less image-hil is). */
 #include "FreeRTOS.h"
 #include "task.h"
 
@@ -18,6 +27,14 @@
 #include "beearm/protocol.h"
 #include "runtime.h"
 #include "uart.h"
+#ifdef BK_HIL_BOARD
+#include "hal_sil.h"
+#include "hil_link.h"
+static bk_hil_link_t hil;
+#define UART_BAUD BK_HIL_BAUD
+#else
+#define UART_BAUD 115200u
+#endif
 
 int main(void);
 void bk_hps_tick_irq_init(bk_osal_event_t *control_tick);
@@ -43,9 +60,16 @@ static void control(void *arg)
 {
     (void)arg;
     for (;;) {
+#ifdef BK_HIL_BOARD
+        /* lockstep: a sense is the tick; a 1 s silence ticks without one (→ LINK_LOSS) */
+        int got = bk_osal_event_wait(&tick_event, 1000u * TICK_NS) > 0;
+        bk_rt_tick(&rt, 0);
+        if (got) bk_hil_link_actuate(&hil, 0);
+#else
         (void)bk_osal_event_wait(&tick_event, 10u * TICK_NS);
         bk_rt_tick(&rt, 0);
         bk_hps_tick_irq_rearm();
+#endif
     }
 }
 
@@ -56,26 +80,46 @@ static void link(void *arg)
     bk_decoder_init(&dec);
     for (;;) {
         uint8_t b;
+#ifdef BK_HIL_BOARD
+        (void)dec;
+        while (bk_uart_getc(&b)) {
+            int sensed;
+            (void)bk_hil_link_bytes(&hil, &b, 1, &sensed);
+            if (sensed) bk_osal_event_signal(&tick_event);
+        }
+#else
         while (bk_uart_getc(&b)) bk_rt_host_bytes(&rt, &dec, &b, 1);
+#endif
         bk_osal_mutex_lock(&uart_lock);
         bk_uart_poll_tx();
         bk_osal_mutex_unlock(&uart_lock);
+#ifdef BK_HIL_BOARD
+        taskYIELD();
+#else
         vTaskDelay(1);
+#endif
     }
 }
 
 int main(void)
 {
-    bk_uart_init(115200u);
+    bk_uart_init(UART_BAUD);
     bk_osal_mutex_init(&uart_lock);
     bk_osal_event_init(&tick_event);
+#ifdef BK_HIL_BOARD
+    bk_hal_sil_reset(); /* the register model, before the runtime configures it */
+#endif
     bk_rt_config_t cfg = {.tick_ns = TICK_NS, .boot_kind = BK_TABLE_KIND_FOPID,
                           .telemetry_every = 50, .host_tx = host_tx, .host_ctx = 0};
     if (bk_rt_init(&rt, &cfg) != 0) {
         for (;;) { /* inert: FPGA outputs stay inactive from reset */
         }
     }
+#ifdef BK_HIL_BOARD
+    bk_hil_link_init(&hil, &rt, 1, host_tx, 0); /* one FIFO: the UART ring */
+#else
     bk_hps_tick_irq_init(&tick_event);
+#endif
     bk_osal_task_start(&control_task, "control", control, 0, BK_PRIO_CONTROL, control_stack, sizeof control_stack);
     bk_osal_task_start(&link_task, "link", link, 0, BK_PRIO_LINK, link_stack, sizeof link_stack);
     vTaskStartScheduler(); /* never returns */
