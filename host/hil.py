@@ -559,7 +559,11 @@ def _run_fast(spec: RunSpec, by_tick: dict, ctx: _Controller, plant_port: int, w
         deadline = time.monotonic() + wall_timeout
         grace = None  # the controller is gone: time for the plant to see it
         while error is None:
-            ev = fp.next_event(0.05)
+            try:
+                ev = fp.next_event(0.05)
+            except FastPlantError as exc:
+                error = HilError(str(exc))
+                break
             if ev is None:
                 if not ctx.alive() and grace is None:
                     grace = time.monotonic() + 5.0

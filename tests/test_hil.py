@@ -190,6 +190,19 @@ def test_controller_dying_mid_run_is_a_clear_error_and_the_plant_is_safe(tmp_pat
         assert "session end disconnect" in msg
 
 
+def test_wall_timeout_aborts_the_fast_plant_mid_run(tmp_path, fw_exe):
+    """The runner's wall-clock limit hit between holds: it aborts plant_fast over the
+    control pipe mid-run (the plant is not waiting at a hold), the session ends as an
+    abort with the drives read back at 0 V."""
+    spec = step_spec("pid", ticks=200_000)
+    with pytest.raises(hil.HilError) as e:
+        hil.run(spec, controller=fw_exe, workdir=tmp_path, wall_timeout=0.5, plant="fast")
+    msg = str(e.value)
+    assert "exceeded 0.5 s of wall time" in msg and "plant left unpowered" in msg, msg
+    assert e.value.plant.end == "abort" and 450 < e.value.plant.tick < spec.ticks, e.value.plant
+    assert np.all(e.value.plant.voltages == 0.0)
+
+
 @pytest.mark.parametrize("backend", ["fast", "python"])
 def test_controller_dying_during_a_hold(tmp_path, fw_exe, backend, monkeypatch):
     """SIGKILL while the plant holds before tick 450 for that tick's command: the command
