@@ -28,7 +28,9 @@ HIL_SENSE and HIL_ACTUATE are the plant's, every other type the host's.
   NAK UNKNOWN_TYPE (no host tool can pose as the plant).
 * Malformed bytes from any of the three are dropped and counted per source and reason
   (:meth:`MuxSession.stats`); frames are forwarded whole, re-encoded (the encoding is
-  canonical, so the bytes are the sender's).
+  canonical, so the bytes are the sender's).  For robustness studies ``line_noise(frame,
+  wire) -> bytes`` may rewrite what goes down the line to the board (a model of a noisy
+  UART: the tests corrupt one sense with it).
 
 **How a session starts**: the board must answer HELLO, and it is DISARMED and its fault
 cleared (a board outlives its runs; a fresh fw-host starts that way too), all before
@@ -73,6 +75,8 @@ import struct
 import threading
 import time
 import tty
+
+from typing import Callable
 
 from beearm import protocol as P
 
@@ -128,7 +132,8 @@ class MuxSession:
     """One plant session's multiplexer (see the module docstring)."""
 
     def __init__(self, port: str, baud: int, plant_port: int, *, connect_timeout: float = 10.0,
-                 write_timeout: float = 2.0, reset_timeout: float = 2.0):
+                 write_timeout: float = 2.0, reset_timeout: float = 2.0,
+                 line_noise: Callable[[P.Frame, bytes], bytes] | None = None):
         import serial  # pyserial
 
         self.port, self.baud, self.plant_port = port, baud, plant_port
@@ -145,6 +150,7 @@ class MuxSession:
         self._sock_lock = threading.Lock()
         self._host_lock = threading.Lock()
         self._host_seen = False
+        self._noise = line_noise
         self._last_sense: int | None = None  # tick of the latest sense sent to the board
         try:
             self.ser = serial.Serial(port, baudrate=baud, timeout=0.05, write_timeout=write_timeout)
@@ -197,6 +203,10 @@ class MuxSession:
         return hello
 
     # ----------------------------------------------------------------- writers
+    def _noisy(self, f: P.Frame) -> bytes:
+        wire = _wire(f)
+        return wire if self._noise is None else self._noise(f, wire)
+
     def _to_board(self, data: bytes) -> None:
         with self._ser_lock:
             self.ser.write(data)
@@ -277,7 +287,7 @@ class MuxSession:
         if f.type == _SENSE:
             self.counts["senses"] += 1
             self._last_sense = struct.unpack_from("<I", f.body)[0]  # before the board can answer
-            self._to_board(_wire(f))
+            self._to_board(self._noisy(f))
         elif f.type == _HELLO and not f.flags & P.FLAG_REPLY:
             tick_hz = P.decode(f).tick_hz
             reply = P.hello(P.ROLE.FIRMWARE, sw_version=0, capabilities=P.CAP.HIL, tick_hz=tick_hz)
@@ -327,7 +337,7 @@ class MuxSession:
                     continue
                 self.counts["host_to_board"] += 1
                 try:
-                    self._to_board(_wire(f))
+                    self._to_board(self._noisy(f))
                 except self._serial_errors as exc:
                     self._fail(f"board vanished: the serial port {self.port} failed ({exc})")
                     return

@@ -7,7 +7,9 @@ shared-line demultiplexer), host/hilmux.py joins it to the plant server and the 
   link): the firmware cannot tell the difference; the line carried exactly the bytes
   per tick hilmux.line_budget() computes from the protocol;
 * line noise injected towards the board between frames is counted (HOST_DROPPED) and
-  changes nothing else: the run completes with the identical log;
+  changes nothing else: the run completes with the identical log; a bit flipped inside
+  a sense loses that sense (counted), the plant times out and re-sends it, the run
+  completes;
 * one multiplexer serves consecutive runs (the board outlives them: reset to DISARMED,
   each run's table downloaded);
 * the board killed mid-run → HilError, plant unpowered, the mux says the board vanished;
@@ -17,7 +19,7 @@ shared-line demultiplexer), host/hilmux.py joins it to the plant server and the 
   cannot pose as the plant (fake board and fake plant, no firmware);
 * the board's HIL image cross-compiles (-Werror), links the SIL HAL and not the MMIO
   one (the FPGA bank is never written), and uses no heap.
-Budget: about 30 s on the 2-core machine (each run is 600 ticks)."""
+Budget: about 15 s on the 2-core machine (each run is 600 ticks; one waits out the plant's 2 s timeout)."""
 
 from __future__ import annotations
 
@@ -162,6 +164,39 @@ def test_line_noise_is_counted_and_changes_nothing(fw_exe, sil_reference, tmp_pa
         board.stop()
     assert r.meta["telemetry_missing"] == 0 and r.meta["table_ok"] and not r.meta["faults"]
     assert_same_log(r, sil_reference)
+
+
+def test_a_corrupted_sense_is_dropped_and_the_run_still_completes(fw_exe, tmp_path):
+    """Noise INSIDE a frame loses that frame.  One bit flipped in the sense of tick 200:
+    the board drops it (HOST_DROPPED = 1) and never ticks on it; the plant, waiting for
+    an actuation that does not come, times out (2 s: drives safe, the sense re-sent) and
+    the run completes with the table verified and one plant timeout counted.  (A lost
+    host command instead fails the run with the command named: the runner's timeout.)"""
+    sense_type = P.BY_NAME["hil_sense"].type_id
+    hit = []
+
+    def noise(f: P.Frame, wire: bytes) -> bytes:
+        if f.type != sense_type or hit or int.from_bytes(f.body[:4], "little") != 200:
+            return wire
+        hit.append(wire)
+        b = bytearray(wire)
+        i = len(b) // 2
+        b[i] ^= 0x01 if b[i] != 0x01 else 0x02  # never a 0x00: one corrupted frame, not two
+        return bytes(b)
+
+    board = Board(fw_exe, tmp_path, kind="pid")
+    try:
+        with hilmux.HilMux(board.dev, line_noise=noise) as mux:
+            r = hil.run(square_spec(), on_plant_ready=mux, workdir=tmp_path / "run")
+        with Link.serial(board.dev) as link:
+            assert link.get_param("HOST_DROPPED") == 1
+    finally:
+        board.stop()
+    assert len(hit) == 1 and mux.history[-1]["senses"] == TICKS + 1  # tick 200 sent twice
+    assert r.meta["table_ok"] and r.meta["telemetry_missing"] == 0 and not r.meta["faults"]
+    timeouts = r.log["plant_counters"][:, 4]
+    assert timeouts[199] == 0 and timeouts[-1] == 1
+    assert np.max(np.abs(r.log["q"][349] - GOAL)) < 0.03
 
 
 def test_one_mux_serves_consecutive_runs(fw_exe, tmp_path):
