@@ -63,10 +63,14 @@ def test_whole_sil_run_is_deterministic(tmp_path, fw_exe):
 
 
 def test_fast_and_python_plants_give_the_same_merged_log(tmp_path, fw_exe):
-    """One RunSpec (arm, two set-points, a table download at tick 1) on plant_fast and on
-    the in-process Python PlantServer: every merged-log field is identical (dtype and
-    value) except the controller's wall-clock columns, and so is the metadata."""
-    spec = step_spec("fuzzy_pid", ticks=600, table=tables.default_image("fuzzy_pid"))
+    """One RunSpec (arm, two set-points, a table download at tick 1, payload and friction
+    off nominal as in the robustness runs) on plant_fast and on the in-process Python
+    PlantServer: every merged-log field is identical (dtype and value) except the
+    controller's wall-clock columns, and so is the metadata."""
+    import dataclasses
+
+    spec = dataclasses.replace(step_spec("fuzzy_pid", ticks=600, table=tables.default_image("fuzzy_pid")),
+                               payload_scale=1.5, friction_scale=0.5)
     fast = hil.run(spec, controller=fw_exe, workdir=tmp_path / "fast", plant="fast")
     py = hil.run(spec, controller=fw_exe, workdir=tmp_path / "py", plant="python")
     assert set(fast.log) == set(py.log) == set(hil.LOG_FIELDS)
