@@ -200,6 +200,10 @@ class MuxSession:
             raise MuxError(f"the board on {self.port} did not answer at {self.baud} baud: {exc}") from None
         finally:
             link.close()
+        # the board may have been sending (telemetry of its timeout ticks) while we
+        # talked: continue with this decoder, so a frame it read half of is not
+        # counted as malformed by the next
+        self._dec["board"] = link.decoder
         return hello
 
     # ----------------------------------------------------------------- writers

@@ -52,9 +52,9 @@ static int plant_frame(bk_hil_link_t *l, const bk_frame_t *f)
         bk_msg_hil_sense_unpack(&s, f->body, f->body_len);
         bk_osal_mutex_lock(&l->rt->lock);
         bk_hal_sil_sense(s.tick, s.sim_time_ns, s.counts, s.qerr_mask);
-        bk_osal_mutex_unlock(&l->rt->lock);
-        l->sense_tick = s.tick;
+        l->sense_tick = s.tick; /* paced: read by the control task, so under the lock too */
         l->have_sense = 1;
+        bk_osal_mutex_unlock(&l->rt->lock);
         l->senses++;
         return 1;
     }
@@ -94,12 +94,10 @@ void bk_hil_link_actuate(bk_hil_link_t *l, int zero)
 {
     bk_msg_hil_actuate_t a;
     memset(&a, 0, sizeof a);
+    bk_osal_mutex_lock(&l->rt->lock);
     a.tick = l->sense_tick;
-    if (!zero) {
-        bk_osal_mutex_lock(&l->rt->lock);
-        bk_hal_sil_actuation(a.duty, &a.enable);
-        bk_osal_mutex_unlock(&l->rt->lock);
-    }
+    if (!zero) bk_hal_sil_actuation(a.duty, &a.enable);
+    bk_osal_mutex_unlock(&l->rt->lock);
     uint8_t body[BK_MSG_HIL_ACTUATE_MAX_LEN];
-    plant_send(l, BK_MSG_HIL_ACTUATE, 0, (uint16_t)l->sense_tick, body, bk_msg_hil_actuate_pack(&a, body));
+    plant_send(l, BK_MSG_HIL_ACTUATE, 0, (uint16_t)a.tick, body, bk_msg_hil_actuate_pack(&a, body));
 }
