@@ -52,6 +52,9 @@ def _run(args, experiments: tuple[str, ...]) -> int:
         print(f"error: {exc}", file=sys.stderr)
         if mux is not None and mux.session is not None and mux.session.error:
             print(f"error: {mux.session.error}", file=sys.stderr)
+        if mux is not None:
+            mux.close()
+            print(hilmux.summary(mux.history), file=sys.stderr)
         return 1
     finally:
         if mux is not None:
@@ -65,6 +68,8 @@ def _run(args, experiments: tuple[str, ...]) -> int:
         if groups.get(name):
             print(fmt(groups[name]))
             print()
+    if mux is not None:
+        print(hilmux.summary(mux.history))
     return 0
 
 

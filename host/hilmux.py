@@ -398,6 +398,22 @@ class MuxSession:
         self._to_board(data)
 
 
+def summary(history: list[dict]) -> str:
+    """One line per session of :meth:`MuxSession.stats` (what ``beearm hil --port``
+    prints after its runs): ticks carried, frames answered for the board, malformed
+    frames per source, how it ended."""
+    rows = []
+    for i, st in enumerate(history, 1):
+        bad = ", ".join(f"{src} {n}" for src, n in st["malformed_total"].items())
+        rows.append(f"line session {i}: {st['senses']} senses, {st['actuations']} actuations, "
+                    f"{st['to_board_bytes']} B to / {st['from_board_bytes']} B from the board; answered for it: "
+                    f"{st['plant_hello_answered']} HELLO, {st['plant_ping_answered']} PING; plant NAKs "
+                    f"{st['plant_naks']}, host frames refused {st['host_refused']}, stale telemetry "
+                    f"{st['stale_telemetry']}; malformed frames: {bad}; "
+                    + (f"ERROR: {st['error']}" if st["error"] else f"ended: {st['end']}"))
+    return "\n".join(rows)
+
+
 class HilMux:
     """The ``on_plant_ready`` hook of :func:`beearm.hil.run` for a board on one serial
     line: each call (one per run) closes the previous session, opens a new one against

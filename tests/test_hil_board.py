@@ -126,6 +126,8 @@ def test_shared_line_run_is_identical_to_the_sil_path(fw_exe, sil_reference, tmp
     replies = st["from_board_bytes"] - TICKS * b["up_per_tick"]
     assert 0 < replies < 600, st  # their replies, the SIGTERM record
     assert st["plant_end"] == "the plant server closed the connection"
+    line = hilmux.summary(mux.history)
+    assert f"{TICKS} senses" in line and "malformed frames: board 0, plant 0, host 0" in line and "ERROR" not in line
 
 
 def test_line_noise_is_counted_and_changes_nothing(fw_exe, sil_reference, tmp_path):
@@ -441,6 +443,12 @@ def test_cli_port_selects_board_or_split_mode():
     assert mux is None and kw == {"serial_port": "/dev/ttyUSB0", "plant_port": 5600}
     kw, mux = hil_cli._controller_kw(ap.parse_args(["hil"]))
     assert mux is None and "on_plant_ready" not in kw and "serial_port" not in kw
+
+
+def test_fw_host_refuses_a_shared_plant_without_a_line(fw_exe):
+    for args in (["--plant", "shared"], ["--plant", "shared", "--serial", "pty", "--exit-with-plant"]):
+        p = subprocess.run([str(fw_exe), *args], capture_output=True, text=True, timeout=10)
+        assert p.returncode == 2 and "--plant shared needs --serial" in p.stderr, p.stderr
 
 
 def test_board_hil_image_links_the_sil_hal_and_no_heap():
