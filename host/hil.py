@@ -311,16 +311,26 @@ class FwHostProcess:
     def alive(self) -> bool:
         return self.proc.poll() is None
 
-    def stop(self) -> int:
+    def stop(self, block: bool = True) -> int | None:
+        """SIGTERM (drives off, final actuation, exit 0); SIGKILL if still there after 10 s.
+        ``block=False`` reaps it in a background thread: once its plant session is over,
+        fw-host takes ≈ LOCKSTEP_TIMEOUT_MS to notice the signal (its control task sleeps
+        out a lockstep timeout after the plant link closed), which nothing needs to wait for."""
         if self.proc.poll() is None:
-            self.proc.terminate()  # SIGTERM: drives off, final actuation, exit 0
-            try:
-                self.proc.wait(timeout=10)
-            except subprocess.TimeoutExpired:
-                self.proc.kill()
-                self.proc.wait()
-        self._out.close()
+            self.proc.terminate()
+            if not block:
+                threading.Thread(target=self._reap, daemon=True).start()
+                return None
+        self._reap()
         return self.proc.returncode
+
+    def _reap(self) -> None:
+        try:
+            self.proc.wait(timeout=10)
+        except subprocess.TimeoutExpired:
+            self.proc.kill()
+            self.proc.wait()
+        self._out.close()
 
 
 def fw_host_exe(path: str | Path | None = None) -> Path:
@@ -517,11 +527,11 @@ class _Controller:
             active = None
         return tel, active
 
-    def close(self) -> None:
+    def close(self, block: bool = True) -> None:
         if self.link is not None:
             self.link.close()
         if self.fw is not None:
-            self.fw.stop()
+            self.fw.stop(block=block)
 
 
 def _issue_all(ctx: _Controller, k: int, cmds: list[Command]) -> None:
@@ -548,6 +558,7 @@ def _run_fast(spec: RunSpec, by_tick: dict, ctx: _Controller, plant_port: int, w
     except (FastPlantError, RuntimeError) as exc:
         raise HilError(f"plant_fast: {exc}") from None
     error: HilError | None = None
+    complete = False
     held_at = None
     t_end_ns = None
     summary = None
@@ -612,8 +623,9 @@ def _run_fast(spec: RunSpec, by_tick: dict, ctx: _Controller, plant_port: int, w
         if not unpowered:
             raise HilError("plant not unpowered after the run")  # plant_fast's contract
         tel, active = ctx.finish(spec.ticks - 1)
+        complete = True
     finally:
-        ctx.close()
+        ctx.close(block=not complete)  # a failed run's controller is waited for
         fp.close()
     wall = fp.wall_ns()
     rec = fp.log()
@@ -710,10 +722,11 @@ def _run_python(spec: RunSpec, by_tick: dict, ctx: _Controller, plant_port: int,
             err.plant = plant
             raise err
         tel, active = ctx.finish(spec.ticks - 1)  # the records of the last ticks may still be in flight
+        state["complete"] = True
     finally:
         srv.stop()
         ready.set()
-        ctx.close()
+        ctx.close(block=not state.get("complete"))
     if not np.all(plant.voltages == 0.0):
         raise HilError("plant not unpowered after the run")  # the server's contract
     return {"plant_log": read_log(plant_log), "telemetry": tel, "table_active": active,
