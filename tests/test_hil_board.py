@@ -17,9 +17,11 @@ shared-line demultiplexer), host/hilmux.py joins it to the plant server and the 
 * what the plant server expects of a controller's plant link is answered by the mux
   (HELLO, PING), plant NAKs and malformed bytes from each side are counted, a host tool
   cannot pose as the plant (fake board and fake plant, no firmware);
+* `beearm hil --port DEV` itself runs a short circle end to end (table downloaded,
+  report written, the line's summary printed);
 * the board's HIL image cross-compiles (-Werror), links the SIL HAL and not the MMIO
   one (the FPGA bank is never written), and uses no heap.
-Budget: about 15 s on the 2-core machine (each run is 600 ticks; one waits out the plant's 2 s timeout)."""
+Budget: about 16 s on the 2-core machine (each run is 600 ticks; one waits out the plant's 2 s timeout)."""
 
 from __future__ import annotations
 
@@ -443,6 +445,26 @@ def test_cli_port_selects_board_or_split_mode():
     assert mux is None and kw == {"serial_port": "/dev/ttyUSB0", "plant_port": 5600}
     kw, mux = hil_cli._controller_kw(ap.parse_args(["hil"]))
     assert mux is None and "on_plant_ready" not in kw and "serial_port" not in kw
+
+
+def test_beearm_hil_port_drives_a_board_end_to_end(fw_exe, tmp_path, capsys):
+    """The command itself: `beearm hil --port DEV` (board mode) runs a short circle for
+    PID — its table downloaded, the board booted FOPID — writes the report and prints
+    the metrics and the line's summary."""
+    from beearm import cli
+
+    board = Board(fw_exe, tmp_path, kind="fopid")
+    try:
+        rc = cli.main(["hil", "--port", board.dev, "--experiment", "circle", "--kinds", "pid", "--period", "1",
+                       "--no-render", "--out", str(tmp_path / "report")])
+    finally:
+        board.stop()
+    out = capsys.readouterr().out
+    assert rc == 0, out
+    assert (tmp_path / "report" / "index.md").exists() and "| PID |" in out
+    assert "line session 1:" in out and "malformed frames: board 0, plant 0, host 0" in out and "ERROR" not in out
+    _, meta = hil.load(tmp_path / "report" / "circle-pid.npz")
+    assert meta["table_ok"] and meta["table"] == "downloaded" and meta["telemetry_missing"] == 0
 
 
 def test_fw_host_refuses_a_shared_plant_without_a_line(fw_exe):
