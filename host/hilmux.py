@@ -26,7 +26,8 @@ HIL_SENSE and HIL_ACTUATE are the plant's, every other type the host's.
   the new run's ticks.
 * runner → board: every frame except HIL_SENSE/HIL_ACTUATE, which are refused with
   NAK UNKNOWN_TYPE (no host tool can pose as the plant).
-* Malformed bytes from any of the three are dropped and counted per source and reason
+* Malformed frames (bytes up to a delimiter that do not decode) from any of the three
+  are dropped and counted per source and reason
   (:meth:`MuxSession.stats`); frames are forwarded whole, re-encoded (the encoding is
   canonical, so the bytes are the sender's).  For robustness studies ``line_noise(frame,
   wire) -> bytes`` may rewrite what goes down the line to the board (a model of a noisy
