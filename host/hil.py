@@ -128,7 +128,17 @@ class _TelemetrySkimmer(P.Decoder):
     ≥ 2) and fully decodes everything else (replies, FAULT records) on arrival.  At
     many times real time the byte-wise decoder (~20 µs per record) would keep a third
     of a core busy next to the plant and the controller; the set-aside records are
-    decoded and CRC-checked after the run (:meth:`records`)."""
+    decoded and CRC-checked after the run (:meth:`records`).
+
+    Coalescing: after a chunk that brought telemetry only, the reader thread (the only
+    caller of :meth:`feed`) sleeps :data:`COALESCE_S`, so that its next ``recv`` takes
+    tens of records at once instead of waking once per tick.  On this 2-core machine
+    with other jobs running, that left the CPU to the plant and the controller: median
+    13.6–13.8× real time against 11.6× without (fast plant, demo circle, 6 runs each,
+    load ≈ 2.7).  A reply is never held back by more than that one sleep (≤ 5 ms per
+    command hold); the socket buffers far more than 5 ms of records."""
+
+    COALESCE_S = 0.005
 
     def __init__(self):
         super().__init__()
@@ -136,6 +146,7 @@ class _TelemetrySkimmer(P.Decoder):
         self.telemetry_wire: list[bytes] = []
 
     def feed(self, data) -> list[P.Frame]:
+        n_tel = len(self.telemetry_wire)
         pieces = (self._tail + bytes(data)).split(b"\x00")
         self._tail = pieces.pop()  # bytes after the last delimiter: an unfinished frame
         if len(self._tail) > P.spec.MAX_WIRE:
@@ -162,6 +173,8 @@ class _TelemetrySkimmer(P.Decoder):
                 out.append(frame)
             else:
                 self.dropped[verdict] += 1
+        if not out and self.COALESCE_S and len(self.telemetry_wire) > n_tel:
+            time.sleep(self.COALESCE_S)
         return out
 
     def records(self) -> list[bytes]:
@@ -545,7 +558,7 @@ def _issue_all(ctx: _Controller, k: int, cmds: list[Command]) -> None:
 def _run_fast(spec: RunSpec, by_tick: dict, ctx: _Controller, plant_port: int, wall_timeout: float) -> dict:
     """The run on plant_fast: its holds (tick 0 and every command tick) are where the
     host link is greeted and the commands are issued; the plant waits at each for GO."""
-    from beearm.sim.fast import FastPlant, FastPlantError, LOG_DTYPE
+    from beearm.sim.fast import FastPlant, FastPlantError
     from beearm.sim.plant import Plant
 
     ref = Plant(payload_scale=spec.payload_scale, friction_scale=spec.friction_scale)  # q0 checked, ts, v_bus
@@ -628,12 +641,11 @@ def _run_fast(spec: RunSpec, by_tick: dict, ctx: _Controller, plant_port: int, w
         ctx.close(block=not complete)  # a failed run's controller is waited for
         fp.close()
     wall = fp.wall_ns()
-    rec = fp.log()
-    assert rec.dtype == LOG_DTYPE
-    return {"plant_log": _fast_columns(rec, ref.ts), "telemetry": tel, "table_active": active,
+    # session: from the first sense (after the greeting hold) to the end; later holds included
+    return {"plant_log": _fast_columns(fp.log(), ref.ts), "telemetry": tel, "table_active": active,
             "ts_s": ref.ts, "v_bus": ref.v_bus, "plant_log_path": fp.log_path,
             "tick_wall_s": wall / 1e9,
-            "session_wall_s": (t_end_ns - int(wall[1])) / 1e9 if len(wall) > 1 and t_end_ns else None}
+            "session_wall_s": (t_end_ns - int(wall[0])) / 1e9 if len(wall) and t_end_ns else None}
 
 
 def _fast_columns(rec: np.ndarray, ts: float) -> dict:
@@ -667,8 +679,6 @@ def _run_python(spec: RunSpec, by_tick: dict, ctx: _Controller, plant_port: int,
     state: dict = {"error": None}
 
     def on_tick(k: int) -> None:
-        if k == 1:
-            state["t_first"] = time.perf_counter()
         if k == 0:
             if not ready.wait(30.0):
                 state["error"] = HilError("host link not ready within 30 s")
@@ -732,7 +742,8 @@ def _run_python(spec: RunSpec, by_tick: dict, ctx: _Controller, plant_port: int,
     return {"plant_log": read_log(plant_log), "telemetry": tel, "table_active": active,
             "ts_s": plant.ts, "v_bus": plant.v_bus, "plant_log_path": plant_log,
             "tick_wall_s": np.asarray(srv.tick_wall),
-            "session_wall_s": state["t_end"] - state["t_first"] if "t_first" in state else None}
+            # session: from the first sense (after the greeting) to the end, as on the fast plant
+            "session_wall_s": state["t_end"] - srv.tick_wall[0] if srv.tick_wall else None}
 
 
 def _collect_telemetry(link: RecordingLink, last_tick: int, timeout: float = 3.0) -> np.ndarray:

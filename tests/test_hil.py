@@ -127,7 +127,10 @@ def test_demo_pipeline_on_a_short_circle(tmp_path, fw_exe):
     for f in ("fig11_circle.png", "fig12_xyz_error.png", "gains_joint2.png"):
         assert (out / f).stat().st_size > 10_000 and f in index
     assert ("render_circle.png" in index and (out / "render_circle.png").exists()) or "Rendering skipped" in index
-    assert "committed default table" in index and "NOT" not in index
+    # the tables: the compiled-in defaults or the committed tuned ones (hil_cli decides),
+    # either way the firmware's read-back must match the expected image
+    assert "committed default table" in index or "tuned_" in index
+    assert "NOT" not in index
     rows = [ln for ln in index.splitlines() if re.match(r"\| (PID|fuzzy-PID|ABC-fuzzy FOPID) \|", ln)]
     assert [r.split("|")[1].strip() for r in rows] == ["PID", "fuzzy-PID", "ABC-fuzzy FOPID"]
     for row in rows:
@@ -290,6 +293,7 @@ def test_telemetry_skimmer_delivers_what_the_reference_decoder_does(items, cuts)
         chunks.append(stream[i:i + c])
         i += c
     ref, sk = P.Decoder(), hil._TelemetrySkimmer()
+    sk.COALESCE_S = 0.0  # the reader thread's pause is not under test here
     ref_frames, sk_frames = [], []
     for c in chunks:
         ref_frames += ref.feed(c)

@@ -5,10 +5,10 @@ telemetry read by the runner every tick), the per-tick round trip (wall time bet
 first senses of consecutive ticks = plant step + plant loop + wire + controller tick +
 wire; the ticks where the plant holds for a command are in it), and the MuJoCo step.
 
-Real-time factor = simulated s / wall s of the session (first sense of tick 1 to the
-end of the session: holds for commands included, process start/stop excluded; the
-whole ``hil.run`` call including start-up, the controller's stop and the log merge is
-given too).  The same three runs on both backends also check that the merged logs are
+Real-time factor = simulated s / wall s of the session (first sense of tick 0, after the
+host link's greeting, to the end of the session: holds for commands included, process
+start/stop excluded; the whole ``hil.run`` call including start-up, the telemetry
+decode and the log merge is given too).  The same three runs on both backends also check that the merged logs are
 identical (the wall-clock columns excepted), as tests/test_hil.py does on a short run.
 """
 
