@@ -130,13 +130,14 @@ class _TelemetrySkimmer(P.Decoder):
     of a core busy next to the plant and the controller; the set-aside records are
     decoded and CRC-checked after the run (:meth:`records`).
 
-    Coalescing: after a chunk that brought telemetry only, the reader thread (the only
-    caller of :meth:`feed`) sleeps :data:`COALESCE_S`, so that its next ``recv`` takes
-    tens of records at once instead of waking once per tick.  On this 2-core machine
-    with other jobs running, that left the CPU to the plant and the controller: median
-    13.6–13.8× real time against 11.6× without (fast plant, demo circle, 6 runs each,
-    load ≈ 2.7).  A reply is never held back by more than that one sleep (≤ 5 ms per
-    command hold); the socket buffers far more than 5 ms of records."""
+    Coalescing (TCP links only): after a chunk that brought telemetry only, the reader
+    thread (the only caller of :meth:`feed`) sleeps ``COALESCE_S``, so that its next
+    ``recv`` takes tens of records at once instead of waking once per tick.  On this
+    2-core machine with other jobs running, that left the CPU to the plant and the
+    controller: median 13.6–13.8× real time against 11.6× without (fast plant, demo
+    circle, 6 runs each, load ≈ 2.7).  A reply is never held back by more than that one
+    sleep (≤ 5 ms per command hold); a TCP socket buffers far more than 5 ms of records,
+    a serial line or pty does not (:meth:`RecordingLink.serial` turns it off)."""
 
     COALESCE_S = 0.005
 
@@ -195,6 +196,14 @@ class RecordingLink(Link):
     the run (:class:`_TelemetrySkimmer`): decoding one record per tick in the reader
     thread competes with the plant and the controller for the CPU (and, with the Python
     plant server in-process, for the interpreter: about 1 ms per tick)."""
+
+    @classmethod
+    def serial(cls, *a, **kw) -> "RecordingLink":
+        link = super().serial(*a, **kw)
+        # a serial line / pty buffers a few kB (≈ 25 records, under 2 ms at 15 kHz): a
+        # pausing reader would make fw-host drop records (measured: 1200 of 3000 on a pty)
+        link._skimmer.COALESCE_S = 0.0
+        return link
 
     @property
     def decoder(self) -> _TelemetrySkimmer:

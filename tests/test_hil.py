@@ -142,7 +142,7 @@ def test_demo_pipeline_on_a_short_circle(tmp_path, fw_exe):
 
 def test_host_link_over_a_pty(tmp_path, fw_exe):
     """fw-host's serial mode with pyserial on the runner's side (as `--port` uses)."""
-    r = hil.run(step_spec("pid", ticks=600), controller=fw_exe, workdir=tmp_path, host_link="pty")
+    r = hil.run(step_spec("pid", ticks=3000), controller=fw_exe, workdir=tmp_path, host_link="pty")
     # a pty buffers a few kB only: if this process's reader is starved, fw-host drops (and
     # counts) telemetry rather than block its control task — allowed here, not on TCP
     assert r.meta["telemetry_missing"] < 30 and not r.meta["faults"]
