@@ -91,7 +91,12 @@ def parse_summary(line: str) -> dict:
 
 
 class FastPlant:
-    """One lockstep session of plant_fast; ``port`` is where the controller connects."""
+    """One lockstep session of plant_fast; ``port`` is where the controller connects.
+
+    ``holds``: None — no control channel (the session just runs); a list of ticks
+    (possibly empty) — the control channel is open and the plant holds at those ticks.
+    ``timeout_ms`` / ``max_timeouts``: the lockstep timeout rule of the Python server.
+    ``wall_log``: also record the monotonic time of each tick's first sense."""
 
     def __init__(self, ticks: int, q0=None, payload_scale: float = 1.0, friction_scale: float = 1.0,
                  timeout_ms: int = 5000, max_timeouts: int = 1, workdir: Path | None = None,
