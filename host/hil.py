@@ -20,12 +20,13 @@ Controllers:
 * **SIL** (default): the runner starts ``build/fw-host`` (the firmware on Linux) with its
   plant link on the plant server and its host link on TCP (or on a pty with
   ``host_link="pty"``, which exercises the pyserial path a board uses);
-* **HIL/external** (``serial_port=...``, ``beearm hil --port /dev/ttyUSB0``): the runner
-  does not start a controller; it serves the plant on ``plant_port`` and talks to the
-  controller's host link over serial.  Whatever runs there must connect its plant link
-  to the plant server (fw-host: ``--plant tcp://127.0.0.1:PORT --serial /dev/...``).
-  The board image has no HIL plant link yet (its HAL is the FPGA), so on a board today
-  this mode needs a serial↔TCP bridge on the board's side; docs/experiments.md says so.
+* **a board in HIL mode** (``beearm hil --port /dev/ttyUSB0``): host link and plant share
+  the board's one UART; :class:`beearm.hilmux.HilMux`, passed as ``on_plant_ready``,
+  joins the line to the plant's TCP port and gives the runner the host link as a pty;
+* **split/external** (``serial_port=...``, ``beearm hil --port DEV --plant-port N``): the
+  runner does not start a controller; it serves the plant on ``plant_port`` and talks to
+  the controller's host link over serial.  The controller must connect its plant link to
+  the plant server itself (fw-host: ``--plant tcp://127.0.0.1:PORT --serial /dev/...``).
 
 **Determinism.**  Host commands (arm, set-points, circles, table downloads) are issued at
 fixed *plant ticks*: the plant holds before it sends the sense of tick k, the runner

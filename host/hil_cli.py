@@ -3,8 +3,14 @@
 
     beearm hil [--experiment circle|square|robustness|all] [--kinds pid,fuzzy_pid,fopid]
                [--controller build/fw-host | --port /dev/ttyUSB0 [--baud N] [--plant-port 5600]]
-               [--radius 40] [--period 4] [--out build/report] [--no-render]
-    beearm demo [--period 4] [--out build/report]
+               [--tables tuned|default | --table IMAGE.bin] [--radius 40] [--period 4]
+               [--out build/report] [--no-render]
+    beearm demo [--tables tuned|default] [--period 4] [--out build/report]
+
+Tables: by default every run downloads the committed tuned table of its controller kind
+(``host/data/tuned_*.toml``, produced by ``beearm tune`` with equal budgets — each file's
+header records the command); ``--tables default`` runs the firmware's compiled-in
+hand-picked tables instead.
 """
 
 from __future__ import annotations
@@ -37,8 +43,12 @@ def _run(args, experiments: tuple[str, ...]) -> int:
         table = Path(args.table).read_bytes()  # `beearm export` output; the firmware validates it
     circle_kw = {"radius_mm": args.radius, "period_s": args.period, "table_image": table}
     run_kw, mux = _controller_kw(args)
-    # a board boots one table and outlives its runs: download each run's kind first
-    own = _with_tables if mux is not None or run_kw.get("serial_port") else (lambda specs: specs)
+    # a board boots one table and outlives its runs: it always gets each run's table
+    board = mux is not None or bool(run_kw.get("serial_port"))
+    which = getattr(args, "tables", "tuned")
+
+    def own(specs):
+        return _with_tables(specs, which, getattr(args, "table", None), board)
     t0 = time.monotonic()
     groups: dict[str, list] = {}
     try:
@@ -73,14 +83,29 @@ def _run(args, experiments: tuple[str, ...]) -> int:
     return 0
 
 
-def _with_tables(specs):
-    """External controllers: each run downloads its kind's table (the committed default
-    unless --table gave one) at tick 1, so a board runs the controller the run names."""
+def _with_tables(specs, which: str, explicit: str | None, board: bool):
+    """Give each run its table and record where it came from (the report says it).
+
+    ``explicit`` (--table): that image for the one kind.  ``which = "tuned"``: the committed
+    ``beearm tune`` output for the run's kind (tables.TUNED_FILES), downloaded at tick 1.
+    ``which = "default"``: the firmware's compiled-in default — downloaded anyway to a
+    board (``board``), which booted one table and outlives its runs."""
     from beearm import tables
+    from beearm.paths import ROOT
 
     for s in specs:
-        if s.table_image is None:
-            s.table_image = tables.default_image(s.kind)
+        if explicit is not None:
+            s.meta["table_source"] = str(explicit)
+            continue
+        if which == "tuned":
+            path = tables.TUNED_FILES[s.kind]
+        elif board:
+            path = tables.DEFAULT_FILES[s.kind]
+        else:
+            continue  # SIL: fw-host boots with the compiled-in default of the run's kind
+        s.table_image = tables.build(path)
+        s.meta["table_source"] = path.relative_to(ROOT).as_posix()
+        s.meta["table_provenance"] = tables.file_header(path) if which == "tuned" else ""
     return specs
 
 
@@ -109,6 +134,10 @@ def cmd_demo(args) -> int:
 
 
 def _common(p) -> None:
+    p.add_argument("--tables", choices=("tuned", "default"), default="tuned",
+                   help="tuned: the committed `beearm tune` tables (host/data/tuned_*.toml, "
+                        "downloaded before the run; default); default: the firmware's "
+                        "compiled-in hand-picked tables (host/data/default_*.toml)")
     p.add_argument("--radius", type=float, default=40.0, help="circle radius, mm")
     p.add_argument("--period", type=float, default=4.0, help="s per turn")
     p.add_argument("--out", default=str(BUILD / "report"), help="report and logs directory")

@@ -264,23 +264,33 @@ def tables_statement(results: list[RunResult]) -> str:
     for r in results:
         meta = r.meta
         if meta["table"] == "compiled-in default":
-            src = (f"the committed default table `host/data/default_{r.spec.kind}.toml` (compiled into "
-                   f"fw-host), until the tuning issue's tools produce tuned tables")
+            src = (f"the hand-picked default table `host/data/default_{r.spec.kind}.toml` (compiled into "
+                   f"the firmware; `--tables default`)")
+        elif meta.get("table_source"):
+            src = f"`{meta['table_source']}`, downloaded by the runner before the motion"
+            if meta.get("table_provenance"):
+                src += " (" + "; ".join(meta["table_provenance"].splitlines()) + ")"
         else:
             src = "a table downloaded by the runner"
         ok = "matches" if meta["table_ok"] else "does **NOT** match"
         a = meta["table_active"]
         lines.append(f"- {LABEL[r.spec.kind]}: {src}; image CRC field 0x{meta['table_image_crc']:08x}; the "
-                     f"firmware's active table (kind {a['kind'] if a else '?'}, {a['len'] if a else '?'} bytes, "
-                     f"intact: TABLE_CRC = residue 0x{a['crc'] if a else 0:08x}) {ok} the expected image")
+                     f"firmware's active table read back after the run (kind {a['kind'] if a else '?'}, "
+                     f"{a['len'] if a else '?'} bytes, TABLE_CRC 0x{a['crc'] if a else 0:08x}) {ok} the "
+                     f"expected image")
     if any(r.meta["table"] == "compiled-in default" for r in results):
         lines += ["", "The default tables are hand-picked starting points (docs/tables.md), not tuned: "
-                      "differences between the controllers below say nothing yet about the paper's "
+                      "differences between the controllers below say nothing about the paper's "
                       "claim for the ABC-tuned FOPID."]
+    if any("tuned_" in (r.meta.get("table_source") or "") for r in results):
+        lines += ["", "The tuned tables come from `beearm tune` with the same optimiser, seed and "
+                      "evaluation budget for all three controllers (the commands above, re-runnable); "
+                      "fitness = eq. 13 on the training set of docs/abc.md, which does not contain "
+                      "this report's circle — it is a test case for the tuned controllers."]
     lines.append("")
-    lines.append("(The firmware's TABLE_CRC is the CRC-32 over the whole image including its CRC "
-                 "field, i.e. the constant residue for any intact image: it cannot tell two valid "
-                 "images apart; kind and length are checked as well.)")
+    lines.append("(TABLE_CRC is the active image's own CRC-32 field, which the firmware checked "
+                 "when it accepted the image: it identifies the table; kind and length are "
+                 "compared as well.)")
     return "\n".join(dict.fromkeys(lines))
 
 
@@ -295,7 +305,11 @@ def write_report(out: Path, *, circle: list[RunResult], square: list[RunResult] 
     md += [
         "Lockstep software-in-the-loop: the firmware (`build/fw-host`, the same C as the board) "
         "against the MuJoCo plant (`beearm.sim`), Ts = 1 ms; every tick logged "
-        "(docs/experiments.md has the log format and the metric definitions).", "",
+        "(docs/experiments.md has the log format and the metric definitions).  Plant backend: "
+        + ", ".join(sorted({f"`{r.meta.get('plant_backend', '?')}`" for r in
+                           circle + (square or []) + (robustness or [])}))
+        + " (`fast` = sim/cplant/plant_fast.c, `python` = beearm.sim.server; same model and "
+        "arithmetic, tested to give the same log).", "",
         "## Tables used", "", tables_statement(circle + (square or []) + (robustness or [])), "",
     ]
     if circle:

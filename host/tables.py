@@ -64,6 +64,11 @@ TS_NS_MIN, TS_NS_MAX = 10_000, 10_000_000  # 100 kHz .. 100 Hz (fracop.design's 
 
 DATA = Path(__file__).resolve().parent / "data"
 DEFAULT_FILES = {k: DATA / f"default_{k}.toml" for k in KINDS}
+# Tables produced by `beearm tune` (each file's header records the command, method, seed and
+# budget).  They are what `make demo` downloads; the firmware's compiled-in defaults stay
+# the conservative hand-picked DEFAULT_FILES: a table tuned on a simulated plant is not
+# what a real arm should power up with.
+TUNED_FILES = {k: DATA / f"tuned_{k}.toml" for k in KINDS}
 
 # ---- reason codes (C: enum bk_table_status_t, generated) ------------------------------
 
@@ -680,6 +685,16 @@ def build(path: str | Path) -> bytes:
 
 def default_image(kind: str) -> bytes:
     return build(DEFAULT_FILES[kind])
+
+
+def file_header(path: str | Path) -> str:
+    """The leading comment block of a parameter file (a tuned file's provenance), unprefixed."""
+    lines = []
+    for line in Path(path).read_text(encoding="utf-8").splitlines():
+        if not line.startswith("#"):
+            break
+        lines.append(line[1:].strip())
+    return "\n".join(lines).strip()
 
 
 # ---- generated files: C layout, compiled-in defaults, docs/tables.md -------------------

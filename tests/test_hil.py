@@ -127,9 +127,11 @@ def test_demo_pipeline_on_a_short_circle(tmp_path, fw_exe):
     for f in ("fig11_circle.png", "fig12_xyz_error.png", "gains_joint2.png"):
         assert (out / f).stat().st_size > 10_000 and f in index
     assert ("render_circle.png" in index and (out / "render_circle.png").exists()) or "Rendering skipped" in index
-    # the tables: the compiled-in defaults or the committed tuned ones (hil_cli decides),
-    # either way the firmware's read-back must match the expected image
-    assert "committed default table" in index or "tuned_" in index
+    # the demo runs the committed tuned tables, each named with the command that tuned it,
+    # and the firmware's read-back must match every expected image
+    for kind in hil.CONTROLLERS:
+        assert f"`host/data/tuned_{kind}.toml`, downloaded" in index
+        assert f"tuned by `beearm tune --kind {kind} " in index
     assert "NOT" not in index
     rows = [ln for ln in index.splitlines() if re.match(r"\| (PID|fuzzy-PID|ABC-fuzzy FOPID) \|", ln)]
     assert [r.split("|")[1].strip() for r in rows] == ["PID", "fuzzy-PID", "ABC-fuzzy FOPID"]
@@ -361,3 +363,24 @@ def test_refused_command_is_a_clear_error(tmp_path, fw_exe):
     msg = str(e.value)
     assert f"tick {E.MOTION_TICK}: traj_circle failed" in msg and "OUT_OF_RANGE" in msg, msg
     assert np.all(e.value.plant.voltages == 0.0)
+
+
+def test_table_choice_for_sil_and_board():
+    """--tables tuned downloads the committed tuned file; --tables default leaves fw-host on
+    its compiled-in table but still downloads the default to a board (it booted one table
+    and outlives its runs); --table names the user's image."""
+    from beearm import experiments as E
+    from beearm.hil_cli import _with_tables
+
+    for board in (False, True):
+        specs = _with_tables(E.circle_suite(), "tuned", None, board)
+        for s in specs:
+            assert s.table_image == tables.build(tables.TUNED_FILES[s.kind])
+            assert s.meta["table_source"] == f"host/data/tuned_{s.kind}.toml"
+            assert "beearm tune" in s.meta["table_provenance"]
+    sil = _with_tables(E.circle_suite(), "default", None, False)
+    assert all(s.table_image is None and "table_source" not in s.meta for s in sil)
+    brd = _with_tables(E.circle_suite(), "default", None, True)
+    assert all(s.table_image == tables.default_image(s.kind) for s in brd)
+    own = _with_tables(E.circle_suite(("pid",), table_image=b"x"), "tuned", "my.bin", False)
+    assert own[0].table_image == b"x" and own[0].meta["table_source"] == "my.bin"
