@@ -329,8 +329,16 @@ static int plant_poll(int timeout_ms)
             }
         }
         have = used = 0;
-        if (plant_fd < 0 || stop_flag) {
-            bk_osal_sleep_until(bk_osal_now_ns() + (uint64_t)timeout_ms * 1000000u);
+        if (stop_flag) return 0;
+        if (plant_fd < 0) {
+            /* No plant: the loop ticks unfed once per timeout (→ LINK_LOSS), but a stop
+             * request must not wait out the whole (lockstep: 1 s) timeout. */
+            uint64_t now = bk_osal_now_ns();
+            while (!stop_flag && now < deadline) {
+                uint64_t slice = now + 10000000u;
+                bk_osal_sleep_until(slice < deadline ? slice : deadline);
+                now = bk_osal_now_ns();
+            }
             return 0;
         }
         uint64_t now = bk_osal_now_ns();
