@@ -336,9 +336,8 @@ class FwHostProcess:
 
     def stop(self, block: bool = True) -> int | None:
         """SIGTERM (drives off, final actuation, exit 0); SIGKILL if still there after 10 s.
-        ``block=False`` reaps it in a background thread: once its plant session is over,
-        fw-host takes ≈ LOCKSTEP_TIMEOUT_MS to notice the signal (its control task sleeps
-        out a lockstep timeout after the plant link closed), which nothing needs to wait for."""
+        ``block=False`` reaps it in a background thread: once its plant session is over
+        nothing needs to wait for its exit (shutdown, final telemetry flush)."""
         if self.proc.poll() is None:
             self.proc.terminate()
             if not block:

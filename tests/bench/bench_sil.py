@@ -100,9 +100,7 @@ def run() -> str:
         "Target (issue 6): ≥ 10× real time.  The session time includes the holds at the "
         "command ticks (the circle's IK dry-run in fw-host, ≈ 10 ms, is the max round trip).  "
         "The `hil.run` column adds process start-up (plant, fw-host, host link), the telemetry "
-        "decode and the log merge; fw-host's exit is reaped in the background (after the plant "
-        "has closed, its control task sleeps out its 1 s lockstep timeout before it sees "
-        "SIGTERM).  The fast backend's ceiling with nobody reading telemetry is section "
+        "decode and the log merge; fw-host's exit is reaped in the background.  The fast backend's ceiling with nobody reading telemetry is section "
         "`sil_fast`.",
     ]
     return "\n".join(lines)
