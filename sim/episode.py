@@ -10,8 +10,8 @@ bit-identical sums.
 
 The library is built on first use (gcc against the ``mujoco`` wheel's headers and
 library and the firmware's ``libbeearm.so``, dynamically linked, so a rebuilt firmware
-core is picked up without relinking), under a file lock, and rebuilt when episode.c is
-newer than it.  Only the noise-free encoder (the tuning plant's) is modelled.
+core is picked up without relinking), under a file lock, and rebuilt when episode.c, the
+mujoco wheel or the controller's header is newer than it.  Only the noise-free encoder (the tuning plant's) is modelled.
 """
 
 from __future__ import annotations
@@ -48,7 +48,10 @@ def build() -> Path:
     LIB.parent.mkdir(parents=True, exist_ok=True)
     with open(BUILD / ".episode.lock", "w") as lock:
         fcntl.flock(lock, fcntl.LOCK_EX)
-        if LIB.exists() and LIB.stat().st_mtime >= SOURCE.stat().st_mtime:
+        # rebuilt for a new episode.c or a new mujoco wheel (the mjModel/mjData layouts are
+        # compiled in); libbeearm.so is linked dynamically, only its prototypes are used
+        deps = [SOURCE, so[0], mj / "include" / "mujoco" / "mjdata.h", ROOT / "fw" / "include" / "beearm" / "ctrl.h"]
+        if LIB.exists() and LIB.stat().st_mtime >= max(f.stat().st_mtime for f in deps if f.exists()):
             return LIB
         tmp = LIB.with_suffix(".so.tmp")
         r = subprocess.run(["gcc", "-O2", "-std=c11", "-fPIC", "-shared", "-ffp-contract=off", "-Wall", "-Wextra",

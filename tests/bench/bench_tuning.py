@@ -2,12 +2,13 @@
 
 Problem: ``beearm.tuning`` for the FOPID controller (15 genes; fitness = eq. 13, the
 tracking MSE in rad² over the training set, MuJoCo plant closed through the C control
-core).  One evaluation is ~1 s of simulated time at 1 kHz (two episodes).
+core).  One evaluation is 3.001 s of simulated time at 1 kHz (three episodes: steps,
+circle, disturbance), each episode one C call (``beearm.sim.episode``).
 
 (1) Evaluation rate: agents drawn uniformly in the box, evaluated in-process (one core)
     and through ``tuning.Evaluator`` over all cores (one batch per call, as the
-    optimisers call it).  The wall time of the default ``beearm tune`` (2000
-    evaluations) is *derived* from the all-core rate, and labelled so.
+    optimisers call it).  The default ``beearm tune --kind fopid`` (its default budget,
+    ``tune_cli.DEFAULT_BUDGET``) is run as a subprocess and its wall time measured.
 (2) Fig. 13: best-so-far fitness after each evaluation, for SEEDS seeds (0..SEEDS-1,
     each run its own generator: the run of seed s is the run `beearm tune --seed s`
     would make with these parameters) and EVALS evaluations per run (equal budgets).
@@ -20,13 +21,12 @@ core).  One evaluation is ~1 s of simulated time at 1 kHz (two episodes).
     final fitness is the worst; per optimiser, the evaluations each seed needed to reach
     it (median over the seeds that reached it) and how many seeds reached it.
 
-The budget (EVALS, default 150 per run) is set by the bench's 25-minute cap on this
-shared 2-core machine at ~5 evaluations/s (measured in (1)), not by what a production
-run would use (`beearm tune` defaults to 2000): the figure shows the *early* phase of
-the search.  Populations are scaled down with it (ABC SN = 5, GA pop 10, ACO_R k = 10,
-5 ants) so every algorithm makes ≥ 13 steps.
+The budget (EVALS, default 600 per run) is set by the bench's 30-minute cap on this
+shared 2-core machine at ~20–25 evaluations/s (measured in (1)), not by what a
+production run uses (`beearm tune` defaults to 5000).  Populations are scaled down with
+it (ABC SN = 5, GA pop 10, ACO_R k = 10, 5 ants) so every algorithm makes ≥ 59 steps.
 
-Environment: BEEARM_TUNING_SEEDS (default 10), BEEARM_TUNING_EVALS (default 100),
+Environment: BEEARM_TUNING_SEEDS (default 10), BEEARM_TUNING_EVALS (default 600),
 BEEARM_TUNING_WORKERS (default all cores).  Outputs: this section of docs/benchmarks.md,
 docs/fig13_convergence.png and the table in docs/abc.md between its bench markers.
 """
@@ -50,13 +50,12 @@ TITLE = "Tuning: evaluation rate, Fig. 13 convergence and time-to-target (FOPID)
 
 KIND = "fopid"
 SEEDS = int(os.environ.get("BEEARM_TUNING_SEEDS", "10"))
-EVALS = int(os.environ.get("BEEARM_TUNING_EVALS", "150"))
+EVALS = int(os.environ.get("BEEARM_TUNING_EVALS", "600"))
 WORKERS = int(os.environ.get("BEEARM_TUNING_WORKERS", str(os.cpu_count() or 1)))
 METHODS = ["ga", "acor", "abc", "mabc"]
 LABEL = {"ga": "real-coded GA", "acor": "ACO_R", "abc": "classic ABC", "mabc": "modified ABC"}
 COLOUR = {"ga": "tab:orange", "acor": "tab:green", "abc": "tab:blue", "mabc": "tab:red"}
 PARAMS = {"ga": {"pop": 10}, "acor": {"k": 10, "ants": 5, "q": 0.1}, "abc": {"sn": 5}, "mabc": {"sn": 5}}
-TUNE_DEFAULT_BUDGET = 2000
 ROOT = Path(__file__).resolve().parents[2]
 ABC_DOC = ROOT / "docs" / "abc.md"
 PNG = ROOT / "docs" / "fig13_convergence.png"
@@ -141,6 +140,20 @@ def _rate(n1: int = 8, n2: int = 24) -> tuple[float, float]:
     return one, allc
 
 
+def _default_tune() -> float:
+    """Wall seconds of `beearm tune --kind fopid` at its defaults (all cores)."""
+    import subprocess
+    import sys
+    import tempfile
+    with tempfile.TemporaryDirectory() as d:
+        t = time.perf_counter()
+        exe = Path(sys.executable).with_name("beearm")  # the console script next to this interpreter
+        cmd = [str(exe)] if exe.exists() else [sys.executable, "-c", "import sys; from beearm.cli import main; sys.exit(main())"]
+        subprocess.run(cmd + ["tune", "--kind", "fopid", "--out", str(Path(d) / "t.toml")], check=True,
+                       capture_output=True)
+        return time.perf_counter() - t
+
+
 def _one_run(pool: ProcessPoolExecutor, method: str, seed: int):
     from beearm import optim, tuning
     lo, hi = tuning.bounds(KIND)
@@ -175,8 +188,10 @@ def _g(v: float) -> str:
 
 def run() -> str:
     from beearm import tuning
+    from beearm.tune_cli import DEFAULT_BUDGET as TUNE_DEFAULT_BUDGET
     t_all = time.perf_counter()
     one, allc = _rate()
+    tune_wall = _default_tune()
     ctx = multiprocessing.get_context("spawn")  # the runs are threads: no fork under threads
     t0 = time.perf_counter()
     curves: dict[str, list] = {m: [None] * SEEDS for m in METHODS}
@@ -198,11 +213,11 @@ def run() -> str:
     head = (f"Command: `make bench BENCH=tuning` (run as `nice -n 5 make bench BENCH=tuning`). "
             f"Problem: `beearm.tuning`, kind {KIND} ({tuning.bounds(KIND)[0].size} genes), fitness eq. 13 (MSE, rad²). "
             f"Budget: **{EVALS} evaluations per run, {SEEDS} seeds (0–{SEEDS - 1}) per optimiser, equal for all** "
-            f"({total} evaluations, {wall:.0f} s wall on {WORKERS} workers). This is far below a production run "
-            f"(`beearm tune` defaults to {TUNE_DEFAULT_BUDGET}) because the whole bench must finish in ≤ 25 minutes "
-            f"on this shared 2-core machine at the rate measured below; the curves show the early search. "
-            f"Parameters scaled to the budget: ABC SN = 5 (limit = SN·D = 75, so no scout fires within the "
-            f"budget; the modified ABC's mutation does, every cycle), w(0) = 0.9 → 0.4; GA population 10; "
+            f"({total} evaluations, {wall:.0f} s wall on {WORKERS} workers). This is below a production run "
+            f"(`beearm tune` defaults to {TUNE_DEFAULT_BUDGET}) because the whole bench must finish in ≤ 30 minutes "
+            f"on this shared 2-core machine at the rate measured below. "
+            f"Parameters scaled to the budget: ABC SN = 5 (limit = SN·D = 75: a scout only replaces a source "
+            f"unimproved for 75 trials; the modified ABC's mutation fires every cycle), w(0) = 0.9 → 0.4; GA population 10; "
             f"ACO_R k = 10, 5 ants, q = 0.1, ξ = 0.85.\n\n")
     rows = ["| optimiser | steps | final median | final mean | final min | final max | "
             f"evals to ≤ {thr:.4g} (median) | seeds reaching it |",
@@ -222,10 +237,11 @@ def run() -> str:
             f"| all cores (`tuning.Evaluator`, {WORKERS} workers, batch of 24) | {allc:.2f} evaluations/s |\n"
             f"| Fig. 13 runs ({WORKERS} workers, {len(METHODS) * SEEDS} runs as threads) | {total / wall:.2f} "
             f"evaluations/s |\n"
-            f"| default `beearm tune` ({TUNE_DEFAULT_BUDGET} evaluations), derived from the all-core rate, "
-            f"not run | ≈ {TUNE_DEFAULT_BUDGET / allc / 60:.1f} min (target ≤ 10 min) |\n\n"
-            f"The machine is shared with other jobs during the measurement; the one-core figure is one "
-            f"evaluation = 1.0 s of plant time (0.6 s step + 0.4 s disturbance) at 1 kHz.\n")
+            f"| default `beearm tune --kind fopid` ({TUNE_DEFAULT_BUDGET} evaluations, {WORKERS} workers), "
+            f"run and timed | {tune_wall:.0f} s = {tune_wall / 60:.1f} min (target ≤ 10 min) |\n\n"
+            f"The machine is shared with other jobs during the measurement. One evaluation = "
+            f"{sum(c.ticks for c in tuning.training_set()) / 1000:.3f} s of plant time at 1 kHz "
+            f"({', '.join(f'{c.name} {c.ticks / 1000:g} s' for c in tuning.training_set())}).\n")
     body = head + table + ttt_text + rate
     _abc_section(body)
     return body + f"\nWhole bench {time.perf_counter() - t_all:.0f} s.\n"
