@@ -40,7 +40,9 @@ def test_tuned_file_loads_validates_and_reproduces_its_mse(kind):
     assert f"--kind {kind}" in h["cmd"] and f"tuned_{kind}.toml" in h["cmd"]
     assert str(ROOT) not in h["cmd"] and " /" not in h["cmd"]  # relative: re-runnable from the root
     assert h["training_set"] == tuning.describe()
-    assert tuning.mse_params(p) == h["mse"]  # exact: the header keeps repr(MSE)
+    # exact: the header keeps repr(MSE).  Fails when the plant, the C core or the training
+    # set changed since tuning: re-run the command in the header (docs/abc.md) for all kinds.
+    assert tuning.mse_params(p) == h["mse"], f"tuned_{kind}.toml is stale: re-run `{h['cmd']}`"
 
 
 def test_all_kinds_tuned_alike():
