@@ -210,7 +210,7 @@ def run() -> str:
     total = len(METHODS) * SEEDS * EVALS
     plot(B, PNG, f"Fig. 13 (beearm): FOPID tuning, {SEEDS} seeds × {EVALS} evaluations per run")
 
-    head = (f"Command: `make bench BENCH=tuning` (run as `nice -n 5 make bench BENCH=tuning`). "
+    head = (f"Run as `nice -n 5 make bench BENCH=tuning`. "
             f"Problem: `beearm.tuning`, kind {KIND} ({tuning.bounds(KIND)[0].size} genes), fitness eq. 13 (MSE, rad²). "
             f"Budget: **{EVALS} evaluations per run, {SEEDS} seeds (0–{SEEDS - 1}) per optimiser, equal for all** "
             f"({total} evaluations, {wall:.0f} s wall on {WORKERS} workers). This is below a production run "
