@@ -26,6 +26,10 @@ Per-register hardware port (:class:`RegPort`), one Signal per field, for the per
 ``set_bit(name)`` W1C set pulse (input); a set wins over a same-cycle clear.
 ``clr_bit(name)`` W1C bits being cleared this cycle (output, combinational); for an
                   ``external`` register this is the clear request to the flag's owner.
+``hw_clr(name)``  hardware clear of an RW field flagged ``hw_clear`` in the map (input,
+                  field-wide bit mask): the masked bits become 0 at this clock edge.  A
+                  bus write performed in the same cycle wins bit by bit where its strobes
+                  cover the bit: q' = (q & ~hw_clr & ~strobed) | (wdata & strobed).
 ``wstb``          one-cycle pulse the cycle after a write to a WO register or to an
                   ``external`` register with RW fields, with ``wfield(name)`` = the
                   written field merged under WSTRB with the current value (``ro`` for
@@ -80,6 +84,7 @@ class RegPort:
         self.r_f: dict[str, Signal] = {}
         self.set_f: dict[str, Signal] = {}
         self.clr_f: dict[str, Signal] = {}
+        self.hwclr_f: dict[str, Signal] = {}
         self.w_f: dict[str, Signal] = {}
         self.wstb = Signal(name=f"{self.n}_wstb")
         for f in reg.fields:
@@ -113,6 +118,11 @@ class RegPort:
         fl = self._field(name)
         assert fl.access == "W1C", f"{self.reg.name}.{name}"
         return self.clr_f.setdefault(name, Signal(fl.width, name=f"{self.n}_{name.lower()}_clr"))
+
+    def hw_clr(self, name: str) -> Signal:
+        fl = self._field(name)
+        assert fl.hw_clear and not self.reg.external, f"{self.reg.name}.{name} is not hw_clear"
+        return self.hwclr_f.setdefault(name, Signal(fl.width, name=f"{self.n}_{name.lower()}_hwclr"))
 
     def wfield(self, name: str) -> Signal:
         fl = self._field(name)
@@ -203,7 +213,10 @@ class RegisterBank(wiring.Component):
                 if fl.name not in p.q_f:
                     continue
                 q = p.q_f[fl.name]
-                if fl.access == "RW":
+                if fl.access == "RW" and fl.name in p.hwclr_f:
+                    wm = Mux(hit, mbits, 0)
+                    m.d.sync += q.eq((q & ~wm & ~p.hwclr_f[fl.name]) | (wbits & wm))
+                elif fl.access == "RW":
                     with m.If(hit):
                         m.d.sync += q.eq((q & ~mbits) | (wbits & mbits))
                 elif fl.access == "W1C":

@@ -132,28 +132,8 @@ class Core(wiring.Component):
         for ch in range(rm.n_qep):
             q = QEPChannel()
             m.submodules[f"qep{ch}"] = q
-            reg = lambda n: bank[f"QEP{ch}_{n}"]  # noqa: E731
-            qs = reg("STATUS")
-            ic = reg("INDEX_CTRL")
-            m.d.comb += [
-                q.a.eq(self.enc_a[ch]), q.b.eq(self.enc_b[ch]), q.z.eq(self.enc_z[ch]),
-                q.timebase.eq(timebase),
-                q.filter_div.eq(reg("FILTER").f("DIV")),
-                q.filter_len.eq(reg("FILTER").f("LEN")),
-                q.latch_on_index.eq(ic.f("LATCH")),
-                q.clear_on_index.eq(ic.f("CLEAR")),
-                q.error_clear.eq(qs.clr_bit("QERR")),
-                q.index_clear.eq(qs.clr_bit("INDEX")),
-                q.load.eq(reg("LOAD").wstb),
-                q.load_value.eq(reg("LOAD").wfield("VALUE")),
-                reg("COUNT").ro("VALUE").eq(q.count),
-                reg("INDEX_COUNT").ro("VALUE").eq(q.index_count),
-                reg("EDGE_TIME").ro("VALUE").eq(q.edge_time),
-                reg("EDGE_PERIOD").ro("VALUE").eq(q.edge_period),
-                qs.ro("QERR").eq(q.error), qs.ro("INDEX").eq(q.index_seen),
-                qs.ro("A").eq(q.a_f), qs.ro("B").eq(q.b_f), qs.ro("Z").eq(q.z_f),
-                qs.ro("DIR").eq(q.dir), qs.ro("SAME_DIR").eq(q.same_dir),
-            ]
+            m.d.comb += [q.a.eq(self.enc_a[ch]), q.b.eq(self.enc_b[ch]), q.z.eq(self.enc_z[ch])]
+            connect_qep(m, bank, ch, q, timebase)
             snap_words += [q.count, q.edge_time, q.edge_period]
 
         # One Snapshot: every word (all channels, timebase, sequence) latched in ONE If.
@@ -169,6 +149,37 @@ class Core(wiring.Component):
             bank["SNAP_SEQ"].ro("VALUE").eq(snap.q[3 * rm.n_qep + 1]),
         ]
         return m
+
+
+def connect_qep(m: Module, bank: RegisterBank, ch: int, q: QEPChannel, timebase) -> None:
+    """Wire encoder channel ``q`` (pins excepted) to its QEP``ch`` registers: also used by
+    tests/test_qep_oneshot.py, so the Amaranth-simulator tests see the core's wiring."""
+    reg = lambda n: bank[f"QEP{ch}_{n}"]  # noqa: E731
+    qs = reg("STATUS")
+    ic = reg("INDEX_CTRL")
+    m.d.comb += [
+        q.timebase.eq(timebase),
+        q.filter_div.eq(reg("FILTER").f("DIV")),
+        q.filter_len.eq(reg("FILTER").f("LEN")),
+        q.latch_on_index.eq(ic.f("LATCH")),
+        q.clear_on_index.eq(ic.f("CLEAR")),
+        q.oneshot.eq(ic.f("ONESHOT")),
+        # one-shot: the acting index clears all three enables at its own clock edge
+        ic.hw_clr("LATCH").eq(q.index_disarm),
+        ic.hw_clr("CLEAR").eq(q.index_disarm),
+        ic.hw_clr("ONESHOT").eq(q.index_disarm),
+        q.error_clear.eq(qs.clr_bit("QERR")),
+        q.index_clear.eq(qs.clr_bit("INDEX")),
+        q.load.eq(reg("LOAD").wstb),
+        q.load_value.eq(reg("LOAD").wfield("VALUE")),
+        reg("COUNT").ro("VALUE").eq(q.count),
+        reg("INDEX_COUNT").ro("VALUE").eq(q.index_count),
+        reg("EDGE_TIME").ro("VALUE").eq(q.edge_time),
+        reg("EDGE_PERIOD").ro("VALUE").eq(q.edge_period),
+        qs.ro("QERR").eq(q.error), qs.ro("INDEX").eq(q.index_seen),
+        qs.ro("A").eq(q.a_f), qs.ro("B").eq(q.b_f), qs.ro("Z").eq(q.z_f),
+        qs.ro("DIR").eq(q.dir), qs.ro("SAME_DIR").eq(q.same_dir),
+    ]
 
 
 def core_verilog(rm: rmod.RegMap = rmod.MAP, name: str = "beearm_core", path=None):

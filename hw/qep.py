@@ -1,5 +1,6 @@
 """Quadrature encoder channel (Amaranth 0.5): synchroniser, glitch filter, x4 decoder,
-32-bit position, index latch/clear, quadrature-error flag, edge timestamps.
+32-bit position, index latch/clear (with a one-shot mode for homing), quadrature-error
+flag, edge timestamps.
 
 Math, units, limits
 -------------------
@@ -49,10 +50,21 @@ Index (rising edge of filtered Z = ``index_event``, a 1-cycle strobe): sets the 
 ``index_seen`` (cleared by ``index_clear``); with ``latch_on_index`` the count *before*
 this cycle's update is copied to ``index_count``; with ``clear_on_index`` the count
 becomes 0 (a concurrent A/B edge is absorbed: the index defines position 0).  Both act
-on every index while enabled.  A one-shot mode (clear the enables on the first
-``index_event``) is not implemented in the bank yet: software clears INDEX_CTRL after it
-has seen INDEX in QEP_STATUS.
+on every index while enabled.  Successive index events are at least 2 clocks apart (a
+rising edge of the filtered Z needs a low level first), (L+1)·S + 1 clocks for an
+asynchronous Z.
 
+One-shot (homing): with ``oneshot`` set, an index event that acts (latch and/or clear
+enabled) also raises ``index_disarm`` in the same cycle; the owner of the enables (the
+register bank's QEPn_INDEX_CTRL, hardware-cleared fields) clears LATCH, CLEAR and ONESHOT
+at the clock edge where the latch/clear take effect.  So the event that acts sees the
+enables as they were before that edge, and every later event sees them cleared: exactly
+one index acts, however many follow before software reads.  With ``oneshot`` set and
+neither enable, nothing acts and nothing is disarmed.  A bus write to INDEX_CTRL
+performed at that same edge wins (hw/bank.py, ``hw_clr``): the event still acts with the
+old enables, the register takes the written value — a write that re-arms in that cycle
+arms the *next* index.  Software sees completion as ONESHOT reading back 0 (INDEX in
+QEP_STATUS alone may come from an index that did not act).
 Edge timing, for low-speed velocity: on every counted edge ``edge_time`` := ``timebase``
 (a free-running counter input shared by all channels, advancing by at most 1 per clock)
 and ``edge_period`` := ``timebase`` − previous ``edge_time`` (mod 2^32), saturated to
@@ -99,6 +111,7 @@ class QEPChannel(wiring.Component):
             "filter_len": In(len_bits),
             "latch_on_index": In(1),
             "clear_on_index": In(1),
+            "oneshot": In(1),
             "index_clear": In(1),
             "error_clear": In(1),
             "load": In(1),
@@ -108,6 +121,7 @@ class QEPChannel(wiring.Component):
             "error": Out(1),
             "index_seen": Out(1),
             "index_event": Out(1),
+            "index_disarm": Out(1),
             "index_count": Out(signed(COUNT_BITS)),
             "edge_time": Out(32),
             "edge_period": Out(32, init=2**32 - 1),
@@ -176,6 +190,8 @@ class QEPChannel(wiring.Component):
             down.eq(Mux(da, self.a_f == self.b_f, self.a_f != self.b_f)),
         ]
         m.d.comb += self.index_event.eq(primed & self.z_f & ~prev[2])
+        m.d.comb += self.index_disarm.eq(
+            self.index_event & self.oneshot & (self.latch_on_index | self.clear_on_index))
 
         # -- position ----------------------------------------------------------------------
         with m.If(self.load):

@@ -23,6 +23,11 @@ Access kinds (per field; a register's access is that of its fields, or ``MIXED``
 ``WO``   write-only action register: reads return 0; every write (any byte strobe) is
          one action.
 
+An ``RW`` field flagged ``hw_clear`` is self-clearing: hardware may set it to 0 (the
+bank's per-field hardware-clear input, ``RegPort.hw_clr``); a bus write in the same cycle
+wins for the bytes it strobes, the bits of unstrobed bytes take the clear.  Used by
+QEPn_INDEX_CTRL's one-shot homing mode.  Its register is ``volatile``.
+
 A register flagged ``external`` keeps its state in the peripheral, not in the bank
 (the bank forwards the write and reads the peripheral's value back): used where a write
 is a request that hardware may refuse (CONTROL.ARM after a watchdog bite) and for the
@@ -47,7 +52,7 @@ DATA_BITS = 32
 
 ID_MAGIC = 0x4245_4541  # ASCII "BEEA" read as a big-endian word
 VERSION_MAJOR = 1
-VERSION_MINOR = 0
+VERSION_MINOR = 1  # 1: QEPn_INDEX_CTRL.ONESHOT
 CLK_HZ = 50_000_000
 
 WDOG_PET_MAGIC = 0x5EED_F00D
@@ -68,10 +73,13 @@ class Field:
     desc: str = ""
     signed: bool = False
     values: tuple[tuple[str, int], ...] = ()  # enumerated encodings (name, value)
+    hw_clear: bool = False  # RW field that hardware may clear (see the module doc)
 
     def __post_init__(self):
         if self.access not in ACCESS:
             raise ValueError(f"field {self.name}: access {self.access!r} not in {ACCESS}")
+        if self.hw_clear and self.access != "RW":
+            raise ValueError(f"field {self.name}: only an RW field can be hardware-cleared")
         if not (0 <= self.lsb and self.width >= 1 and self.lsb + self.width <= DATA_BITS):
             raise ValueError(f"field {self.name}: bits [{self.lsb}+:{self.width}] outside 32")
         if not 0 <= self.reset < (1 << self.width):
@@ -86,7 +94,8 @@ class Field:
 
     def to_dict(self) -> dict:
         d = {"name": self.name, "lsb": self.lsb, "width": self.width, "access": self.access,
-             "reset": self.reset, "signed": self.signed, "description": self.desc}
+             "reset": self.reset, "signed": self.signed, "hw_clear": self.hw_clear,
+             "description": self.desc}
         if self.values:
             d["values"] = dict(self.values)
         return d
@@ -99,7 +108,7 @@ class Register:
     desc: str
     fields: tuple[Field, ...]
     external: bool = False
-    volatile: bool = False  # RO content changes by itself (counters, pins)
+    volatile: bool = False  # content changes by itself (counters, pins, hw_clear fields)
     group: str = ""          # "" for global registers, else the array name (PWM, QEP)
     channel: int | None = None
     base_name: str = ""      # name within the array (PERIOD for PWM3_PERIOD)
@@ -115,6 +124,9 @@ class Register:
         names = [f.name for f in self.fields]
         if len(set(names)) != len(names):
             raise ValueError(f"{self.name}: duplicate field names")
+        if any(f.hw_clear for f in self.fields) and (self.external or not self.volatile):
+            raise ValueError(f"{self.name}: hardware-cleared fields need a volatile, "
+                             "bank-stored register")
 
     @property
     def access(self) -> str:
@@ -252,9 +264,18 @@ def _qep_regs() -> tuple[Register, ...]:
           F("SAME_DIR", 8, 1, "RO", 0, "the last two counted edges had the same direction "
             "(only then is EDGE_PERIOD a speed)"),
           external=True, volatile=True),
-        R("INDEX_CTRL", 0x08, "What an index pulse (rising edge of filtered Z) does.",
-          F("LATCH", 0, 1, "RW", 0, "latch COUNT into INDEX_COUNT on index"),
-          F("CLEAR", 1, 1, "RW", 0, "clear COUNT to 0 on index")),
+        R("INDEX_CTRL", 0x08, "What an index pulse (rising edge of filtered Z) does. With "
+          "ONESHOT, the first index that acts (LATCH and/or CLEAR set) clears LATCH, CLEAR "
+          "and ONESHOT in hardware at that same clock edge, so exactly one index acts however "
+          "many follow (homing). The acting index uses the enables as they were before that "
+          "edge; a bus write to INDEX_CTRL at the same edge wins (its strobed bytes are "
+          "written). Completion: ONESHOT reads 0 (and STATUS.INDEX is set).",
+          F("LATCH", 0, 1, "RW", 0, "latch COUNT into INDEX_COUNT on index", hw_clear=True),
+          F("CLEAR", 1, 1, "RW", 0, "clear COUNT to 0 on index", hw_clear=True),
+          F("ONESHOT", 2, 1, "RW", 0, "only the next acting index acts: then hardware "
+            "clears LATCH, CLEAR and ONESHOT (with LATCH = CLEAR = 0 nothing acts and "
+            "ONESHOT stays set)", hw_clear=True),
+          volatile=True),
         R("INDEX_COUNT", 0x0C, "COUNT latched at the last index (when INDEX_CTRL.LATCH).",
           F("VALUE", 0, 32, "RO", 0, "count, edges", signed=True), volatile=True),
         R("FILTER", 0x10, "Glitch filter: inputs are sampled every DIV+1 clocks; a level is "
@@ -443,7 +464,9 @@ def markdown(rm: RegMap = MAP) -> str:
         f"`{HPS_LW_BRIDGE_BASE:#010x}`, window {SPAN:#x} bytes. Core clock "
         f"{rm.clk_hz} Hz: every period/timeout/timestamp is in cycles of it.",
         "",
-        "Access: **RO** read-only (writes ignored) · **RW** read/write · **W1C** sticky, "
+        "Access: **RO** read-only (writes ignored) · **RW** read/write (marked **HC**: "
+        "also cleared by hardware; a bus write in the same cycle wins for the bytes it "
+        "strobes) · **W1C** sticky, "
         "write 1 to clear (a hardware set in the same cycle wins) · **WO** write-only "
         "action, reads 0. Reads have no side effects. An offset not listed answers "
         "**SLVERR** (read data 0, write ignored); so does a write to a register with no "
@@ -464,6 +487,8 @@ def markdown(rm: RegMap = MAP) -> str:
             desc = f.desc + (" (signed)" if f.signed else "")
             if f.values:
                 desc += "; " + ", ".join(f"{n}={v}" for n, v in f.values)
+            if f.hw_clear:
+                desc = "**HC** " + desc
             lines.append(f"| {bits} | {f.name} | {f.access} | {f.reset:#x} | {desc} |")
         return lines
 

@@ -477,3 +477,82 @@ async def watchdog_bite_and_rearm(dut):
     await ClockCycles(dut.clk, 5)
     assert await bus.read(A["WDOG_STATUS"]) & 1
     record("bite_latency_cycles", latency)
+
+
+@cocotb.test()
+async def oneshot_index_homing(dut):
+    """QEPn_INDEX_CTRL.ONESHOT through the bus (hw/qep.py, "One-shot"): four channels see
+    the same forward walk and the same four index pulses, the bus is silent in between.
+      ch 0 ONESHOT|LATCH|CLEAR: only the first index latches and clears;
+      ch 1 LATCH|CLEAR (no one-shot): every index acts (the contrast);
+      ch 2 ONESHOT|LATCH: the first latches, the count is never cleared;
+      ch 3 ONESHOT alone: nothing acts, ONESHOT stays armed.
+    The one-shot channels' INDEX_CTRL reads back 0 and STATUS.INDEX is set."""
+    bus, cyc = await setup(dut)
+    LATCH, CLEAR, ONESHOT = (RM["QEP0_INDEX_CTRL"].field(n).mask for n in ("LATCH", "CLEAR", "ONESHOT"))
+    arm = [ONESHOT | LATCH | CLEAR, LATCH | CLEAR, ONESHOT | LATCH, ONESHOT]
+    for ch, v in enumerate(arm):
+        await bus.write(A[f"QEP{ch}_INDEX_CTRL"], v)
+        await bus.read(A[f"QEP{ch}_INDEX_CTRL"])
+    pos = 0
+    at_index = []
+
+    async def walk(n):
+        nonlocal pos
+        for _ in range(n):
+            pos += 1
+            a, b = QUAD[pos % 4]
+            dut.enc_a.value = a * ((1 << NQ) - 1)
+            dut.enc_b.value = b * ((1 << NQ) - 1)
+            await ClockCycles(dut.clk, 4, rising=False)
+
+    async def index_pulse():
+        # A/B still around the pulse: the latched count is the position, exactly
+        at_index.append(pos)
+        dut.enc_z.value = (1 << NQ) - 1
+        await ClockCycles(dut.clk, 3, rising=False)
+        dut.enc_z.value = 0
+        await ClockCycles(dut.clk, 10, rising=False)
+
+    await walk(5)
+    await ClockCycles(dut.clk, 10, rising=False)
+    for k in range(4):
+        await walk(random.randint(7, 30))
+        await ClockCycles(dut.clk, 10, rising=False)
+        await index_pulse()
+    await walk(9)
+    await ClockCycles(dut.clk, 10, rising=False)
+    p1, p_last = at_index[0], at_index[-1]
+    want = {  # ch: (INDEX_CTRL, INDEX_COUNT, COUNT)
+        0: (0, p1, pos - p1),
+        1: (LATCH | CLEAR, p_last - at_index[-2], pos - p_last),
+        2: (0, p1, pos),
+        3: (ONESHOT, 0, pos),
+    }
+    a_lvl, b_lvl = QUAD[pos % 4]
+    for ch, (ctrl, icount, count) in want.items():
+        bus.model.stored[A[f"QEP{ch}_INDEX_CTRL"]] = ctrl
+        bus.model.hw[f"QEP{ch}_INDEX_COUNT"] = icount & 0xFFFFFFFF
+        bus.model.hw[f"QEP{ch}_COUNT"] = count & 0xFFFFFFFF
+        bus.model.hw[f"QEP{ch}_STATUS"] = 0
+        for f, v in (("INDEX", 1), ("A", a_lvl), ("B", b_lvl), ("DIR", 0), ("SAME_DIR", 1)):
+            bus.model.hw_set(f"QEP{ch}_STATUS", f, v)
+        for n in ("INDEX_CTRL", "INDEX_COUNT", "COUNT", "STATUS"):
+            await bus.read(A[f"QEP{ch}_{n}"])
+    # re-arm channel 0 and home again on one more pulse: the one-shot is reusable
+    await bus.write(A["QEP0_STATUS"], 2)                 # W1C INDEX
+    await bus.write(A["QEP0_INDEX_CTRL"], ONESHOT | CLEAR)
+    await walk(11)
+    await ClockCycles(dut.clk, 10, rising=False)
+    await index_pulse()
+    await index_pulse()
+    await walk(3)
+    await ClockCycles(dut.clk, 10, rising=False)
+    bus.model.stored[A["QEP0_INDEX_CTRL"]] = 0
+    bus.model.hw["QEP0_COUNT"] = 3
+    a_lvl, b_lvl = QUAD[pos % 4]
+    for f, v in (("A", a_lvl), ("B", b_lvl)):
+        bus.model.hw_set("QEP0_STATUS", f, v)
+    for n in ("INDEX_CTRL", "INDEX_COUNT", "COUNT", "STATUS"):
+        await bus.read(A[f"QEP0_{n}"])
+    record("oneshot_index_pulses", len(at_index))

@@ -65,7 +65,7 @@ async def setup(dut, div=0, length=0, a=0, b=0, z=0):
     dut.z.value = z
     dut.filter_div.value = div
     dut.filter_len.value = length
-    for name in ("latch_on_index", "clear_on_index", "index_clear", "error_clear", "load"):
+    for name in ("latch_on_index", "clear_on_index", "oneshot", "index_clear", "error_clear", "load"):
         getattr(dut, name).value = 0
     dut.load_value.value = 0
     await reset(dut)
@@ -263,6 +263,31 @@ async def index_latch_and_clear(dut):
     await random_walk(dut, enc, 30, te)
     await settle(dut, div, length)
     assert count(dut) == enc.pos - home
+
+
+@cocotb.test()
+async def index_disarm_strobe(dut):
+    """One-shot at the channel's pins (the bank clears the enables, tests/rtl/tb_bank.py):
+    ``index_disarm`` is high exactly in the cycle of an index event that acts while
+    ``oneshot`` is set, for LATCH, CLEAR or both; never with oneshot alone or without it."""
+    start_clock(dut.clk)
+    Timebase(dut)
+    await setup(dut, 0, 1)
+    cases = [(1, 1, 0, 1), (1, 0, 1, 1), (1, 1, 1, 1), (1, 0, 0, 0), (0, 1, 1, 0)]
+    for oneshot, latch, clear, want in cases * 2:
+        dut.oneshot.value, dut.latch_on_index.value, dut.clear_on_index.value = oneshot, latch, clear
+        await Timer(random.randint(1, PS - 1), "ps")
+        dut.z.value = 1
+        events = disarms = 0
+        for k in range(30):
+            if k == 5:
+                dut.z.value = 0
+            await FallingEdge(dut.clk)
+            ev, dis = int(dut.index_event.value), int(dut.index_disarm.value)
+            assert dis <= ev, "index_disarm outside an index event"
+            events += ev
+            disarms += dis
+        assert (events, disarms) == (1, want), (oneshot, latch, clear, events, disarms)
 
 
 @cocotb.test()

@@ -1,5 +1,6 @@
 """The shipped core (hw/core.py → beearm_core.v) on both simulators: AXI4-Lite bank with
-scoreboard under random back-pressure, tick/IRQ/snapshot, watchdog (tests/rtl/tb_bank.py);
+scoreboard under random back-pressure, tick/IRQ/snapshot, watchdog, one-shot index homing
+(tests/rtl/tb_bank.py);
 Verilator -Wall lint of the whole core.  The bank alone is also checked, more cheaply and
 on many more random cases, in the Amaranth simulator: tests/test_bank_sim.py."""
 
@@ -18,7 +19,8 @@ from beearm.hw.core import Core
 pytestmark = pytest.mark.rtl
 
 CASES = ["reset_values", "random_traffic_scoreboard", "wstrb_and_w1c",
-         "tick_irq_timing_and_overrun", "snapshot_coherence", "watchdog_bite_and_rearm"]
+         "tick_irq_timing_and_overrun", "snapshot_coherence", "watchdog_bite_and_rearm",
+         "oneshot_index_homing"]
 
 
 @pytest.fixture(scope="module")
@@ -35,6 +37,7 @@ def test_core_benches(sim, core_v):
     assert rec["bite_latency_cycles"] == 400 + 2
     assert rec["tick_intervals"] == [600, 600, 600, 600, 800]
     assert rec["bank_accesses_checked"] > 300
+    assert rec["oneshot_index_pulses"] == 6
 
 
 def test_core_lint_clean(core_v):
