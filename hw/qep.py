@@ -50,9 +50,8 @@ Index (rising edge of filtered Z = ``index_event``, a 1-cycle strobe): sets the 
 ``index_seen`` (cleared by ``index_clear``); with ``latch_on_index`` the count *before*
 this cycle's update is copied to ``index_count``; with ``clear_on_index`` the count
 becomes 0 (a concurrent A/B edge is absorbed: the index defines position 0).  Both act
-on every index while enabled.  Successive index events are at least 2 clocks apart (a
-rising edge of the filtered Z needs a low level first), (L+1)·S + 1 clocks for an
-asynchronous Z.
+on every index while enabled.  Successive index events are at least 2·(L+1)·S clocks
+apart (the filtered Z must go low and high again, each level lasting L+1 samples).
 
 One-shot (homing): with ``oneshot`` set, an index event that acts (latch and/or clear
 enabled) also raises ``index_disarm`` in the same cycle; the owner of the enables (the
