@@ -127,7 +127,7 @@ RT_HEADERS := $(wildcard runtime/*.h port/*/*.h)
 POSIX_SRC  := $(RT_SRC) runtime/hal_sil.c runtime/hil_link.c $(sort $(wildcard port/posix/*.c))
 POSIX_OBJ  := $(patsubst %.c,$(OUT)/obj/posix/%.o,$(POSIX_SRC))
 
-.PHONY: fw-host image image-hil fw-arm osal-test
+.PHONY: fw-host image image-hil fw-arm osal-test hal-sil-test
 fw-host: $(OUT)/fw-host
 
 # Unit test of the POSIX OSAL backend (tests/test_fw_host.py runs it natively and under
@@ -137,6 +137,13 @@ osal-test: $(OUT)/tests/posix/test_osal_posix
 $(OUT)/tests/posix/test_osal_posix: tests/posix/test_osal_posix.c $(OUT)/obj/posix/port/posix/osal_posix.o
 	@mkdir -p $(dir $@)
 	$(CC) $(CFLAGS) -Iport/posix $(LDFLAGS) -o $@ $^ -lpthread
+
+# Unit test of the SIL HAL, the bank model fw-host and the HIL image run on (same runs).
+hal-sil-test: $(OUT)/tests/posix/test_hal_sil
+
+$(OUT)/tests/posix/test_hal_sil: tests/posix/test_hal_sil.c $(OUT)/obj/posix/runtime/hal_sil.o
+	@mkdir -p $(dir $@)
+	$(CC) $(CFLAGS) -Iruntime -Itests $(LDFLAGS) -o $@ $^
 
 $(OUT)/obj/posix/%.o: %.c $(HEADERS) $(RT_HEADERS)
 	@mkdir -p $(dir $@)

@@ -227,3 +227,13 @@ def test_posix_osal_unit(variant):
 
     out = fw_build(variant, "osal-test")
     run_c_test(out / "tests" / "posix" / "test_osal_posix")
+
+
+@pytest.mark.parametrize("variant", ["host", "sanitize"])
+def test_sil_hal_unit(variant):
+    """The SIL HAL's bank model (RO/W1C/masked fields, tick edge and snapshot, overrun,
+    watchdog in plant time, PWM → Q1.15 on 20 000 random vectors, PWM_HOLD)."""
+    from support import fw_build, run_c_test
+
+    out = fw_build(variant, "hal-sil-test")
+    run_c_test(out / "tests" / "posix" / "test_hal_sil")

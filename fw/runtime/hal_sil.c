@@ -101,7 +101,13 @@ void bk_hal_write(uint32_t off, uint32_t v)
     if (off >= BEEARM_QEP_BASE && off < BEEARM_QEP_BASE + BK_SIL_CHANNELS * BEEARM_QEP_STRIDE) {
         uint32_t reg = (off - BEEARM_QEP_BASE) % BEEARM_QEP_STRIDE;
         if (reg == BEEARM_QEP_STATUS(0) - BEEARM_QEP_BASE) R(off) &= ~(v & (BEEARM_QEP_STATUS_QERR_MASK | BEEARM_QEP_STATUS_INDEX_MASK));
-        else if (reg == BEEARM_QEP_INDEX_CTRL(0) - BEEARM_QEP_BASE || reg == BEEARM_QEP_FILTER(0) - BEEARM_QEP_BASE) R(off) = v;
+        /* stored like the bank's fields: undefined bits read back 0 (the plant sends no
+         * index pulses, so INDEX_CTRL never acts here) */
+        else if (reg == BEEARM_QEP_INDEX_CTRL(0) - BEEARM_QEP_BASE)
+            R(off) = v & (BEEARM_QEP_INDEX_CTRL_LATCH_MASK | BEEARM_QEP_INDEX_CTRL_CLEAR_MASK |
+                          BEEARM_QEP_INDEX_CTRL_ONESHOT_MASK);
+        else if (reg == BEEARM_QEP_FILTER(0) - BEEARM_QEP_BASE)
+            R(off) = v & (BEEARM_QEP_FILTER_DIV_MASK | BEEARM_QEP_FILTER_LEN_MASK);
         /* counts come from the plant: LOAD and the RO registers are not writable here */
         return;
     }
