@@ -17,8 +17,6 @@ mujoco wheel or the controller's header is newer than it.  Only the noise-free e
 from __future__ import annotations
 
 import ctypes as C
-import fcntl
-import subprocess
 from functools import lru_cache
 from pathlib import Path
 
@@ -27,42 +25,27 @@ import numpy as np
 from beearm.dh import N_JOINTS
 from beearm.paths import BUILD, ROOT
 
+from . import cbuild
+
 SOURCE = ROOT / "sim" / "cplant" / "episode.c"
 LIB = BUILD / "sim" / "libepisode.so"
 ABI = 1
 
 
 def build() -> Path:
-    """Compile libepisode.so if it is missing or older than its source."""
-    import mujoco
-
+    """Compile libepisode.so if it is missing or older than its sources (sim/cbuild.py);
+    libbeearm.so is linked dynamically, only its prototypes are used."""
     from beearm.native import build as fw_build
 
     fw = fw_build("host")
     if not (fw / "libbeearm.so").exists():
         raise RuntimeError(f"{fw / 'libbeearm.so'} was not built")
-    mj = Path(mujoco.__file__).parent
-    so = sorted(mj.glob("libmujoco.so*"))
-    if not so or not (mj / "include" / "mujoco" / "mujoco.h").exists():
-        raise RuntimeError("the mujoco wheel has no C headers/library to build the episode against")
-    LIB.parent.mkdir(parents=True, exist_ok=True)
-    with open(BUILD / ".episode.lock", "w") as lock:
-        fcntl.flock(lock, fcntl.LOCK_EX)
-        # rebuilt for a new episode.c or a new mujoco wheel (the mjModel/mjData layouts are
-        # compiled in); libbeearm.so is linked dynamically, only its prototypes are used
-        deps = [SOURCE, so[0], mj / "include" / "mujoco" / "mjdata.h", ROOT / "fw" / "include" / "beearm" / "ctrl.h"]
-        if LIB.exists() and LIB.stat().st_mtime >= max(f.stat().st_mtime for f in deps if f.exists()):
-            return LIB
-        tmp = LIB.with_suffix(".so.tmp")
-        r = subprocess.run(["gcc", "-O2", "-std=c11", "-fPIC", "-shared", "-ffp-contract=off", "-Wall", "-Wextra",
-                            "-Werror", "-Wconversion", f"-I{mj / 'include'}", f"-I{ROOT / 'fw' / 'include'}",
-                            str(SOURCE), f"-L{fw}", "-l:libbeearm.so", f"-Wl,-rpath,{fw}",
-                            f"-L{mj}", f"-l:{so[0].name}", f"-Wl,-rpath,{mj}", "-lm", "-o", str(tmp)],
-                           capture_output=True, text=True)
-        if r.returncode != 0:
-            raise RuntimeError(f"building {LIB.name} failed:\n{r.stderr}")
-        tmp.replace(LIB)  # atomic: a process loading the old file keeps its mapping
-    return LIB
+    mj, so = cbuild.mujoco_sdk("the episode")
+    cflags, ldflags = cbuild.compile_flags(mj, so)
+    return cbuild.build_if_stale(LIB, [SOURCE, ROOT / "fw" / "include" / "beearm" / "ctrl.h"], [
+        "gcc", "-O2", "-std=c11", "-fPIC", "-shared", "-ffp-contract=off", "-Wall", "-Wextra", "-Werror",
+        "-Wconversion", *cflags, f"-I{ROOT / 'fw' / 'include'}", str(SOURCE), f"-L{fw}", "-l:libbeearm.so",
+        f"-Wl,-rpath,{fw}", *ldflags, "-lm"])
 
 
 @lru_cache(maxsize=None)

@@ -24,7 +24,6 @@ and currents for the same actuations.  Exit status / ``end`` of a session:
 
 from __future__ import annotations
 
-import fcntl
 import os
 import select
 import subprocess
@@ -37,6 +36,7 @@ import numpy as np
 from beearm.dh import N_JOINTS
 from beearm.paths import BUILD, ROOT
 
+from . import cbuild
 from . import model as arm_model
 from .params import load
 
@@ -54,30 +54,15 @@ class FastPlantError(RuntimeError):
 
 
 def build() -> Path:
-    """Compile plant_fast if it is missing or older than its sources."""
-    import mujoco
-
+    """Compile plant_fast if it is missing or older than its sources (sim/cbuild.py)."""
     from beearm.native import build as fw_build
 
     lib = fw_build("host") / "libbeearm.a"
-    mj = Path(mujoco.__file__).parent
-    so = sorted(mj.glob("libmujoco.so*"))
-    if not so or not (mj / "include" / "mujoco" / "mujoco.h").exists():
-        raise RuntimeError("the mujoco wheel has no C headers/library to build plant_fast against")
-    EXE.parent.mkdir(parents=True, exist_ok=True)
-    with open(BUILD / ".plant_fast.lock", "w") as lock:
-        fcntl.flock(lock, fcntl.LOCK_EX)
-        if EXE.exists() and EXE.stat().st_mtime >= max(SOURCE.stat().st_mtime, lib.stat().st_mtime):
-            return EXE
-        tmp = EXE.with_suffix(".tmp")
-        r = subprocess.run(["gcc", "-O2", "-std=c11", "-Wall", "-Wextra", "-Werror",
-                            f"-I{mj / 'include'}", f"-I{ROOT / 'fw' / 'include'}", str(SOURCE), str(lib),
-                            f"-L{mj}", f"-l:{so[0].name}", f"-Wl,-rpath,{mj}", "-lm", "-o", str(tmp)],
-                           capture_output=True, text=True)
-        if r.returncode != 0:
-            raise RuntimeError(f"building plant_fast failed:\n{r.stderr}")
-        os.replace(tmp, EXE)  # a running plant keeps its old inode
-    return EXE
+    mj, so = cbuild.mujoco_sdk("plant_fast")
+    cflags, ldflags = cbuild.compile_flags(mj, so)
+    return cbuild.build_if_stale(EXE, [SOURCE, lib], [
+        "gcc", "-O2", "-std=c11", "-Wall", "-Wextra", "-Werror", *cflags, f"-I{ROOT / 'fw' / 'include'}",
+        str(SOURCE), str(lib), *ldflags, "-lm"])
 
 
 def parse_summary(line: str) -> dict:
