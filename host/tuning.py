@@ -1,4 +1,4 @@
-"""The controller-tuning problem: agent vector → valid controller → tracking MSE on the plant.
+"""The controller-tuning problem: agent vector → valid controller → tracking error on the plant.
 
 Agent (paper: {λ, μ, c_i, w_i, L}; here also the base gains and input scaling), every
 gene a box coordinate the optimisers search (``space(kind)`` lists them with bounds):
@@ -61,6 +61,30 @@ tuned table that does well here and on the demo generalises; one that does well 
 here would show up in the demo's metrics.  The start from rest under gravity (no
 integrator state) is part of every case, as it is of the demo's arm-and-hold.
 
+Criterion (``criterion=``, ``beearm tune --criterion``): "mse" (eq. 13 above, the paper's,
+the default; the committed tuned tables use it) or "itae", a settling-aware alternative.
+Eq. 13 is dominated by the large errors of the rise, so it pays for a fast rise and hardly
+for the overshoot and slow creep after it (docs/abc.md measures 11–14 % overshoot and
+8–17 mrad left after 0.75 s on the Fig. 10 square wave).  ITAE weights each error by the
+time at which it is read:
+
+  ITAE_c = Σ_k Σ_j t_k·|e_j(k)|·Ts   (rad·s²),   t_k = (k + 1)·Ts from the START of case c
+  W_c    = 6 · Σ_k t_k·Ts = 6·Ts²·n_c(n_c + 1)/2   (s²: the same sum for |e| ≡ 1 rad)
+  ITAE   = (1/3) Σ_c ITAE_c / W_c                   (rad)
+
+so each case contributes a time-weighted mean absolute error in rad, independent of its
+length, and the three cases weigh equally (eq. 13's length weighting would let the 2 s
+circle, whose t reaches 2 s, outweigh the 0.6 s step ~10:1 once errors are time-weighted).
+t_k counts from the case's start, not from its excitation, because every case starts
+from rest, unpowered, under gravity: the start is itself an excitation (the arm sags
+until the loop holds it), the step's target moves only 20 ms later (a shift of 3 % of
+its length), and one clock for all cases needs no per-case metadata.  The cost is that
+the disturbance response (pulse at 0.1 s) is weighted from 0.1 s rather than 0: its
+weights run 0.1..0.4 s instead of 0..0.3 s, a flatter ramp.  t_k = (k + 1)·Ts because
+e(k) is read after tick k's plant step.  Summation order (both engines): per tick the
+|e_j| are added joint 0 to 5 left to right, that sum times t_k (computed (k + 1)·Ts
+first) is added to the running sum; the normalisation is done once in Python.
+
 Engines: ``mse`` runs each case in one C call (``beearm.sim.episode``, ≈ 25 µs per tick);
 ``_episode`` steps the same plant from Python and is the reference (bit-identical sums,
 tests/test_tuning_episode.py).
@@ -84,6 +108,8 @@ from . import tables as T
 from .evaluators import PoolEvaluator
 
 KINDS = ("pid", "fuzzy_pid", "fopid")
+CRITERIA = ("mse", "itae")  # the first is the default (paper eq. 13)
+UNITS = {"mse": "rad²", "itae": "rad"}
 TS = 0.001
 STEP_RAD = np.array([0.3, 0.25, 0.25, 0.4, 0.4, 0.4])
 DIST_NM = np.array([0.0, 2.0, 1.5, 0.0, 0.0, 0.0])
@@ -252,17 +278,20 @@ def _plant():
     return _PLANT
 
 
-def _episode(ctrl, case: Case) -> tuple[float, int]:
+def _episode(ctrl, case: Case) -> tuple[float, float, int]:
     """Reference: the episode stepped from Python (Plant.step, NativeCtrl.step); returns
-    (Σ squared error in rad², number of terms).  The squares of a tick are summed joint 0
-    to 5 left to right, then added to the running sum (the C episode's order)."""
+    (Σ squared error in rad², Σ_k t_k·Σ_j|e_j(k)| in rad·s, number of ticks).  The squares
+    (and the absolute values) of a tick are summed joint 0 to 5 left to right, then added
+    to the running sum, the latter after multiplying by t_k = (k + 1)·Ts (the C episode's
+    order)."""
     plant = _plant()
     plant.reset(case.q0)
     plant.data.qfrc_applied[:] = 0.0
     ctrl.reset()
     cpr = plant.counts_per_rad
     q16 = float(1 << 16)
-    se = 0.0
+    ts = float(plant.params.ts)
+    se = ita = 0.0
     counts = plant.counts.copy()
     for k in range(case.ticks):
         tgt = case.target[k]
@@ -273,15 +302,17 @@ def _episode(ctrl, case: Case) -> tuple[float, int]:
         s = plant.step(duty / q16, 0x3F)
         counts = s.counts
         e = tgt - counts.astype(np.float64) / cpr
-        sk = 0.0
+        sk = ak = 0.0
         for v in e.tolist():
             sk += v * v
+            ak += abs(v)
         se += sk
+        ita += (k + 1) * ts * ak
     plant.data.qfrc_applied[:] = 0.0
-    return se, case.ticks * 6
+    return se, ita, case.ticks
 
 
-def _episode_c(ctrl, case: Case) -> tuple[float, int]:
+def _episode_c(ctrl, case: Case) -> tuple[float, float, int]:
     """The same episode in one C call (beearm.sim.episode): bit-identical to _episode."""
     from beearm.sim import episode
     plant = _plant()
@@ -289,10 +320,10 @@ def _episode_c(ctrl, case: Case) -> tuple[float, int]:
     plant.data.qfrc_applied[:] = 0.0
     ctrl.reset()
     try:
-        se = episode.run(plant, ctrl, case.target, case.torque)
+        se, ita = episode.sums(plant, ctrl, case.target, case.torque)
     finally:
         plant.data.qfrc_applied[:] = 0.0
-    return se, case.ticks * 6
+    return se, ita, case.ticks
 
 
 def describe() -> str:
@@ -300,57 +331,83 @@ def describe() -> str:
     return "training set: " + ", ".join(f"{c.name} {c.ticks} ticks" for c in training_set()) + f" at Ts = {TS:g} s"
 
 
+def check_criterion(criterion) -> str:
+    if criterion not in CRITERIA:
+        raise ValueError(f"criterion must be one of {CRITERIA}, not {criterion!r}")
+    return criterion
+
+
 def mse(kind: str, x, engine: str = "c") -> float:
     """Eq. 13 over the training set for one agent (rad²); inf if the plant blew up.
     ``engine`` "c" (default, one C call per case) or "python" (the reference)."""
-    return mse_params(params(kind, x), engine)
+    return score_params(params(kind, x), "mse", engine)
+
+
+def itae(kind: str, x, engine: str = "c") -> float:
+    """The normalised ITAE over the training set for one agent (rad, module docstring)."""
+    return score_params(params(kind, x), "itae", engine)
+
+
+def objective(kind: str, x, criterion: str = "mse", engine: str = "c") -> float:
+    return score_params(params(kind, x), criterion, engine)
 
 
 def mse_params(p: dict, engine: str = "c") -> float:
     """Eq. 13 for a parameter-file dict (e.g. a loaded tuned file): the same number
     ``mse`` gave the agent it was written from (``params`` already rounds what it writes)."""
+    return score_params(p, "mse", engine)
+
+
+def score_params(p: dict, criterion: str = "mse", engine: str = "c") -> float:
+    """The criterion's value for a parameter-file dict; inf if the plant blew up."""
     from .ctrl import config_from_table
     from .ctrl_native import NativeCtrl
+    check_criterion(criterion)
     run = {"c": _episode_c, "python": _episode}[engine]
     ctrl = NativeCtrl(config_from_table(T.from_params(p)))
     se = n = 0
+    it = 0.0
     for case in training_set():
-        s, m = run(ctrl, case)
+        s, a, m = run(ctrl, case)
         se += s
-        n += m
-    v = se / n
+        n += m * 6
+        # ITAE_c / W_c with ITAE_c = a·Ts and W_c = 6·Ts²·m(m + 1)/2
+        it += (a * TS) / (6.0 * TS * TS * (m * (m + 1) / 2))
+    v = se / n if criterion == "mse" else it / len(training_set())
     return v if math.isfinite(v) else math.inf
 
 
-def _rows(kind: str, X: np.ndarray) -> list[float]:
-    return [mse(kind, x) for x in X]
+def _rows(kind: str, X: np.ndarray, criterion: str = "mse") -> list[float]:
+    return [objective(kind, x, criterion) for x in X]
 
 
 class Evaluator(PoolEvaluator):
     """Batch objective for ``beearm.optim``: rows split over a local process pool."""
 
-    def __init__(self, kind: str, workers: int | None = None):
+    def __init__(self, kind: str, workers: int | None = None, criterion: str = "mse"):
         space(kind)
-        self.kind = kind
-        super().__init__(partial(_rows, kind), workers)
+        self.kind, self.criterion = kind, check_criterion(criterion)
+        super().__init__(partial(_rows, kind, criterion=criterion), workers)
 
 
 class DaskEvaluator(evaluators.DaskEvaluator):
     """Batch objective evaluated on a Dask ``distributed`` cluster (``tcp://host:port``)."""
 
-    def __init__(self, kind: str, scheduler, connect_timeout: float | None = None):
+    def __init__(self, kind: str, scheduler, connect_timeout: float | None = None, criterion: str = "mse"):
         space(kind)
-        self.kind = kind
-        super().__init__(partial(_rows, kind), scheduler, connect_timeout=connect_timeout)
+        self.kind, self.criterion = kind, check_criterion(criterion)
+        super().__init__(partial(_rows, kind, criterion=criterion), scheduler, connect_timeout=connect_timeout)
 
 
-def evaluator(kind: str, workers: int | None = None, scheduler=None):
-    """The batch objective for ``kind``: on the scheduler's cluster if given, else local."""
+def evaluator(kind: str, workers: int | None = None, scheduler=None, criterion: str = "mse"):
+    """The batch objective for ``kind`` under ``criterion`` ("mse": eq. 13, or "itae"): on
+    the scheduler's cluster if given, else local."""
+    check_criterion(criterion)
     if scheduler is not None:
         if workers is not None:
             raise ValueError("workers and scheduler exclude each other (the cluster's workers evaluate)")
-        return DaskEvaluator(kind, scheduler)
-    return Evaluator(kind, workers)
+        return DaskEvaluator(kind, scheduler, criterion=criterion)
+    return Evaluator(kind, workers, criterion)
 
 
 # -- parameter file output -----------------------------------------------------------------

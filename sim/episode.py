@@ -1,10 +1,12 @@
-"""One closed-loop tuning episode in C (sim/cplant/episode.c): plant + firmware tick + sum.
+"""One closed-loop tuning episode in C (sim/cplant/episode.c): plant + firmware tick + sums.
 
-:func:`run` steps the Python :class:`beearm.sim.plant.Plant`'s own MuJoCo model and data
+:func:`sums` steps the Python :class:`beearm.sim.plant.Plant`'s own MuJoCo model and data
 (through the bindings' ``_address`` pointers) under the firmware's fixed-point tick
 (:class:`beearm.ctrl_native.NativeCtrl`'s table and state) for ``len(target)`` ticks and
-returns the summed squared tracking error Σ_k Σ_j (q*_j(k) − c_j(k)/cpr_j)² in rad² — the
-eq. 13 numerator of :mod:`beearm.tuning`.  ``beearm.tuning._episode`` (pure Python
+returns, with e_j(k) = q*_j(k) − c_j(k)/cpr_j and t_k = (k + 1)·Ts (s),
+  se  = Σ_k Σ_j e_j(k)²          in rad²  — the eq. 13 numerator of :mod:`beearm.tuning`;
+  ita = Σ_k t_k · Σ_j |e_j(k)|   in rad·s — times Ts, the ITAE integral (criterion "itae").
+:func:`run` returns se alone.  ``beearm.tuning._episode`` (pure Python
 stepping) stays the reference; ``tests/test_tuning_episode.py`` holds the two to
 bit-identical sums.
 
@@ -29,7 +31,7 @@ from . import cbuild
 
 SOURCE = ROOT / "sim" / "cplant" / "episode.c"
 LIB = BUILD / "sim" / "libepisode.so"
-ABI = 1
+ABI = 2  # 2: ts argument and the ITAE accumulator
 
 
 def build() -> Path:
@@ -60,7 +62,7 @@ def lib() -> C.CDLL:
     P = C.POINTER
     L.bk_episode.argtypes = [C.c_void_p, C.c_void_p, C.c_int, C.c_double, P(C.c_double), C.c_void_p,
                              C.c_void_p, C.c_size_t, P(C.c_double), P(C.c_double), P(C.c_int32),
-                             P(C.c_double)]
+                             C.c_double, P(C.c_double), P(C.c_double)]
     L.bk_episode.restype = C.c_int
     return L
 
@@ -73,8 +75,14 @@ def _f64(a, shape, what) -> np.ndarray:
 
 
 def run(plant, ctrl, target, torque=None) -> float:
-    """Σ squared error (rad²) of ``len(target)`` ticks from the plant's and ctrl's current
-    state (the caller resets both); ``target`` (n, 6) rad, ``torque`` (n, 6) N·m or None.
+    """Σ squared error (rad²) of ``len(target)`` ticks (see :func:`sums`)."""
+    return sums(plant, ctrl, target, torque)[0]
+
+
+def sums(plant, ctrl, target, torque=None) -> tuple[float, float]:
+    """(Σ squared error in rad², Σ_k t_k·Σ_j|e_j| in rad·s) of ``len(target)`` ticks from the
+    plant's and ctrl's current state (the caller resets both); ``target`` (n, 6) rad,
+    ``torque`` (n, 6) N·m or None; t_k = (k + 1)·plant Ts.
     The plant's MuJoCo state advances; its Python-side tick/counts do not (reset it next)."""
     if plant.encoders.config.noise_counts or plant.encoders.config.miss_prob or plant.encoders.config.latency_ticks:
         raise ValueError("the C episode models the ideal encoder only")
@@ -84,13 +92,14 @@ def run(plant, ctrl, target, torque=None) -> float:
     trq = None if torque is None else _f64(torque, (n, N_JOINTS), "torque")
     cpr = _f64(plant.counts_per_rad, (N_JOINTS,), "counts_per_rad")
     c0 = np.ascontiguousarray(plant.counts, dtype=np.int32)
-    se = C.c_double()
+    se, ita = C.c_double(), C.c_double()
     P = C.POINTER
     rc = lib().bk_episode(plant.model._address, plant.data._address, int(plant.params.substeps),
                           float(plant.v_bus), cpr.ctypes.data_as(P(C.c_double)), C.addressof(ctrl.state),
                           C.addressof(ctrl.table), n, tgt.ctypes.data_as(P(C.c_double)),
                           None if trq is None else trq.ctypes.data_as(P(C.c_double)),
-                          c0.ctypes.data_as(P(C.c_int32)), C.byref(se))
+                          c0.ctypes.data_as(P(C.c_int32)), float(plant.params.ts), C.byref(se),
+                          C.byref(ita))
     if rc != 0:
         raise ValueError(f"bk_episode refused its arguments ({rc})")
-    return se.value
+    return se.value, ita.value

@@ -169,3 +169,71 @@ def test_fig13_bench_plot(tmp_path):
     png = tmp_path / "f.png"
     b.plot({"mabc": b.band(C), "ga": b.band(C * 2)}, png, "t")
     assert png.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+
+
+def test_itae_tune_records_its_criterion_and_reproduces_it(tmp_path):
+    """`--criterion itae`: the header and the log name the criterion, the recorded best
+    value is what the written file scores (exact), and the run optimised that value."""
+    from beearm import cli
+    out, log = tmp_path / "i.toml", tmp_path / "i.csv"
+    cfg = tmp_path / "tune.toml"
+    cfg.write_text('[tune]\nkind = "pid"\nmethod = "mabc"\ncriterion = "itae"\n[optimiser]\nsn = 3\n')
+    rc = cli.main(["tune", "--config", str(cfg), "--seed", "1", "--budget", "9", "--workers", "2",
+                   "--out", str(out), "--log", str(log)])
+    assert rc == 0
+    rows = log.read_text().splitlines()
+    assert rows[0] == "step,evaluations,best_itae_rad,elapsed_s"
+    best = float(rows[-1].split(",")[2])
+    head = [ln for ln in out.read_text().splitlines() if ln.startswith("#")]
+    assert "criterion itae" in head[2] and f"best training ITAE {best!r} rad" in head[1]
+    p = tables.load_params(out)
+    assert tuning.score_params(p, "itae") == best
+    assert tuning.score_params(p, "mse") != best
+    # the command line overrides the file, and the mse header keeps its eq. 13 line
+    rc = cli.main(["tune", "--config", str(cfg), "--criterion", "mse", "--seed", "1", "--budget", "3",
+                   "--workers", "1", "--out", str(tmp_path / "m.toml")])
+    assert rc == 0
+    text = (tmp_path / "m.toml").read_text()
+    assert "best training MSE" in text and "(beearm.tuning, eq. 13; training set" in text
+    assert "# criterion mse" in text
+
+
+def test_bad_criterion_is_a_clear_error(tmp_path, capsys):
+    from beearm import cli
+    with pytest.raises(ValueError, match="criterion"):
+        tuning.evaluator("pid", workers=1, criterion="iae")
+    with pytest.raises(ValueError, match="criterion"):
+        tuning.score_params(tuning.params("pid", tuning.bounds("pid")[0]), "MSE")
+    assert cli.main(["tune", "--criterion", "iae", "--budget", "3", "--workers", "1",
+                     "--out", str(tmp_path / "x.toml")]) == 1
+    assert "criterion must be one of" in capsys.readouterr().err
+    cfg = tmp_path / "tune.toml"
+    cfg.write_text('[tune]\ncriterion = 2\n')
+    assert cli.main(["tune", "--config", str(cfg), "--out", str(tmp_path / "x.toml")]) == 1
+    assert "criterion must be one of" in capsys.readouterr().err
+    assert not (tmp_path / "x.toml").exists()
+
+
+def test_evaluators_pass_the_criterion_through():
+    """Process pool and Dask (an in-process local cluster) evaluate the chosen criterion,
+    bit for bit what the serial objective gives, in population order."""
+    lo, hi = tuning.bounds("pid")
+    X = lo + np.random.default_rng(5).random((2, lo.size)) * (hi - lo)
+    want = np.array([tuning.itae("pid", x) for x in X])
+    assert not np.array_equal(want, [tuning.mse("pid", x) for x in X])
+    with tuning.evaluator("pid", workers=2, criterion="itae") as ev:
+        assert ev.criterion == "itae"
+        assert ev(X).tobytes() == want.tobytes()
+    try:
+        import distributed
+    except ImportError:
+        from support import IN_CI
+        if IN_CI:
+            raise
+        pytest.skip("distributed not installed")
+    # processes=False: the in-process transport, no socket at all
+    with distributed.LocalCluster(n_workers=1, threads_per_worker=1, processes=False,
+                                  dashboard_address=None) as cluster, \
+            distributed.Client(cluster, set_as_default=False) as client:
+        with tuning.DaskEvaluator("pid", client, criterion="itae") as ev:
+            assert ev(X).tobytes() == want.tobytes()

@@ -1,5 +1,6 @@
 """The C tuning episode (beearm.sim.episode, sim/cplant/episode.c) against the Python
-reference (beearm.tuning._episode): bit-identical squared-error sums, == not approx."""
+reference (beearm.tuning._episode): bit-identical squared-error and ITAE sums, == not
+approx, and the criteria built on them equal whichever engine runs the episode."""
 
 from __future__ import annotations
 
@@ -25,13 +26,49 @@ def test_c_episode_is_bit_identical_to_the_python_reference(kind, u):
     for case in tuning.training_set():
         ref = tuning._episode(ctrl, case)
         fast = tuning._episode_c(ctrl, case)
-        assert fast == ref, case.name  # exact: same operations in the same order
+        # exact: same operations in the same order, for (Σe², Σ t_k·Σ|e|, ticks)
+        assert fast == ref, case.name
+        assert ref[1] > 0 and ref[2] == case.ticks
 
 
+@pytest.mark.parametrize("criterion", tuning.CRITERIA)
 @pytest.mark.parametrize("kind", tuning.KINDS)
-def test_mse_engines_agree_on_a_random_agent(kind):
+def test_criterion_engines_agree_on_a_random_agent(kind, criterion):
     x = _agent(kind, np.random.default_rng(7 + len(kind)).random(15))
-    assert tuning.mse(kind, x) == tuning.mse(kind, x, engine="python")
+    v = tuning.objective(kind, x, criterion)
+    assert v == tuning.objective(kind, x, criterion, engine="python")
+    assert v == (tuning.mse if criterion == "mse" else tuning.itae)(kind, x)
+    assert 0 < v < 1
+
+
+def test_itae_is_time_weighted_and_normalised():
+    """A target 1000 rad away (the arm moves a few rad at most, so |e| = 1000 ± 4 rad on
+    every joint at every tick): Σ t_k·Σ|e| is 6·1000·Σ t_k within the arm's reach, i.e.
+    normalised by W = 6·Σ t_k it reads 1000 rad — the time weights are t_k = (k + 1)·Ts."""
+    ctrl = NativeCtrl(tuning.decode("pid", _agent("pid", np.full(15, 0.5))))
+    n = 120
+    case = tuning.Case("far", np.zeros(6), np.full((n, 6), 1000.0))
+    w = 6.0 * sum((k + 1) * tuning.TS for k in range(n))
+    for run in (tuning._episode, tuning._episode_c):
+        se, ita, m = run(ctrl, case)
+        assert m == n
+        assert ita / w == pytest.approx(1000.0, abs=4.0)
+        assert se / (6 * n) == pytest.approx(1e6, rel=1e-2)
+
+
+def test_itae_weighs_late_errors_more_than_mse_does():
+    """The same error early or late: the same squared sum to within the plant's response,
+    but the ITAE sum of the late one is larger by the ratio of the times (≈ 3×: the
+    error block sits at 100-200 vs 300-400 ticks on a 400-tick case)."""
+    ctrl = NativeCtrl(tuning.decode("pid", _agent("pid", np.full(15, 0.5))))
+    n = 400
+    early, late = np.zeros((n, 6)), np.zeros((n, 6))
+    early[100:200] = 500.0
+    late[300:400] = 500.0
+    a = tuning._episode_c(ctrl, tuning.Case("early", np.zeros(6), early))
+    b = tuning._episode_c(ctrl, tuning.Case("late", np.zeros(6), late))
+    assert b[0] == pytest.approx(a[0], rel=0.02)
+    assert b[1] / a[1] == pytest.approx(350.5 / 150.5, rel=0.02)
 
 
 def test_c_episode_follows_a_torque_and_a_random_target():
@@ -59,3 +96,5 @@ def test_bad_arrays_refused():
         episode.run(plant, ctrl, np.full((10, 6), np.nan))
     with pytest.raises(ValueError):
         episode.run(plant, ctrl, np.zeros((10, 6)), torque=np.zeros((9, 6)))
+    with pytest.raises(ValueError):
+        episode.sums(plant, ctrl, np.zeros((10, 6)), torque=np.full((10, 6), np.inf))

@@ -1,4 +1,4 @@
-/* episode: one closed-loop tuning episode (plant + firmware tick + eq. 13 sum) in C.
+/* episode: one closed-loop tuning episode (plant + firmware tick + eq. 13 and ITAE sums) in C.
  *
  * The reference is beearm.tuning._episode (Python); this loop does the same IEEE-double
  * operations in the same order, so the summed squared error is bit-identical (tested by
@@ -15,6 +15,11 @@
  *   ctrl := v;  mj_step × substeps                           (as sim/plant.py advance)
  *   c_j     = int32(floor(q_j · cpr_j))                      (as sim/sensors.py, no noise)
  *   e_j     = tgt_j − c_j / cpr_j;  se += ((e_0² + e_1²) + …) + e_5²   (left to right)
+ *   t_k     = (double)(k + 1) · ts      (s: the time of the reading, after tick k's step)
+ *   ita    += t_k · (((|e_0| + |e_1|) + …) + |e_5|)                 (left to right)
+ *
+ * se (rad²) is the eq. 13 numerator; ita (rad·s) times ts is the ITAE integral
+ * Σ_k t_k·|e_j(k)|·Ts of beearm.tuning's "itae" criterion (ita_out may be NULL).
  *
  * The model and data are the Python Plant's own (mjModel and mjData pointers from the bindings'
  * _address), so nothing about the plant is duplicated here; the controller state and
@@ -41,10 +46,12 @@
 int bk_episode_abi(void);
 int bk_episode(const mjModel *m, mjData *d, int substeps, double vbus, const double cpr[NJ],
                bk_ctrl_state_t *s, const bk_table_t *t, size_t n, const double *target,
-               const double *torque, const int32_t counts0[NJ], double *se_out);
+               const double *torque, const int32_t counts0[NJ], double ts, double *se_out,
+               double *ita_out);
 
-/* A version the binding checks, so a stale library is never called with a new layout. */
-int bk_episode_abi(void) { return 1; }
+/* A version the binding checks, so a stale library is never called with a new layout
+ * (2: the ts argument and the ITAE accumulator). */
+int bk_episode_abi(void) { return 2; }
 
 static int32_t counter_of(double x)
 {
@@ -64,13 +71,15 @@ static int32_t q16_of(double x)
 
 int bk_episode(const mjModel *m, mjData *d, int substeps, double vbus, const double cpr[NJ],
                bk_ctrl_state_t *s, const bk_table_t *t, size_t n, const double *target,
-               const double *torque, const int32_t counts0[NJ], double *se_out)
+               const double *torque, const int32_t counts0[NJ], double ts, double *se_out,
+               double *ita_out)
 {
-    if (!m || !d || !s || !t || !target || !counts0 || !se_out || substeps < 1 || m->nu != NJ || m->nv < NJ)
+    if (!m || !d || !s || !t || !target || !counts0 || !se_out || substeps < 1 || m->nu != NJ || m->nv < NJ ||
+        !(ts > 0.0 && ts < 1.0))
         return -1;
     int32_t counts[NJ], tq[NJ], mq[NJ], duty[NJ];
     for (int j = 0; j < NJ; j++) counts[j] = counts0[j];
-    double se = 0.0;
+    double se = 0.0, ita = 0.0;
     for (size_t k = 0; k < n; k++) {
         const double *tgt = &target[k * NJ];
         for (int j = 0; j < NJ; j++) {
@@ -86,14 +95,17 @@ int bk_episode(const mjModel *m, mjData *d, int substeps, double vbus, const dou
             d->ctrl[j] = vbus * u * 1.0;
         }
         for (int i = 0; i < substeps; i++) mj_step(m, d);
-        double sk = 0.0;
+        double sk = 0.0, ak = 0.0;
         for (int j = 0; j < NJ; j++) {
             counts[j] = counter_of(d->qpos[j] * cpr[j]);
             double e = tgt[j] - (double)counts[j] / cpr[j];
             sk += e * e;
+            ak += fabs(e);
         }
         se += sk;
+        ita += (double)(k + 1) * ts * ak;
     }
     *se_out = se;
+    if (ita_out) *ita_out = ita;
     return 0;
 }
