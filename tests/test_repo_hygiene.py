@@ -7,11 +7,13 @@ import subprocess
 
 import pytest
 
-from support import ROOT
+from support import IN_CI, ROOT
 
 
 def _tracked() -> list[str]:
     if not shutil.which("git") or not (ROOT / ".git").exists():
+        if IN_CI:  # CI always runs in a clone: these promises must be checked there
+            pytest.fail("not a git checkout (or git missing): the tracked files cannot be listed")
         pytest.skip("not a git checkout")
     out = subprocess.run(["git", "-C", str(ROOT), "ls-files"], capture_output=True, text=True, check=True)
     return [p for p in out.stdout.splitlines() if p]

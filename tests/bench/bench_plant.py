@@ -27,7 +27,9 @@ def _percentiles(x_us):
     return f"{np.median(x):.1f} / {np.percentile(x, 99):.1f} / {x.max():.1f}"
 
 
-def _mj_step(n_ticks: int):
+def mj_step_us(n_ticks: int):
+    """(a reset Plant, µs per tick of MuJoCo alone: mj_step × substeps at 2.4 V on every
+    motor, through the Python binding).  Also used by bench_sil."""
     import mujoco
 
     from beearm.sim.plant import Plant
@@ -40,6 +42,11 @@ def _mj_step(n_ticks: int):
         mujoco.mj_step(m, d, p.params.substeps)
     raw = (time.perf_counter() - t) / n_ticks * 1e6
     p.reset()
+    return p, raw
+
+
+def _mj_step(n_ticks: int):
+    p, raw = mj_step_us(n_ticks)
     rng = np.random.default_rng(0)
     duties = rng.uniform(-0.3, 0.3, size=(n_ticks, 6))
     per = np.empty(n_ticks)

@@ -25,18 +25,9 @@ TITLE = "SIL runner: real-time factor, per-tick round trip, MuJoCo step (issue 6
 
 
 def _mj_step(n: int) -> tuple[float, float]:
-    import mujoco
+    from bench.bench_plant import mj_step_us
 
-    from beearm.sim.plant import Plant
-
-    p = Plant()
-    m, d = p.model, p.data
-    d.ctrl[:] = 2.4
-    t = time.perf_counter()
-    for _ in range(n):
-        mujoco.mj_step(m, d, p.params.substeps)
-    raw = (time.perf_counter() - t) / n * 1e6
-    p.reset()
+    p, raw = mj_step_us(n)
     v = np.full(6, 1.0)
     t = time.perf_counter()
     for _ in range(n):
