@@ -318,6 +318,7 @@ STATE = _Names(ENUMS["state"])
 ROLE = _Names(ENUMS["role"])
 CAP = _Names(ENUMS["cap"])
 PLANE = _Names(ENUMS["plane"])
+SENSE_FLAG = _Names(ENUMS["sense_flag"])
 
 
 # ----------------------------------------------------------------------------- bodies

@@ -225,6 +225,14 @@ ENUMS: dict[str, Enum] = {
             ),
         ),
         Enum(
+            "sense_flag",
+            "Bits of hil_sense.flags.",
+            (
+                ("RESTARTED", 1 << 0, "first sense of a plant session: the plant's clock restarted "
+                                      "(the SIL HAL restarts its watchdog interval in the new timebase)"),
+            ),
+        ),
+        Enum(
             "plane",
             "Plane of a circular trajectory (base frame).",
             (
@@ -254,6 +262,7 @@ _NAK_MAX = max(v for _, v, _ in ENUMS["nak"].values)
 _FAULT_MAX = max(v for _, v, _ in ENUMS["fault"].values)
 _STATE_MAX = max(v for _, v, _ in ENUMS["state"].values)
 _CAP_ALL = sum(v for _, v, _ in ENUMS["cap"].values)
+_SENSE_FLAGS_ALL = sum(v for _, v, _ in ENUMS["sense_flag"].values)
 _PING = (
     Field("nonce", "u32", "—", "echoed unchanged"),
     Field("t_send_ns", "u64", "ns", "sender's monotonic clock at send, echoed"),
@@ -397,7 +406,7 @@ MESSAGES: tuple[Message, ...] = (
                 Field("sim_time_ns", "u64", "ns", "plant simulation time"),
                 _joints("counts", "counts", "encoder counts, ×4 quadrature"),
                 Field("qerr_mask", "u8", "bitmask", "bit j: quadrature error on joint j", hi=0x3F),
-                Field("flags", "u8", "bitmask", "b0: plant (re)started this tick", hi=0x01),
+                Field("flags", "u8", "bitmask", "SENSE_FLAG_* bits: b0 RESTARTED", hi=_SENSE_FLAGS_ALL),
                 _res("reserved0", "u16"),
             )),
     Message(0x51, "hil_actuate", "fw→plant", "Controller output for one tick.",

@@ -327,7 +327,7 @@ class PlantServer:
         # int32 counts); the dataclass path costs more than the MuJoCo step
         p = self.plant
         body = _SENSE_STRUCT.pack(p.tick & 0xFFFFFFFF, p.sim_time_ns & 0xFFFFFFFFFFFFFFFF,
-                                  *p.counts.tolist(), 0, 1 if restarted else 0, 0)
+                                  *p.counts.tolist(), 0, P.SENSE_FLAG.RESTARTED if restarted else 0, 0)
         data = fast_frame(_HIL_SENSE, self._seq, body)
         self._seq = (self._seq + 1) & 0xFFFF
         try:

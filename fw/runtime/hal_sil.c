@@ -5,6 +5,7 @@
 
 #include "hal.h"
 #include "hal_sil.h"
+#include "beearm/gen/protocol_ids.h"
 
 #define NREGS (BEEARM_REG_SPAN / 4u)
 #define R(off) regs[(off) / 4u]
@@ -118,15 +119,17 @@ void bk_hal_write(uint32_t off, uint32_t v)
 }
 
 int bk_hal_sil_sense(uint32_t tick, uint64_t sim_time_ns, const int32_t counts[BK_SIL_CHANNELS],
-                     uint8_t qerr_mask)
+                     uint8_t qerr_mask, uint8_t flags)
 {
     /* 50 MHz cycles of plant time: ns * 50e6 / 1e9 = ns / 20. */
     uint64_t t = sim_time_ns / (1000000000u / (uint64_t)BEEARM_CLK_HZ);
-    /* Plant time going backwards is a new plant session (a controller that outlives its
-     * runs, e.g. a board in HIL mode): the watchdog's interval restarts in the new
-     * timebase instead of reading the wrap-around as a missed pet.  The FPGA's own
-     * timebase never goes back, so the gateware has no such case. */
-    if (t < now_cycles) last_pet_cycles = t;
+    /* A new plant session (SENSE_FLAG_RESTARTED: the plant's clock restarted, e.g. for a
+     * controller that outlives its runs, like a board in HIL mode): the watchdog's
+     * interval restarts in the new timebase.  Plant time going backwards WITHOUT the
+     * flag is not a session the plant announced: the interval then reads as overdue and
+     * an armed watchdog bites (drives off).  The FPGA's own timebase never goes back, so
+     * the gateware has no such case. */
+    if (flags & BK_SENSE_FLAG_RESTARTED) last_pet_cycles = t;
     now_cycles = t;
     watchdog_advance();
     if (!(R(BEEARM_TICK_CONTROL_OFFSET) & BEEARM_TICK_CONTROL_ENABLE_MASK)) return 0;

@@ -10,6 +10,7 @@
  *   Watchdog: time is the plant's sim time (so lockstep runs are deterministic): when
  *     more than WDOG_TIMEOUT cycles pass after the last pet while armed, it bites:
  *     STATUS.BITTEN, CONTROL.ARM := 0.  Re-arm: W1C BITTEN, then CONTROL.ARM := 1.
+ *     A sense flagged SENSE_FLAG_RESTARTED (a new plant session) restarts the interval.
  *   PWM: DUTY/PERIOD/CONFIG as written; bk_hal_sil_actuation() reports duty as a Q1.15
  *     fraction (DUTY/PERIOD, clamped to ±32767) and enable bit j = CONFIG.ENABLE(j) &&
  *     CONTROL.ARM && !BITTEN; disabled drives report duty 0 (what the pins do).
@@ -24,7 +25,7 @@
 void bk_hal_sil_reset(void);
 /* A HIL sense message: the tick edge.  Returns 1 if the tick was taken (timer enabled). */
 int bk_hal_sil_sense(uint32_t tick, uint64_t sim_time_ns, const int32_t counts[BK_SIL_CHANNELS],
-                     uint8_t qerr_mask);
+                     uint8_t qerr_mask, uint8_t flags);
 /* The drive state the pins would show now. */
 void bk_hal_sil_actuation(int16_t duty_q15[BK_SIL_CHANNELS], uint8_t *enable_mask);
 

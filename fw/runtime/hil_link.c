@@ -51,7 +51,7 @@ static int plant_frame(bk_hil_link_t *l, const bk_frame_t *f)
         bk_msg_hil_sense_t s;
         bk_msg_hil_sense_unpack(&s, f->body, f->body_len);
         bk_osal_mutex_lock(&l->rt->lock);
-        bk_hal_sil_sense(s.tick, s.sim_time_ns, s.counts, s.qerr_mask);
+        bk_hal_sil_sense(s.tick, s.sim_time_ns, s.counts, s.qerr_mask, s.flags);
         l->sense_tick = s.tick; /* paced: read by the control task, so under the lock too */
         l->have_sense = 1;
         bk_osal_mutex_unlock(&l->rt->lock);

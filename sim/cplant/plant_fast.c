@@ -147,7 +147,7 @@ static int send_sense(int fd, uint32_t tick, uint64_t ts_ns, const int32_t count
     s.tick = tick;
     s.sim_time_ns = (uint64_t)tick * ts_ns;
     memcpy(s.counts, counts, sizeof s.counts);
-    s.flags = restarted ? 1u : 0u;
+    s.flags = restarted ? (uint8_t)BK_SENSE_FLAG_RESTARTED : 0u;
     uint8_t body[BK_MSG_HIL_SENSE_MAX_LEN];
     return send_frame(fd, BK_MSG_HIL_SENSE, 0, (uint16_t)tick, body, bk_msg_hil_sense_pack(&s, body));
 }

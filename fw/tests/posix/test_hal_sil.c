@@ -10,6 +10,7 @@
 #include "check.h"
 #include "hal.h"
 #include "hal_sil.h"
+#include "beearm/gen/protocol_ids.h"
 
 static uint32_t lcg = 12345u;
 static uint32_t rnd(void)
@@ -52,10 +53,10 @@ static void test_tick_edge_snapshot_overrun_w1c(void)
 {
     bk_hal_sil_reset();
     int32_t c[BK_SIL_CHANNELS] = {1, -2, 3, -4, 2147483647, (int32_t)0x80000000u};
-    CHECK_EQ_INT(bk_hal_sil_sense(5, 5000000u, c, 0), 0); /* timer disabled: ignored */
+    CHECK_EQ_INT(bk_hal_sil_sense(5, 5000000u, c, 0, 0), 0); /* timer disabled: ignored */
     CHECK_EQ_INT(bk_hal_read(BEEARM_TICK_STATUS_OFFSET), 0);
     bk_hal_write(BEEARM_TICK_CONTROL_OFFSET, BEEARM_TICK_CONTROL_ENABLE_MASK);
-    CHECK_EQ_INT(bk_hal_sil_sense(6, 6000000u, c, 0x21u), 1);
+    CHECK_EQ_INT(bk_hal_sil_sense(6, 6000000u, c, 0x21u, 0), 1);
     for (unsigned ch = 0; ch < BK_SIL_CHANNELS; ch++)
         CHECK_EQ_INT((int32_t)bk_hal_read(BEEARM_QEP_SNAP_COUNT(ch)), c[ch]);
     CHECK_EQ_INT(bk_hal_read(BEEARM_SNAP_SEQ_OFFSET), 6);
@@ -66,7 +67,7 @@ static void test_tick_edge_snapshot_overrun_w1c(void)
     CHECK_EQ_INT(bk_hal_read(BEEARM_TICK_STATUS_OFFSET), BEEARM_TICK_STATUS_PENDING_MASK);
     CHECK(bk_hal_read(BEEARM_STATUS_OFFSET) & BEEARM_STATUS_TICK_PENDING_MASK);
     /* a second edge before PENDING was cleared is an overrun */
-    bk_hal_sil_sense(7, 7000000u, c, 0);
+    bk_hal_sil_sense(7, 7000000u, c, 0, 0);
     CHECK(bk_hal_read(BEEARM_TICK_STATUS_OFFSET) & BEEARM_TICK_STATUS_OVERRUN_MASK);
     /* W1C: writing 1 clears exactly that bit; sticky QERR likewise */
     bk_hal_write(BEEARM_TICK_STATUS_OFFSET, BEEARM_TICK_STATUS_PENDING_MASK);
@@ -85,12 +86,12 @@ static void test_watchdog_in_plant_time(void)
     bk_hal_write(BEEARM_CONTROL_OFFSET, BEEARM_CONTROL_ARM_MASK);
     CHECK(bk_hal_read(BEEARM_STATUS_OFFSET) & BEEARM_STATUS_ARMED_MASK);
     /* exactly the timeout after the arming: still alive; one cycle more: bitten */
-    bk_hal_sil_sense(1, (uint64_t)timeout * ns_per_cycle, zero_counts, 0);
+    bk_hal_sil_sense(1, (uint64_t)timeout * ns_per_cycle, zero_counts, 0, 0);
     CHECK(bk_hal_read(BEEARM_STATUS_OFFSET) & BEEARM_STATUS_ARMED_MASK);
     bk_hal_write(BEEARM_WDOG_PET_OFFSET, BEEARM_WDOG_PET_MAGIC);
-    bk_hal_sil_sense(2, (uint64_t)(2u * timeout) * ns_per_cycle, zero_counts, 0);
+    bk_hal_sil_sense(2, (uint64_t)(2u * timeout) * ns_per_cycle, zero_counts, 0, 0);
     CHECK(bk_hal_read(BEEARM_STATUS_OFFSET) & BEEARM_STATUS_ARMED_MASK); /* petted */
-    bk_hal_sil_sense(3, (uint64_t)(3u * timeout + 1u) * ns_per_cycle, zero_counts, 0);
+    bk_hal_sil_sense(3, (uint64_t)(3u * timeout + 1u) * ns_per_cycle, zero_counts, 0, 0);
     CHECK(!(bk_hal_read(BEEARM_STATUS_OFFSET) & BEEARM_STATUS_ARMED_MASK));
     CHECK(bk_hal_read(BEEARM_WDOG_STATUS_OFFSET) & BEEARM_WDOG_STATUS_BITTEN_MASK);
     bk_hal_write(BEEARM_CONTROL_OFFSET, BEEARM_CONTROL_ARM_MASK); /* refused while bitten */
@@ -101,10 +102,16 @@ static void test_watchdog_in_plant_time(void)
     /* a wrong pet value is flagged */
     bk_hal_write(BEEARM_WDOG_PET_OFFSET, BEEARM_WDOG_PET_MAGIC ^ 1u);
     CHECK(bk_hal_read(BEEARM_WDOG_STATUS_OFFSET) & BEEARM_WDOG_STATUS_BAD_PET_MASK);
-    /* a new plant session (time back to 0) restarts the interval instead of biting */
-    bk_hal_sil_sense(0, 0, zero_counts, 0);
-    bk_hal_sil_sense(1, (uint64_t)timeout * ns_per_cycle, zero_counts, 0);
+    /* a new plant session (time back to 0, announced by the flag) restarts the interval
+     * instead of biting */
+    bk_hal_sil_sense(0, 0, zero_counts, 0, BK_SENSE_FLAG_RESTARTED);
+    bk_hal_sil_sense(1, (uint64_t)timeout * ns_per_cycle, zero_counts, 0, 0);
     CHECK(bk_hal_read(BEEARM_STATUS_OFFSET) & BEEARM_STATUS_ARMED_MASK);
+    /* plant time going back without the flag: overdue, an armed watchdog bites */
+    bk_hal_write(BEEARM_WDOG_PET_OFFSET, BEEARM_WDOG_PET_MAGIC);
+    bk_hal_sil_sense(2, 0, zero_counts, 0, 0);
+    CHECK(!(bk_hal_read(BEEARM_STATUS_OFFSET) & BEEARM_STATUS_ARMED_MASK));
+    CHECK(bk_hal_read(BEEARM_WDOG_STATUS_OFFSET) & BEEARM_WDOG_STATUS_BITTEN_MASK);
 }
 
 static int16_t expected_q15(uint32_t duty_field, uint32_t period)

@@ -141,6 +141,12 @@ static inline int64_t bk_get_sle(const uint8_t *p, unsigned n)
     X(TELEMETRY, 16u, "streams telemetry") \
     X(PARAMS, 32u, "get/set parameter") \
 
+/* Bits of hil_sense.flags. */
+#define BK_SENSE_FLAG_RESTARTED 1u  /* first sense of a plant session: the plant's clock restarted (the SIL HAL restarts its watchdog interval in the new timebase) */
+#define BK_SENSE_FLAG_COUNT 1u
+#define BK_SENSE_FLAG_LIST(X) \
+    X(RESTARTED, 1u, "first sense of a plant session: the plant's clock restarted (the SIL HAL restarts its watchdog interval in the new timebase)") \
+
 /* Plane of a circular trajectory (base frame). */
 #define BK_PLANE_XY 0u  /* circle in a plane parallel to base XY */
 #define BK_PLANE_YZ 1u  /* parallel to base YZ */
@@ -934,7 +940,7 @@ typedef struct {
     uint64_t sim_time_ns;  /* ns: plant simulation time */
     int32_t counts[6];  /* counts: encoder counts, ×4 quadrature */
     uint8_t qerr_mask;  /* bitmask: bit j: quadrature error on joint j */
-    uint8_t flags;  /* bitmask: b0: plant (re)started this tick */
+    uint8_t flags;  /* bitmask: SENSE_FLAG_* bits: b0 RESTARTED */
     uint16_t reserved0;  /* —: reserved, must be 0 */
 } bk_msg_hil_sense_t;
 
