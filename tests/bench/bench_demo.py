@@ -31,6 +31,15 @@ def _demo(env_extra: dict, args: list[str], out: Path) -> tuple[float, str]:
     return dt, table
 
 
+def _hil(args: list[str], out: Path) -> tuple[float, str]:
+    t0 = time.perf_counter()
+    r = subprocess.run([sys.executable, "-m", "beearm.cli", "hil", "--out", str(out), "--no-render", *args],
+                       capture_output=True, text=True, env={**os.environ, "MPLBACKEND": "Agg"}, timeout=900)
+    if r.returncode != 0:
+        raise RuntimeError(f"beearm hil failed ({r.returncode}):\n{r.stderr[-2000:]}")
+    return time.perf_counter() - t0, "\n".join(ln for ln in r.stdout.splitlines() if ln.startswith("|"))
+
+
 def run() -> str:
     from beearm.native import build
 
@@ -50,6 +59,7 @@ def run() -> str:
         rows.append(f"| {label} | " + " / ".join(f"{t:.1f}" for t in times) + " |")
     same = all(t == tables[0] for t in tables)
     _, default_table = _demo({}, ["--no-render", "--tables", "default"], tmp / "defaults")
+    rob_s, rob_table = _hil(["--experiment", "robustness"], tmp / "robustness")
     if not re.search(r"\| ABC-fuzzy FOPID \|", tables[0]):
         raise RuntimeError("beearm demo printed no metrics table")
     return "\n".join([
@@ -62,4 +72,6 @@ def run() -> str:
         "(Cartesian circle, r = 40 mm, 4 s/turn, metrics from the motion command on):", "",
         tables[0], "",
         "For comparison, the firmware's compiled-in hand-picked tables (`beearm demo --tables default "
-        "--no-render`):", "", default_table, ""])
+        "--no-render`):", "", default_table, "",
+        f"Robustness with the tuned tables (`beearm hil --experiment robustness --no-render`: the circle "
+        f"with payload or friction × 0.5 / 1.5; 12 runs + report in {rob_s:.1f} s):", "", rob_table, ""])
