@@ -4,7 +4,9 @@
  * Linux on the HPS, a process maps /dev/mem at that address and hands the mapping to
  * bk_hal_mmio_map() before the first access.  Accesses are single 32-bit volatile
  * loads/stores: the bridge is 32 bits wide and the bank does not support byte lanes
- * for reads. */
+ * for reads.  Every access goes through bk_mmio_read32/bk_mmio_write32 (hal.h): volatile
+ * accesses here, AXI4-Lite transactions on the Verilated core in the co-simulation build
+ * (the same source compiled with -DBK_MMIO_COSIM). */
 #include <stddef.h>
 
 #include "hal.h"
@@ -21,11 +23,11 @@ void bk_hal_mmio_map(volatile void *base)
 uint32_t bk_hal_read(uint32_t offset)
 {
     if (offset >= BEEARM_REG_SPAN || (offset & 3u)) return 0;
-    return bank[offset / 4u];
+    return bk_mmio_read32(&bank[offset / 4u]);
 }
 
 void bk_hal_write(uint32_t offset, uint32_t value)
 {
     if (offset >= BEEARM_REG_SPAN || (offset & 3u)) return;
-    bank[offset / 4u] = value;
+    bk_mmio_write32(&bank[offset / 4u], value);
 }
