@@ -46,8 +46,21 @@ HEADER_SIZE = 4  # type, flags, seq
 CRC_SIZE = 2
 MIN_RAW = HEADER_SIZE + CRC_SIZE
 MAX_RAW = HEADER_SIZE + MAX_BODY + CRC_SIZE
+
+
+def wire_size(raw_len: int) -> int:
+    """Largest number of bytes a decoded frame of ``raw_len`` bytes takes on the wire:
+    COBS adds one code byte per started 254-byte block (at least one), then the 0x00
+    delimiter.  Exact for raw_len < 254 (every frame but long table chunks)."""
+    return raw_len + max(1, (raw_len + 253) // 254) + 1
+
+
 #: COBS adds one byte per started 254-byte block; the frame then ends in 0x00.
-MAX_WIRE = MAX_RAW + (MAX_RAW + 253) // 254 + 1
+MAX_WIRE = wire_size(MAX_RAW)
+#: The serial link's rate and framing for the time figures in docs/protocol.md (8N1:
+#: a start bit, 8 data bits, a stop bit per byte).
+SERIAL_BAUD = 115200
+SERIAL_BITS_PER_BYTE = 10
 
 CRC16_NAME = "CRC-16/CCITT-FALSE"
 CRC16_POLY, CRC16_INIT, CRC16_CHECK = 0x1021, 0xFFFF, 0x29B1
@@ -172,7 +185,7 @@ ENUMS: dict[str, Enum] = {
                 ("TABLE_SIZE", 9, "image larger than the table buffer or length mismatch"),
                 ("TABLE_CRC", 10, "image CRC-32 does not match"),
                 ("TABLE_VERSION", 11, "image schema version not supported"),
-                ("TABLE_INVALID", 12, "image parsed but a value is out of bounds"),
+                ("TABLE_INVALID", 12, "image arrived intact but is not a valid table (header, own CRC, bounds)"),
                 ("UNKNOWN_PARAM", 13, "no parameter with this id"),
                 ("READ_ONLY", 14, "parameter cannot be written"),
                 ("BUSY", 15, "resource busy (e.g. a table swap is pending)"),
@@ -233,6 +246,20 @@ ENUMS: dict[str, Enum] = {
             ),
         ),
         Enum(
+            "not_ready",
+            "Bits of a NAK NOT_READY's detail (answer to ARM): which arming preconditions are "
+            "missing.",
+            (
+                ("TABLES", 1 << 0, "no valid controller table is active"),
+                ("PLANT", 1 << 1, "no fresh encoder snapshot / hil_sense within LINK_TIMEOUT_TICKS"),
+                ("WATCHDOG", 1 << 2, "FPGA watchdog not configured (read back) or it has bitten"),
+                ("ENCODERS", 1 << 3, "a quadrature error is flagged on some joint"),
+                ("IN_LIMITS", 1 << 4, "a measured joint angle is outside the active table's limits "
+                                      "(or no snapshot yet)"),
+                ("CONFIG", 1 << 5, "the supervisor refused its configuration (parameters/table limits)"),
+            ),
+        ),
+        Enum(
             "plane",
             "Plane of a circular trajectory (base frame).",
             (
@@ -242,6 +269,37 @@ ENUMS: dict[str, Enum] = {
             ),
         ),
     )
+}
+
+#: What a NAK's ``detail`` holds, per reason, as the firmware (fw/runtime/runtime.c)
+#: sends it.  The reason is the contract; detail is for diagnostics and tools.
+NAK_DETAIL: dict[str, str] = {
+    "NONE": "— (a NAK with reason 0 is malformed: its `reason` range is 1 … 16, so a "
+            "validator refuses it as OUT_OF_RANGE)",
+    "UNKNOWN_TYPE": "the refused type id (= `ref_type`)",
+    "BAD_LENGTH": "0 (a wrong body length is normally dropped by the decoder, verdict "
+                  "`bad_length`, and never answered)",
+    "OUT_OF_RANGE": "failed body validation: the byte offset of the first offending field "
+                    "element in the body · `set_param`: the parameter id · a motion command "
+                    "the firmware cannot carry out: the joint index 0 … 5 outside its limits, a "
+                    "negative planner/IK error code (int32), or for `traj_circle` the index of "
+                    "the first path sample the IK cannot reach",
+    "BAD_STATE": "`table_commit`: the supervisor state (STATE_*) · `set_param`: the "
+                 "parameter id · motion commands: 0",
+    "NOT_READY": "NOT_READY_* bits of the missing arming preconditions",
+    "FAULT_ACTIVE": "0",
+    "TABLE_NO_BEGIN": "0",
+    "TABLE_OFFSET": "the offset expected next (bytes received so far)",
+    "TABLE_SIZE": "`table_begin`: the largest image this firmware takes · `table_chunk`: the "
+                  "announced total length · `table_commit`: the bytes received",
+    "TABLE_CRC": "the CRC-32 of the bytes received, as the firmware computed it",
+    "TABLE_VERSION": "the table schema version this firmware supports",
+    "TABLE_INVALID": "joint << 8 | status: the image status code TABLE_E_* (docs/tables.md) in "
+                     "bits 0–7, the joint 0 … 5 it concerns in bits 8–15 (0xFF: not joint-specific)",
+    "UNKNOWN_PARAM": "the parameter id",
+    "READ_ONLY": "the parameter id",
+    "BUSY": "0",
+    "UNSUPPORTED": "`hello`: the firmware's own `proto_version` · otherwise 0",
 }
 
 Q16 = "Q16.16"
@@ -271,7 +329,8 @@ _PING = (
 MESSAGES: tuple[Message, ...] = (
     # ---- link --------------------------------------------------------------------
     Message(0x01, "hello", "any",
-            "Sent by each end on connect; the receiver answers with its own HELLO (REPLY).",
+            "Greeting: sent on connect by the end that accepted a TCP link (never on a serial "
+            "line), and by either end at any time; answered by the receiver's own HELLO (REPLY).",
             (
                 Field("proto_version", "u16", "—", f"protocol version ({PROTOCOL_VERSION})", lo=1),
                 Field("role", "u8", "—", "who is speaking", enum="role"),
@@ -295,7 +354,7 @@ MESSAGES: tuple[Message, ...] = (
                 Field("ref_type", "u8", "—", "type of the refused frame"),
                 Field("reason", "u8", "—", "NAK_* reason", lo=1, hi=_NAK_MAX, enum="nak"),
                 Field("ref_seq", "u16", "—", "sequence of the refused frame"),
-                Field("detail", "u32", "—", "reason-specific (e.g. expected offset, field index)"),
+                Field("detail", "u32", "—", "per reason: see the NAK_* table"),
             )),
     # ---- supervisor commands -------------------------------------------------------
     Message(0x10, "arm", "host→fw", "Request DISARMED → ARMED (ACK or NAK NOT_READY/FAULT_ACTIVE)."),
@@ -371,7 +430,8 @@ MESSAGES: tuple[Message, ...] = (
     # ---- telemetry -------------------------------------------------------------------
     Message(0x40, "telemetry", "fw→host", "One control-loop record (every N ticks and at shutdown).",
             (
-                Field("tick", "u32", "ticks", "control tick counter"),
+                Field("tick", "u32", "ticks", "control tick number (the FPGA's count at the tick's "
+                      "snapshot; SIL/HIL: the hil_sense tick) — the same counter as fault.tick"),
                 Field("state", "u8", "—", "STATE_*", enum="state"),
                 Field("fault", "u8", "—", "sticky FAULT_* (0 none)", enum="fault"),
                 Field("status", "u8", "bitmask",
@@ -395,7 +455,7 @@ MESSAGES: tuple[Message, ...] = (
                 Field("code", "u8", "—", "FAULT_*", lo=1, hi=_FAULT_MAX, enum="fault"),
                 Field("joint", "u8", "—", "joint index 0..5, 255: not joint-specific"),
                 _res("reserved0", "u16"),
-                Field("tick", "u32", "ticks", "tick at which it latched"),
+                Field("tick", "u32", "ticks", "number of the tick in which it latched (as telemetry.tick)"),
                 Field("detail", "i32", "per code", "e.g. following error (rad Q16.16), overrun (ns)"),
             )),
     # ---- HIL -------------------------------------------------------------------------
@@ -442,6 +502,7 @@ def _check_catalogue() -> None:
 
 
 _check_catalogue()
+assert set(NAK_DETAIL) == {n for n, _, _ in ENUMS["nak"].values}, "NAK_DETAIL must cover every reason"
 
 
 # --------------------------------------------------------------------------- codegen
@@ -615,7 +676,11 @@ def _md_range(f: Field) -> str:
     lo, hi = f.bounds
     _, _, _, kmin, kmax = KINDS[f.kind]
     if f.enum:
-        return f"{f.enum.upper()}_*"
+        vals = sorted(v for _, v, _ in ENUMS[f.enum].values)
+        lo, hi = max(lo, vals[0]), min(hi, vals[-1])
+        if (lo, hi) == (vals[0], vals[-1]):
+            return f"{f.enum.upper()}_*"
+        return f"{f.enum.upper()}_* {lo} … {hi}"
     if (lo, hi) == (kmin, kmax):
         return "any"
     if lo == hi:
@@ -664,11 +729,59 @@ def doc_tables() -> str:
     for e in ENUMS.values():
         w(f"#### `{e.name.upper()}_*` — {e.doc}")
         w("")
+        if e.name == "nak":
+            w("| value | name | meaning | `detail` |")
+            w("| --- | --- | --- | --- |")
+            for n, v, d in e.values:
+                w(f"| {v} | `NAK_{n}` | {_md(d)} | {_md(NAK_DETAIL[n])} |")
+            w("")
+            continue
         w("| value | name | meaning |")
         w("| --- | --- | --- |")
+        hexa = e.name in ("cap", "not_ready")
         for n, v, d in e.values:
-            w(f"| {v if e.name != 'cap' else hex(v)} | `{e.name.upper()}_{n}` | {_md(d)} |")
+            w(f"| {hex(v) if hexa else v} | `{e.name.upper()}_{n}` | {_md(d)} |")
         w("")
+    return "\n".join(L)
+
+
+def serial_ms(wire_bytes: int) -> float:
+    """Time of ``wire_bytes`` on the serial line (SERIAL_BAUD, 8N1), ms."""
+    return wire_bytes * SERIAL_BITS_PER_BYTE / SERIAL_BAUD * 1e3
+
+
+def doc_sizes() -> str:
+    """Markdown: the framing's size limits and every message's size on the wire."""
+    tel = BY_NAME["telemetry"]
+    tel_wire = wire_size(HEADER_SIZE + tel.max_len + CRC_SIZE)
+    per_s = SERIAL_BAUD // SERIAL_BITS_PER_BYTE // tel_wire
+    L = [
+        "<!-- GENERATED by beearm.protocol_spec (make generate): edit host/protocol_spec.py -->",
+        "",
+        f"* **Sizes**: `MAX_BODY` = {MAX_BODY} bytes (a table chunk: 4-byte offset + {MAX_CHUNK} "
+        f"data bytes; the largest fixed body, telemetry, is {tel.max_len} bytes).  A decoded frame "
+        f"is {MIN_RAW} … {MAX_RAW} bytes (`MAX_RAW`: {HEADER_SIZE} header + body + {CRC_SIZE} CRC); "
+        f"on the wire a frame of n decoded bytes takes at most n + max(1, ⌈n/254⌉) + 1 bytes "
+        f"(COBS code bytes, then the delimiter; exactly that for n < 254), at most {MAX_WIRE} "
+        f"(`MAX_WIRE`).",
+        f"* **Serial budget** at {SERIAL_BAUD} baud, 8N1 ({SERIAL_BITS_PER_BYTE} bits a byte): a "
+        f"telemetry record ({tel.max_len}-byte body) is {tel_wire} bytes on the wire and takes "
+        f"{serial_ms(tel_wire):.2f} ms, so such a line carries at most {per_s} records/s with "
+        f"nothing else on it: over serial, telemetry is decimated (`TELEMETRY_EVERY`), while TCP "
+        f"can take every tick.",
+        "",
+        f"| message | body bytes | frame bytes | on the wire | ms at {SERIAL_BAUD} baud |",
+        "| --- | --- | --- | --- | --- |",
+    ]
+    for m in MESSAGES:
+        lo, hi = HEADER_SIZE + m.min_len + CRC_SIZE, HEADER_SIZE + m.max_len + CRC_SIZE
+        if lo == hi:
+            w = wire_size(hi)
+            L.append(f"| `{m.name}` | {m.min_len} | {hi} | {w} | {serial_ms(w):.2f} |")
+        else:
+            wl, wh = wire_size(lo), wire_size(hi)
+            L.append(f"| `{m.name}` | {m.min_len} … {m.max_len} | {lo} … {hi} | {wl} … {wh} | "
+                     f"{serial_ms(wl):.2f} … {serial_ms(wh):.2f} |")
     return "\n".join(L)
 
 
@@ -789,7 +902,10 @@ def _with_section(path: str, begin: str, end: str, body: str) -> str:
     """The file at ``path`` with the text between its begin/end markers replaced."""
     from .paths import ROOT
 
-    text = (ROOT / path).read_text()
+    return _with_section_text((ROOT / path).read_text(), path, begin, end, body)
+
+
+def _with_section_text(text: str, path: str, begin: str, end: str, body: str) -> str:
     a, b = text.find(begin), text.find(end)
     if a < 0 or b < a:
         raise RuntimeError(f"{path} lacks the {begin} ... {end} markers")
@@ -801,7 +917,8 @@ def generated_files() -> dict[str, str]:
     return {
         "fw/include/beearm/gen/protocol_ids.h": _c_header(),
         "fw/src/protocol_values.c": _c_values(),
-        DOC_PATH: _doc_with_tables(),
+        DOC_PATH: _with_section_text(_doc_with_tables(), DOC_PATH, "<!-- gen:protocol-sizes -->",
+                                     "<!-- /gen:protocol-sizes -->", doc_sizes()),
         SUP_DOC_PATH: _with_section(SUP_DOC_PATH, "<!-- gen:fault-codes -->",
                                     "<!-- /gen:fault-codes -->", _fault_table()),
     }

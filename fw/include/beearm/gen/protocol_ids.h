@@ -60,7 +60,7 @@ static inline int64_t bk_get_sle(const uint8_t *p, unsigned n)
 #define BK_NAK_TABLE_SIZE 9u  /* image larger than the table buffer or length mismatch */
 #define BK_NAK_TABLE_CRC 10u  /* image CRC-32 does not match */
 #define BK_NAK_TABLE_VERSION 11u  /* image schema version not supported */
-#define BK_NAK_TABLE_INVALID 12u  /* image parsed but a value is out of bounds */
+#define BK_NAK_TABLE_INVALID 12u  /* image arrived intact but is not a valid table (header, own CRC, bounds) */
 #define BK_NAK_UNKNOWN_PARAM 13u  /* no parameter with this id */
 #define BK_NAK_READ_ONLY 14u  /* parameter cannot be written */
 #define BK_NAK_BUSY 15u  /* resource busy (e.g. a table swap is pending) */
@@ -79,7 +79,7 @@ static inline int64_t bk_get_sle(const uint8_t *p, unsigned n)
     X(TABLE_SIZE, 9u, "image larger than the table buffer or length mismatch") \
     X(TABLE_CRC, 10u, "image CRC-32 does not match") \
     X(TABLE_VERSION, 11u, "image schema version not supported") \
-    X(TABLE_INVALID, 12u, "image parsed but a value is out of bounds") \
+    X(TABLE_INVALID, 12u, "image arrived intact but is not a valid table (header, own CRC, bounds)") \
     X(UNKNOWN_PARAM, 13u, "no parameter with this id") \
     X(READ_ONLY, 14u, "parameter cannot be written") \
     X(BUSY, 15u, "resource busy (e.g. a table swap is pending)") \
@@ -146,6 +146,22 @@ static inline int64_t bk_get_sle(const uint8_t *p, unsigned n)
 #define BK_SENSE_FLAG_COUNT 1u
 #define BK_SENSE_FLAG_LIST(X) \
     X(RESTARTED, 1u, "first sense of a plant session: the plant's clock restarted (the SIL HAL restarts its watchdog interval in the new timebase)") \
+
+/* Bits of a NAK NOT_READY's detail (answer to ARM): which arming preconditions are missing. */
+#define BK_NOT_READY_TABLES 1u  /* no valid controller table is active */
+#define BK_NOT_READY_PLANT 2u  /* no fresh encoder snapshot / hil_sense within LINK_TIMEOUT_TICKS */
+#define BK_NOT_READY_WATCHDOG 4u  /* FPGA watchdog not configured (read back) or it has bitten */
+#define BK_NOT_READY_ENCODERS 8u  /* a quadrature error is flagged on some joint */
+#define BK_NOT_READY_IN_LIMITS 16u  /* a measured joint angle is outside the active table's limits (or no snapshot yet) */
+#define BK_NOT_READY_CONFIG 32u  /* the supervisor refused its configuration (parameters/table limits) */
+#define BK_NOT_READY_COUNT 6u
+#define BK_NOT_READY_LIST(X) \
+    X(TABLES, 1u, "no valid controller table is active") \
+    X(PLANT, 2u, "no fresh encoder snapshot / hil_sense within LINK_TIMEOUT_TICKS") \
+    X(WATCHDOG, 4u, "FPGA watchdog not configured (read back) or it has bitten") \
+    X(ENCODERS, 8u, "a quadrature error is flagged on some joint") \
+    X(IN_LIMITS, 16u, "a measured joint angle is outside the active table's limits (or no snapshot yet)") \
+    X(CONFIG, 32u, "the supervisor refused its configuration (parameters/table limits)") \
 
 /* Plane of a circular trajectory (base frame). */
 #define BK_PLANE_XY 0u  /* circle in a plane parallel to base XY */
@@ -308,7 +324,7 @@ static inline int64_t bk_get_sle(const uint8_t *p, unsigned n)
     X(0x51u, 16u, BK_KIND_U8, 1u, 0LL, 63LL) \
     X(0x51u, 17u, BK_KIND_U8, 1u, 0LL, 0LL) \
 
-/* hello (0x01, any): Sent by each end on connect; the receiver answers with its own HELLO (REPLY). */
+/* hello (0x01, any): Greeting: sent on connect by the end that accepted a TCP link (never on a serial line), and by either end at any time; answered by the receiver's own HELLO (REPLY). */
 #define BK_MSG_HELLO_OFF_PROTO_VERSION 0u
 #define BK_MSG_HELLO_OFF_ROLE 2u
 #define BK_MSG_HELLO_OFF_RESERVED0 3u
@@ -433,7 +449,7 @@ typedef struct {
     uint8_t ref_type;  /* —: type of the refused frame */
     uint8_t reason;  /* —: NAK_* reason */
     uint16_t ref_seq;  /* —: sequence of the refused frame */
-    uint32_t detail;  /* —: reason-specific (e.g. expected offset, field index) */
+    uint32_t detail;  /* —: per reason: see the NAK_* table */
 } bk_msg_nak_t;
 
 static inline size_t bk_msg_nak_pack(const bk_msg_nak_t *m, uint8_t *body)
@@ -774,7 +790,7 @@ static inline void bk_msg_table_commit_unpack(bk_msg_table_commit_t *m, const ui
 #define BK_MSG_TELEMETRY_OFF_JITTER_MAX_NS 152u
 #define BK_MSG_TELEMETRY_OFF_DEADLINE_MISSES 156u
 typedef struct {
-    uint32_t tick;  /* ticks: control tick counter */
+    uint32_t tick;  /* ticks: control tick number (the FPGA's count at the tick's snapshot; SIL/HIL: the hil_sense tick) — the same counter as fault.tick */
     uint8_t state;  /* —: STATE_* */
     uint8_t fault;  /* —: sticky FAULT_* (0 none) */
     uint8_t status;  /* bitmask: b0 tables valid, b1 plant live, b2 watchdog configured, b3 trajectory active */
@@ -904,7 +920,7 @@ typedef struct {
     uint8_t code;  /* —: FAULT_* */
     uint8_t joint;  /* —: joint index 0..5, 255: not joint-specific */
     uint16_t reserved0;  /* —: reserved, must be 0 */
-    uint32_t tick;  /* ticks: tick at which it latched */
+    uint32_t tick;  /* ticks: number of the tick in which it latched (as telemetry.tick) */
     int32_t detail;  /* per code: e.g. following error (rad Q16.16), overrun (ns) */
 } bk_msg_fault_t;
 
