@@ -45,6 +45,9 @@ PARAMS: tuple[Param, ...] = (
           "host-link frames dropped by the decoder (all reasons)"),
     Param(9, "PLANT_DROPPED", "RO", 0, I32_MAX, 0, "frames",
           "plant-link frames dropped by the decoder (all reasons; 0 on the board)"),
+    Param(10, "TABLE_SWAPS", "RO", 0, I32_MAX, 0, "swaps",
+          "tables swapped in since boot (each ACKed commit adds one at the next tick boundary); "
+          "read it before and after TABLE_KIND/CRC/LEN: equal values mean the three describe one table"),
     Param(16, "TELEMETRY_EVERY", "RW", 0, 100000, 10, "ticks",
           "ticks between TELEMETRY records (0: none)"),
     Param(17, "LINK_TIMEOUT_TICKS", "RW", 1, 100000, 20, "ticks",

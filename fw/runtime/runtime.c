@@ -91,7 +91,11 @@ static void sup_configure(bk_rt_t *rt)
         c.q_min[j] = t->limits[j].pos_min;
         c.q_max[j] = t->limits[j].pos_max;
     }
+    /* A new configuration (table swap, disarmed-only parameter) restarts the
+     * supervisor's state, never the tick number faults latch: that is the FPGA's. */
+    uint32_t tick_no = rt->sup.tick;
     bk_sup_init(&rt->sup, &c);
+    rt->sup.tick = tick_no;
 }
 
 static void configure_io(bk_rt_t *rt)
@@ -236,6 +240,7 @@ void bk_rt_tick(bk_rt_t *rt, uint64_t t_sched_ns)
         rt->active ^= 1;
         rt->active_crc = rt->staged_crc;
         rt->active_len = rt->staged_len;
+        rt->swaps++;
         rt->swap_pending = 0;
         bk_ctrl_reset(&rt->ctrl);
         sup_configure(rt);
@@ -253,6 +258,7 @@ void bk_rt_tick(bk_rt_t *rt, uint64_t t_sched_ns)
     memset(&in, 0, sizeof in);
     in.t_sched_ns = t_sched_ns ? t_sched_ns : t0;
     in.t_start_ns = t0;
+    in.tick = rt->snap.tick_seq; /* the number telemetry reports: faults latch the same */
     in.plant_fresh = (uint8_t)fresh;
     in.host_fresh = rt->host_fresh;
     rt->host_fresh = 0;
@@ -561,9 +567,11 @@ static void cmd_table(bk_rt_t *rt, const bk_frame_t *f)
     bk_msg_table_commit_t m;
     bk_msg_table_commit_unpack(&m, f->body, f->body_len);
     rt->dl_open = 0; /* one commit per download, whatever its outcome */
-    if (m.total_len != rt->dl_total || m.crc32 != rt->dl_crc || rt->dl_received != rt->dl_total)
+    /* detail: TABLE_SIZE the bytes received, TABLE_CRC the CRC-32 of what was received */
+    if (m.total_len != rt->dl_total || rt->dl_received != rt->dl_total)
         return reply_nak(rt, f, BK_NAK_TABLE_SIZE, rt->dl_received);
-    if (bk_crc32(0, rt->dl_buf, rt->dl_total) != rt->dl_crc) return reply_nak(rt, f, BK_NAK_TABLE_CRC, 0);
+    uint32_t got = bk_crc32(0, rt->dl_buf, rt->dl_total);
+    if (m.crc32 != rt->dl_crc || got != rt->dl_crc) return reply_nak(rt, f, BK_NAK_TABLE_CRC, got);
 
     bk_osal_mutex_lock(&rt->lock);
     int busy = rt->swap_pending, may = bk_sup_may_swap_tables(&rt->sup);
@@ -577,7 +585,8 @@ static void cmd_table(bk_rt_t *rt, const bk_frame_t *f)
     bk_table_status_t st = bk_table_parse(rt->dl_buf, rt->dl_total, staging, &bad_joint);
     if (st != BK_TABLE_OK)
         return reply_nak(rt, f, BK_NAK_TABLE_INVALID, (uint32_t)st | ((uint32_t)(uint8_t)bad_joint << 8));
-    if (staging->ts_ns != rt->cfg.tick_ns) return reply_nak(rt, f, BK_NAK_TABLE_INVALID, BK_TABLE_E_BAD_TS);
+    if (staging->ts_ns != rt->cfg.tick_ns) /* not joint-specific: joint byte 0xFF, as above */
+        return reply_nak(rt, f, BK_NAK_TABLE_INVALID, (uint32_t)BK_TABLE_E_BAD_TS | (0xFFu << 8));
     bk_osal_mutex_lock(&rt->lock);
     if (!bk_sup_may_swap_tables(&rt->sup)) {
         bk_osal_mutex_unlock(&rt->lock);
@@ -615,6 +624,7 @@ static int32_t param_live(bk_rt_t *rt, uint32_t id)
     case BK_PARAM_TABLE_KIND: return (int32_t)rt->tables[rt->active].kind;
     case BK_PARAM_TABLE_CRC: return (int32_t)rt->active_crc;
     case BK_PARAM_TABLE_LEN: return (int32_t)rt->active_len;
+    case BK_PARAM_TABLE_SWAPS: return (int32_t)(rt->swaps & 0x7FFFFFFFu);
     case BK_PARAM_HOST_DROPPED: return (int32_t)rt->host_dropped;
     case BK_PARAM_PLANT_DROPPED: return (int32_t)rt->plant_dropped;
     default: return id < (uint32_t)NPARAMS ? rt->params_rw[id] : 0;
@@ -666,6 +676,26 @@ static void cmd_state(bk_rt_t *rt, const bk_frame_t *f)
     reply_ack(rt, f);
 }
 
+static size_t hello_body(const bk_rt_t *rt, uint8_t *body)
+{
+    bk_msg_hello_t h = {.proto_version = BK_PROTO_VERSION, .role = BK_ROLE_FIRMWARE,
+                        .sw_version = BK_FW_VERSION,
+                        .capabilities = BK_CAP_HIL | BK_CAP_TABLES | BK_CAP_CARTESIAN |
+                                        BK_CAP_TRAJECTORY | BK_CAP_TELEMETRY | BK_CAP_PARAMS,
+                        .tick_hz = 1000000000u / rt->cfg.tick_ns, .max_body = BK_PROTO_MAX_BODY};
+    return bk_msg_hello_pack(&h, body);
+}
+
+size_t bk_rt_hello_wire(bk_rt_t *rt, uint8_t *wire, size_t cap)
+{
+    uint8_t body[BK_MSG_HELLO_MAX_LEN];
+    size_t n = hello_body(rt, body);
+    bk_osal_mutex_lock(&rt->lock);
+    uint16_t seq = next_seq(rt);
+    bk_osal_mutex_unlock(&rt->lock);
+    return bk_frame_encode(BK_MSG_HELLO, 0, seq, body, n, wire, cap);
+}
+
 void bk_rt_host_bytes(bk_rt_t *rt, bk_decoder_t *dec, const uint8_t *data, size_t n)
 {
     size_t off = 0;
@@ -699,18 +729,13 @@ void bk_rt_host_frame(bk_rt_t *rt, const bk_frame_t *f)
     } else {
         switch (f->type) {
         case BK_MSG_HELLO: {
-            bk_msg_hello_t h = {.proto_version = BK_PROTO_VERSION, .role = BK_ROLE_FIRMWARE,
-                                .sw_version = BK_FW_VERSION,
-                                .capabilities = BK_CAP_HIL | BK_CAP_TABLES | BK_CAP_CARTESIAN |
-                                                BK_CAP_TRAJECTORY | BK_CAP_TELEMETRY | BK_CAP_PARAMS,
-                                .tick_hz = 1000000000u / rt->cfg.tick_ns, .max_body = BK_PROTO_MAX_BODY};
             uint16_t peer = (uint16_t)bk_get_le(f->body, 2);
             if (peer != BK_PROTO_VERSION) {
                 reply_nak(rt, f, BK_NAK_UNSUPPORTED, BK_PROTO_VERSION);
                 break;
             }
             uint8_t body[BK_MSG_HELLO_MAX_LEN];
-            send(rt, BK_MSG_HELLO, BK_FLAG_REPLY, f->seq, body, bk_msg_hello_pack(&h, body));
+            send(rt, BK_MSG_HELLO, BK_FLAG_REPLY, f->seq, body, hello_body(rt, body));
             break;
         }
         case BK_MSG_PING:

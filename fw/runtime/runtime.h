@@ -78,6 +78,7 @@ typedef struct {
     uint8_t swap_pending;
     uint32_t active_crc, active_len;
     uint32_t staged_crc, staged_len;
+    uint32_t swaps;            /* tables swapped in since boot (parameter TABLE_SWAPS) */
 
     /* table download (link side) */
     uint8_t dl_buf[BK_TABLE_IMAGE_SIZE_MAX];
@@ -111,6 +112,11 @@ void bk_rt_host_frame(bk_rt_t *rt, const bk_frame_t *f);
 /* Bytes from a host link (one decoder per link): valid frames go to bk_rt_host_frame,
  * malformed ones are dropped and counted in host_dropped (parameter HOST_DROPPED). */
 void bk_rt_host_bytes(bk_rt_t *rt, bk_decoder_t *dec, const uint8_t *data, size_t n);
+/* The firmware's own (unsolicited) HELLO as a wire frame for one new host connection
+ * (flags 0, the next outgoing sequence number); returns its length, 0 if cap is too
+ * small.  For links with a connect event (TCP accept); a UART has none (docs/protocol.md
+ * "Conversation rules"). */
+size_t bk_rt_hello_wire(bk_rt_t *rt, uint8_t *wire, size_t cap);
 /* A host link went quiet/away or came up: counts as host silence for the supervisor. */
 void bk_rt_shutdown(bk_rt_t *rt);
 /* Duties as the drives see them (after supervisor), Q16.16. */

@@ -117,7 +117,7 @@ static int check_faults(bk_sup_t *s, const bk_sup_inputs_t *in)
 void bk_sup_tick_begin(bk_sup_t *s, const bk_sup_inputs_t *in, bk_sup_out_t *out)
 {
     memset(out, 0, sizeof *out);
-    s->tick++;
+    s->tick = in->tick; /* the caller's (FPGA) tick number, not a count of our own */
     s->in_tick = 1;
     s->last = *in;
 

@@ -33,6 +33,7 @@ static bk_sup_inputs_t healthy(uint32_t k)
     memset(&in, 0, sizeof in);
     in.t_sched_ns = (uint64_t)k * PERIOD;
     in.t_start_ns = in.t_sched_ns + 1000u;
+    in.tick = k;
     in.plant_fresh = 1;
     in.host_fresh = 1;
     in.tables_valid = 1;
@@ -390,13 +391,16 @@ static void test_protocol_records(void)
     armed(&s);
     bk_msg_fault_t f;
     CHECK_EQ_INT(bk_sup_fault_message(&s, &f), 0);
-    bk_sup_inputs_t in = healthy(1);
+    /* The tick number is the caller's (the FPGA's snapshot count), not a count of the
+     * supervisor's own that restarts with bk_sup_init: fault and telemetry report it. */
+    bk_sup_inputs_t in = healthy(4242);
     in.q_target[1] = Q(1.0);
     tick(&s, &in, 123456, NULL);
     CHECK_EQ_INT(bk_sup_fault_message(&s, &f), 1);
     CHECK_EQ_INT(f.code, BK_FAULT_FOLLOWING_ERROR);
     CHECK_EQ_INT(f.joint, 1);
     CHECK_EQ_INT(f.tick, s.tick);
+    CHECK_EQ_INT(f.tick, 4242);
     /* The records pack into bodies the protocol validator accepts. */
     uint8_t body[BK_PROTO_MAX_BODY];
     size_t n = bk_msg_fault_pack(&f, body);
@@ -407,6 +411,7 @@ static void test_protocol_records(void)
     CHECK_EQ_INT(t.state, BK_STATE_FAULT);
     CHECK_EQ_INT(t.fault, BK_FAULT_FOLLOWING_ERROR);
     CHECK_EQ_INT(t.tick, s.tick);
+    CHECK_EQ_INT(t.tick, 4242);
     CHECK_EQ_INT(t.exec_max_ns, 123456);
     n = bk_msg_telemetry_pack(&t, body);
     CHECK_EQ_INT(bk_msg_validate(BK_MSG_TELEMETRY, body, n, NULL), BK_NAK_NONE);

@@ -45,13 +45,14 @@
 
 #define BK_SUP_JOINTS 6
 
-/* Arming preconditions (bits of *missing from bk_sup_arm). */
-#define BK_SUP_NEED_TABLES 0x01u
-#define BK_SUP_NEED_PLANT 0x02u
-#define BK_SUP_NEED_WATCHDOG 0x04u
-#define BK_SUP_NEED_ENCODERS 0x08u /* quadrature error present */
-#define BK_SUP_NEED_IN_LIMITS 0x10u
-#define BK_SUP_NEED_CONFIG 0x20u /* bk_sup_init rejected the configuration */
+/* Arming preconditions (bits of *missing from bk_sup_arm): the protocol's NOT_READY_*
+ * bits, which a NAK NOT_READY carries as its detail (defined in host/protocol_spec.py). */
+#define BK_SUP_NEED_TABLES BK_NOT_READY_TABLES
+#define BK_SUP_NEED_PLANT BK_NOT_READY_PLANT
+#define BK_SUP_NEED_WATCHDOG BK_NOT_READY_WATCHDOG
+#define BK_SUP_NEED_ENCODERS BK_NOT_READY_ENCODERS /* quadrature error present */
+#define BK_SUP_NEED_IN_LIMITS BK_NOT_READY_IN_LIMITS
+#define BK_SUP_NEED_CONFIG BK_NOT_READY_CONFIG /* bk_sup_init rejected the configuration */
 
 typedef struct {
     uint32_t period_ns;              /* nominal tick period */
@@ -67,6 +68,9 @@ typedef struct {
 typedef struct {
     uint64_t t_sched_ns;   /* when this tick should have started (monotonic) */
     uint64_t t_start_ns;   /* when it did start */
+    uint32_t tick;         /* this tick's number: the FPGA tick count of its encoder
+                            * snapshot (SIL/HIL: the plant's hil_sense tick), the one
+                            * counter that telemetry and latched faults both report */
     uint8_t plant_fresh;   /* a new encoder snapshot / hil_sense arrived for this tick */
     uint8_t host_fresh;    /* a valid host frame arrived since the last tick */
     uint8_t tables_valid;  /* active tables passed validation */
@@ -94,7 +98,8 @@ typedef struct {
 typedef struct {
     uint8_t code;   /* BK_FAULT_* (NONE when no fault) */
     uint8_t joint;  /* 0..5, 255: not joint-specific */
-    uint32_t tick;  /* tick counter when it latched */
+    uint32_t tick;  /* number of the tick in which it latched (or, raised between
+                     * ticks, of the latest tick): bk_sup_inputs_t.tick */
     int32_t detail; /* per code: FOLLOWING_ERROR target − measured, JOINT_LIMIT measured
                      * angle (rad Q16.16); DEADLINE_MISS the tick's exec time (ns);
                      * LINK_LOSS ticks of silence, > 0 plant, < 0 host;
@@ -107,7 +112,7 @@ typedef struct {
     uint8_t state;         /* BK_STATE_* */
     bk_sup_fault_t fault;  /* latched fault (code NONE unless state FAULT) */
     bk_sup_fault_t last_cleared;
-    uint32_t tick;         /* ticks begun since init */
+    uint32_t tick;         /* number of the latest tick begun (bk_sup_inputs_t.tick) */
     uint8_t in_tick;       /* between tick_begin and tick_end */
     uint8_t tick_late;     /* this tick started more than a period late */
     uint8_t arm_pending;   /* armed since the last tick_begin */

@@ -16,8 +16,8 @@
  *                       latest sense (read by the plant reader task) is the snapshot.
  *   link     one reader and one writer per host link (up to TCP_CLIENTS clients on
  *            127.0.0.1:PORT at once, and/or a serial device / pseudo-terminal); frames
- *            from any link are commands, every outgoing frame goes to all links (each
- *            client ignores replies to sequence numbers it did not send).  Writers drain queues, so the control
+ *            from any link are commands; an answer (REPLY) goes back to the link the
+ *            request came from only, telemetry and fault records go to all links.  Writers drain queues, so the control
  *            task never blocks on a slow link (a full queue drops and counts).
  * Plant link: fw/runtime/hil_link.c (the board's HIL image runs the same code).
  *   --plant tcp://HOST:PORT  a dedicated TCP connection to the plant server;
@@ -47,6 +47,7 @@
 #include <unistd.h>
 #include <arpa/inet.h>
 
+#include "beearm/cobs.h"
 #include "beearm/gen/fw_params.h"
 #include "beearm/osal.h"
 #include "beearm/protocol.h"
@@ -118,14 +119,28 @@ static int write_all(int fd, const uint8_t *p, size_t n)
 
 /* ---- host links ------------------------------------------------------------------- */
 
+/* The link whose bytes this thread is handling (its reader task sets it around
+ * bk_rt_host_bytes): the answers the runtime sends meanwhile go to that link alone, so
+ * clients on other links never see them (they may use the same sequence numbers). */
+static _Thread_local link_t *replying_link;
+
+static int is_reply(const uint8_t *wire, size_t len)
+{
+    uint8_t raw[BK_PROTO_MAX_RAW];
+    size_t n = 0;
+    if (len < 2 || bk_cobs_decode(wire, len - 1, raw, sizeof raw, &n) != 0 || n < 2) return 0;
+    return (raw[1] & BK_FLAG_REPLY) != 0;
+}
+
 static void host_tx(void *ctx, const uint8_t *wire, size_t len)
 {
     (void)ctx;
     txitem_t it;
     it.len = (uint16_t)len;
     memcpy(it.wire, wire, len);
+    link_t *only = replying_link && is_reply(wire, len) ? replying_link : NULL;
     for (int i = 0; i < n_links; i++) {
-        if (!links[i].alive) continue;
+        if (!links[i].alive || (only && &links[i] != only)) continue;
         if (bk_osal_queue_send(&links[i].q, &it, 0) != BK_OSAL_OK) links[i].tx_dropped++;
     }
 }
@@ -159,6 +174,15 @@ static void reader_task(void *arg)
             setsockopt(c, IPPROTO_TCP, TCP_NODELAY, &one, sizeof one);
             bk_decoder_init(&l->dec);
             l->fd = c;
+            /* Greet the new client first, on its own connection only (docs/protocol.md):
+             * written before the link goes alive, so no broadcast frame precedes it. */
+            uint8_t hello[BK_PROTO_MAX_WIRE];
+            size_t hn = bk_rt_hello_wire(&rt, hello, sizeof hello);
+            if (hn && write_all(c, hello, hn) < 0) {
+                close(c);
+                l->fd = -1;
+                continue;
+            }
             l->alive = 1;
             continue;
         }
@@ -179,7 +203,9 @@ static void reader_task(void *arg)
             }
             continue;
         }
+        replying_link = l;
         bk_rt_host_bytes(&rt, &l->dec, buf, (size_t)n);
+        replying_link = NULL;
     }
 }
 
@@ -402,14 +428,31 @@ static void control_task(void *arg)
     }
 }
 
-static void usage(void)
+static void usage(int code)
 {
-    fprintf(stderr,
+    fprintf(code ? stderr : stdout,
             "usage: fw-host --plant tcp://127.0.0.1:PORT|shared [--listen PORT] [--serial PATH|pty] [--paced]\n"
             "               [--tick-us US] [--kind fopid|fuzzy-pid|pid] [--telemetry-every N]\n"
             "               [--port-file FILE] [--pty-file FILE] [--lockstep-timeout-ms MS]\n"
             "               [--exit-with-plant]\n");
-    exit(2);
+    if (!code)
+        printf("\nThe firmware runtime on Linux: the software-in-the-loop controller (docs/runtime.md).\n"
+               "  --plant URL            tcp://HOST:PORT of the plant server, or 'shared' (the plant\n"
+               "                         talks on the --serial line, as on a board with one UART)\n"
+               "  --listen PORT          host link on 127.0.0.1:PORT (0: any free port)\n"
+               "  --serial PATH|pty      host link on a serial device, or a new pseudo-terminal\n"
+               "  --paced                real-time paced ticks (default: lockstep with the plant)\n"
+               "  --tick-us US           control period, 100..100000 us (default 1000)\n"
+               "  --kind KIND            compiled-in table to boot with (default fopid)\n"
+               "  --telemetry-every N    ticks between telemetry records (default 10, 0: none)\n"
+               "  --port-file FILE       write the bound --listen port to FILE\n"
+               "  --pty-file FILE        write the pseudo-terminal's path to FILE\n"
+               "  --lockstep-timeout-ms MS  tick without a sense after MS (default 50)\n"
+               "  --exit-with-plant      a closed plant link ends the run (else LINK_LOSS)\n"
+               "  -h, --help             this text\n"
+               "Exit status: 0 clean stop (SIGINT/SIGTERM, plant gone with --exit-with-plant),\n"
+               "2 bad arguments or start-up failure.\n");
+    exit(code);
 }
 
 int main(int argc, char **argv)
@@ -420,7 +463,8 @@ int main(int argc, char **argv)
     for (int i = 1; i < argc; i++) {
         const char *a = argv[i];
         const char *v = i + 1 < argc ? argv[i + 1] : NULL;
-        if (!strcmp(a, "--plant") && v) plant_url = argv[++i];
+        if (!strcmp(a, "-h") || !strcmp(a, "--help")) usage(0);
+        else if (!strcmp(a, "--plant") && v) plant_url = argv[++i];
         else if (!strcmp(a, "--listen") && v) listen_port = atoi(argv[++i]);
         else if (!strcmp(a, "--serial") && v) serial_path = argv[++i];
         else if (!strcmp(a, "--port-file") && v) port_file = argv[++i];
@@ -435,16 +479,16 @@ int main(int argc, char **argv)
             const char *k = argv[++i];
             kind = !strcmp(k, "pid") ? BK_TABLE_KIND_PID : !strcmp(k, "fuzzy-pid") ? BK_TABLE_KIND_FUZZY_PID
                  : !strcmp(k, "fopid") ? BK_TABLE_KIND_FOPID : 0;
-            if (!kind) usage();
-        } else usage();
+            if (!kind) usage(2);
+        } else usage(2);
     }
     int plant_shared = plant_url && !strcmp(plant_url, "shared");
     if (plant_shared && (!serial_path || opt_exit_with_plant)) {
         fprintf(stderr, "fw-host: --plant shared needs --serial (the line it shares) and cannot end with the plant "
                         "(a serial line has no end: a silent plant is LINK_LOSS)\n");
-        usage();
+        usage(2);
     }
-    if (!plant_url || opt_tick_us < 100 || opt_tick_us > 100000 || opt_lockstep_timeout_ms < 1) usage();
+    if (!plant_url || opt_tick_us < 100 || opt_tick_us > 100000 || opt_lockstep_timeout_ms < 1) usage(2);
 
     struct sigaction sa;
     memset(&sa, 0, sizeof sa);

@@ -17,6 +17,7 @@
 #define BK_PARAM_TABLE_LEN 7u /* bytes: length of the active table image */
 #define BK_PARAM_HOST_DROPPED 8u /* frames: host-link frames dropped by the decoder (all reasons) */
 #define BK_PARAM_PLANT_DROPPED 9u /* frames: plant-link frames dropped by the decoder (all reasons; 0 on the board) */
+#define BK_PARAM_TABLE_SWAPS 10u /* swaps: tables swapped in since boot (each ACKed commit adds one at the next tick boundary); read it before and after TABLE_KIND/CRC/LEN: equal values mean the three describe one table */
 #define BK_PARAM_TELEMETRY_EVERY 16u /* ticks: ticks between TELEMETRY records (0: none) */
 #define BK_PARAM_LINK_TIMEOUT_TICKS 17u /* ticks: encoder/plant silence tolerated before FAULT LINK_LOSS */
 #define BK_PARAM_HOST_TIMEOUT_TICKS 18u /* ticks: host silence tolerated while armed before FAULT LINK_LOSS (0: not checked) */
@@ -38,6 +39,7 @@
     X(7, TABLE_LEN, BK_PARAM_RO, 0, 2147483647, 0, 0) \
     X(8, HOST_DROPPED, BK_PARAM_RO, 0, 2147483647, 0, 0) \
     X(9, PLANT_DROPPED, BK_PARAM_RO, 0, 2147483647, 0, 0) \
+    X(10, TABLE_SWAPS, BK_PARAM_RO, 0, 2147483647, 0, 0) \
     X(16, TELEMETRY_EVERY, BK_PARAM_RW, 0, 100000, 10, 0) \
     X(17, LINK_TIMEOUT_TICKS, BK_PARAM_RW, 1, 100000, 20, 1) \
     X(18, HOST_TIMEOUT_TICKS, BK_PARAM_RW, 0, 10000000, 0, 1) \
