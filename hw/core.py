@@ -190,4 +190,9 @@ def core_verilog(rm: rmod.RegMap = rmod.MAP, name: str = "beearm_core", path=Non
 
 
 if __name__ == "__main__":
+    import argparse
+
+    argparse.ArgumentParser(prog="python -m beearm.hw.core",
+                            description="Write the shipped core Verilog (build/hw/beearm_core/) "
+                                        "and print it.").parse_args()
     print(core_verilog())

@@ -223,6 +223,10 @@ class PWMChannel(wiring.Component):
 
 
 if __name__ == "__main__":  # print the Verilog that ships
+    import argparse
+
     from beearm.hw.verilog import to_text
 
+    argparse.ArgumentParser(prog="python -m beearm.hw.pwm",
+                            description="Print the PWM channel's Verilog (beearm_pwm).").parse_args()
     print(to_text(PWMChannel(), "beearm_pwm"))

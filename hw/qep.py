@@ -230,6 +230,10 @@ class QEPChannel(wiring.Component):
 
 
 if __name__ == "__main__":  # print the Verilog that ships
+    import argparse
+
     from beearm.hw.verilog import to_text
 
+    argparse.ArgumentParser(prog="python -m beearm.hw.qep",
+                            description="Print the quadrature encoder channel's Verilog (beearm_qep).").parse_args()
     print(to_text(QEPChannel(), "beearm_qep"))
