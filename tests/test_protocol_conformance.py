@@ -152,10 +152,13 @@ def test_codec_against_the_documents_check_values():
 class DocPlant:
     """Lockstep plant: greets with HELLO, sends hil_sense tick k, steps to k+1 when the
     hil_actuate for k arrives.  Encoder counts are 0 (the arm at rest), plus `bump`
-    counts on joint 0 from tick `bump_at` on."""
+    counts on joint 0 from tick `bump_at` on.  pause()/resume(): fall silent (the
+    controller's lockstep then times out) and go on."""
 
     def __init__(self):
         self.tick = 0
+        self.paused = threading.Event()
+        self.conn = None
         self.bump_at: int | None = None
         self.bump = 0
         self.stop = threading.Event()
@@ -182,6 +185,7 @@ class DocPlant:
         except OSError:
             return
         conn.settimeout(0.05)
+        self.conn = conn
         hello = struct.pack("<HBBIIIHH", 1, ROLE_PLANT, 0, 0, 0, 1000, 260, 0)
         conn.sendall(b"\x00" + frame(HELLO, 0, 0, hello))
         self._sense(conn, first=True)
@@ -197,9 +201,16 @@ class DocPlant:
                 break
             for f in stream.feed(data):
                 if f.type == HIL_ACTUATE and struct.unpack_from("<I", f.body)[0] == self.tick:
+                    if self.paused.is_set():
+                        continue  # silent: no next sense
                     self.tick += 1
                     self._sense(conn)
         conn.close()
+
+    def resume(self):
+        self.paused.clear()
+        self.tick += 1
+        self._sense(self.conn)
 
     def close(self):
         self.stop.set()
@@ -398,6 +409,9 @@ def test_ack_only_when_asked_nak_always(rig):
     # a firmware→host message sent to the firmware is not a command: NAK UNKNOWN_TYPE, detail = type
     r = c.request(TELEMETRY, bytes(TELEMETRY_BODY), flags=0)
     assert nak_fields(r) == (TELEMETRY, 1, c.seq, TELEMETRY)
+    # a NAK body with reason 0 (NAK_NONE) is out of range: OUT_OF_RANGE, detail = its offset 1
+    r = c.request(NAK, struct.pack("<BBHI", ARM, 0, 7, 0), flags=0)
+    assert nak_fields(r) == (NAK, NAK_OUT_OF_RANGE, c.seq, 1)
     # a frame with REPLY set is never acted on nor answered
     stray = c.send(PONG, struct.pack("<IQ", 1, 2), flags=REPLY)
     c.request(PING, struct.pack("<IQ", 3, 4), flags=0)
@@ -444,6 +458,25 @@ def test_table_commit_with_another_crc_is_table_crc(rig, images):
     assert reason == NAK_TABLE_INVALID and detail == (0xFF << 8) | TABLE_E_BAD_CRC, (reason, hex(detail))
     # nothing changed: the boot table is still active
     assert c.get_param(P_TABLE_SWAPS) == 0
+
+
+def test_arm_not_ready_names_the_missing_preconditions(rig):
+    plant, fw, c = rig
+    link_timeout = c.get_param(17)  # LINK_TIMEOUT_TICKS
+    plant.paused.set()  # the plant falls silent; each lockstep timeout is a tick without a sense
+    time.sleep(0.1 + (link_timeout + 5) * 0.05)  # fw-host's default --lockstep-timeout-ms 50
+    r = c.request(ARM)
+    assert nak_fields(r) == (ARM, 5, c.seq, 0x02), nak_text(r)  # NOT_READY, NOT_READY_PLANT
+    plant.resume()
+    deadline = time.monotonic() + 5
+    while True:
+        r = c.request(ARM)
+        if r.type == ACK:
+            break
+        assert time.monotonic() < deadline, nak_text(r)
+        time.sleep(0.02)
+    assert c.get_param(P_STATE) == STATE_ARMED
+    c.request(DISARM)
 
 
 def read_table_identity(c: Client) -> tuple[int, int, int, int]:
