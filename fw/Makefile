@@ -121,7 +121,8 @@ size: $(OUT)/libbeearm.a
 #   host/sanitize  fw-host: the SIL controller (POSIX OSAL, SIL HAL)     make fw-host
 #   none-eabi      the kernel-less bare-metal image of control path + HAL  make image
 #   none-eabi      the same image as a board in HIL mode (SIL HAL, plant on UART0)  make image-hil
-#   fw-arm         the FreeRTOS image (needs FREERTOS_KERNEL_PATH)        make fw-arm
+#   fw-arm         the FreeRTOS image [HIL=1]                             make fw-arm
+#   (any of the three for the emulated board: BOARD=emu; all of them: emu-images)
 RT_SRC     := runtime/runtime.c runtime/armio.c
 RT_HEADERS := $(wildcard runtime/*.h port/*/*.h)
 POSIX_SRC  := $(RT_SRC) runtime/hal_sil.c runtime/hil_link.c $(sort $(wildcard port/posix/*.c))
@@ -152,86 +153,134 @@ $(OUT)/obj/posix/%.o: %.c $(HEADERS) $(RT_HEADERS)
 $(OUT)/fw-host: $(POSIX_OBJ) $(OUT)/libbeearm.a
 	$(CC) $(LDFLAGS) -o $@ $(POSIX_OBJ) $(OUT)/libbeearm.a $(LDLIBS) -lpthread
 
-# The kernel-less HPS image (VARIANT=none-eabi): control path + MMIO HAL + UART0, super-
-# loop, linked with newlib at 0x00100000 (port/hps/hps.ld).  CI builds it with -Werror.
-HPS_LDFLAGS := -nostartfiles -T port/hps/hps.ld --specs=nosys.specs -Wl,--gc-sections
-IMAGE_SRC   := $(RT_SRC) runtime/hal_mmio.c port/baremetal/osal_baremetal.c port/hps/uart.c port/hps/main_baremetal.c
-IMAGE_OBJ   := $(patsubst %.c,$(OUT)/obj/bm/%.o,$(IMAGE_SRC)) $(OUT)/obj/bm/startup.o
+# The board's sensing/actuation path as fw-host links it: armio over the SIL bank model,
+# the very objects above (position-independent in VARIANT=host).  The tuning episode
+# (sim/cplant/episode.c) links them, so tuning runs the board's conversions, not a copy.
+.PHONY: sil-io
+sil-io: $(OUT)/obj/posix/runtime/armio.o $(OUT)/obj/posix/runtime/hal_sil.o
 
-image: $(OUT)/beearm-baremetal.elf
+# ---- the Cortex-A9 images: OS axis x board axis ---------------------------------------
+# OS axis: port/baremetal (super-loop) or port/freertos (the production build).
+# Board axis: BOARD=de1soc (default) or BOARD=emu (QEMU npcm750-evb, `make emu`):
+# fw/board/$(BOARD)/board.h holds every address and clock that differs; the start-up,
+# MMU/cache set-up, GIC, timer and UART code (port/hps) is the same for both.  Images go
+# to build/fw/none-eabi/ (DE1-SoC) or build/emu/ (emulated board); the core library is
+# board-independent and shared.
+#   image / image-hil        kernel-less image, MMIO HAL / HIL (SIL HAL, plant on the UART)
+#   fw-arm [HIL=1]           FreeRTOS image, MMIO / HIL
+#   emu-images               all four for the emulated board (BOARD=emu)
+BOARD   ?= de1soc
+ifeq ($(BOARD),de1soc)
+  IMG   := $(OUT)
+else
+  IMG   := $(ROOT)/build/$(BOARD)
+endif
+BOARD_H := board/$(BOARD)/board.h
+ifeq ($(wildcard $(BOARD_H)),)
+  ifneq ($(filter image image-hil fw-arm emu-images emu-fpu-test,$(MAKECMDGOALS)),)
+    $(error unknown BOARD=$(BOARD): no $(BOARD_H))
+  endif
+endif
+HPS_INC     := -Iruntime -Iport/hps -Iboard/$(BOARD)
+HPS_HEADERS := $(wildcard port/hps/*.h) $(BOARD_H)
+HPS_LDFLAGS := -nostartfiles -T port/hps/hps.ld --specs=nosys.specs -Wl,--gc-sections
+HPS_SRC     := port/hps/uart.c port/hps/cpu.c port/hps/hps_params.c
+STARTUP_OBJ := $(IMG)/obj/startup.o
+
+$(STARTUP_OBJ): port/hps/startup.S $(HPS_HEADERS)
+	@mkdir -p $(dir $@)
+	$(CC) $(filter -mcpu=% -mfpu=% -mfloat-abi=%,$(CFLAGS)) -Iboard/$(BOARD) -c $< -o $@
+
+# The kernel-less image: control path + MMIO HAL + UART, super-loop, linked with newlib
+# at 0x00100000 (port/hps/hps.ld).  CI builds it with -Werror.
+IMAGE_SRC := $(RT_SRC) runtime/hal_mmio.c port/baremetal/osal_baremetal.c $(HPS_SRC) port/hps/main_baremetal.c
+IMAGE_OBJ := $(patsubst %.c,$(IMG)/obj/bm/%.o,$(IMAGE_SRC)) $(STARTUP_OBJ)
+
+image: $(IMG)/beearm-baremetal.elf
 	arm-none-eabi-size $<
 
-$(OUT)/obj/bm/%.o: %.c $(HEADERS) $(RT_HEADERS)
+$(IMG)/obj/bm/%.o: %.c $(HEADERS) $(RT_HEADERS) $(HPS_HEADERS)
 	@mkdir -p $(dir $@)
-	$(CC) $(CFLAGS) -Iruntime -Iport/baremetal -Iport/hps -c $< -o $@
+	$(CC) $(CFLAGS) $(HPS_INC) -Iport/baremetal -c $< -o $@
 
-$(OUT)/obj/bm/startup.o: port/hps/startup.S
-	@mkdir -p $(dir $@)
-	$(CC) $(filter -mcpu=% -mfpu=% -mfloat-abi=%,$(CFLAGS)) -c $< -o $@
-
-$(OUT)/beearm-baremetal.elf: $(IMAGE_OBJ) $(OUT)/libbeearm.a port/hps/hps.ld
+$(IMG)/beearm-baremetal.elf: $(IMAGE_OBJ) $(OUT)/libbeearm.a port/hps/hps.ld
 	$(CC) $(CFLAGS) $(HPS_LDFLAGS) -o $@ $(IMAGE_OBJ) $(OUT)/libbeearm.a -lm
 
-# The board in HIL mode (VARIANT=none-eabi): the same super-loop built with -DBK_HIL_BOARD
-# over the SIL HAL (nothing writes the FPGA bank: its outputs stay inert) and the HIL
-# plant link sharing UART0 with the host link at BK_HIL_BAUD (docs/runtime.md).  The
-# link map lists every object linked (tests/test_hil_board.py checks hal_mmio is not).
-HIL_IMAGE_SRC := $(RT_SRC) runtime/hal_sil.c runtime/hil_link.c port/baremetal/osal_baremetal.c port/hps/uart.c port/hps/main_baremetal.c
-HIL_IMAGE_OBJ := $(patsubst %.c,$(OUT)/obj/bmhil/%.o,$(HIL_IMAGE_SRC)) $(OUT)/obj/bm/startup.o
+# The board in HIL mode: the same super-loop built with -DBK_HIL_BOARD over the SIL HAL
+# (nothing writes the FPGA bank: its outputs stay inert) and the HIL plant link sharing
+# the UART with the host link at BK_HIL_BAUD (docs/runtime.md).  The link map lists
+# every object linked (tests/test_hil_board.py checks hal_mmio is not).
+HIL_IMAGE_SRC := $(RT_SRC) runtime/hal_sil.c runtime/hil_link.c port/baremetal/osal_baremetal.c $(HPS_SRC) port/hps/main_baremetal.c
+HIL_IMAGE_OBJ := $(patsubst %.c,$(IMG)/obj/bmhil/%.o,$(HIL_IMAGE_SRC)) $(STARTUP_OBJ)
 
-image-hil: $(OUT)/beearm-baremetal-hil.elf
+image-hil: $(IMG)/beearm-baremetal-hil.elf
 	arm-none-eabi-size $<
 
-$(OUT)/obj/bmhil/%.o: %.c $(HEADERS) $(RT_HEADERS)
+$(IMG)/obj/bmhil/%.o: %.c $(HEADERS) $(RT_HEADERS) $(HPS_HEADERS)
 	@mkdir -p $(dir $@)
-	$(CC) $(CFLAGS) -DBK_HIL_BOARD -Iruntime -Iport/baremetal -Iport/hps -c $< -o $@
+	$(CC) $(CFLAGS) -DBK_HIL_BOARD $(HPS_INC) -Iport/baremetal -c $< -o $@
 
-$(OUT)/beearm-baremetal-hil.elf: $(HIL_IMAGE_OBJ) $(OUT)/libbeearm.a port/hps/hps.ld
-	$(CC) $(CFLAGS) $(HPS_LDFLAGS) -Wl,-Map=$(OUT)/beearm-baremetal-hil.map -o $@ $(HIL_IMAGE_OBJ) $(OUT)/libbeearm.a -lm
+$(IMG)/beearm-baremetal-hil.elf: $(HIL_IMAGE_OBJ) $(OUT)/libbeearm.a port/hps/hps.ld
+	$(CC) $(CFLAGS) $(HPS_LDFLAGS) -Wl,-Map=$(IMG)/beearm-baremetal-hil.map -o $@ $(HIL_IMAGE_OBJ) $(OUT)/libbeearm.a -lm
 
-# The FreeRTOS image: make -C fw fw-arm FREERTOS_KERNEL_PATH=/path/to/FreeRTOS-Kernel
-# (a checkout of the FreeRTOS kernel; its GCC/ARM_CA9 port) [HIL=1 for HIL mode; use
-# a clean build dir when switching, the objects share names].  Not built in CI: the
-# kernel cannot be fetched there.
-fw-arm:
-	@test -n "$(FREERTOS_KERNEL_PATH)" || { echo "set FREERTOS_KERNEL_PATH to a FreeRTOS-Kernel checkout"; exit 2; }
-	$(MAKE) VARIANT=none-eabi $(ROOT)/build/fw/none-eabi/beearm-freertos.elf
-
-FREERTOS_KERNEL_PATH ?=
+# The FreeRTOS image: make -C fw fw-arm [HIL=1] [FREERTOS_KERNEL_PATH=…] -> beearm-freertos.elf
+# (HIL=1: beearm-freertos-hil.elf).  FREERTOS_KERNEL_PATH: a FreeRTOS-Kernel V11 checkout
+# (its GCC/ARM_CA9 port); by default ../shared/third_party/FreeRTOS-Kernel beside this
+# repository when it exists (the copy CI builds from); a user's own path overrides it.
+FREERTOS_KERNEL_PATH ?= $(if $(wildcard $(ROOT)/../shared/third_party/FreeRTOS-Kernel/tasks.c),$(abspath $(ROOT)/../shared/third_party/FreeRTOS-Kernel),)
 FRT        := $(FREERTOS_KERNEL_PATH)
 FRT_PORT   := $(FRT)/portable/GCC/ARM_CA9
 FRT_INC    := -I$(FRT)/include -I$(FRT_PORT) -Iport/freertos
-# HIL=1: the board in HIL mode (main_freertos.c BK_HIL_BOARD: SIL HAL, plant on UART0).
+FRT_CHECK   = @test -n "$(FRT)" -a -f "$(FRT)/tasks.c" || { echo "no FreeRTOS kernel: set FREERTOS_KERNEL_PATH to a FreeRTOS-Kernel V11 checkout"; exit 2; }
+FRT_KOBJ   := $(patsubst $(FRT)/%.c,$(IMG)/obj/frtk/%.o,$(FRT)/tasks.c $(FRT)/queue.c $(FRT)/list.c $(FRT_PORT)/port.c) $(IMG)/obj/frtk/portASM.o
+FRT_SRC_COMMON := $(RT_SRC) $(HPS_SRC) port/hps/gic.c $(sort $(wildcard port/freertos/*.c))
+# HIL=1: the board in HIL mode (main_freertos.c BK_HIL_BOARD: SIL HAL, plant on the UART).
 ifeq ($(HIL),1)
-  FRT_SRC  := $(RT_SRC) runtime/hal_sil.c runtime/hil_link.c port/hps/uart.c $(sort $(wildcard port/freertos/*.c))
+  FRT_SRC  := $(FRT_SRC_COMMON) runtime/hal_sil.c runtime/hil_link.c
   FRT_DEFS := -DBK_HIL_BOARD
+  FRT_NAME := beearm-freertos-hil
 else
-  FRT_SRC  := $(RT_SRC) runtime/hal_mmio.c port/hps/uart.c $(sort $(wildcard port/freertos/*.c))
+  FRT_SRC  := $(FRT_SRC_COMMON) runtime/hal_mmio.c
   FRT_DEFS :=
+  FRT_NAME := beearm-freertos
 endif
-FRT_OBJ    := $(patsubst %.c,$(OUT)/obj/frt/%.o,$(FRT_SRC))
-FRT_KOBJ   := $(patsubst $(FRT)/%.c,$(OUT)/obj/frt/kernel/%.o,$(FRT)/tasks.c $(FRT)/queue.c $(FRT)/list.c $(FRT_PORT)/port.c)
+# FPU_CLOBBER=1 (tests only): the IRQ handler scribbles over the VFP registers
+# (hps_irq.c, BK_TEST_CLOBBER_FPU_IN_IRQ) to prove the port saves them.
+ifeq ($(FPU_CLOBBER),1)
+  FRT_DEFS += -DBK_TEST_CLOBBER_FPU_IN_IRQ
+  FRT_NAME := $(FRT_NAME)-fpuclobber
+endif
+FRT_OBJ    := $(patsubst %.c,$(IMG)/obj/$(FRT_NAME)/%.o,$(FRT_SRC))
 
-$(OUT)/obj/frt/port/freertos/hps_irq.o: port/freertos/hps_irq.c $(HEADERS) $(RT_HEADERS)
-	@mkdir -p $(dir $@)
-	$(CC) $(CFLAGS) -mgeneral-regs-only -Iruntime -Iport/hps $(FRT_INC) -c $< -o $@
+fw-arm:
+	$(FRT_CHECK)
+	$(MAKE) VARIANT=none-eabi $(IMG)/$(FRT_NAME).elf
 
-$(OUT)/obj/frt/%.o: %.c $(HEADERS) $(RT_HEADERS)
+$(IMG)/obj/$(FRT_NAME)/%.o: %.c $(HEADERS) $(RT_HEADERS) $(HPS_HEADERS) port/freertos/FreeRTOSConfig.h
 	@mkdir -p $(dir $@)
-	$(CC) $(CFLAGS) $(FRT_DEFS) -Iruntime -Iport/hps $(FRT_INC) -c $< -o $@
+	$(CC) $(CFLAGS) $(FRT_DEFS) $(HPS_INC) $(FRT_INC) -c $< -o $@
 
 # The kernel is third-party code: our warning set is not applied to it.
-$(OUT)/obj/frt/kernel/%.o: $(FRT)/%.c
+$(IMG)/obj/frtk/%.o: $(FRT)/%.c port/freertos/FreeRTOSConfig.h $(BOARD_H)
 	@mkdir -p $(dir $@)
-	$(CC) -std=c11 -O2 -mcpu=cortex-a9 -mfpu=neon -mfloat-abi=hard -ffreestanding $(FRT_INC) -c $< -o $@
+	$(CC) -std=c11 -O2 -mcpu=cortex-a9 -mfpu=neon -mfloat-abi=hard -ffreestanding -ffunction-sections -fdata-sections -Iboard/$(BOARD) $(FRT_INC) -c $< -o $@
 
-$(OUT)/obj/frt/portASM.o: $(FRT_PORT)/portASM.S
+$(IMG)/obj/frtk/portASM.o: $(FRT_PORT)/portASM.S port/freertos/FreeRTOSConfig.h $(BOARD_H)
 	@mkdir -p $(dir $@)
-	$(CC) -mcpu=cortex-a9 -mfpu=neon -mfloat-abi=hard $(FRT_INC) -c $< -o $@
+	$(CC) -mcpu=cortex-a9 -mfpu=neon -mfloat-abi=hard -Iboard/$(BOARD) $(FRT_INC) -c $< -o $@
 
-$(OUT)/beearm-freertos.elf: $(FRT_OBJ) $(FRT_KOBJ) $(OUT)/obj/frt/portASM.o $(OUT)/obj/bm/startup.o $(OUT)/libbeearm.a
-	$(CC) $(CFLAGS) $(HPS_LDFLAGS) -o $@ $^ -lm
+$(IMG)/$(FRT_NAME).elf: $(FRT_OBJ) $(FRT_KOBJ) $(STARTUP_OBJ) $(OUT)/libbeearm.a port/hps/hps.ld
+	$(CC) $(CFLAGS) $(HPS_LDFLAGS) -Wl,-Map=$(IMG)/$(FRT_NAME).map -o $@ $(FRT_OBJ) $(FRT_KOBJ) $(STARTUP_OBJ) $(OUT)/libbeearm.a -lm
 	arm-none-eabi-size $@
+
+# Every image for the emulated board (make -C fw VARIANT=none-eabi BOARD=emu emu-images).
+.PHONY: emu-images emu-fpu-test
+emu-images: $(IMG)/beearm-baremetal.elf $(IMG)/beearm-baremetal-hil.elf
+	$(FRT_CHECK)
+	$(MAKE) VARIANT=none-eabi BOARD=$(BOARD) fw-arm
+	$(MAKE) VARIANT=none-eabi BOARD=$(BOARD) fw-arm HIL=1
+emu-fpu-test:
+	$(MAKE) VARIANT=none-eabi BOARD=$(BOARD) fw-arm HIL=1 FPU_CLOBBER=1
 
 clean:
 	rm -rf $(OUT)

@@ -61,6 +61,26 @@ PARAMS: tuple[Param, ...] = (
           "missed deadlines tolerated in a row before FAULT DEADLINE_MISS", disarmed_only=True),
     Param(21, "WDOG_TIMEOUT_TICKS", "RW", 2, 1000, 5, "ticks",
           "FPGA watchdog timeout in control periods", disarmed_only=True),
+    # The platform: what the CPU and the OS report of themselves (the ports answer these;
+    # fw-host reports 0).  The bench's view of the board: caches on, tick rate, time base.
+    Param(24, "OS_TICKS", "RO", -(2**31), I32_MAX, 0, "kernel ticks",
+          "FreeRTOS tick count since the scheduler started (low 32 bits, as int32); 0 without a kernel"),
+    Param(25, "TIMER_CYCLES", "RO", -(2**31), I32_MAX, 0, "cycles",
+          "Cortex-A9 global timer, low 32 bits (as int32), at TIMER_HZ; 0 on fw-host"),
+    Param(26, "TIMER_HZ", "RO", 0, I32_MAX, 0, "Hz", "rate of TIMER_CYCLES (PERIPHCLK); 0 on fw-host"),
+    Param(27, "CPU_SCTLR", "RO", -(2**31), I32_MAX, 0, "bits",
+          "Cortex-A9 SCTLR (M bit 0: MMU, C bit 2: D-cache, Z bit 11: branch prediction, I bit 12: I-cache); 0 on fw-host"),
+    Param(28, "CPU_TTBR0", "RO", -(2**31), I32_MAX, 0, "address | bits",
+          "TTBR0: physical address of the translation table (bits 31:14) and its walk attributes; 0 on fw-host"),
+    Param(29, "CPU_L2", "RO", 0, 1, 0, "—", "1 when the PL310 L2 cache is enabled; 0 on fw-host"),
+    # Bench diagnostic (docs/runtime.md "Fault report"): a 32-bit load at a physical
+    # address through the MMU.  An address the map leaves unmapped aborts — the fault
+    # report on the UART, the core parked, the drives off by the FPGA watchdog — so it is
+    # refused unless DISARMED.
+    Param(30, "PEEK_ADDR", "RW", -(2**31), I32_MAX, 0, "address",
+          "physical address (as int32) that reading PEEK_DATA loads from", disarmed_only=True),
+    Param(31, "PEEK_DATA", "RO", -(2**31), I32_MAX, 0, "—",
+          "the 32-bit word at PEEK_ADDR, read when this is read (0 on fw-host: nothing is loaded)"),
 )
 
 BY_ID = {p.id: p for p in PARAMS}

@@ -627,7 +627,11 @@ static int32_t param_live(bk_rt_t *rt, uint32_t id)
     case BK_PARAM_TABLE_SWAPS: return (int32_t)(rt->swaps & 0x7FFFFFFFu);
     case BK_PARAM_HOST_DROPPED: return (int32_t)rt->host_dropped;
     case BK_PARAM_PLANT_DROPPED: return (int32_t)rt->plant_dropped;
-    default: return id < (uint32_t)NPARAMS ? rt->params_rw[id] : 0;
+    default: {
+        int32_t v; /* the platform's own (OS_TICKS, CPU_SCTLR, PEEK_DATA, …): the port's */
+        if (bk_port_param(id, rt->params_rw, &v)) return v;
+        return id < (uint32_t)NPARAMS ? rt->params_rw[id] : 0;
+    }
     }
 }
 
@@ -652,7 +656,10 @@ static void cmd_param(bk_rt_t *rt, const bk_frame_t *f)
             }
         }
     }
-    bk_msg_param_value_t pv = {.param_id = (uint16_t)id, .reserved0 = 0, .value = param_live(rt, id)};
+    /* PEEK_DATA loads from an arbitrary address, which may abort: never while the arm moves */
+    if (id == BK_PARAM_PEEK_DATA && rt->sup.state != BK_STATE_DISARMED) nak = BK_NAK_BAD_STATE;
+    bk_msg_param_value_t pv = {.param_id = (uint16_t)id, .reserved0 = 0,
+                               .value = nak ? 0 : param_live(rt, id)};
     bk_osal_mutex_unlock(&rt->lock);
     if (nak) return reply_nak(rt, f, nak, id);
     uint8_t body[8];

@@ -4,32 +4,14 @@
  * context, so there are no tasks to start (bk_osal_task_start reports ESYS), mutexes
  * cannot contend (they only count nesting, to catch a missing unlock in tests of the
  * image), queues are ring buffers and events are counters.  Time comes from the
- * Cortex-A9 global timer as on FreeRTOS. */
+ * Cortex-A9 global timer as on FreeRTOS (fw/port/hps/gtimer.h). */
 #include <string.h>
 
 #include "beearm/osal.h"
 
-#define GTIMER_BASE 0xFFFEC200u
-#define GTIMER_COUNT_LO (*(volatile uint32_t *)(GTIMER_BASE + 0x00u))
-#define GTIMER_COUNT_HI (*(volatile uint32_t *)(GTIMER_BASE + 0x04u))
-#define GTIMER_CONTROL (*(volatile uint32_t *)(GTIMER_BASE + 0x08u))
+#include "gtimer.h"
 
-#ifndef BK_PERIPHCLK_HZ
-#define BK_PERIPHCLK_HZ 200000000u /* mpu_periph_clk = 800 MHz / 4 */
-#endif
-#define CYCLES_PER_US (BK_PERIPHCLK_HZ / 1000000u)
-
-uint64_t bk_osal_now_ns(void)
-{
-    uint32_t hi, lo;
-    if (!(GTIMER_CONTROL & 1u)) GTIMER_CONTROL = 1u;
-    do {
-        hi = GTIMER_COUNT_HI;
-        lo = GTIMER_COUNT_LO;
-    } while (hi != GTIMER_COUNT_HI);
-    uint64_t c = ((uint64_t)hi << 32) | lo;
-    return c / CYCLES_PER_US * 1000u + (c % CYCLES_PER_US) * 1000u / CYCLES_PER_US;
-}
+uint64_t bk_osal_now_ns(void) { return bk_gtimer_ns(); }
 
 void bk_osal_sleep_until(uint64_t deadline_ns)
 {

@@ -1,21 +1,37 @@
-/* FreeRTOS configuration for beearm on the Cyclone V HPS (DE1-SoC), GCC/ARM_CA9 port.
+/* FreeRTOS configuration for beearm on the Cortex-A9 HPS (GCC/ARM_CA9 port), for every
+ * board of fw/board/ (the DE1-SoC, the emulated board): addresses, clocks and the GIC's
+ * priority bits come from board.h.
  *
- * Hardware facts this file encodes (Cyclone V HPS TRM, Cortex-A9 MPCore TRM):
- *   - GIC distributor at 0xFFFED000, CPU interface at 0xFFFEC100: the port wants the
- *     distributor base and the CPU interface as an offset from it, hence −0xF00.
- *   - 32 unique priorities implemented by the Cyclone V GIC (5 priority bits).
- *   - The kernel tick comes from the MPU private timer (0xFFFEC600, GIC ID 29, clocked
- *     by PERIPHCLK = mpu_clk / 4); hps_tick.c programs it (configSETUP_TICK_INTERRUPT).
- *   - The control tick is NOT the kernel tick: it is the FPGA tick timer's level IRQ on
- *     f2h_irq0[0] = GIC ID 72, dispatched by vApplicationIRQHandler (hps_irq.c).
+ * Kernel versions: written for and tested with FreeRTOS-Kernel V11 (CI builds V11.3.0
+ * from ../shared/third_party/FreeRTOS-Kernel).  V11 refuses the pre-V11 names used
+ * together with their replacements, so this file uses only the new ones
+ * (configTICK_TYPE_WIDTH_IN_BITS, INCLUDE_xTaskDelayUntil): V10.5 and later accept
+ * them too; older kernels (which knew only configUSE_16_BIT_TICKS /
+ * INCLUDE_vTaskDelayUntil) are not supported.
+ *
+ * Interrupts the image uses, against the port's rules (levels: 0 most urgent;
+ * GIC priority byte = level << portPRIORITY_SHIFT):
+ *   | source              | GIC ID | level                                  | API |
+ *   | FPGA tick (f2h_irq0)| 72     | configMAX_API_CALL_INTERRUPT_PRIORITY  | FromISR: allowed (not more urgent than the max API level) |
+ *   | kernel tick         | 29     | portLOWEST_USABLE_INTERRUPT_PRIORITY   | tick handler |
+ *   | UART                | —      | polled by the link task: no interrupt  |     |
+ * The lowest level (configUNIQUE_INTERRUPT_PRIORITIES − 1) equals the unmasked priority
+ * mask the port programs, so the GIC would never forward it: the kernel tick sits one
+ * level above (hps_irq.c asserts it at start-up).
+ *   - The control tick is NOT the kernel tick: the FPGA tick timer's level IRQ wakes the
+ *     control task (hps_irq.c).
  *   - FPU: the control task (kinematics, trajectory, in double precision) and the link
  *     task use VFP/NEON, so every task gets an FPU context (configUSE_TASK_FPU_SUPPORT
- *     2): the A9 port then saves d0–d31 + FPSCR on every context switch.  ISRs must not
- *     use the FPU (compile hps_irq.c with -mgeneral-regs-only), since the port does not
- *     save FPU state on interrupt entry.
+ *     2): the port saves d0–d31 + FPSCR on every context switch.  Interrupts: the IRQ
+ *     handler is vApplicationFPUSafeIRQHandler (hps_irq.c), so the port's
+ *     vApplicationIRQHandler saves the caller-saved VFP registers and FPSCR before any C
+ *     runs in IRQ context — the kernel, the OSAL and anything they call may use the FPU
+ *     (the compiler is free to), by construction rather than by luck.
  *   - No heap: everything is statically allocated by the OSAL. */
 #ifndef FREERTOS_CONFIG_H
 #define FREERTOS_CONFIG_H
+
+#include "board.h"
 
 #ifndef __ASSEMBLER__
 #include <stdint.h>
@@ -24,8 +40,8 @@ void vClearTickInterrupt(void);
 void vAssertCalled(const char *file, int line);
 #endif
 
-#define configCPU_CLOCK_HZ 800000000UL
-#define configPERIPHCLK_HZ (configCPU_CLOCK_HZ / 4UL)
+#define configCPU_CLOCK_HZ ((unsigned long)BK_BOARD_CPU_HZ)
+#define configPERIPHCLK_HZ ((unsigned long)BK_BOARD_PERIPHCLK_HZ)
 #define configTICK_RATE_HZ 1000
 #define configUSE_PREEMPTION 1
 #define configUSE_PORT_OPTIMISED_TASK_SELECTION 1
@@ -33,7 +49,6 @@ void vAssertCalled(const char *file, int line);
 #define configMAX_PRIORITIES 8
 #define configMINIMAL_STACK_SIZE 512 /* words */
 #define configMAX_TASK_NAME_LEN 12
-#define configUSE_16_BIT_TICKS 0
 #define configTICK_TYPE_WIDTH_IN_BITS TICK_TYPE_WIDTH_32_BITS
 #define configIDLE_SHOULD_YIELD 1
 #define configUSE_TASK_NOTIFICATIONS 1
@@ -60,26 +75,27 @@ void vAssertCalled(const char *file, int line);
 #define configUSE_CO_ROUTINES 0
 #define configUSE_TIMERS 0
 
-/* Cortex-A9 / GIC specifics used by portable/GCC/ARM_CA9. */
-#define configINTERRUPT_CONTROLLER_BASE_ADDRESS 0xFFFED000UL
+/* Cortex-A9 / GIC specifics used by portable/GCC/ARM_CA9: the distributor base, and the
+ * CPU interface as an offset from it (PERIPHBASE + 0x100 − (PERIPHBASE + 0x1000)). */
+#define configINTERRUPT_CONTROLLER_BASE_ADDRESS ((unsigned long)BK_BOARD_PERIPHBASE + 0x1000UL)
 #define configINTERRUPT_CONTROLLER_CPU_INTERFACE_OFFSET (-0xF00L)
-#define configUNIQUE_INTERRUPT_PRIORITIES 32
-/* Interrupts at numerically lower (more urgent) GIC priority than this may not call the
- * FreeRTOS API; the FPGA tick IRQ is set to exactly this level so it can notify. */
-#define configMAX_API_CALL_INTERRUPT_PRIORITY 18
+#define configUNIQUE_INTERRUPT_PRIORITIES BK_BOARD_GIC_PRIORITY_LEVELS
+/* Interrupts more urgent (numerically lower) than this level may not call the FreeRTOS
+ * API; the port requires it above half the levels.  The FPGA tick IRQ is set to exactly
+ * this level so it can notify the control task.  32 levels: 18; 256 levels: 144. */
+#define configMAX_API_CALL_INTERRUPT_PRIORITY (configUNIQUE_INTERRUPT_PRIORITIES / 2 + configUNIQUE_INTERRUPT_PRIORITIES / 16)
 #define configUSE_TASK_FPU_SUPPORT 2
 #define configSETUP_TICK_INTERRUPT() vConfigureTickInterrupt()
 #define configCLEAR_TICK_INTERRUPT() vClearTickInterrupt()
 
-/* GIC IDs (Cyclone V HPS TRM, GIC interrupt map). */
-#define BK_GIC_ID_PRIVATE_TIMER 29u
-#define BK_GIC_ID_F2H_IRQ0 72u /* FPGA tick timer IRQ (f2h_irq0[0]) */
+/* GIC IDs (board.h). */
+#define BK_GIC_ID_PRIVATE_TIMER BK_BOARD_GIC_ID_PRIVATE_TIMER
+#define BK_GIC_ID_F2H_IRQ0 BK_BOARD_GIC_ID_FPGA_TICK /* FPGA tick timer IRQ (f2h_irq0[0]) */
 
 #define INCLUDE_vTaskPrioritySet 0
 #define INCLUDE_uxTaskPriorityGet 0
 #define INCLUDE_vTaskDelete 1
 #define INCLUDE_vTaskSuspend 1
-#define INCLUDE_vTaskDelayUntil 1
 #define INCLUDE_xTaskDelayUntil 1
 #define INCLUDE_vTaskDelay 1
 #define INCLUDE_xTaskGetCurrentTaskHandle 1

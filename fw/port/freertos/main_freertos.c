@@ -25,6 +25,7 @@
 #include "beearm/gen/table_layout.h"
 #include "beearm/osal.h"
 #include "beearm/protocol.h"
+#include "cpu.h"
 #include "runtime.h"
 #include "uart.h"
 #ifdef BK_HIL_BOARD
@@ -37,6 +38,7 @@ static bk_hil_link_t hil;
 #endif
 
 int main(void);
+uint32_t bk_port_os_ticks(void);
 void bk_hps_tick_irq_init(bk_osal_event_t *control_tick);
 void bk_hps_tick_irq_rearm(void);
 
@@ -55,6 +57,10 @@ static void host_tx(void *ctx, const uint8_t *wire, size_t len)
     (void)bk_uart_send(wire, len);
     bk_osal_mutex_unlock(&uart_lock);
 }
+
+/* OS_TICKS (hps_params.c): the kernel's tick count, which the emulator tests hold against
+ * the global timer to prove the kernel tick arrives at configTICK_RATE_HZ. */
+uint32_t bk_port_os_ticks(void) { return (uint32_t)xTaskGetTickCount(); }
 
 static void control(void *arg)
 {
@@ -111,7 +117,9 @@ int main(void)
 #endif
     bk_rt_config_t cfg = {.tick_ns = TICK_NS, .boot_kind = BK_TABLE_KIND_FOPID,
                           .telemetry_every = 50, .host_tx = host_tx, .host_ctx = 0};
-    if (bk_rt_init(&rt, &cfg) != 0) {
+    int rc = bk_rt_init(&rt, &cfg);
+    if (rc != 0) {
+        bk_cpu_report_inert(rc);
         for (;;) { /* inert: FPGA outputs stay inactive from reset */
         }
     }

@@ -3,8 +3,8 @@
  * All objects are created with the *Static APIs over caller storage; the kernel is
  * configured without a heap (FreeRTOSConfig.h: configSUPPORT_DYNAMIC_ALLOCATION 0).
  * Time: the kernel tick (1 kHz from the MPU private timer) is too coarse for loop
- * metrics, so bk_osal_now_ns() reads the Cortex-A9 global timer (64-bit, PERIPHCLK),
- * which all cores share and which never wraps in practice.
+ * metrics, so bk_osal_now_ns() reads the Cortex-A9 global timer (64-bit, PERIPHCLK;
+ * fw/port/hps/gtimer.h), which all cores share and which never wraps in practice.
  * The control tick: the FPGA tick timer raises f2h_irq0 → GIC; the ISR
  * (fw/port/freertos/hps_irq.c) calls bk_osal_event_signal_from_isr(), a task
  * notification that wakes the control task (highest priority) at the end of the ISR. */
@@ -12,15 +12,7 @@
 
 #include "beearm/osal.h"
 
-/* Cortex-A9 MPCore global timer (Cyclone V HPS TRM, "MPU private peripherals"). */
-#define GTIMER_BASE 0xFFFEC200u
-#define GTIMER_COUNT_LO (*(volatile uint32_t *)(GTIMER_BASE + 0x00u))
-#define GTIMER_COUNT_HI (*(volatile uint32_t *)(GTIMER_BASE + 0x04u))
-#define GTIMER_CONTROL (*(volatile uint32_t *)(GTIMER_BASE + 0x08u))
-
-#ifndef BK_PERIPHCLK_HZ
-#define BK_PERIPHCLK_HZ 200000000u /* mpu_periph_clk = mpu_clk / 4 (800 MHz MPU) */
-#endif
+#include "gtimer.h"
 
 static UBaseType_t rtos_prio(enum bk_osal_prio p)
 {
@@ -35,18 +27,7 @@ static TickType_t ticks(uint64_t ns)
     return t >= portMAX_DELAY ? portMAX_DELAY - 1u : (TickType_t)t;
 }
 
-uint64_t bk_osal_now_ns(void)
-{
-    uint32_t hi, lo;
-    if (!(GTIMER_CONTROL & 1u)) GTIMER_CONTROL = 1u; /* enable, prescaler 0 */
-    do { /* the two halves are not latched together: re-read until hi is stable */
-        hi = GTIMER_COUNT_HI;
-        lo = GTIMER_COUNT_LO;
-    } while (hi != GTIMER_COUNT_HI);
-    uint64_t cycles = ((uint64_t)hi << 32) | lo;
-    return cycles / (BK_PERIPHCLK_HZ / 1000000u) * 1000u +
-           (cycles % (BK_PERIPHCLK_HZ / 1000000u)) * 1000u / (BK_PERIPHCLK_HZ / 1000000u);
-}
+uint64_t bk_osal_now_ns(void) { return bk_gtimer_ns(); }
 
 void bk_osal_sleep_until(uint64_t deadline_ns)
 {

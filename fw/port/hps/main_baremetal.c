@@ -26,6 +26,7 @@
  * The FreeRTOS image (fw/port/freertos) is the production build. */
 #include "beearm/protocol.h"
 #include "beearm/gen/table_layout.h"
+#include "cpu.h"
 #include "runtime.h"
 #include "uart.h"
 #ifdef BK_HIL_BOARD
@@ -57,7 +58,9 @@ int main(void)
     /* 20 Hz telemetry until the host asks for more (the HIL runner sets 1 per tick). */
     bk_rt_config_t cfg = {.tick_ns = 1000000u, .boot_kind = BK_TABLE_KIND_FOPID,
                           .telemetry_every = 50, .host_tx = host_tx, .host_ctx = 0};
-    if (bk_rt_init(&rt, &cfg) != 0) {
+    int rc = bk_rt_init(&rt, &cfg);
+    if (rc != 0) {
+        bk_cpu_report_inert(rc);
         for (;;) { /* a bad compiled-in table: stay inert */
         }
     }
@@ -88,9 +91,13 @@ int main(void)
     /* 20 Hz telemetry: 160-byte records fit 115200 baud with room for replies. */
     bk_rt_config_t cfg = {.tick_ns = 1000000u, .boot_kind = BK_TABLE_KIND_FOPID,
                           .telemetry_every = 50, .host_tx = host_tx, .host_ctx = 0};
-    if (bk_rt_init(&rt, &cfg) != 0) {
-        /* No bank, a wrong bitstream or a bad compiled-in table: stay inert.  The FPGA
-         * outputs are inactive from reset and nothing here arms them. */
+    int rc = bk_rt_init(&rt, &cfg);
+    if (rc != 0) {
+        /* No bank, a wrong bitstream or a bad compiled-in table: say so once on the UART
+         * and stay inert.  The FPGA outputs are inactive from reset and nothing here arms
+         * them.  (Where nothing answers at the bridge at all, the probe's load aborts
+         * instead: the fault report, then parked — the same drives-off outcome.) */
+        bk_cpu_report_inert(rc);
         for (;;) {
         }
     }

@@ -1,8 +1,11 @@
-/* Polled driver for the HPS UART0 (see uart.h).  Register offsets per the Cyclone V HPS
- * TRM (UART chapter; 16550 layout with 32-bit spacing).  l4_sp_clk = 100 MHz. */
+/* Polled driver for the board's UART (see uart.h).  Register offsets per the Cyclone V
+ * HPS TRM (UART chapter; 16550 layout with 32-bit spacing); base and input clock from
+ * board.h (the DE1-SoC's UART0 at l4_sp_clk = 100 MHz, the emulated board's 16550). */
 #include "uart.h"
 
-#define UART_BASE 0xFFC02000u
+#include "board.h"
+
+#define UART_BASE BK_BOARD_UART_BASE
 #define REG(off) (*(volatile uint32_t *)(UART_BASE + (off)))
 #define RBR_THR_DLL 0x00u
 #define IER_DLH 0x04u
@@ -12,9 +15,7 @@
 #define LSR_DR 0x01u
 #define LSR_THRE 0x20u
 
-#ifndef BK_UART_CLK_HZ
-#define BK_UART_CLK_HZ 100000000u
-#endif
+#define BK_UART_CLK_HZ BK_BOARD_UART_CLK_HZ
 
 #define TX_RING 4096u
 static uint8_t ring[TX_RING];
@@ -22,7 +23,10 @@ static uint32_t head, tail, dropped;
 
 void bk_uart_init(uint32_t baud)
 {
+    /* nearest integer divisor, at least 1 (a slow input clock cannot go faster) */
     uint32_t div = (BK_UART_CLK_HZ + 8u * baud) / (16u * baud);
+    if (div == 0u) div = 1u;
+    if (div > 0xFFFFu) div = 0xFFFFu;
     REG(LCR) = 0x80u; /* DLAB */
     REG(RBR_THR_DLL) = div & 0xFFu;
     REG(IER_DLH) = (div >> 8) & 0xFFu;
@@ -59,3 +63,10 @@ int bk_uart_getc(uint8_t *b)
 }
 
 uint32_t bk_uart_tx_dropped(void) { return dropped; }
+
+void bk_uart_putc_raw(uint8_t c)
+{
+    while (!(REG(LSR) & LSR_THRE)) {
+    }
+    REG(RBR_THR_DLL) = c;
+}

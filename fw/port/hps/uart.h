@@ -1,5 +1,8 @@
-/* HPS UART0 (Synopsys DW 16550-compatible, 0xFFC02000): the board's USB-UART on the
- * DE1-SoC (the "UART-to-USB" mini-B connector, an FTDI FT232R), polled, 8N1.
+/* The board's UART (board.h: BK_BOARD_UART_BASE, BK_BOARD_UART_CLK_HZ).  On the DE1-SoC:
+ * HPS UART0 (Synopsys DW 16550-compatible, 0xFFC02000), the board's USB-UART (the
+ * "UART-to-USB" mini-B connector, an FTDI FT232R), polled, 8N1.  The emulated board's
+ * 16550 model has a 1.8432 MHz input clock (divisor 1 for any rate ≥ 115200 baud) and
+ * does not pace bytes at the baud rate.
  * Baud = l4_sp_clk / (16 · divisor), l4_sp_clk = 100 MHz, integer divisor (this DW
  * APB UART has no fractional divisor): 115200 → divisor 54 → 115741 baud (+0.47 %).
  * BK_HIL_BAUD, the HIL image's rate: divisor 6 → 1 041 667 baud exactly; the FT232R
@@ -25,5 +28,8 @@ void bk_uart_poll_tx(void);
 /* One received byte into *b: 1, or 0 when none is waiting. */
 int bk_uart_getc(uint8_t *b);
 uint32_t bk_uart_tx_dropped(void);
+/* One byte straight to the UART, waiting for room: the fault report only (it bypasses
+ * the ring, whose state is unknown after a fault). */
+void bk_uart_putc_raw(uint8_t c);
 
 #endif

@@ -561,3 +561,13 @@ int main(int argc, char **argv)
     fprintf(stderr, "fw-host: stopped after %u ticks, drives off\n", rt.tick);
     return 0;
 }
+
+/* Platform parameters (runtime.h): Linux has no Cortex-A9 registers to show and PEEK
+ * loads nothing, so fw-host answers none of them (they read 0). */
+int bk_port_param(uint32_t id, const int32_t *params_rw, int32_t *v)
+{
+    (void)id;
+    (void)params_rw;
+    (void)v;
+    return 0;
+}

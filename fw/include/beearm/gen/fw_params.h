@@ -24,9 +24,17 @@
 #define BK_PARAM_DEADLINE_PERMILLE 19u /* ‰ of the period: execution budget per tick */
 #define BK_PARAM_MAX_CONSECUTIVE_MISSES 20u /* ticks: missed deadlines tolerated in a row before FAULT DEADLINE_MISS */
 #define BK_PARAM_WDOG_TIMEOUT_TICKS 21u /* ticks: FPGA watchdog timeout in control periods */
+#define BK_PARAM_OS_TICKS 24u /* kernel ticks: FreeRTOS tick count since the scheduler started (low 32 bits, as int32); 0 without a kernel */
+#define BK_PARAM_TIMER_CYCLES 25u /* cycles: Cortex-A9 global timer, low 32 bits (as int32), at TIMER_HZ; 0 on fw-host */
+#define BK_PARAM_TIMER_HZ 26u /* Hz: rate of TIMER_CYCLES (PERIPHCLK); 0 on fw-host */
+#define BK_PARAM_CPU_SCTLR 27u /* bits: Cortex-A9 SCTLR (M bit 0: MMU, C bit 2: D-cache, Z bit 11: branch prediction, I bit 12: I-cache); 0 on fw-host */
+#define BK_PARAM_CPU_TTBR0 28u /* address | bits: TTBR0: physical address of the translation table (bits 31:14) and its walk attributes; 0 on fw-host */
+#define BK_PARAM_CPU_L2 29u /* —: 1 when the PL310 L2 cache is enabled; 0 on fw-host */
+#define BK_PARAM_PEEK_ADDR 30u /* address: physical address (as int32) that reading PEEK_DATA loads from */
+#define BK_PARAM_PEEK_DATA 31u /* —: the 32-bit word at PEEK_ADDR, read when this is read (0 on fw-host: nothing is loaded) */
 
 /* ids are < BK_PARAM_ID_LIMIT: the firmware keeps its values in an array indexed by id */
-#define BK_PARAM_ID_LIMIT 22u
+#define BK_PARAM_ID_LIMIT 32u
 
 /* X(id, NAME, access, lo, hi, default, disarmed_only) */
 #define BK_PARAM_LIST(X) \
@@ -46,5 +54,13 @@
     X(19, DEADLINE_PERMILLE, BK_PARAM_RW, 1, 1000, 900, 1) \
     X(20, MAX_CONSECUTIVE_MISSES, BK_PARAM_RW, 0, 1000, 2, 1) \
     X(21, WDOG_TIMEOUT_TICKS, BK_PARAM_RW, 2, 1000, 5, 1) \
+    X(24, OS_TICKS, BK_PARAM_RO, -2147483648, 2147483647, 0, 0) \
+    X(25, TIMER_CYCLES, BK_PARAM_RO, -2147483648, 2147483647, 0, 0) \
+    X(26, TIMER_HZ, BK_PARAM_RO, 0, 2147483647, 0, 0) \
+    X(27, CPU_SCTLR, BK_PARAM_RO, -2147483648, 2147483647, 0, 0) \
+    X(28, CPU_TTBR0, BK_PARAM_RO, -2147483648, 2147483647, 0, 0) \
+    X(29, CPU_L2, BK_PARAM_RO, 0, 1, 0, 0) \
+    X(30, PEEK_ADDR, BK_PARAM_RW, -2147483648, 2147483647, 0, 1) \
+    X(31, PEEK_DATA, BK_PARAM_RO, -2147483648, 2147483647, 0, 0) \
 
 #endif
