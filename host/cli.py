@@ -21,6 +21,7 @@ COMMAND_MODULES: list[str] = [
     "beearm.hil_cli",
     "beearm.protocol_cli",
     "beearm.tune_cli",
+    "beearm.emulate_cli",
 ]
 
 

@@ -42,6 +42,25 @@ def _run(args, experiments: tuple[str, ...]) -> int:
             return 2
         table = Path(args.table).read_bytes()  # `beearm export` output; the firmware validates it
     circle_kw = {"radius_mm": args.radius, "period_s": args.period, "table_image": table}
+    emu = None
+    if getattr(args, "emulate", None):
+        from beearm import emulate
+
+        try:  # the emulated board is a board on one serial line: board mode below
+            emu = emulate.Emulator(args.emulate)
+        except emulate.EmulatorError as exc:
+            print(f"error: {exc}", file=sys.stderr)
+            return 1
+        args.port = emu.url
+        print(f"emulated board: {emu.image.name} on {emulate.MACHINE}, UART {emu.url}")
+    try:
+        return _run_with(args, experiments, kinds, out, table, circle_kw, emu)
+    finally:
+        if emu is not None:
+            emu.close()
+
+
+def _run_with(args, experiments, kinds, out, table, circle_kw, emu) -> int:
     run_kw, mux = _controller_kw(args)
     # a board boots one table and outlives its runs: it always gets each run's table
     board = mux is not None or bool(run_kw.get("serial_port"))
@@ -69,6 +88,14 @@ def _run(args, experiments: tuple[str, ...]) -> int:
     finally:
         if mux is not None:
             mux.close()
+    backend = (f"the emulated board (`{emu.image.name}` on QEMU npcm750-evb, "
+               f"over its UART through `beearm.hilmux`)" if emu is not None else
+               f"a board on `{args.port}` (through `beearm.hilmux`)" if mux is not None else
+               f"a controller on `{args.port}`" if getattr(args, "port", None) else None)
+    if backend:
+        for rs in groups.values():
+            for r in rs:
+                r.meta["controller_backend"] = backend
     index = report.write_report(out, circle=groups.get("circle"), square=groups.get("square"),
                                 robustness=groups.get("robustness"), render=not args.no_render,
                                 command="beearm " + " ".join(sys.argv[1:]))
@@ -150,7 +177,11 @@ def register(sub) -> None:
     p.add_argument("--kinds", default=",".join(hil.CONTROLLERS), help="comma list: pid,fuzzy_pid,fopid")
     g = p.add_mutually_exclusive_group()
     g.add_argument("--controller", help="SIL controller executable (default: build/fw-host, built on demand)")
-    g.add_argument("--port", help="serial device of a board in HIL mode: host link and plant on one line (HIL)")
+    g.add_argument("--port", help="serial device or pyserial URL (socket://127.0.0.1:PORT) of a board in HIL "
+                                  "mode: host link and plant on one line (HIL)")
+    g.add_argument("--emulate", metavar="IMAGE",
+                   help="the board image on an emulated Cortex-A9 (QEMU; beearm emulate): freertos, baremetal "
+                        "or an ELF path; runs as --port on its UART")
     p.add_argument("--baud", type=int, default=hilmux.BAUD,
                    help=f"board mode: baud rate of --port (default {hilmux.BAUD}, the HIL image's UART rate)")
     p.add_argument("--plant-port", type=int, default=0,
@@ -161,4 +192,4 @@ def register(sub) -> None:
     p.set_defaults(func=cmd_hil)
     d = sub.add_parser("demo", help="circle experiment for PID, fuzzy-PID, ABC-fuzzy FOPID → build/report")
     _common(d)
-    d.set_defaults(func=cmd_demo, controller=None, port=None, plant_port=0, table=None)
+    d.set_defaults(func=cmd_demo, controller=None, port=None, plant_port=0, table=None, emulate=None)

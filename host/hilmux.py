@@ -137,6 +137,8 @@ class MuxSession:
                  line_noise: Callable[[P.Frame, bytes], bytes] | None = None):
         import serial  # pyserial
 
+        from beearm.serialport import open_serial
+
         self.port, self.baud, self.plant_port = port, baud, plant_port
         self.error: str | None = None   # why the session failed (board gone), if it did
         self.end: str | None = None     # why the session ended
@@ -154,7 +156,7 @@ class MuxSession:
         self._noise = line_noise
         self._last_sense: int | None = None  # tick of the latest sense sent to the board
         try:
-            self.ser = serial.Serial(port, baudrate=baud, timeout=0.05, write_timeout=write_timeout)
+            self.ser = open_serial(port, baudrate=baud, timeout=0.05, write_timeout=write_timeout)
         except (serial.SerialException, OSError, ValueError) as exc:
             raise MuxError(f"cannot open the board's port {port} at {baud} baud: {exc}") from None
         self._serial_errors = (serial.SerialException, OSError)

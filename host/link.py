@@ -123,9 +123,10 @@ class Link:
 
     @classmethod
     def serial(cls, port: str, baudrate: int = 115200, timeout: float = 2.0) -> "Link":
-        import serial  # pyserial
+        """A device, a pty or a pyserial URL (``socket://127.0.0.1:PORT``: the emulator)."""
+        from beearm.serialport import open_serial
 
-        ser = serial.Serial(port, baudrate=baudrate, timeout=0.1)
+        ser = open_serial(port, baudrate=baudrate, timeout=0.1)
 
         def recv() -> bytes:
             return ser.read(ser.in_waiting or 1)
@@ -268,8 +269,10 @@ class Link:
                 progress(min(off + chunk, len(image)), len(image))
         self.request(P.TableCommit(total_len=len(image), crc32=crc))
         # The swap happens at the next tick boundary: poll the active table's identity.
+        # A board in HIL mode with no plant ticks once per second of silence (and an
+        # emulated board's second is longer than the host's): wait for a few of them.
         own = int.from_bytes(image[-4:], "little")
-        deadline = time.monotonic() + max(self.timeout, 2.0)
+        deadline = time.monotonic() + max(self.timeout, 5.0)
         while (self.get_param("TABLE_CRC") & 0xFFFFFFFF) != own or self.get_param("TABLE_LEN") != len(image):
             if time.monotonic() > deadline:
                 raise LinkError("table committed but not active (no control ticks running?)")

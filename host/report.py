@@ -302,8 +302,11 @@ def write_report(out: Path, *, circle: list[RunResult], square: list[RunResult] 
     if command:
         md += [f"Command: `{command}`", ""]
     circle = circle or []
+    runs = circle + (square or []) + (robustness or [])
+    controller = ", ".join(sorted({r.meta.get("controller_backend", "`build/fw-host`, the same C as the board")
+                                   for r in runs})) or "`build/fw-host`, the same C as the board"
     md += [
-        "Lockstep software-in-the-loop: the firmware (`build/fw-host`, the same C as the board) "
+        f"Lockstep software-in-the-loop: the firmware ({controller}) "
         "against the MuJoCo plant (`beearm.sim`), Ts = 1 ms; every tick logged "
         "(docs/experiments.md has the log format and the metric definitions).  Plant backend: "
         + ", ".join(sorted({f"`{r.meta.get('plant_backend', '?')}`" for r in
