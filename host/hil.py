@@ -297,7 +297,8 @@ class FwHostProcess:
     """build/fw-host as a child process: plant link to ``plant_port``, host link on TCP
     (ephemeral port) or on a pty (``host_link="pty"``)."""
 
-    def __init__(self, exe: Path, plant_port: int, kind: str, workdir: Path, host_link: str = "tcp"):
+    def __init__(self, exe: Path, plant_port: int, kind: str, workdir: Path, host_link: str = "tcp",
+                 env: dict | None = None):
         self.workdir = workdir
         self.port_file = workdir / "fw.port"
         self.pty_file = workdir / "fw.pty"
@@ -312,7 +313,8 @@ class FwHostProcess:
         else:
             args += ["--listen", "0", "--port-file", str(self.port_file)]
         self.host_link = host_link
-        self.proc = subprocess.Popen(args, stdout=self._out, stderr=subprocess.STDOUT)
+        self.proc = subprocess.Popen(args, stdout=self._out, stderr=subprocess.STDOUT,
+                                     env={**os.environ, **env} if env else None)
 
     def wait_link(self, timeout: float = 10.0) -> str | int:
         f = self.pty_file if self.host_link == "pty" else self.port_file
@@ -355,8 +357,19 @@ class FwHostProcess:
         self._out.close()
 
 
+COSIM = "cosim"  # controller= value: fw-cosim, the firmware against the Verilated core (docs/cosim.md)
+# The Verilated core counts its first tick as 1 (TICK_COUNT since enable), the plant as 0:
+# a co-simulated telemetry record of plant tick k carries k + 1.
+COSIM_TICK_OFFSET = 1
+
+
 def fw_host_exe(path: str | Path | None = None) -> Path:
-    """The SIL controller: an explicit path, else build/fw-host (built on demand)."""
+    """The SIL controller: an explicit path, else build/fw-host (built on demand);
+    ``"cosim"``: build/cosim/fw-cosim (beearm.cosim, built on demand)."""
+    if path == COSIM:
+        from beearm import cosim
+
+        return cosim.build()
     if path is not None:
         p = Path(path)
         if not (p.is_file() and os.access(p, os.X_OK)):
@@ -417,7 +430,8 @@ def _plant_end(summary: dict) -> PlantEnd:
 def run(spec: RunSpec, *, controller: str | Path | None = None, serial_port: str | None = None,
         plant_port: int = 0, host_link: str = "tcp", workdir: Path | None = None,
         out: Path | None = None, wall_timeout: float = 600.0,
-        on_plant_ready: Callable[[int], str | None] | None = None, plant: str | None = None) -> RunResult:
+        on_plant_ready: Callable[[int], str | None] | None = None, plant: str | None = None,
+        cosim_env: dict | None = None) -> RunResult:
     """Run one experiment in lockstep; returns the merged log (and writes ``out`` .npz).
 
     ``plant``: "fast" (sim/cplant/plant_fast.c, the default) or "python" (the reference
@@ -427,7 +441,12 @@ def run(spec: RunSpec, *, controller: str | Path | None = None, serial_port: str
     External controller (``serial_port`` given, or returned by ``on_plant_ready``): no
     process is started; ``on_plant_ready(plant_port)`` runs once the plant server listens
     (e.g. to start a bridge or a controller that connects to it) and may return the serial
-    device of the controller's host link."""
+    device of the controller's host link.
+
+    ``controller="cosim"``: the firmware co-simulated against the Verilated core
+    (beearm.cosim); ``cosim_env`` its BEEARM_COSIM_* settings (beearm.cosim.env: faults,
+    trace, bridge), default plain.  The log is the same; ``meta["controller"]`` names
+    the backend and ``meta["cosim"]`` holds the co-simulation's own counters."""
     from beearm import tables
 
     backend = plant_backend(plant)
@@ -455,7 +474,7 @@ def run(spec: RunSpec, *, controller: str | Path | None = None, serial_port: str
     own_dir = workdir is None
     workdir = Path(tempfile.mkdtemp(prefix="beearm-hil-")) if own_dir else Path(workdir)
     workdir.mkdir(parents=True, exist_ok=True)
-    ctx = _Controller(spec, controller, serial_port, host_link, workdir, on_plant_ready)
+    ctx = _Controller(spec, controller, serial_port, host_link, workdir, on_plant_ready, cosim_env)
     runner = _run_fast if backend == "fast" else _run_python
     r = runner(spec, by_tick, ctx, plant_port, wall_timeout)
     log = merge(r["plant_log"], r["telemetry"], spec.ticks)
@@ -471,6 +490,8 @@ def run(spec: RunSpec, *, controller: str | Path | None = None, serial_port: str
         "telemetry_missing": int(np.isnan(log["state"]).sum()),
         "session_wall_s": r["session_wall_s"],
         "plant_backend": backend,
+        "controller": ctx.backend(),
+        **({"cosim": ctx.cosim_stats()} if ctx.is_cosim else {}),
         "commands": [{"tick": c.tick, "name": c.name,
                       "args": [a if not isinstance(a, bytes) else f"<{len(a)} bytes>" for a in c.args],
                       "kwargs": c.kwargs} for c in cmds],
@@ -487,11 +508,30 @@ class _Controller:
     """The controller side of one run: fw-host started here (SIL) or an external one
     (``serial_port`` / ``on_plant_ready``), and the host link to it."""
 
-    def __init__(self, spec, controller, serial_port, host_link, workdir, on_plant_ready):
+    def __init__(self, spec, controller, serial_port, host_link, workdir, on_plant_ready, cosim_env=None):
         self.spec, self.controller, self.serial_port = spec, controller, serial_port
         self.host_link, self.workdir, self.on_plant_ready = host_link, workdir, on_plant_ready
         self.fw: FwHostProcess | None = None
         self.link: RecordingLink | None = None
+        self.is_cosim = controller == COSIM and serial_port is None and on_plant_ready is None
+        self.cosim_env = cosim_env
+        self.tick_offset = COSIM_TICK_OFFSET if self.is_cosim else 0
+
+    def backend(self) -> str:
+        """What ran the firmware: sil (fw-host), cosim (fw-cosim), a given executable, or external."""
+        if self.serial_port is not None or self.on_plant_ready is not None:
+            return "external"
+        return COSIM if self.is_cosim else "sil" if self.controller is None else str(self.controller)
+
+    def cosim_stats(self) -> dict:
+        """fw-cosim's summary (written at its exit, which a complete run does not wait for)."""
+        if self.fw is not None:
+            try:
+                self.fw.proc.wait(timeout=15)
+            except subprocess.TimeoutExpired:
+                pass
+        f = self.workdir / "cosim.json"
+        return json.loads(f.read_text()) if f.exists() else {}
 
     def start(self, plant_port: int) -> None:
         """Start (or have started) the controller against ``plant_port``; open its host link."""
@@ -501,8 +541,15 @@ class _Controller:
             if serial_port is None:
                 raise HilError("external controller: no serial port for its host link")
         if serial_port is None:
+            env = None
+            if self.is_cosim:
+                from beearm import cosim
+
+                env = dict(self.cosim_env if self.cosim_env is not None else cosim.env())
+                env["BEEARM_COSIM_STATS"] = str(self.workdir / "cosim.json")
+                (self.workdir / "cosim.json").unlink(missing_ok=True)
             self.fw = FwHostProcess(fw_host_exe(self.controller), plant_port, self.spec.kind, self.workdir,
-                                    self.host_link)
+                                    self.host_link, env=env)
             where = self.fw.wait_link()
             try:
                 self.link = (RecordingLink.serial(where) if self.host_link == "pty"
@@ -541,7 +588,10 @@ class _Controller:
 
     def finish(self, last_tick: int) -> tuple[np.ndarray, dict | None]:
         """After a complete session: the telemetry records and the active table's identity."""
-        tel = _collect_telemetry(self.link, last_tick)
+        tel = _collect_telemetry(self.link, last_tick + self.tick_offset)
+        if self.tick_offset:
+            tel = tel.copy()
+            tel["tick"] -= self.tick_offset
         try:
             active = {"crc": self.link.get_param("TABLE_CRC") & 0xFFFFFFFF,
                       "kind": self.link.get_param("TABLE_KIND"), "len": self.link.get_param("TABLE_LEN")}

@@ -59,6 +59,10 @@ uint32_t bk_hal_read(uint32_t off)
         return (uint32_t)now_cycles;
     case BEEARM_WDOG_COUNT_OFFSET:
         return armed() ? (uint32_t)(now_cycles - last_pet_cycles) : 0u;
+    case BEEARM_WDOG_STATUS_OFFSET:
+        /* RUNNING (RO): the watchdog counts while armed, as the RTL's; found missing by
+         * the co-simulation's differential test (docs/cosim.md) */
+        return R(off) | (armed() ? BEEARM_WDOG_STATUS_RUNNING_MASK : 0u);
     case BEEARM_WDOG_PET_OFFSET:
         return 0; /* write-only */
     default:

@@ -1,0 +1,118 @@
+"""Co-simulation (docs/cosim.md): the firmware's MMIO HAL on the Verilated core against
+MuJoCo, compared with SIL (fw-host on the SIL register model) on the same schedule.
+
+Short runs only (each co-simulated tick costs ~40 ms here); the ≥ 1 s circle of the
+acceptance is tests/test_cosim_circle.py / ``make cosim``."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from beearm import cosim, experiments as E, hil
+from beearm.hil import Command, RunSpec
+
+pytestmark = pytest.mark.slow
+
+PWM_COUNT_Q15 = 32767 / 2500  # one PWM count (period 2500) in the telemetry's Q1.15
+
+
+@pytest.fixture(scope="module")
+def exe():
+    return cosim.build()
+
+
+def _hold(ticks, name="cosim-hold"):
+    return RunSpec(name, "fopid", E.HOME_Q, ticks, [Command(2, "arm")])
+
+
+def _run(spec, tmp_path, controller="cosim", **kw):
+    return hil.run(spec, controller=controller, workdir=tmp_path / f"{spec.name}-{controller or 'sil'}", **kw)
+
+
+def test_closed_loop_matches_sil(exe, tmp_path):
+    spec = _hold(150)
+    co, sil = _run(spec, tmp_path), _run(spec, tmp_path, controller=None)
+    assert co.meta["controller"] == "cosim" and sil.meta["controller"] == "sil"
+    st = co.meta["cosim"]
+    assert st["voltage_mismatch"] == 0, "drive pins of pass 2 differ from pass 1's"
+    assert st["slverr"] == 0 and st["ticks"] >= 150
+    assert st["cycles"] >= 150 * 50000
+    assert co.meta["faults"] == [] and co.meta["telemetry_missing"] == 0
+    assert np.all(co.log["state"][3:] == 1)
+    # the snapshot the firmware read is the plant's count at the same tick
+    np.testing.assert_array_equal(np.round(co.log["q_measured"][3:] * 65536),
+                                  np.round(sil_q16(co.log["counts"][3:])))
+    # where the whole count history agrees the duties are bit-identical
+    same = np.all(co.log["counts"] == sil.log["counts"], axis=1)
+    prefix = int(np.argmin(same)) if not same.all() else len(same)
+    assert prefix >= 5
+    np.testing.assert_array_equal(co.log["duty"][:prefix], sil.log["duty"][:prefix])
+    # afterwards: quantisation and the PWM's double buffering (docs/cosim.md)
+    assert np.abs(co.log["counts"] - sil.log["counts"]).max() < 50
+    assert np.abs(co.log["q"] - sil.log["q"]).max() < 1e-3
+
+
+def sil_q16(counts):
+    """counts → rad Q16.16 with the firmware's own constants (beearm.armconfig)."""
+    from beearm import armconfig
+
+    k = np.array(armconfig.derive()["count_to_q16"], float)
+    return np.floor((counts * k + 2 ** (armconfig.K_SHIFT - 1)) / 2 ** armconfig.K_SHIFT)
+
+
+def test_direct_eval_equals_public_eval(exe, tmp_path):
+    spec = _hold(30, "cosim-eval")
+    a = _run(spec, tmp_path, cosim_env=cosim.env(eval_mode="direct"))
+    b = hil.run(spec, controller="cosim", workdir=tmp_path / "public", cosim_env=cosim.env(eval_mode="public"))
+    assert a.meta["cosim"]["eval"] == "direct" and b.meta["cosim"]["eval"] == "public"
+    for f in ("q", "counts", "duty", "duty_applied", "enable"):
+        np.testing.assert_array_equal(a.log[f], b.log[f], err_msg=f)
+    assert a.meta["cosim"]["cycles"] == b.meta["cosim"]["cycles"]
+
+
+def test_watchdog_bites_through_rtl(exe, tmp_path):
+    """The firmware stops petting at tick 40: the RTL watchdog forces the pins safe T + 2
+    clocks after the last pet was performed, the plant sees 0 V, the firmware faults."""
+    spec = _hold(70, "cosim-nopet")
+    r = _run(spec, tmp_path, cosim_env=cosim.env(faults="nopet@40"))
+    st = r.meta["cosim"]
+    latency = st["drives_off_cycle"] - st["last_pet_cycle"]
+    assert st["wdog_timeout"] == 250000
+    assert st["wdog_timeout"] <= latency <= st["wdog_timeout"] + 4, latency
+    bite_tick = int(st["drives_off_cycle"] // 50000)
+    assert 40 < bite_tick < 50
+    after = slice(50, None)
+    assert np.all(r.log["duty_applied"][after] == 0) and np.all(r.log["enable"][after] == 0)
+    assert hil_fault(r, "WATCHDOG_BITE")
+
+
+def hil_fault(r, name) -> bool:
+    from beearm import protocol as P
+
+    return getattr(P.FAULT, name) in r.meta["faults"]
+
+
+def test_encoder_glitch_and_late_tick(exe, tmp_path):
+    """An illegal A/B transition on encoder 1 → QEP QERR → firmware QUADRATURE fault, duties
+    0; a tick whose writes land after the next tick edge → TICK_STATUS.OVERRUN seen."""
+    spec = _hold(100, "cosim-enc")
+    r = _run(spec, tmp_path, cosim_env=cosim.env(faults="late@30,glitch:1@60"))
+    st = r.meta["cosim"]
+    assert st["overrun_reads"] >= 1
+    assert st["glitch_cycle"] > 60 * 50000
+    assert hil_fault(r, "QUADRATURE"), r.meta["faults"]
+    k = int(np.argmax(r.log["state"] == 2))
+    assert 60 <= k <= 63, k
+    assert np.all(r.log["duty"][k:] == 0)
+    assert np.all(r.log["duty_applied"][k + 2:] == 0)
+
+
+def test_sil_model_reads_like_the_rtl(exe, tmp_path):
+    """Differential: the firmware's access pattern of a co-simulated run replayed on the
+    SIL register model gives the same reads as the RTL gave."""
+    trace = tmp_path / "bus.trace"
+    _run(_hold(80, "cosim-trace"), tmp_path, cosim_env=cosim.env(trace=trace))
+    out = cosim.replay_sil(trace)
+    assert out["ticks"] >= 80 and out["compared"] > 80 * 10
+    assert out["mismatches"] == 0, "\n".join(out["lines"][:20])
