@@ -22,6 +22,7 @@ help:
 	@echo "make fw-cross  - cross-build the core for the HPS (armhf) and bare metal (none-eabi)"
 	@echo "make fw-host   - build/fw-host, the firmware on Linux (SIL controller)"
 	@echo "make demo      - SIL circle for PID, fuzzy-PID, ABC-fuzzy FOPID vs MuJoCo -> build/report"
+	@echo "make cosim     - the circle co-simulated: firmware MMIO HAL + Verilated core + MuJoCo -> build/cosim/report"
 
 venv: $(STAMP)
 
@@ -67,6 +68,12 @@ fw-host:
 # MuJoCo plant, from the committed default tables -> build/report/index.md + metrics table.
 demo: $(STAMP) fw-host
 	MPLBACKEND=Agg $(PY) -m beearm.cli demo --out build/report
+
+# The circle (ABC-fuzzy FOPID, tuned table, one 1 s turn) co-simulated: the firmware's
+# MMIO HAL on a Verilator model of the shipped core against MuJoCo (docs/cosim.md).
+.PHONY: cosim
+cosim: $(STAMP)
+	MPLBACKEND=Agg $(PY) -m beearm.cli hil --controller cosim --experiment circle --kinds fopid --period 1 --out build/cosim/report
 
 fw-cross:
 	$(MAKE) -C fw VARIANT=armhf

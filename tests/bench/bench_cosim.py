@@ -1,0 +1,64 @@
+"""Co-simulation speed and agreement (issue 14): the firmware's MMIO HAL on the
+Verilated core (build/cosim/fw-cosim) against MuJoCo, next to SIL in the same run.
+
+One turn of the experiment's circle (r = 40 mm, 1 s per turn, the committed tuned FOPID
+table; 2.45 s of plant time with the hold and the settle), once in SIL (fw-host) and once
+co-simulated, both on the fast plant.  Measured: simulated FPGA cycles per wall second
+and the real-time factor at 50 MHz / 1 kHz (single-threaded Verilator, one core), what
+the RTL alone evaluates per second (both passes), the bus cost per tick, and the
+agreement with SIL (Cartesian RMS, duties in PWM counts)."""
+
+from __future__ import annotations
+
+import tempfile
+from pathlib import Path
+
+TITLE = "Co-simulation: firmware MMIO HAL ⇄ Verilated core ⇄ MuJoCo, cycles/s and real-time factor (issue 14)"
+
+
+def run() -> str:
+    from beearm import cosim
+
+    cosim.build()
+    r = cosim.circle_vs_sil(Path(tempfile.mkdtemp(prefix="bench-cosim-")))
+    st = r["stats"]
+    cyc = st["cycles"]
+    sess = r["cosim_session_s"] or r["cosim_wall_s"]
+    rows = [
+        ("plant time simulated", f"{r['sim_s']:.3f} s ({r['ticks']} ticks)"),
+        ("FPGA cycles simulated (50 MHz)", f"{cyc / 1e6:.1f} M"),
+        ("co-simulation session wall time", f"{sess:.1f} s"),
+        ("**simulated FPGA cycles per wall second**", f"**{cyc / sess / 1e6:.2f} M/s**"),
+        ("**co-simulation real-time factor**", f"**{r['sim_s'] / sess:.3f}×** (target ≥ 0.2×)"),
+        ("RTL evaluated (pass 1 + pass 2 + bus), cycles per RTL wall second",
+         f"{st['cycles_evaluated'] / st['rtl_wall_s'] / 1e6:.2f} M/s ({st['eval']} eval)"),
+        ("share of the session spent in the RTL", f"{100 * st['rtl_wall_s'] / sess:.0f} %"),
+        ("SIL real-time factor, same spec, same run", f"{r['sim_s'] / (r['sil_session_s'] or r['sil_wall_s']):.1f}×"),
+        ("bus: reads / writes / cycles, max cycles in one tick",
+         f"{st['reads']} / {st['writes']} / {st['bus_cycles']}, {st['tick_bus_cycles_max']}"),
+        ("pass-2 drive pins ≠ pass 1 (periods)", f"{st['voltage_mismatch']}"),
+        ("Cartesian RMS cosim / SIL", f"{r['cart_rms_mm']:.4f} / {r['cart_rms_sil_mm']:.4f} mm "
+                                       f"(Δ {r['cart_rms_diff_mm']:+.4f} mm)"),
+        ("Cartesian max cosim / SIL", f"{r['cart_max_mm']:.4f} / {r['cart_max_sil_mm']:.4f} mm"),
+        ("largest count difference cosim − SIL", f"{r['count_diff_max']}"),
+        ("ticks with the whole count history equal; largest duty difference there",
+         f"{r['history_same_ticks']}; {r['duty_history_same_max_counts']:.2f} PWM counts"),
+        ("(tick, joint) pairs with equal counts; duties within 1 PWM count there; largest",
+         f"{r['duty_agree_pairs']}; {r['duty_agree_within1_pct']:.1f} %; {r['duty_agree_max_counts']:.2f} counts"),
+        ("… where the joint's counts agreed for the last 2 / 10 ticks: within 1 PWM count; largest",
+         f"{r['duty_agree2_within1_pct']:.1f} % / {r['duty_agree10_within1_pct']:.1f} %; "
+         f"{r['duty_agree2_max_counts']:.2f} / {r['duty_agree10_max_counts']:.2f} counts"),
+        ("largest duty difference anywhere", f"{r['duty_diff_max_counts']:.2f} PWM counts"),
+    ]
+    out = ["| quantity | value |", "| --- | --- |"] + [f"| {a} | {b} |" for a, b in rows]
+    out.append("")
+    out.append(
+        "What limits it: Verilator evaluates the whole core (six PWM and six QEP channels, "
+        "the bank's decode and read mux, the snapshot) on every clock, ~0.4 µs per posedge "
+        "here; the generated scheduler is called directly (one posedge block per clock, the "
+        "input block only when an input changed: ~2.4× Verilator's public eval(), checked "
+        "bit-identical by tests/test_cosim.py), and every control period is simulated twice "
+        "(pass 1 for the bridge voltage, pass 2 with the encoder edges; docs/cosim.md). "
+        "Single-threaded by choice (one core); `--threads 2` was not tried on this shared "
+        "2-core machine.")
+    return "\n".join(out)
