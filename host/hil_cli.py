@@ -2,7 +2,7 @@
 ``beearm demo`` (the circle for the three controllers → build/report, metrics printed).
 
     beearm hil [--experiment circle|square|robustness|all] [--kinds pid,fuzzy_pid,fopid]
-               [--controller build/fw-host | --port /dev/ttyUSB0 [--baud N] [--plant-port 5600]]
+               [--controller build/fw-host|cosim | --port /dev/ttyUSB0 [--baud N] [--plant-port 5600]]
                [--tables tuned|default | --table IMAGE.bin] [--radius 40] [--period 4]
                [--out build/report] [--no-render]
     beearm demo [--tables tuned|default] [--period 4] [--out build/report]
@@ -176,7 +176,9 @@ def register(sub) -> None:
     p.add_argument("--experiment", choices=("circle", "square", "robustness", "all"), default="circle")
     p.add_argument("--kinds", default=",".join(hil.CONTROLLERS), help="comma list: pid,fuzzy_pid,fopid")
     g = p.add_mutually_exclusive_group()
-    g.add_argument("--controller", help="SIL controller executable (default: build/fw-host, built on demand)")
+    g.add_argument("--controller", help="SIL controller executable (default: build/fw-host, built on demand), "
+                                        "or 'cosim': the firmware's MMIO HAL on the Verilated core "
+                                        "(build/cosim/fw-cosim, docs/cosim.md)")
     g.add_argument("--port", help="serial device or pyserial URL (socket://127.0.0.1:PORT) of a board in HIL "
                                   "mode: host link and plant on one line (HIL)")
     g.add_argument("--emulate", metavar="IMAGE",
