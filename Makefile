@@ -8,7 +8,7 @@ PY     := $(VENV)/bin/python
 STAMP  := $(VENV)/.installed-dev
 BENCH_STAMP := $(VENV)/.installed-bench
 
-.PHONY: all venv test sim bench generate fw fw-cross quartus demo clean distclean help
+.PHONY: all venv test sim bench generate fw fw-cross fw-arm emu quartus demo clean distclean help
 
 all: test
 
@@ -21,6 +21,8 @@ help:
 	@echo "make fw        - build the firmware core for this machine (build/fw/host)"
 	@echo "make fw-cross  - cross-build the core for the HPS (armhf) and bare metal (none-eabi)"
 	@echo "make fw-host   - build/fw-host, the firmware on Linux (SIL controller)"
+	@echo "make fw-arm    - the FreeRTOS DE1-SoC image (build/fw/none-eabi/beearm-freertos.elf)"
+	@echo "make emu       - the images for the emulated board (QEMU npcm750-evb) -> build/emu/"
 	@echo "make demo      - SIL circle for PID, fuzzy-PID, ABC-fuzzy FOPID vs MuJoCo -> build/report"
 	@echo "make cosim     - the circle co-simulated: firmware MMIO HAL + Verilated core + MuJoCo -> build/cosim/report"
 
@@ -68,6 +70,17 @@ fw-host:
 # MuJoCo plant, from the committed default tables -> build/report/index.md + metrics table.
 demo: $(STAMP) fw-host
 	MPLBACKEND=Agg $(PY) -m beearm.cli demo --out build/report
+
+# The FreeRTOS image for the DE1-SoC; the kernel is ../shared/third_party/FreeRTOS-Kernel
+# when present, or FREERTOS_KERNEL_PATH=/path/to/FreeRTOS-Kernel (V11).
+fw-arm:
+	$(MAKE) -C fw VARIANT=none-eabi fw-arm
+	$(MAKE) -C fw VARIANT=none-eabi fw-arm HIL=1
+
+# Both HIL images (FreeRTOS, kernel-less) and both MMIO images for the emulated board:
+# `beearm emulate freertos` / `beearm hil --emulate freertos` run them.
+emu:
+	$(MAKE) -C fw VARIANT=none-eabi BOARD=emu emu-images
 
 # The circle (ABC-fuzzy FOPID, tuned table, one 1 s turn) co-simulated: the firmware's
 # MMIO HAL on a Verilator model of the shipped core against MuJoCo (docs/cosim.md).
