@@ -123,7 +123,7 @@ size: $(OUT)/libbeearm.a
 #   none-eabi      the same image as a board in HIL mode (SIL HAL, plant on UART0)  make image-hil
 #   fw-arm         the FreeRTOS image [HIL=1]                             make fw-arm
 #   (any of the three for the emulated board: BOARD=emu; all of them: emu-images)
-RT_SRC     := runtime/runtime.c runtime/armio.c
+RT_SRC     := runtime/runtime.c runtime/armio.c runtime/homing.c
 RT_HEADERS := $(wildcard runtime/*.h port/*/*.h)
 POSIX_SRC  := $(RT_SRC) runtime/hal_sil.c runtime/hil_link.c $(sort $(wildcard port/posix/*.c))
 POSIX_OBJ  := $(patsubst %.c,$(OUT)/obj/posix/%.o,$(POSIX_SRC))

@@ -40,6 +40,7 @@ def derive(params=None) -> dict:
     return {
         "n": n,
         "counts_per_rev": cpr_rev,
+        "motor_counts": [4 * p.motor(j).encoder_cpr for j in range(n)],
         "count_to_q16": k,
         "vmax": vmax,
         "amax": amax,
@@ -62,6 +63,9 @@ def generated_files() -> dict[str, str]:
 #define BK_ARM_JOINTS {c["n"]}
 /* encoder counts per joint revolution (x4 quadrature x CPR x gear) */
 #define BK_ARM_COUNTS_PER_REV_INIT {_arr(c["counts_per_rev"])}
+/* encoder counts per motor revolution (x4 quadrature x CPR): the spacing of the index
+ * pulses (homing, fw/runtime/homing.c) */
+#define BK_ARM_MOTOR_COUNTS_INIT {_arr(c["motor_counts"])}
 /* q [rad Q16.16] = round(counts * K / 2^BK_ARM_COUNT_SHIFT) */
 #define BK_ARM_COUNT_SHIFT {K_SHIFT}u
 #define BK_ARM_COUNT_TO_Q16_INIT {_arr(c["count_to_q16"], "{}LL")}

@@ -130,10 +130,9 @@ def build(force: bool = False) -> Path:
 
 def motor_counts() -> list[int]:
     """Encoder counts per motor revolution per joint (4 × CPR), from sim/data/plant.toml."""
-    from beearm.sim import params
+    from beearm import armconfig
 
-    p = params.load()
-    return [4 * p.motor(j).encoder_cpr for j in range(len(p.joints))]
+    return list(armconfig.derive()["motor_counts"])  # BK_ARM_MOTOR_COUNTS_INIT
 
 
 def env(faults: str | None = None, stats: Path | None = None, trace: Path | None = None,

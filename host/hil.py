@@ -298,7 +298,7 @@ class FwHostProcess:
     (ephemeral port) or on a pty (``host_link="pty"``)."""
 
     def __init__(self, exe: Path, plant_port: int, kind: str, workdir: Path, host_link: str = "tcp",
-                 env: dict | None = None):
+                 env: dict | None = None, extra_args: list[str] | None = None):
         self.workdir = workdir
         self.port_file = workdir / "fw.port"
         self.pty_file = workdir / "fw.pty"
@@ -308,6 +308,7 @@ class FwHostProcess:
         self._out = open(self.out_path, "w+")
         args = [str(exe), "--plant", f"tcp://127.0.0.1:{plant_port}", "--kind", KIND_ARG[kind],
                 "--telemetry-every", str(TELEMETRY_EVERY), "--lockstep-timeout-ms", str(LOCKSTEP_TIMEOUT_MS)]
+        args += list(extra_args or [])
         if host_link == "pty":
             args += ["--serial", "pty", "--pty-file", str(self.pty_file)]
         else:
@@ -431,7 +432,7 @@ def run(spec: RunSpec, *, controller: str | Path | None = None, serial_port: str
         plant_port: int = 0, host_link: str = "tcp", workdir: Path | None = None,
         out: Path | None = None, wall_timeout: float = 600.0,
         on_plant_ready: Callable[[int], str | None] | None = None, plant: str | None = None,
-        cosim_env: dict | None = None) -> RunResult:
+        cosim_env: dict | None = None, fw_args: list[str] | None = None) -> RunResult:
     """Run one experiment in lockstep; returns the merged log (and writes ``out`` .npz).
 
     ``plant``: "fast" (sim/cplant/plant_fast.c, the default) or "python" (the reference
@@ -446,7 +447,8 @@ def run(spec: RunSpec, *, controller: str | Path | None = None, serial_port: str
     ``controller="cosim"``: the firmware co-simulated against the Verilated core
     (beearm.cosim); ``cosim_env`` its BEEARM_COSIM_* settings (beearm.cosim.env: faults,
     trace, bridge), default plain.  The log is the same; ``meta["controller"]`` names
-    the backend and ``meta["cosim"]`` holds the co-simulation's own counters."""
+    the backend and ``meta["cosim"]`` holds the co-simulation's own counters.
+    ``fw_args``: extra arguments for fw-host/fw-cosim (e.g. ``["--home", "q1,...,q6"]``)."""
     from beearm import tables
 
     backend = plant_backend(plant)
@@ -474,7 +476,7 @@ def run(spec: RunSpec, *, controller: str | Path | None = None, serial_port: str
     own_dir = workdir is None
     workdir = Path(tempfile.mkdtemp(prefix="beearm-hil-")) if own_dir else Path(workdir)
     workdir.mkdir(parents=True, exist_ok=True)
-    ctx = _Controller(spec, controller, serial_port, host_link, workdir, on_plant_ready, cosim_env)
+    ctx = _Controller(spec, controller, serial_port, host_link, workdir, on_plant_ready, cosim_env, fw_args)
     runner = _run_fast if backend == "fast" else _run_python
     r = runner(spec, by_tick, ctx, plant_port, wall_timeout)
     log = merge(r["plant_log"], r["telemetry"], spec.ticks)
@@ -508,13 +510,15 @@ class _Controller:
     """The controller side of one run: fw-host started here (SIL) or an external one
     (``serial_port`` / ``on_plant_ready``), and the host link to it."""
 
-    def __init__(self, spec, controller, serial_port, host_link, workdir, on_plant_ready, cosim_env=None):
+    def __init__(self, spec, controller, serial_port, host_link, workdir, on_plant_ready, cosim_env=None,
+                 fw_args=None):
         self.spec, self.controller, self.serial_port = spec, controller, serial_port
         self.host_link, self.workdir, self.on_plant_ready = host_link, workdir, on_plant_ready
         self.fw: FwHostProcess | None = None
         self.link: RecordingLink | None = None
         self.is_cosim = controller == COSIM and serial_port is None and on_plant_ready is None
         self.cosim_env = cosim_env
+        self.fw_args = fw_args
         self.tick_offset = COSIM_TICK_OFFSET if self.is_cosim else 0
 
     def backend(self) -> str:
@@ -549,7 +553,7 @@ class _Controller:
                 env["BEEARM_COSIM_STATS"] = str(self.workdir / "cosim.json")
                 (self.workdir / "cosim.json").unlink(missing_ok=True)
             self.fw = FwHostProcess(fw_host_exe(self.controller), plant_port, self.spec.kind, self.workdir,
-                                    self.host_link, env=env)
+                                    self.host_link, env=env, extra_args=self.fw_args)
             where = self.fw.wait_link()
             try:
                 self.link = (RecordingLink.serial(where) if self.host_link == "pty"

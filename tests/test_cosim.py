@@ -116,3 +116,22 @@ def test_sil_model_reads_like_the_rtl(exe, tmp_path):
     out = cosim.replay_sil(trace)
     assert out["ticks"] >= 80 and out["compared"] > 80 * 10
     assert out["mismatches"] == 0, "\n".join(out["lines"][:20])
+
+
+@pytest.mark.parametrize("controller", ["cosim", None], ids=["cosim", "sil"])
+def test_homing_on_the_one_shot_index(exe, tmp_path, controller):
+    """Encoders that count from power-up (cosim without the preset): the firmware homes
+    every joint on its one-shot index at the first arming and from then on reads the
+    plant's absolute counts exactly.  In SIL (absolute counts, index inferred from the
+    counts by the SIL HAL) the same routine must find offsets of 0."""
+    spec = _hold(360, "cosim-home")
+    args = ["--home", ",".join(map(str, E.HOME_Q))]
+    kw = {"cosim_env": cosim.env(preset=False)} if controller else {}
+    r = _run(spec, tmp_path, controller=controller, fw_args=args, **kw)
+    assert r.meta["faults"] == []
+    assert np.all(r.log["state"][3:] == 1)
+    qm = np.round(r.log["q_measured"] * 65536)
+    want = sil_q16(r.log["counts"])
+    if controller:  # relative at power-up: joints 2 and 4 read ~0, not -0.4 / -0.9 rad
+        assert abs(r.log["q_measured"][3, 1]) < 0.01 and abs(r.log["q_measured"][3, 3]) < 0.01
+    np.testing.assert_array_equal(qm[320:], want[320:])

@@ -6,6 +6,12 @@
 
 static const int64_t count_k[BK_ARM_JOINTS] = BK_ARM_COUNT_TO_Q16_INIT;
 static uint32_t pwm_period = BEEARM_PWM_PERIOD_RESET;
+static int32_t count_offset[BK_ARM_JOINTS]; /* homing: absolute = QEP count + offset */
+
+void bk_io_set_count_offset(unsigned joint, int32_t off)
+{
+    if (joint < BK_ARM_JOINTS) count_offset[joint] = off;
+}
 
 int32_t bk_io_counts_to_q16(int32_t counts, unsigned joint)
 {
@@ -48,7 +54,7 @@ void bk_io_read_snapshot(bk_io_snapshot_t *s)
     uint32_t seq0 = bk_hal_read(BEEARM_SNAP_SEQ_OFFSET);
     s->qerr_mask = 0;
     for (unsigned j = 0; j < BK_ARM_JOINTS; j++) {
-        s->counts[j] = (int32_t)bk_hal_read(BEEARM_QEP_SNAP_COUNT(j));
+        s->counts[j] = (int32_t)(bk_hal_read(BEEARM_QEP_SNAP_COUNT(j)) + (uint32_t)count_offset[j]);
         s->q[j] = bk_io_counts_to_q16(s->counts[j], j);
         if (bk_hal_read(BEEARM_QEP_STATUS(j)) & BEEARM_QEP_STATUS_QERR_MASK) s->qerr_mask = (uint8_t)(s->qerr_mask | (1u << j));
     }

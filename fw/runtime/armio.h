@@ -46,5 +46,7 @@ int bk_io_bitten(void);
 void bk_io_watchdog_clear(void);
 void bk_io_clear_qerr(void);
 int32_t bk_io_counts_to_q16(int32_t counts, unsigned joint);
+/* Homing (homing.h): from now on joint j's counts are the QEP count + off (0 at boot). */
+void bk_io_set_count_offset(unsigned joint, int32_t off);
 
 #endif

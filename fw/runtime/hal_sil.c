@@ -5,6 +5,7 @@
 
 #include "hal.h"
 #include "hal_sil.h"
+#include "beearm/gen/arm_config.h"
 #include "beearm/gen/protocol_ids.h"
 
 #define NREGS (BEEARM_REG_SPAN / 4u)
@@ -13,6 +14,12 @@
 static uint32_t regs[NREGS];
 static uint32_t active_duty[BK_SIL_CHANNELS], active_period[BK_SIL_CHANNELS];
 static uint64_t now_cycles, last_pet_cycles;
+/* Index model: one index per motor revolution at the counts ≡ 0 mod motor_counts (as
+ * the co-simulated encoders, docs/cosim.md), inferred from the plant's counts between
+ * two senses (monotone motion within a tick); CLEAR keeps a count offset. */
+static const int32_t motor_counts[BK_SIL_CHANNELS] = BK_ARM_MOTOR_COUNTS_INIT;
+static int32_t prev_count[BK_SIL_CHANNELS], count_off[BK_SIL_CHANNELS];
+static uint8_t have_prev;
 
 void bk_hal_sil_reset(void)
 {
@@ -30,6 +37,38 @@ void bk_hal_sil_reset(void)
         active_period[ch] = BEEARM_PWM_PERIOD_RESET;
     }
     now_cycles = last_pet_cycles = 0;
+    memset(prev_count, 0, sizeof prev_count);
+    memset(count_off, 0, sizeof count_off);
+    have_prev = 0;
+}
+
+static int64_t floor_div(int64_t a, int64_t n) { return a >= 0 ? a / n : -((-a + n - 1) / n); }
+
+/* The indexes entered moving from count p to c (plant counts): act per INDEX_CTRL. */
+static void index_events(unsigned ch, int32_t p, int32_t c)
+{
+    if (p == c) return;
+    int64_t m = motor_counts[ch];
+    int up = c > p;
+    /* first multiple of m entered: up, in (p, c]; down, in [c, p) */
+    int64_t first = up ? (floor_div(p, m) + 1) * m : (floor_div((int64_t)p - 1, m)) * m;
+    if (up ? first > c : first < c) return;
+    int64_t step = up ? m : -m;
+    R(BEEARM_QEP_STATUS(ch)) |= BEEARM_QEP_STATUS_INDEX_MASK;
+    for (int64_t x = first; up ? x <= c : x >= c; x += step) {
+        uint32_t ctl = R(BEEARM_QEP_INDEX_CTRL(ch));
+        uint32_t acts = ctl & (BEEARM_QEP_INDEX_CTRL_LATCH_MASK | BEEARM_QEP_INDEX_CTRL_CLEAR_MASK);
+        if (!acts) break;
+        /* latched: the count before the edge into the index state */
+        if (ctl & BEEARM_QEP_INDEX_CTRL_LATCH_MASK)
+            R(BEEARM_QEP_INDEX_COUNT(ch)) = (uint32_t)((int32_t)(x - step / m) + count_off[ch]);
+        if (ctl & BEEARM_QEP_INDEX_CTRL_CLEAR_MASK) count_off[ch] = (int32_t)-x;
+        if (ctl & BEEARM_QEP_INDEX_CTRL_ONESHOT_MASK) {
+            R(BEEARM_QEP_INDEX_CTRL(ch)) = 0;
+            break;
+        }
+        if ((up ? c - x : x - c) > 4 * m) break; /* a runaway count: the last few do not matter */
+    }
 }
 
 static int armed(void)
@@ -106,8 +145,8 @@ void bk_hal_write(uint32_t off, uint32_t v)
     if (off >= BEEARM_QEP_BASE && off < BEEARM_QEP_BASE + BK_SIL_CHANNELS * BEEARM_QEP_STRIDE) {
         uint32_t reg = (off - BEEARM_QEP_BASE) % BEEARM_QEP_STRIDE;
         if (reg == BEEARM_QEP_STATUS(0) - BEEARM_QEP_BASE) R(off) &= ~(v & (BEEARM_QEP_STATUS_QERR_MASK | BEEARM_QEP_STATUS_INDEX_MASK));
-        /* stored like the bank's fields: undefined bits read back 0 (the plant sends no
-         * index pulses, so INDEX_CTRL never acts here) */
+        /* stored like the bank's fields: undefined bits read back 0; the index acts at the
+         * next sense that crosses one (index_events) */
         else if (reg == BEEARM_QEP_INDEX_CTRL(0) - BEEARM_QEP_BASE)
             R(off) = v & (BEEARM_QEP_INDEX_CTRL_LATCH_MASK | BEEARM_QEP_INDEX_CTRL_CLEAR_MASK |
                           BEEARM_QEP_INDEX_CTRL_ONESHOT_MASK);
@@ -137,9 +176,12 @@ int bk_hal_sil_sense(uint32_t tick, uint64_t sim_time_ns, const int32_t counts[B
     now_cycles = t;
     watchdog_advance();
     if (!(R(BEEARM_TICK_CONTROL_OFFSET) & BEEARM_TICK_CONTROL_ENABLE_MASK)) return 0;
+    if (flags & BK_SENSE_FLAG_RESTARTED) have_prev = 0;
     for (unsigned ch = 0; ch < BK_SIL_CHANNELS; ch++) {
-        R(BEEARM_QEP_COUNT(ch)) = (uint32_t)counts[ch];
-        R(BEEARM_QEP_SNAP_COUNT(ch)) = (uint32_t)counts[ch];
+        if (have_prev) index_events(ch, prev_count[ch], counts[ch]);
+        prev_count[ch] = counts[ch];
+        R(BEEARM_QEP_COUNT(ch)) = (uint32_t)(counts[ch] + count_off[ch]);
+        R(BEEARM_QEP_SNAP_COUNT(ch)) = (uint32_t)(counts[ch] + count_off[ch]);
         if (qerr_mask & (1u << ch)) R(BEEARM_QEP_STATUS(ch)) |= BEEARM_QEP_STATUS_QERR_MASK;
     }
     if (R(BEEARM_TICK_STATUS_OFFSET) & BEEARM_TICK_STATUS_PENDING_MASK)
@@ -148,6 +190,7 @@ int bk_hal_sil_sense(uint32_t tick, uint64_t sim_time_ns, const int32_t counts[B
     R(BEEARM_TICK_COUNT_OFFSET) = tick;
     R(BEEARM_SNAP_SEQ_OFFSET) = tick;
     R(BEEARM_SNAP_TIMEBASE_OFFSET) = (uint32_t)now_cycles;
+    have_prev = 1;
     return 1;
 }
 

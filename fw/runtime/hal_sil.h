@@ -14,7 +14,11 @@
  *   PWM: DUTY/PERIOD/CONFIG as written; bk_hal_sil_actuation() reports duty as a Q1.15
  *     fraction (DUTY/PERIOD, clamped to ±32767) and enable bit j = CONFIG.ENABLE(j) &&
  *     CONTROL.ARM && !BITTEN; disabled drives report duty 0 (what the pins do).
- *     PWM_HOLD is honoured: held channels report their previous duty. */
+ *     PWM_HOLD is honoured: held channels report their previous duty.
+ *   Index: one per motor revolution at the counts ≡ 0 mod BK_ARM_MOTOR_COUNTS (where the
+ *     co-simulated encoders have theirs), inferred from two successive senses' counts:
+ *     STATUS.INDEX, INDEX_CTRL LATCH (INDEX_COUNT = the count before the edge into the
+ *     index state), CLEAR (a count offset from then on) and ONESHOT as the RTL's. */
 #ifndef BEEARM_HAL_SIL_H
 #define BEEARM_HAL_SIL_H
 

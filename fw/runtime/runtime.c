@@ -234,6 +234,19 @@ void bk_rt_tick(bk_rt_t *rt, uint64_t t_sched_ns)
         rt->last_seq = rt->snap.tick_seq;
         rt->have_snapshot = 1;
     }
+    if (rt->home.active) {
+        /* joints referenced now: counts become absolute; target moves with the measurement */
+        uint8_t now = bk_home_poll(&rt->home);
+        for (unsigned j = 0; j < BK_ARM_JOINTS; j++) {
+            if (!(now & (1u << j))) continue;
+            bk_io_set_count_offset(j, rt->home.offset[j]);
+            rt->snap.counts[j] = (int32_t)((uint32_t)rt->snap.counts[j] + (uint32_t)rt->home.offset[j]);
+            int32_t q = bk_io_counts_to_q16(rt->snap.counts[j], j);
+            rt->q_target[j] += q - rt->snap.q[j];
+            rt->snap.q[j] = q;
+        }
+        if (!rt->home.active) rt->homed = 1;
+    }
 
     /* Tick boundary: committed table (disarmed only) and a new trajectory. */
     if (rt->swap_pending && bk_sup_may_swap_tables(&rt->sup)) {
@@ -288,7 +301,12 @@ void bk_rt_tick(bk_rt_t *rt, uint64_t t_sched_ns)
         memcpy(rt->q_target, rt->snap.q, sizeof rt->q_target);
         traj_cancel(rt);
         bk_ctrl_reset(&rt->ctrl);
+        if (rt->cfg.home_boot_q && !rt->homed && !rt->home.active)
+            bk_home_start(&rt->home, rt->snap.counts, rt->cfg.home_boot_q, rt->q_target);
     }
+    if (rt->home.active && rt->sup.state == BK_STATE_ARMED)
+        for (unsigned j = 0; j < BK_ARM_JOINTS; j++)
+            if (!(rt->home.done & (1u << j))) rt->q_target[j] = bk_home_target(&rt->home, j);
 
     if (out.drive) {
         bk_ctrl_step(&rt->ctrl, &rt->tables[rt->active], rt->q_target, rt->snap.q, rt->duty);
@@ -386,7 +404,7 @@ static int armed(bk_rt_t *rt)
 static bk_rt_traj_t *traj_claim(bk_rt_t *rt)
 {
     bk_osal_mutex_lock(&rt->lock);
-    bk_rt_traj_t *tr = rt->traj_pending ? NULL : &rt->traj[rt->traj_active ^ 1];
+    bk_rt_traj_t *tr = rt->traj_pending || rt->home.active ? NULL : &rt->traj[rt->traj_active ^ 1];
     bk_osal_mutex_unlock(&rt->lock);
     return tr;
 }
@@ -431,6 +449,10 @@ static void cmd_target_joint(bk_rt_t *rt, const bk_frame_t *f)
     int bad = in_limits(rt, m.q);
     if (bad) return refuse_motion(rt, f, BK_NAK_OUT_OF_RANGE, bad - 1);
     bk_osal_mutex_lock(&rt->lock);
+    if (rt->home.active) { /* homing sweeps the targets itself */
+        bk_osal_mutex_unlock(&rt->lock);
+        return reply_nak(rt, f, BK_NAK_BUSY, 0);
+    }
     traj_cancel(rt);
     memcpy(rt->q_target, m.q, sizeof rt->q_target);
     bk_osal_mutex_unlock(&rt->lock);

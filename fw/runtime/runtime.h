@@ -35,6 +35,7 @@
 #include <stdint.h>
 
 #include "armio.h"
+#include "homing.h"
 #include "beearm/ctrl.h"
 #include "beearm/gen/fw_params.h"
 #include "beearm/osal.h"
@@ -51,6 +52,10 @@ typedef struct {
     uint32_t telemetry_every;
     bk_rt_tx_fn host_tx;   /* never blocks */
     void *host_ctx;
+    /* Incremental encoders: the pose the arm powers up in (rad Q16.16); the first arming
+     * then homes every joint on its one-shot index (homing.h).  NULL: counts are already
+     * absolute (SIL plant, an encoder preset). */
+    const int32_t *home_boot_q;
 } bk_rt_config_t;
 
 enum { BK_TRAJ_NONE = 0, BK_TRAJ_MOVE = 1, BK_TRAJ_PATH = 2 };
@@ -89,6 +94,8 @@ typedef struct {
     int traj_active;
     uint8_t traj_pending;
 
+    bk_home_t home;            /* homing (cfg.home_boot_q) */
+    uint8_t homed;
     bk_io_snapshot_t snap;
     uint32_t last_seq;
     uint8_t have_snapshot;

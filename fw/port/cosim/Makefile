@@ -24,7 +24,7 @@ VLIB    := $(VOBJ)/Vbeearm_core__ALL.a $(VOBJ)/verilated.o $(VOBJ)/verilated_thr
 # tick's execution time is its bus time and runs are deterministic.
 $(OUT)/obj/runtime/runtime.o: EXTRA_C := -Dbk_osal_now_ns=bk_cosim_now_ns
 $(OUT)/obj/runtime/hal_mmio.o: EXTRA_C := -DBK_MMIO_COSIM
-C_SRC   := runtime/runtime.c runtime/armio.c runtime/hal_mmio.c runtime/hil_link.c port/posix/main_host.c port/posix/osal_posix.c
+C_SRC   := runtime/runtime.c runtime/armio.c runtime/homing.c runtime/hal_mmio.c runtime/hil_link.c port/posix/main_host.c port/posix/osal_posix.c
 C_OBJ   := $(patsubst %.c,$(OUT)/obj/%.o,$(C_SRC))
 
 .PHONY: all replay

@@ -35,6 +35,7 @@
 #define _GNU_SOURCE
 #include <errno.h>
 #include <fcntl.h>
+#include <math.h>
 #include <netinet/in.h>
 #include <netinet/tcp.h>
 #include <poll.h>
@@ -434,7 +435,7 @@ static void usage(int code)
             "usage: fw-host --plant tcp://127.0.0.1:PORT|shared [--listen PORT] [--serial PATH|pty] [--paced]\n"
             "               [--tick-us US] [--kind fopid|fuzzy-pid|pid] [--telemetry-every N]\n"
             "               [--port-file FILE] [--pty-file FILE] [--lockstep-timeout-ms MS]\n"
-            "               [--exit-with-plant]\n");
+            "               [--exit-with-plant] [--home Q1,...,Q6]\n");
     if (!code)
         printf("\nThe firmware runtime on Linux: the software-in-the-loop controller (docs/runtime.md).\n"
                "  --plant URL            tcp://HOST:PORT of the plant server, or 'shared' (the plant\n"
@@ -449,6 +450,8 @@ static void usage(int code)
                "  --pty-file FILE        write the pseudo-terminal's path to FILE\n"
                "  --lockstep-timeout-ms MS  tick without a sense after MS (default 50)\n"
                "  --exit-with-plant      a closed plant link ends the run (else LINK_LOSS)\n"
+               "  --home Q1,...,Q6       incremental encoders: the power-up pose (rad); the first\n"
+               "                         arming homes every joint on its index (homing.h)\n"
                "  -h, --help             this text\n"
                "Exit status: 0 clean stop (SIGINT/SIGTERM, plant gone with --exit-with-plant),\n"
                "2 bad arguments or start-up failure.\n");
@@ -460,6 +463,8 @@ int main(int argc, char **argv)
     const char *plant_url = NULL, *serial_path = NULL, *port_file = NULL, *pty_file = NULL;
     int listen_port = -1;
     uint32_t kind = BK_TABLE_KIND_FOPID, telemetry_every = 10;
+    static int32_t home_q[BK_ARM_JOINTS];
+    int home = 0;
     for (int i = 1; i < argc; i++) {
         const char *a = argv[i];
         const char *v = i + 1 < argc ? argv[i + 1] : NULL;
@@ -472,6 +477,16 @@ int main(int argc, char **argv)
         else if (!strcmp(a, "--paced")) opt_paced = 1;
         else if (!strcmp(a, "--lockstep")) opt_paced = 0;
         else if (!strcmp(a, "--exit-with-plant")) opt_exit_with_plant = 1;
+        else if (!strcmp(a, "--home") && v) {
+            const char *p = argv[++i];
+            for (int j = 0; j < BK_ARM_JOINTS; j++) {
+                char *e;
+                home_q[j] = (int32_t)lround(strtod(p, &e) * 65536.0);
+                if (e == p || (j < BK_ARM_JOINTS - 1 && *e != ',')) usage(2);
+                p = e + 1;
+            }
+            home = 1;
+        }
         else if (!strcmp(a, "--tick-us") && v) opt_tick_us = (uint32_t)atoi(argv[++i]);
         else if (!strcmp(a, "--telemetry-every") && v) telemetry_every = (uint32_t)atoi(argv[++i]);
         else if (!strcmp(a, "--lockstep-timeout-ms") && v) opt_lockstep_timeout_ms = (uint32_t)atoi(argv[++i]);
@@ -499,7 +514,8 @@ int main(int argc, char **argv)
 
     bk_hal_sil_reset();
     bk_rt_config_t cfg = {.tick_ns = opt_tick_us * 1000u, .boot_kind = kind,
-                          .telemetry_every = telemetry_every, .host_tx = host_tx, .host_ctx = NULL};
+                          .telemetry_every = telemetry_every, .host_tx = host_tx, .host_ctx = NULL,
+                          .home_boot_q = home ? home_q : NULL};
     int rc = bk_rt_init(&rt, &cfg);
     if (rc) {
         fprintf(stderr, "fw-host: runtime init failed (%d): %s\n", rc,

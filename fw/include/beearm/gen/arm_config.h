@@ -6,6 +6,9 @@
 #define BK_ARM_JOINTS 6
 /* encoder counts per joint revolution (x4 quadrature x CPR x gear) */
 #define BK_ARM_COUNTS_PER_REV_INIT { 312000.0, 462000.0, 312000.0, 312000.0, 200000.0, 200000.0 }
+/* encoder counts per motor revolution (x4 quadrature x CPR): the spacing of the index
+ * pulses (homing, fw/runtime/homing.c) */
+#define BK_ARM_MOTOR_COUNTS_INIT { 2000, 2000, 2000, 2000, 2000, 2000 }
 /* q [rad Q16.16] = round(counts * K / 2^BK_ARM_COUNT_SHIFT) */
 #define BK_ARM_COUNT_SHIFT 24u
 #define BK_ARM_COUNT_TO_Q16_INIT { 22142421LL, 14953323LL, 22142421LL, 22142421LL, 34542177LL, 34542177LL }
