@@ -3,8 +3,14 @@
 Host tools (tuning, experiments) call the firmware's *own* arithmetic at C speed through
 the batch entry points of ``fw/include/beearm/ctrl_batch.h``; the pure-Python models in
 ``beearm.fracop`` / ``beearm.fopid`` stay the independent reference the tests compare
-against bit for bit.  Struct layouts mirror ``fw/include/beearm/fopid.h`` and are checked
-against the C ``sizeof`` on first use.
+against bit for bit.
+
+No C struct is spelled out here.  Parameters travel as the bytes of the table image's
+blocks, packed by the one schema (``beearm.tables.CONTROLLER``, from which
+``beearm/gen/table_layout.h`` is generated) and decoded in C into the firmware's own
+structs (``fw/include/beearm/ctrl_blocks.h``); those structs and every controller state
+live in opaque buffers whose sizes the library reports (``bk_sizeof_*``).  A table image
+(``NativeCtrl.from_image``) goes through the firmware's parser, ``bk_table_parse``.
 """
 
 from __future__ import annotations
@@ -15,31 +21,12 @@ from functools import lru_cache
 import numpy as np
 
 from . import fopid, fracop
+from . import tables as T
 from .native import library
 
 I32, I64 = C.c_int32, C.c_int64
-NS = fracop.MAX_SECTIONS
-
-
-class CFracopCoef(C.Structure):
-    _fields_ = [("kind", I32), ("order", I32), ("n_sections", I32), ("gain_m", I32),
-                ("gain_shift", I32), ("b0", I32 * NS), ("b1", I32 * NS), ("a1", I32 * NS)]
-
-
-class CFracopState(C.Structure):
-    _fields_ = [("z", I32 * (NS + 1)), ("r", I32 * NS), ("v2", I32), ("spare", I32),
-                ("acc", I64)]
-
-
-class CFopidParams(C.Structure):
-    _fields_ = [("integral", CFracopCoef), ("derivative", CFracopCoef), ("kp", I32),
-                ("ki", I32), ("kd", I32), ("d_alpha", I32), ("d_on_measurement", I32),
-                ("u_min", I32), ("u_max", I32)]
-
-
-class CFopidState(C.Structure):
-    _fields_ = [("integral", CFracopState), ("derivative", CFracopState), ("d_filt", I64),
-                ("sat", I32), ("d_prev", I32)]
+VP = C.c_void_p
+CTRL_BLOCK = T.CONTROLLER.size  # bytes of one controller block (BK_TABLE_CONTROLLER_SIZE)
 
 
 def _ptr(a: np.ndarray, ctype):
@@ -48,40 +35,110 @@ def _ptr(a: np.ndarray, ctype):
 
 @lru_cache(maxsize=None)
 def lib() -> C.CDLL:
-    """The library with this module's prototypes declared and layouts checked."""
+    """The library with this module's prototypes declared."""
     L = library()
     P = C.POINTER
     sz = C.c_size_t
     L.bk_batch_prim.argtypes = [I32, P(I64), P(I64), P(I64), sz]
     L.bk_batch_prim.restype = C.c_int
-    L.bk_batch_fracop.argtypes = [P(CFracopCoef), P(CFracopState), sz, sz, P(I32), P(I32), P(I32)]
+    L.bk_batch_fracop.argtypes = [VP, VP, sz, sz, P(I32), P(I32), P(I32)]
     L.bk_batch_fracop.restype = None
-    L.bk_batch_fopid.argtypes = [P(CFopidParams), P(CFopidState), sz, sz, P(I32), P(I32),
-                                 P(I32), P(I32)]
+    L.bk_batch_fopid.argtypes = [VP, VP, sz, sz, P(I32), P(I32), P(I32), P(I32)]
     L.bk_batch_fopid.restype = None
-    L.bk_fracop_validate.argtypes = [P(CFracopCoef), I32]
+    L.bk_fracop_validate.argtypes = [VP, I32]
     L.bk_fracop_validate.restype = C.c_int
-    L.bk_fopid_validate.argtypes = [P(CFopidParams)]
+    L.bk_fopid_validate.argtypes = [VP]
     L.bk_fopid_validate.restype = C.c_int
-    for name, st in (("fracop_coef", CFracopCoef), ("fracop_state", CFracopState),
-                     ("fopid_params", CFopidParams), ("fopid_state", CFopidState)):
-        f = getattr(L, f"bk_sizeof_{name}")
-        f.restype = sz
-        if f() != C.sizeof(st):
-            raise RuntimeError(f"layout mismatch: C sizeof {name} = {f()}, ctypes {C.sizeof(st)}")
+    L.bk_blocks_controller.argtypes = [C.c_char_p, sz, VP]
+    L.bk_blocks_controller.restype = None
+    L.bk_blocks_fracop.argtypes = [C.c_char_p, sz, VP]
+    L.bk_blocks_fracop.restype = None
+    L.bk_blocks_ctrl_table.argtypes = [VP, C.c_uint32, C.c_uint32, C.c_char_p, C.c_char_p, P(I32)]
+    L.bk_blocks_ctrl_table.restype = C.c_int
+    L.bk_table_parse.argtypes = [C.c_char_p, sz, VP, P(I32)]
+    L.bk_table_parse.restype = C.c_int
+    L.bk_ctrl_run.argtypes = [VP, VP, sz, P(I32), P(I32), P(I32)]
+    L.bk_ctrl_run.restype = None
+    L.bk_ctrl_reset.argtypes = [VP]
+    L.bk_ctrl_reset.restype = None
+    for name in ("fracop_coef", "fracop_state", "fopid_params", "fopid_state"):
+        getattr(L, f"bk_sizeof_{name}").restype = sz
+    L.bk_table_sizeof.restype = sz
+    L.bk_ctrl_state_sizeof.restype = sz
+    if C.sizeof(C.c_size_t) != 8:  # pragma: no cover - the host build is 64-bit
+        raise RuntimeError("64-bit host expected")
     return L
 
 
-# ---- conversions --------------------------------------------------------------------
-
-def coef_to_c(c: fracop.FracopCoef) -> CFracopCoef:
-    return CFracopCoef(c.kind, c.order, c.n_sections, c.gain_m, c.gain_shift,
-                       (I32 * NS)(*c.b0), (I32 * NS)(*c.b1), (I32 * NS)(*c.a1))
+def sizeof(name: str) -> int:
+    """sizeof of a firmware struct as the library reports it (fracop_coef, fopid_state, ...)."""
+    return int(getattr(lib(), f"bk_sizeof_{name}")())
 
 
-def params_to_c(p: fopid.FopidParams) -> CFopidParams:
-    return CFopidParams(coef_to_c(p.integral), coef_to_c(p.derivative), p.kp, p.ki, p.kd,
-                        p.d_alpha, p.d_on_measurement, p.u_min, p.u_max)
+class _Structs:
+    """n firmware structs of one type in one opaque buffer (element i at ``at(i)``)."""
+
+    def __init__(self, name: str, n: int):
+        self.size, self.n = sizeof(name), n
+        self.buf = C.create_string_buffer(max(1, self.size * n))
+
+    def at(self, i: int) -> int:
+        return C.addressof(self.buf) + i * self.size
+
+
+# ---- parameters as schema blocks ------------------------------------------------------
+
+def _member(obj, path: str):
+    for part in path.split("."):
+        obj = getattr(obj, part)
+    return obj
+
+
+def controller_block(p: fopid.FopidParams) -> bytes:
+    """The image's controller block of one joint's parameters (the schema names each
+    field by its member path, e.g. ``integral.b0``: the same path on FopidParams)."""
+    return T._pack_block(T.CONTROLLER, {f.name: _member(p, f.name) for f in T.CONTROLLER.fields})
+
+
+def fracop_block(c: fracop.FracopCoef) -> bytes:
+    """One operator as a controller block whose ``integral`` fields hold it (the rest 0),
+    the transport ``bk_blocks_fracop`` decodes."""
+    vals = {f.name: ([0] * f.count if f.count > 1 else 0) for f in T.CONTROLLER.fields}
+    for f in T.CONTROLLER.fields:
+        if f.name.startswith("integral."):
+            vals[f.name] = getattr(c, f.name.split(".", 1)[1])
+    return T._pack_block(T.CONTROLLER, vals)
+
+
+def coefs_to_c(coefs: list[fracop.FracopCoef]) -> _Structs:
+    """The operators as C ``bk_fracop_coef_t`` (opaque), decoded in C from their blocks."""
+    out = _Structs("fracop_coef", len(coefs))
+    lib().bk_blocks_fracop(b"".join(fracop_block(c) for c in coefs), len(coefs), out.buf)
+    return out
+
+
+def coef_to_c(c: fracop.FracopCoef):
+    """One operator as a C ``bk_fracop_coef_t`` (an opaque buffer a ``void *`` accepts)."""
+    return coefs_to_c([c]).buf
+
+
+def params_to_c(params: list[fopid.FopidParams]) -> _Structs:
+    """The parameters as C ``bk_fopid_params_t`` (opaque), decoded in C from their blocks."""
+    out = _Structs("fopid_params", len(params))
+    lib().bk_blocks_controller(b"".join(controller_block(p) for p in params), len(params), out.buf)
+    return out
+
+
+def fracop_validate(c: fracop.FracopCoef, kind: int) -> int:
+    """bk_fracop_validate's verdict (beearm.fopid status code) on one operator."""
+    s = coefs_to_c([c])
+    return lib().bk_fracop_validate(s.at(0), kind)
+
+
+def validate(p: fopid.FopidParams) -> int:
+    """bk_fopid_validate's verdict (beearm.fopid status code) on one joint's parameters."""
+    s = params_to_c([p])  # held: at() is a bare address
+    return lib().bk_fopid_validate(s.at(0))
 
 
 # ---- batch wrappers -----------------------------------------------------------------
@@ -106,10 +163,10 @@ def fracop_run(coefs: list[fracop.FracopCoef], x, block=None) -> np.ndarray:
     if x.ndim != 2 or x.shape[0] != len(coefs):
         raise ValueError(f"x must be (len(coefs), T), got {x.shape}")
     blk = None if block is None else np.ascontiguousarray(block, dtype=np.int32)
-    cs = (CFracopCoef * len(coefs))(*[coef_to_c(c) for c in coefs])
-    sts = (CFracopState * len(coefs))()
+    cs = coefs_to_c(coefs)
+    sts = _Structs("fracop_state", len(coefs))
     y = np.empty_like(x)
-    lib().bk_batch_fracop(cs, sts, len(coefs), x.shape[1], _ptr(x, I32),
+    lib().bk_batch_fracop(cs.buf, sts.buf, len(coefs), x.shape[1], _ptr(x, I32),
                           None if blk is None else _ptr(blk, I32), _ptr(y, I32))
     return y
 
@@ -119,10 +176,10 @@ class FopidBank:
 
     def __init__(self, params: list[fopid.FopidParams]):
         self.n = len(params)
-        self.params = (CFopidParams * self.n)(*[params_to_c(p) for p in params])
-        self.state = (CFopidState * self.n)()
+        self.params = params_to_c(params)
+        self.state = _Structs("fopid_state", self.n)
         for i in range(self.n):
-            st = lib().bk_fopid_validate(C.byref(self.params[i]))
+            st = lib().bk_fopid_validate(self.params.at(i))
             if st != 0:
                 raise ValueError(f"controller {i}: {fopid.STATUS_NAMES[st]}")
 
@@ -134,7 +191,7 @@ class FopidBank:
         if t.shape != m.shape or t.ndim != 2 or t.shape[0] != self.n or g.shape != (*t.shape, 3):
             raise ValueError("shapes: target/measured (B, T), gains (B, T, 3)")
         u = np.empty_like(t)
-        lib().bk_batch_fopid(self.params, self.state, self.n, t.shape[1], _ptr(t, I32),
+        lib().bk_batch_fopid(self.params.buf, self.state.buf, self.n, t.shape[1], _ptr(t, I32),
                              _ptr(m, I32), _ptr(g, I32), _ptr(u, I32))
         return u
 
@@ -144,43 +201,43 @@ def fopid_run(params: list[fopid.FopidParams], target, measured, gains) -> np.nd
     return FopidBank(params).run(target, measured, gains)
 
 
-def validate(p: fopid.FopidParams) -> int:
-    return lib().bk_fopid_validate(C.byref(params_to_c(p)))
-
-
 class NativeCtrl:
-    """The C six-joint tick (bk_ctrl_step) on a bk_table_t built from a CtrlConfig."""
+    """The C six-joint tick (bk_ctrl_step) on a C-owned bk_table_t: built from a CtrlConfig
+    (``NativeCtrl(cfg)``: bk_ctrl_table_build on the decoded blocks) or parsed from a table
+    image by the firmware's own parser (``NativeCtrl.from_image(img)``: bk_table_parse, what
+    the board does with a download).  ``table`` and ``state`` are opaque buffers."""
 
-    def __init__(self, cfg):
-        from . import ctrl as ctrl_ref
-        from . import fuzzy_c
-
-        L = lib()
-        if not getattr(L, "_ctrl_declared", False):
-            P = C.POINTER
-            L.bk_table_sizeof.restype = C.c_size_t
-            L.bk_ctrl_state_sizeof.restype = C.c_size_t
-            L.bk_ctrl_table_build.argtypes = [C.c_void_p, C.c_uint32, C.c_uint32,
-                                              P(CFopidParams), P(fuzzy_c.FuzzyParams)]
-            L.bk_ctrl_table_build.restype = C.c_int
-            L.bk_ctrl_run.argtypes = [C.c_void_p, C.c_void_p, C.c_size_t, P(I32), P(I32), P(I32)]
-            L.bk_ctrl_run.restype = None
-            L.bk_ctrl_reset.argtypes = [C.c_void_p]
-            L.bk_ctrl_reset.restype = None
-            L._ctrl_declared = True
-        self._lib = L
+    def __init__(self, cfg=None):
+        self._lib = lib()
         self.cfg = cfg
-        self.table = C.create_string_buffer(L.bk_table_sizeof())
-        self.state = C.create_string_buffer(L.bk_ctrl_state_sizeof())
-        n = ctrl_ref.JOINTS
-        cp = (CFopidParams * n)(*[params_to_c(p) for p in cfg.joints])
-        fp = None
-        if cfg.fuzzy is not None:
-            fp = (fuzzy_c.FuzzyParams * n)(*[fuzzy_c.params_of(f) for f in cfg.fuzzy])
-        st = L.bk_ctrl_table_build(self.table, cfg.kind, cfg.ts_ns, cp, fp)
-        if st != 0:
-            raise ValueError(f"bk_ctrl_table_build: fuzzy scheduler rejected (status {st})")
+        self.table = C.create_string_buffer(self._lib.bk_table_sizeof())
+        self.state = C.create_string_buffer(self._lib.bk_ctrl_state_sizeof())
+        if cfg is not None:
+            from . import fuzzy_c
+
+            blocks = b"".join(controller_block(p) for p in cfg.joints)
+            fb, fallback = None, None
+            if cfg.fuzzy is not None:
+                fs = [fuzzy_c.params_of(f) for f in cfg.fuzzy]
+                fb = b"".join(f.block for f in fs)
+                fallback = np.ascontiguousarray([f.fallback for f in fs], dtype=np.int32)
+            st = self._lib.bk_blocks_ctrl_table(self.table, cfg.kind, cfg.ts_ns, blocks, fb,
+                                                None if fallback is None else _ptr(fallback, I32))
+            if st != 0:
+                raise ValueError(f"bk_ctrl_table_build: fuzzy scheduler rejected (status {st})")
         self.reset()
+
+    @classmethod
+    def from_image(cls, img: bytes) -> "NativeCtrl":
+        """The controller the firmware runs after accepting ``img`` (raises T.TableError
+        with the parser's reason if it refuses it)."""
+        self = cls()
+        bad = I32(-1)
+        st = self._lib.bk_table_parse(bytes(img), len(img), self.table, C.byref(bad))
+        if st != 0:
+            where = f"joint[{bad.value}]" if bad.value >= 0 else "image"
+            raise T.TableError(T.REASON_NAME[st], where, f"bk_table_parse refused the image ({T.REASON_NAME[st]})")
+        return self
 
     def reset(self) -> None:
         self._lib.bk_ctrl_reset(self.state)

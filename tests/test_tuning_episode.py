@@ -98,3 +98,36 @@ def test_bad_arrays_refused():
         episode.run(plant, ctrl, np.zeros((10, 6)), torque=np.zeros((9, 6)))
     with pytest.raises(ValueError):
         episode.sums(plant, ctrl, np.zeros((10, 6)), torque=np.full((10, 6), np.inf))
+
+
+@pytest.mark.parametrize("kind", tuning.KINDS)
+def test_tuner_controller_is_the_parsed_image(kind):
+    """The tuner's controller is what bk_table_parse makes of the encoded image; it runs
+    the same ticks as the table bk_ctrl_table_build makes from the decoded blocks, and a
+    refused image is the parser's refusal (its reason), not a Python check."""
+    from beearm import ctrl, tables
+
+    t = tables.from_params(tuning.params(kind, _agent(kind, np.full(15, 0.4))))
+    img = tables.encode(t)
+    a, b = NativeCtrl.from_image(img), NativeCtrl(ctrl.config_from_table(t))
+    r = np.random.default_rng(5)
+    tgt = r.integers(-(1 << 16), 1 << 16, size=(300, 6))
+    meas = tgt + r.integers(-(1 << 12), 1 << 12, size=(300, 6))
+    assert np.array_equal(a.run(tgt, meas), b.run(tgt, meas))
+    bad = bytearray(img)
+    bad[-1] ^= 1
+    with pytest.raises(tables.TableError) as e:
+        NativeCtrl.from_image(bytes(bad))
+    assert e.value.reason == "BAD_CRC"
+
+
+def test_no_firmware_struct_is_mirrored_in_python():
+    """The bindings the tuner uses hold firmware structs as opaque bytes only."""
+    import ctypes
+    import inspect
+
+    from beearm import ctrl_native, fuzzy_c, tables_c
+
+    for mod in (ctrl_native, fuzzy_c, tables_c, episode):
+        mirrors = [n for n, o in vars(mod).items() if inspect.isclass(o) and issubclass(o, (ctypes.Structure, ctypes.Union))]
+        assert not mirrors, (mod.__name__, mirrors)
