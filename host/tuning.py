@@ -33,10 +33,15 @@ absent and the firmware uses the fallback (base) gains there.
 
 Fitness (paper eq. 13): MSE = mean over ticks k and joints j of (q*_j(k) − q_j(k))², in
 rad², with q_j the encoder reading, over the training set below, run on the MuJoCo plant
-(``beearm.sim.plant.Plant``, default parameters, 1 kHz) closed through the firmware's
-own fixed-point tick (``beearm.ctrl_native.NativeCtrl``: bk_ctrl_step on the table
-bk_ctrl_table_build makes).  Each case starts at rest, unpowered, at its start pose, with
-the controller reset:
+(``beearm.sim.plant.Plant``, default parameters, 1 kHz) closed through the board's own
+control path: the parameters are encoded into the table image the board would be sent
+(``beearm.tables.encode``), the firmware's parser accepts it (``bk_table_parse``, via
+``beearm.ctrl_native.NativeCtrl.from_image``), and every tick runs the firmware's
+``bk_ctrl_step`` between armio's integer conversions over the SIL bank model (encoder
+counts → Q16.16 with the generated K/shift; duty → PWM-period counts → the Q1.15 the
+plant applies) — fw-host's own objects (``sim/cplant/episode.c``; tests/test_tuning_sil.py
+holds the episode's duties to fw-host's SIL log bit for bit).  Each case starts at rest,
+unpowered, at its start pose, with the controller reset, armed from tick 0:
 
   step         from q = 0 every joint steps by STEP_RAD (per joint) at t = 20 ms; 0.6 s
                (600 ticks).
@@ -85,9 +90,9 @@ e(k) is read after tick k's plant step.  Summation order (both engines): per tic
 |e_j| are added joint 0 to 5 left to right, that sum times t_k (computed (k + 1)·Ts
 first) is added to the running sum; the normalisation is done once in Python.
 
-Engines: ``mse`` runs each case in one C call (``beearm.sim.episode``, ≈ 25 µs per tick);
-``_episode`` steps the same plant from Python and is the reference (bit-identical sums,
-tests/test_tuning_episode.py).
+Engines: ``mse`` runs each case in one C call (``beearm.sim.episode``, ≈ 15 µs per tick);
+``_episode`` steps the same plant from Python with the conversions written out in Python
+integers and is the reference (bit-identical sums, tests/test_tuning_episode.py).
 
 Evaluation is parallel over processes (``Evaluator``; ``workers=1`` runs in-process) or
 over a Dask cluster (``DaskEvaluator``, ``beearm tune --scheduler tcp://host:port``); both
@@ -278,16 +283,41 @@ def _plant():
     return _PLANT
 
 
-def _episode(ctrl, case: Case) -> tuple[float, float, int]:
-    """Reference: the episode stepped from Python (Plant.step, NativeCtrl.step); returns
-    (Σ squared error in rad², Σ_k t_k·Σ_j|e_j(k)| in rad·s, number of ticks).  The squares
-    (and the absolute values) of a tick are summed joint 0 to 5 left to right, then added
-    to the running sum, the latter after multiplying by t_k = (k + 1)·Ts (the C episode's
-    order)."""
+def _board_io():
+    """The board's sensing/actuation constants, from their single sources: K_j and the
+    shift of armio's counts → Q16.16 (``beearm.armconfig``, which generates
+    arm_config.h) and the PWM period the runtime configures (the register's reset value,
+    ``beearm.hw.regmap``, which generates regmap.h)."""
+    from beearm import armconfig
+    from beearm.hw import regmap
+
+    k = np.array(armconfig.derive()["count_to_q16"], dtype=object)
+    period = regmap.MAP.by_name["PWM0_PERIOD"].reset
+    return k, armconfig.K_SHIFT, period
+
+
+def _episode(ctrl, case: Case, arm_at: int = 0) -> tuple[float, float, int]:
+    """Reference: the episode stepped from Python (NativeCtrl.step for the tick, the
+    board's conversions written out in Python integers, Plant.advance); returns (Σ squared
+    error in rad², Σ_k t_k·Σ_j|e_j(k)| in rad·s, number of ticks).  Per tick, as
+    sim/cplant/episode.c runs them on fw-host's objects:
+
+      measured_j = sat32(round_half_up(counts_j · K_j / 2^24))       (armio, Q16.16 rad)
+      duty       = bk_ctrl_step(np.round(target · 2^16), measured)    (Q16.16, ±1.0 full)
+      DUTY_j     = clamp(round_half_up(duty_j · P / 2^16), ±P)        (armio, PWM counts)
+      raw_j      = clamp(trunc(DUTY_j · 32767 / P), ±32767)           (SIL bank → Q1.15)
+      v_j        = ((raw_j · 2^-15) · enable_j) · V_bus               (the plant server)
+
+    with no tick and 0 V before ``arm_at`` (disarmed), the controller reset at it.  The
+    squares (and the absolute values) of a tick are summed joint 0 to 5 left to right,
+    then added to the running sum, the latter after multiplying by t_k = (k + 1)·Ts (the C
+    episode's order)."""
+    from beearm import fixedpoint as fx
     plant = _plant()
     plant.reset(case.q0)
     plant.data.qfrc_applied[:] = 0.0
     ctrl.reset()
+    k_q16, shift, period = _board_io()
     cpr = plant.counts_per_rad
     q16 = float(1 << 16)
     ts = float(plant.params.ts)
@@ -295,12 +325,21 @@ def _episode(ctrl, case: Case) -> tuple[float, float, int]:
     counts = plant.counts.copy()
     for k in range(case.ticks):
         tgt = case.target[k]
-        q = counts.astype(np.float64) / cpr
-        duty = ctrl.step(np.round(tgt * q16).astype(np.int64), np.round(q * q16).astype(np.int64))
+        meas = [fx.sat32(fx.round_shr(int(c) * kj, shift)) for c, kj in zip(counts.tolist(), k_q16)]
+        raw = np.zeros(6)
+        if k >= arm_at:
+            if k == arm_at:
+                ctrl.reset()
+            duty = ctrl.step(np.round(tgt * q16).astype(np.int64), np.array(meas, dtype=np.int64))
+            for j, u in enumerate(duty.tolist()):
+                d = min(max(fx.round_shr(u * period, 16), -period), period)
+                r = abs(d) * 32767 // period * (1 if d >= 0 else -1)  # C division: toward zero
+                raw[j] = min(max(r, -32767), 32767)
         if case.torque is not None:
             plant.data.qfrc_applied[:6] = case.torque[k]
-        s = plant.step(duty / q16, 0x3F)
-        counts = s.counts
+        mask = 1.0 if k >= arm_at else 0.0
+        plant.advance(raw * (1.0 / 32768.0) * mask * plant.v_bus)
+        counts = plant.counts
         e = tgt - counts.astype(np.float64) / cpr
         sk = ak = 0.0
         for v in e.tolist():
@@ -313,7 +352,8 @@ def _episode(ctrl, case: Case) -> tuple[float, float, int]:
 
 
 def _episode_c(ctrl, case: Case) -> tuple[float, float, int]:
-    """The same episode in one C call (beearm.sim.episode): bit-identical to _episode."""
+    """The same episode in one C call on the firmware's objects (beearm.sim.episode):
+    bit-identical to _episode."""
     from beearm.sim import episode
     plant = _plant()
     plant.reset(case.q0)
@@ -360,11 +400,11 @@ def mse_params(p: dict, engine: str = "c") -> float:
 
 def score_params(p: dict, criterion: str = "mse", engine: str = "c") -> float:
     """The criterion's value for a parameter-file dict; inf if the plant blew up."""
-    from .ctrl import config_from_table
     from .ctrl_native import NativeCtrl
     check_criterion(criterion)
     run = {"c": _episode_c, "python": _episode}[engine]
-    ctrl = NativeCtrl(config_from_table(T.from_params(p)))
+    # what the board gets: the image (encode), accepted by the firmware's own parser
+    ctrl = NativeCtrl.from_image(T.encode(T.from_params(p)))
     se = n = 0
     it = 0.0
     for case in training_set():

@@ -1,18 +1,31 @@
-/* episode: one closed-loop tuning episode (plant + firmware tick + eq. 13 and ITAE sums) in C.
+/* episode: one closed-loop tuning episode (plant + the board's control path + eq. 13 and
+ * ITAE sums) in C, on the firmware's own objects.
  *
- * The reference is beearm.tuning._episode (Python); this loop does the same IEEE-double
- * operations in the same order, so the summed squared error is bit-identical (tested by
- * tests/test_tuning_episode.py).  Per tick k = 0..n-1, starting from the counts c(0) the
- * caller read after Plant.reset:
+ * The controller side is what fw-host runs, not a copy of it: the table is the one
+ * bk_table_parse accepted (the caller's bk_table_t, parsed from the image bytes), the
+ * tick is bk_ctrl_step, and sensing and actuation go through armio (fw/runtime/armio.c:
+ * counts → Q16.16 with the generated K/shift, duty → PWM-period counts) over the SIL
+ * register model of the FPGA bank (fw/runtime/hal_sil.c: tick edge, PWM DUTY/PERIOD →
+ * Q1.15) — the very objects fw-host links (make -C fw sil-io), in the order its control
+ * loop calls them (fw/port/posix/main_host.c, fw/runtime/runtime.c bk_rt_tick).  What is
+ * left out of runtime.c is what does not change a healthy armed run's duties: the
+ * supervisor (no fault is raised), the trajectory (the caller gives the set-points),
+ * telemetry and the host link.  tests/test_tuning_sil.py holds the per-tick duties to
+ * fw-host's SIL log bit for bit.
  *
- *   tgt     = target[k]                                    (rad, precomputed by the caller)
- *   q_j     = c_j / cpr_j                                  (double division)
- *   duty    = bk_ctrl_step(rint(tgt·2^16), rint(q·2^16))    (Q16.16 in and out; rint is
- *                                                            round-half-even, as np.round)
+ * Per tick k = 0..n-1, from the counts c(0) the caller read after Plant.reset (the bank
+ * is reset, probed, configured with the runtime's PWM period, drives off):
+ *
+ *   bk_hal_sil_sense(k, k·ts_ns, c)                   (tick edge; k = 0 flagged RESTARTED)
+ *   bk_io_tick_ack, bk_io_read_snapshot → q_meas      (counts → Q16.16, armio)
+ *   k <  arm_at: duty = 0, drives off                 (a DISARMED runtime)
+ *   k == arm_at: bk_ctrl_reset, then as below; drives on after the tick (bumpless arm)
+ *   k >= arm_at: duty = bk_ctrl_step(rint(tgt·2^16), q_meas)   (rint: round-half-even,
+ *                 the host's quantisation of its own set-point stream, as np.round)
+ *   bk_io_write_duties(duty); bk_io_pet              (DUTY = round(u·PERIOD/2^16), clamped)
+ *   bk_hal_sil_actuation → raw_j (Q1.15), enable     (what fw-host answers the plant)
  *   qfrc_applied[0..5] = torque[k]   (if torque != NULL: the disturbance, N·m)
- *   v_j     = (V_bus · clip(duty_j·2^-16, −1, 1)) · mask_j  (mask = 1: enable 0x3F;
- *                                                            as sim/plant.py voltages_for)
- *   ctrl := v;  mj_step × substeps                           (as sim/plant.py advance)
+ *   v_j = ((raw_j · 2^-15) · enable_j) · V_bus;  mj_step × substeps   (as plant_fast.c)
  *   c_j     = int32(floor(q_j · cpr_j))                      (as sim/sensors.py, no noise)
  *   e_j     = tgt_j − c_j / cpr_j;  se += ((e_0² + e_1²) + …) + e_5²   (left to right)
  *   t_k     = (double)(k + 1) · ts      (s: the time of the reading, after tick k's step)
@@ -20,13 +33,19 @@
  *
  * se (rad²) is the eq. 13 numerator; ita (rad·s) times ts is the ITAE integral
  * Σ_k t_k·|e_j(k)|·Ts of beearm.tuning's "itae" criterion (ita_out may be NULL).
+ * Optional per-tick records (n × 6 each, NULL to skip): duty_out the controller's
+ * Q16.16 command, raw_out the Q1.15 duty the bank drove (0 while disarmed), meas_out the
+ * Q16.16 angle the firmware read.
  *
- * The model and data are the Python Plant's own (mjModel and mjData pointers from the bindings'
- * _address), so nothing about the plant is duplicated here; the controller state and
- * table are NativeCtrl's buffers, built by the same libbeearm.so this library links.
- * Units: rad, N·m, V; Q16.16 for the controller's signals.  Limits: the caller resets the
- * plant and the controller; out-of-range angles wrap like the 32-bit counter registers
- * (a NaN state reads as count 0, as numpy's cast does on x86-64).
+ * The model and data are the Python Plant's own (mjModel and mjData pointers from the
+ * bindings' _address), so nothing about the plant is duplicated here; the table and the
+ * controller state are the caller's buffers (beearm.ctrl_native.NativeCtrl.from_image),
+ * built by the libbeearm.so this library links.  The bank model and armio keep their
+ * state in file-scope variables (one board per process, as on the board): one episode
+ * at a time per process.  Units: rad, N·m, V; Q16.16 for the controller's signals.
+ * Limits: the caller resets the plant and the controller; out-of-range angles wrap like
+ * the 32-bit counter registers (a NaN state reads as count 0, as numpy's cast does on
+ * x86-64).
  *
  * Why it exists: the same episode stepped from Python costs ~170 µs per tick in the
  * interpreter; here it costs the MuJoCo step and the tick.
@@ -36,22 +55,31 @@
 #include <math.h>
 #include <stddef.h>
 #include <stdint.h>
+#include <string.h>
 
 #include <mujoco/mujoco.h>
 
+#include "armio.h"
 #include "beearm/ctrl.h"
+#include "beearm/gen/protocol_ids.h"
+#include "hal.h"
+#include "hal_sil.h"
 
 #define NJ 6
+/* Watchdog timeout of the episode's bank in ticks; it is petted every tick (runtime.c
+ * configures tick_cycles · WDOG_TIMEOUT_TICKS the same way). */
+#define WDOG_TICKS 5u
 
 int bk_episode_abi(void);
 int bk_episode(const mjModel *m, mjData *d, int substeps, double vbus, const double cpr[NJ],
-               bk_ctrl_state_t *s, const bk_table_t *t, size_t n, const double *target,
-               const double *torque, const int32_t counts0[NJ], double ts, double *se_out,
-               double *ita_out);
+               bk_ctrl_state_t *s, const bk_table_t *t, size_t n, size_t arm_at, const double *target,
+               const double *torque, const int32_t counts0[NJ], uint32_t ts_ns, double ts, double *se_out,
+               double *ita_out, int32_t *duty_out, int16_t *raw_out, int32_t *meas_out);
 
 /* A version the binding checks, so a stale library is never called with a new layout
- * (2: the ts argument and the ITAE accumulator). */
-int bk_episode_abi(void) { return 2; }
+ * (2: the ts argument and the ITAE accumulator; 3: the board's path — armio over the SIL
+ * bank — arm_at, ts_ns and the per-tick records). */
+int bk_episode_abi(void) { return 3; }
 
 static int32_t counter_of(double x)
 {
@@ -70,29 +98,53 @@ static int32_t q16_of(double x)
 }
 
 int bk_episode(const mjModel *m, mjData *d, int substeps, double vbus, const double cpr[NJ],
-               bk_ctrl_state_t *s, const bk_table_t *t, size_t n, const double *target,
-               const double *torque, const int32_t counts0[NJ], double ts, double *se_out,
-               double *ita_out)
+               bk_ctrl_state_t *s, const bk_table_t *t, size_t n, size_t arm_at, const double *target,
+               const double *torque, const int32_t counts0[NJ], uint32_t ts_ns, double ts, double *se_out,
+               double *ita_out, int32_t *duty_out, int16_t *raw_out, int32_t *meas_out)
 {
     if (!m || !d || !s || !t || !target || !counts0 || !se_out || substeps < 1 || m->nu != NJ || m->nv < NJ ||
-        !(ts > 0.0 && ts < 1.0))
+        !(ts > 0.0 && ts < 1.0) || ts_ns == 0)
         return -1;
-    int32_t counts[NJ], tq[NJ], mq[NJ], duty[NJ];
+    bk_hal_sil_reset();
+    if (bk_io_probe() != BK_IO_OK) return -2;
+    uint32_t tick_cycles = (uint32_t)((uint64_t)ts_ns * BEEARM_CLK_HZ / 1000000000u);
+    bk_io_configure(tick_cycles, tick_cycles * WDOG_TICKS, BEEARM_PWM_PERIOD_RESET);
+    int drives_on = 0;
+    bk_io_snapshot_t snap;
+    memset(&snap, 0, sizeof snap);
+    int32_t counts[NJ], tq[NJ], duty[NJ];
+    int16_t raw[NJ];
+    uint8_t en = 0;
     for (int j = 0; j < NJ; j++) counts[j] = counts0[j];
     double se = 0.0, ita = 0.0;
     for (size_t k = 0; k < n; k++) {
         const double *tgt = &target[k * NJ];
-        for (int j = 0; j < NJ; j++) {
-            tq[j] = q16_of(tgt[j]);
-            mq[j] = q16_of((double)counts[j] / cpr[j]);
+        bk_hal_sil_sense((uint32_t)k, (uint64_t)k * ts_ns, counts, 0, k == 0 ? BK_SENSE_FLAG_RESTARTED : 0);
+        if (bk_io_tick_pending()) {
+            (void)bk_io_tick_ack();
+            bk_io_read_snapshot(&snap);
         }
-        bk_ctrl_step(s, t, tq, mq, duty);
+        if (k >= arm_at) {
+            if (k == arm_at) bk_ctrl_reset(s);
+            for (int j = 0; j < NJ; j++) tq[j] = q16_of(tgt[j]);
+            bk_ctrl_step(s, t, tq, snap.q, duty);
+            if (!drives_on) bk_io_drives(1);
+            drives_on = 1;
+        } else {
+            memset(duty, 0, sizeof duty);
+        }
+        bk_io_write_duties(duty);
+        bk_io_pet();
+        bk_hal_sil_actuation(raw, &en);
+        if (duty_out) memcpy(&duty_out[k * NJ], duty, sizeof duty);
+        if (raw_out) memcpy(&raw_out[k * NJ], raw, sizeof raw);
+        if (meas_out) memcpy(&meas_out[k * NJ], snap.q, sizeof snap.q);
         if (torque)
             for (int j = 0; j < NJ; j++) d->qfrc_applied[j] = torque[k * NJ + (size_t)j];
         for (int j = 0; j < NJ; j++) {
-            double u = (double)duty[j] / 65536.0;
-            u = u > 1.0 ? 1.0 : (u < -1.0 ? -1.0 : u);
-            d->ctrl[j] = vbus * u * 1.0;
+            double u = (double)raw[j] * (1.0 / 32768.0);
+            double mask = (en >> j) & 1u ? 1.0 : 0.0;
+            d->ctrl[j] = u * mask * vbus;
         }
         for (int i = 0; i < substeps; i++) mj_step(m, d);
         double sk = 0.0, ak = 0.0;
@@ -105,6 +157,7 @@ int bk_episode(const mjModel *m, mjData *d, int substeps, double vbus, const dou
         se += sk;
         ita += (double)(k + 1) * ts * ak;
     }
+    bk_io_drives(0);
     *se_out = se;
     if (ita_out) *ita_out = ita;
     return 0;
