@@ -22,6 +22,7 @@ COMMAND_MODULES: list[str] = [
     "beearm.protocol_cli",
     "beearm.tune_cli",
     "beearm.emulate_cli",
+    "beearm.probe_cli",
 ]
 
 

@@ -83,15 +83,17 @@ def test_boots_answers_and_runs_with_mmu_and_caches_on(board):
 
 
 def test_freertos_kernel_tick_arrives_at_its_configured_rate(images):
-    """OS_TICKS against the emulated global timer (TIMER_CYCLES at TIMER_HZ) over about
-    half a second of emulated time: within 0.5 % of configTICK_RATE_HZ.  (On the old code
+    """OS_TICKS against the emulated global timer (TIMER_CYCLES at TIMER_HZ) over one
+    emulated second: within 0.5 % of configTICK_RATE_HZ.  (On the old code
     OS_TICKS never moved.)"""
+    from beearm.probe_cli import tick_sample
+
     with emulate.Emulator("freertos") as emu, Link.serial(emu.url) as link:
         hz = link.get_param("TIMER_HZ")
-        t0, c0 = link.get_param("OS_TICKS"), u32(link.get_param("TIMER_CYCLES"))
+        t0, c0 = tick_sample(link)  # the timer read on both sides of OS_TICKS
         while True:
-            t1, c1 = link.get_param("OS_TICKS"), u32(link.get_param("TIMER_CYCLES"))
-            if u32(c1 - c0) > hz // 2:
+            t1, c1 = tick_sample(link)
+            if u32(c1 - c0) > hz:
                 break
             time.sleep(0.05)
         seconds = u32(c1 - c0) / hz
@@ -399,3 +401,14 @@ def test_plant_loss_latches_link_loss_with_duties_zero(images):
     finally:
         srv.stop()
     assert np.all(srv.plant.voltages == 0.0)
+
+
+def test_beearm_probe_reports_the_cpu_and_the_kernel_tick(images, capsys):
+    """``beearm probe`` on the emulated FreeRTOS board: caches, MMU, branch prediction
+    and L2 on, the kernel tick at 1000 Hz of the global timer, exit 0."""
+    with emulate.Emulator("freertos") as emu:
+        assert beearm_main(["probe", "--port", emu.url, "--seconds", "1"]) == 0
+    out = capsys.readouterr().out
+    assert "MMU on, D-cache on, branch prediction on, I-cache on" in out and "L2 on" in out
+    rate = float(re.search(r"= ([0-9.]+) Hz", out)[1])
+    assert abs(rate - 1000) < 5, out  # probe's own check is 1 %
