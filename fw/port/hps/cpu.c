@@ -166,11 +166,11 @@ static const char *fault_status(uint32_t fsr)
 {
     switch (((fsr >> 6) & 0x10u) | (fsr & 0xFu)) {
     case 0x01: return "alignment fault";
-    case 0x05: return "translation fault, section (unmapped address)";
+    case 0x05: return "translation fault, section: unmapped address";
     case 0x07: return "translation fault, page";
     case 0x09: return "domain fault, section";
     case 0x0D: return "permission fault, section";
-    case 0x08: return "synchronous external abort (nothing answered at that address)";
+    case 0x08: return "synchronous external abort: nothing answered at that address";
     case 0x16: return "asynchronous external abort";
     case 0x02: return "debug event";
     default: return "other";
