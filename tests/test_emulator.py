@@ -412,3 +412,27 @@ def test_beearm_probe_reports_the_cpu_and_the_kernel_tick(images, capsys):
     assert "MMU on, D-cache on, branch prediction on, I-cache on" in out and "L2 on" in out
     rate = float(re.search(r"= ([0-9.]+) Hz", out)[1])
     assert abs(rate - 1000) < 5, out  # probe's own check is 1 %
+
+
+def test_beearm_emulate_serves_the_uart_and_stops_qemu_on_sigterm(images):
+    """``beearm emulate freertos``: prints the pyserial URL, the board answers there; on
+    SIGTERM the command stops QEMU (the port closes) and exits 0."""
+    import signal
+    import sys
+
+    proc = subprocess.Popen([sys.executable, "-m", "beearm.cli", "emulate", "freertos"],
+                            stdout=subprocess.PIPE, text=True)
+    try:
+        line = proc.stdout.readline()
+        m = re.search(r"(socket://127\.0\.0\.1:(\d+))", line)
+        assert m, line
+        with Link.serial(m[1]) as link:
+            assert link.hello().tick_hz == 1000
+        proc.send_signal(signal.SIGTERM)
+        assert proc.wait(timeout=15) == 0
+        assert "qemu stopped" in proc.stdout.read()
+        with pytest.raises(OSError):
+            socket.create_connection(("127.0.0.1", int(m[2])), timeout=1).close()
+    finally:
+        if proc.poll() is None:
+            proc.kill()
