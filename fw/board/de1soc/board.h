@@ -23,7 +23,8 @@
 #define BK_BOARD_PERIPHBASE 0xFFFEC000u
 /* Priority bits the GIC implements: 5 on the Cortex-A9 MPCore (32 levels). */
 #define BK_BOARD_GIC_PRIORITY_LEVELS 32
-/* PL310 L2 cache controller (512 KiB, 8 ways); 0 = none. */
+/* PL310 L2 cache controller (512 KiB, 8 ways); 0 = none.  Its address filtering (SDRAM
+ * at 0) is set by the boot loader and left alone. */
 #define BK_BOARD_L2C_BASE 0xFFFEF000u
 /* PL310 TAG/DATA RAM latency registers: Linux socfpga.dtsi arm,tag-latency = <1 1 1>,
  * arm,data-latency = <2 1 1> (read, write, setup; the register holds cycles − 1). */
