@@ -71,6 +71,19 @@ def test_direct_eval_equals_public_eval(exe, tmp_path):
     assert a.meta["cosim"]["cycles"] == b.meta["cosim"]["cycles"]
 
 
+def test_periodic_pass1_equals_full_pass1(exe, tmp_path):
+    """Pass 1 completed by the PWM's periodicity gives the plant exactly the voltages of a
+    fully simulated pass 1 (identical logs), and is actually used."""
+    spec = _hold(60, "cosim-pass1")
+    a = _run(spec, tmp_path, cosim_env=cosim.env(pass1="periodic"))
+    b = hil.run(spec, controller="cosim", workdir=tmp_path / "full", cosim_env=cosim.env(pass1="full"))
+    assert a.meta["cosim"]["pass1_predicted"] >= 50 and b.meta["cosim"]["pass1_predicted"] == 0
+    for f in ("q", "counts", "duty", "duty_applied", "enable"):
+        np.testing.assert_array_equal(a.log[f], b.log[f], err_msg=f)
+    assert a.meta["cosim"]["voltage_mismatch"] == 0
+    assert a.meta["cosim"]["cycles_evaluated"] < 0.7 * b.meta["cosim"]["cycles_evaluated"]
+
+
 def test_watchdog_bites_through_rtl(exe, tmp_path):
     """The firmware stops petting at tick 40: the RTL watchdog forces the pins safe T + 2
     clocks after the last pet was performed, the plant sees 0 V, the firmware faults."""

@@ -51,6 +51,8 @@
  *   BEEARM_COSIM_STATS         write a JSON summary there at exit
  *   BEEARM_COSIM_TRACE         write every bus access there (text, for the SIL-vs-RTL
  *                              differential test, fw/port/cosim/replay_sil.c)
+ *   BEEARM_COSIM_PASS1         full: simulate every pass 1 to the tick edge instead of
+ *                              completing it by the PWM's periodicity where that is exact
  *   BEEARM_COSIM_EVAL          public: Verilator's eval() twice per clock instead of the
  *                              direct calls of its generated scheduler (see step()) */
 #include <chrono>
@@ -139,6 +141,13 @@ struct Sim {
     uint64_t evaluated = 0, pass1_cycles = 0, reads = 0, writes = 0, bus_cycles = 0, slverr = 0;
     uint64_t tick_bus_cycles = 0, tick_bus_max = 0, mismatches = 0, swallowed = 0, ticks = 0;
     uint64_t last_pet_cycle = 0, bite_pins_cycle = 0, wdog_timeout = BEEARM_WDOG_TIMEOUT_RESET;
+    /* pass 1 by periodicity (see bk_hal_sil_actuation) */
+    bool predict = true;
+    uint64_t last_edge = 0, period_len = 0, last_arm_cycle = 0, predicted = 0;
+    unsigned unsure = 2;         /* periods that must be simulated in full (start, TICK writes) */
+    uint32_t pwm_period[NJ], pwm_hold = 0;
+    bool pwm_period_dirty = false;
+    std::vector<int8_t> ring_lv[NJ], ring_en[NJ];
     bool drives_were_on = false;
     int64_t qerr_glitch_cycle = -1, overrun_reads = 0;
     double wall_s = 0;
@@ -416,7 +425,8 @@ void write_stats()
                  " \"rtl_wall_s\": %.6f, \"reads\": %llu, \"writes\": %llu, \"bus_cycles\": %llu,\n"
                  " \"tick_bus_cycles_max\": %llu, \"slverr\": %llu, \"voltage_mismatch\": %llu,\n"
                  " \"swallowed_writes\": %llu, \"last_pet_cycle\": %llu, \"drives_off_cycle\": %llu,\n"
-                 " \"wdog_timeout\": %llu, \"glitch_cycle\": %lld, \"overrun_reads\": %lld}\n",
+                 " \"wdog_timeout\": %llu, \"glitch_cycle\": %lld, \"overrun_reads\": %lld,\n"
+                 " \"pass1\": \"%s\", \"pass1_predicted\": %llu}\n",
                  S.fast ? "direct" : "public", (int)S.bridge, (int)S.preset, (unsigned long long)S.now,
                  (unsigned long long)S.evaluated, (unsigned long long)S.pass1_cycles,
                  (unsigned long long)S.ticks, S.wall_s, (unsigned long long)S.reads,
@@ -425,7 +435,7 @@ void write_stats()
                  (unsigned long long)S.mismatches, (unsigned long long)S.swallowed,
                  (unsigned long long)S.last_pet_cycle, (unsigned long long)S.bite_pins_cycle,
                  (unsigned long long)S.wdog_timeout, (long long)S.qerr_glitch_cycle,
-                 (long long)S.overrun_reads);
+                 (long long)S.overrun_reads, S.predict ? "periodic" : "full", (unsigned long long)S.predicted);
     std::fclose(f);
 }
 
@@ -464,6 +474,9 @@ void build_model()
         std::fprintf(stderr, "fw-cosim: BEEARM_COSIM_MOTOR_COUNTS not set, 2000 counts per motor revolution\n");
     }
     parse_faults(std::getenv("BEEARM_COSIM_FAULTS"));
+    const char *p1 = std::getenv("BEEARM_COSIM_PASS1");
+    S.predict = !(p1 && !std::strcmp(p1, "full"));
+    for (int j = 0; j < NJ; j++) S.pwm_period[j] = BEEARM_PWM_PERIOD_RESET;
     if (const char *sp = std::getenv("BEEARM_COSIM_STATS")) S.stats_path = sp;
     if (const char *tp = std::getenv("BEEARM_COSIM_TRACE")) S.trace = std::fopen(tp, "w");
     std::atexit(write_stats);
@@ -541,6 +554,14 @@ extern "C" void bk_cosim_bus_write(uintptr_t addr, uint32_t v)
     S.writes++;
     if (off == BEEARM_WDOG_PET_OFFSET && v == BEEARM_WDOG_PET_MAGIC) S.last_pet_cycle = S.now;
     if (off == BEEARM_WDOG_TIMEOUT_OFFSET) S.wdog_timeout = v;
+    if (off == BEEARM_CONTROL_OFFSET) S.last_arm_cycle = S.now;
+    if (off == BEEARM_TICK_PERIOD_OFFSET || off == BEEARM_TICK_CONTROL_OFFSET) S.unsure = 2;
+    if (off == BEEARM_PWM_HOLD_OFFSET) S.pwm_hold = v;
+    for (int j = 0; j < NJ; j++)
+        if (off == BEEARM_PWM_PERIOD(j) && v != S.pwm_period[j]) {
+            S.pwm_period[j] = v & BEEARM_PWM_PERIOD_VALUE_MASK;
+            S.pwm_period_dirty = true;
+        }
 }
 
 /* ---- the plant's side (hal_sil.h) --------------------------------------------------- */
@@ -643,6 +664,10 @@ extern "C" int bk_hal_sil_sense(uint32_t tick, uint64_t sim_time_ns, const int32
         S.have_pass1 = false;
     }
     /* Tick edge done: a new period starts.  Its pins from the clock after the edge. */
+    S.period_len = S.last_edge ? S.now - S.last_edge : 0;
+    S.last_edge = S.now;
+    if (S.unsure) S.unsure--;
+    S.pwm_period_dirty = false;
     S.plant_tick = tick;
     S.acc = Acc{};
     sample_pins();
@@ -675,10 +700,66 @@ extern "C" void bk_hal_sil_actuation(int16_t duty_q15[BK_SIL_CHANNELS], uint8_t 
 {
     Clock c;
     if (!S.top) build_model();
-    /* PASS 1: the rest of this control period with the encoders held, from a save point. */
+    /* PASS 1: the rest of this control period with the encoders held, from a save point.
+     * By periodicity where that is exact: with no bus write until the tick edge, every
+     * PWM channel has sampled its registers within one of its periods P (+2 clocks to
+     * the pins) and repeats from then on, so after W = 2P + 8 simulated clocks the rest
+     * of the period is the last P clocks repeated.  Not used (the whole pass simulated)
+     * when the tick edge is not known from the previous period (start, a TICK_* write),
+     * a PWM period was written in this period or the channels' periods differ, PWM_HOLD
+     * is set, or the watchdog could bite before the edge (last pet or arming + timeout);
+     * pass 2 checks every period against it either way (voltage_mismatch). */
     save();
     uint64_t before = S.now;
-    run_to_tick(false, 4 * S.nominal_period + (1u << 20));
+    uint32_t P = S.pwm_period[0];
+    bool same = true;
+    for (int j = 1; j < NJ; j++) same = same && S.pwm_period[j] == P;
+    uint64_t edge = S.last_edge + S.period_len; /* the tick posedge's S.now */
+    uint64_t W = 2ull * P + 8;
+    uint64_t ref = S.last_pet_cycle > S.last_arm_cycle ? S.last_pet_cycle : S.last_arm_cycle;
+    bool ok = S.predict && !S.unsure && S.period_len && same && P >= 2 && !S.pwm_period_dirty && !S.pwm_hold &&
+              edge > S.now + W + 1 && edge + 16 < ref + S.wdog_timeout;
+    if (ok) {
+        for (int j = 0; j < NJ; j++) {
+            S.ring_lv[j].assign(P, 0);
+            S.ring_en[j].assign(P, 0);
+        }
+        for (uint64_t i = 0; i < W && ok; i++) {
+            if (step()) ok = false; /* the edge came early: fall back below */
+            sample_pins();
+            if (i >= W - P) {
+                unsigned a = S.r->drv_a, b = S.r->drv_b, e = S.r->drv_en;
+                for (int j = 0; j < NJ; j++) {
+                    unsigned ej = (e >> j) & 1u;
+                    S.ring_lv[j][i - (W - P)] = (int8_t)(ej ? level((a >> j) & 1u, (b >> j) & 1u, 1) : 0);
+                    S.ring_en[j][i - (W - P)] = (int8_t)ej;
+                }
+            }
+        }
+        if (ok) {
+            uint64_t n = edge - 1 - S.now; /* samples still to come before the edge */
+            uint64_t full = n / P, rem = n % P;
+            for (int j = 0; j < NJ; j++) {
+                int64_t sl = 0, se = 0, pl = 0, pe = 0;
+                for (uint64_t i = 0; i < P; i++) {
+                    sl += S.ring_lv[j][i];
+                    se += S.ring_en[j][i];
+                    if (i < rem) {
+                        pl += S.ring_lv[j][i];
+                        pe += S.ring_en[j][i];
+                    }
+                }
+                S.acc.level[j] += (int64_t)full * sl + pl;
+                S.acc.en_cycles[j] += (uint64_t)((int64_t)full * se + pe);
+            }
+            S.acc.cycles += n;
+            S.predicted++;
+        } else {
+            restore();
+            save();
+        }
+    }
+    if (!ok) run_to_tick(false, 4 * S.nominal_period + (1u << 20));
     S.pass1_cycles += S.now - before;
     S.pass1 = S.acc;
     S.have_pass1 = true;
