@@ -23,7 +23,6 @@ import os
 import re
 import shutil
 import subprocess
-import sys
 import time
 from pathlib import Path
 
@@ -223,9 +222,14 @@ def circle_vs_sil(workdir: Path, period_s: float = 1.0, kind: str = "fopid") -> 
 
 
 def main(argv=None) -> int:
-    argv = sys.argv[1:] if argv is None else argv
+    import argparse
+
+    ap = argparse.ArgumentParser(prog="python -m beearm.cosim",
+                                 description="Build the co-simulation executable and print its path.")
+    ap.add_argument("--force", action="store_true", help="rebuild even when it is up to date")
+    args = ap.parse_args(argv)
     t0 = time.monotonic()
-    exe = build(force="--force" in argv)
+    exe = build(force=args.force)
     print(f"{exe}  ({time.monotonic() - t0:.1f} s; {'direct' if direct_eval_ok() else 'public'} eval)")
     return 0
 
