@@ -874,7 +874,11 @@ def generated_files() -> dict[str, str]:
             "`beearm demo` next to the report.  Every array has one row per plant tick k = 0 … ticks−1 "
             "(Ts = 1 ms); `meta` is a JSON string (run name, controller kind, q0, plant scales, table "
             "source and CRC-32, the command schedule, faults, missing telemetry count, session wall "
-            "time, `plant_backend`: `fast` or `python`, which give the same columns).  Firmware columns are NaN at ticks without a telemetry record.  Columns marked "
+            "time, `plant_backend`: `fast` or `python`, which give the same columns; `controller`: "
+            "`sil` (fw-host), `cosim` (the firmware on the Verilated core, docs/cosim.md, with its "
+            "counters in `cosim`), an executable's path or `external`).  Firmware columns are NaN at "
+            "ticks without a telemetry record; co-simulated, `exec_*_ns` is the tick's bus time in "
+            "RTL cycles (deterministic).  Columns marked "
             "*wall clock* measure the machine, not the loop: they differ between otherwise identical "
             "runs.", "",
             "| field | shape per tick | unit | meaning |", "| --- | --- | --- | --- |"]

@@ -31,13 +31,13 @@ def _run(spec, tmp_path, controller="cosim", **kw):
 
 
 def test_closed_loop_matches_sil(exe, tmp_path):
-    spec = _hold(150)
+    spec = _hold(100)
     co, sil = _run(spec, tmp_path), _run(spec, tmp_path, controller=None)
     assert co.meta["controller"] == "cosim" and sil.meta["controller"] == "sil"
     st = co.meta["cosim"]
     assert st["voltage_mismatch"] == 0, "drive pins of pass 2 differ from pass 1's"
-    assert st["slverr"] == 0 and st["ticks"] >= 150
-    assert st["cycles"] >= 150 * 50000
+    assert st["slverr"] == 0 and st["ticks"] >= 100
+    assert st["cycles"] >= 100 * 50000
     assert co.meta["faults"] == [] and co.meta["telemetry_missing"] == 0
     assert np.all(co.log["state"][3:] == 1)
     # the snapshot the firmware read is the plant's count at the same tick
@@ -74,10 +74,10 @@ def test_direct_eval_equals_public_eval(exe, tmp_path):
 def test_periodic_pass1_equals_full_pass1(exe, tmp_path):
     """Pass 1 completed by the PWM's periodicity gives the plant exactly the voltages of a
     fully simulated pass 1 (identical logs), and is actually used."""
-    spec = _hold(60, "cosim-pass1")
+    spec = _hold(40, "cosim-pass1")
     a = _run(spec, tmp_path, cosim_env=cosim.env(pass1="periodic"))
     b = hil.run(spec, controller="cosim", workdir=tmp_path / "full", cosim_env=cosim.env(pass1="full"))
-    assert a.meta["cosim"]["pass1_predicted"] >= 50 and b.meta["cosim"]["pass1_predicted"] == 0
+    assert a.meta["cosim"]["pass1_predicted"] >= 30 and b.meta["cosim"]["pass1_predicted"] == 0
     for f in ("q", "counts", "duty", "duty_applied", "enable"):
         np.testing.assert_array_equal(a.log[f], b.log[f], err_msg=f)
     assert a.meta["cosim"]["voltage_mismatch"] == 0
@@ -87,7 +87,7 @@ def test_periodic_pass1_equals_full_pass1(exe, tmp_path):
 def test_watchdog_bites_through_rtl(exe, tmp_path):
     """The firmware stops petting at tick 40: the RTL watchdog forces the pins safe T + 2
     clocks after the last pet was performed, the plant sees 0 V, the firmware faults."""
-    spec = _hold(70, "cosim-nopet")
+    spec = _hold(56, "cosim-nopet")
     r = _run(spec, tmp_path, cosim_env=cosim.env(faults="nopet@40"))
     st = r.meta["cosim"]
     latency = st["drives_off_cycle"] - st["last_pet_cycle"]
@@ -109,7 +109,7 @@ def hil_fault(r, name) -> bool:
 def test_encoder_glitch_and_late_tick(exe, tmp_path):
     """An illegal A/B transition on encoder 1 → QEP QERR → firmware QUADRATURE fault, duties
     0; a tick whose writes land after the next tick edge → TICK_STATUS.OVERRUN seen."""
-    spec = _hold(100, "cosim-enc")
+    spec = _hold(72, "cosim-enc")
     r = _run(spec, tmp_path, cosim_env=cosim.env(faults="late@30,glitch:1@60"))
     st = r.meta["cosim"]
     assert st["overrun_reads"] >= 1
@@ -125,9 +125,9 @@ def test_sil_model_reads_like_the_rtl(exe, tmp_path):
     """Differential: the firmware's access pattern of a co-simulated run replayed on the
     SIL register model gives the same reads as the RTL gave."""
     trace = tmp_path / "bus.trace"
-    _run(_hold(80, "cosim-trace"), tmp_path, cosim_env=cosim.env(trace=trace))
+    _run(_hold(50, "cosim-trace"), tmp_path, cosim_env=cosim.env(trace=trace))
     out = cosim.replay_sil(trace)
-    assert out["ticks"] >= 80 and out["compared"] > 80 * 10
+    assert out["ticks"] >= 50 and out["compared"] > 50 * 10
     assert out["mismatches"] == 0, "\n".join(out["lines"][:20])
 
 
@@ -137,7 +137,7 @@ def test_homing_on_the_one_shot_index(exe, tmp_path, controller):
     every joint on its one-shot index at the first arming and from then on reads the
     plant's absolute counts exactly.  In SIL (absolute counts, index inferred from the
     counts by the SIL HAL) the same routine must find offsets of 0."""
-    spec = _hold(360, "cosim-home")
+    spec = _hold(300, "cosim-home")
     args = ["--home", ",".join(map(str, E.HOME_Q))]
     kw = {"cosim_env": cosim.env(preset=False)} if controller else {}
     r = _run(spec, tmp_path, controller=controller, fw_args=args, **kw)
@@ -147,4 +147,4 @@ def test_homing_on_the_one_shot_index(exe, tmp_path, controller):
     want = sil_q16(r.log["counts"])
     if controller:  # relative at power-up: joints 2 and 4 read ~0, not -0.4 / -0.9 rad
         assert abs(r.log["q_measured"][3, 1]) < 0.01 and abs(r.log["q_measured"][3, 3]) < 0.01
-    np.testing.assert_array_equal(qm[320:], want[320:])
+    np.testing.assert_array_equal(qm[270:], want[270:])

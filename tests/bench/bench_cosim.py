@@ -5,7 +5,7 @@ One turn of the experiment's circle (r = 40 mm, 1 s per turn, the committed tune
 table; 2.45 s of plant time with the hold and the settle), once in SIL (fw-host) and once
 co-simulated, both on the fast plant.  Measured: simulated FPGA cycles per wall second
 and the real-time factor at 50 MHz / 1 kHz (single-threaded Verilator, one core), what
-the RTL alone evaluates per second (both passes), the bus cost per tick, and the
+the RTL alone evaluates per second (pass 1 and pass 2), the bus cost per tick, and the
 agreement with SIL (Cartesian RMS, duties in PWM counts)."""
 
 from __future__ import annotations
@@ -52,13 +52,14 @@ def run() -> str:
     ]
     out = ["| quantity | value |", "| --- | --- |"] + [f"| {a} | {b} |" for a, b in rows]
     out.append("")
+    us = st["rtl_wall_s"] / st["cycles_evaluated"] * 1e6
     out.append(
-        "What limits it: Verilator evaluates the whole core (six PWM and six QEP channels, "
-        "the bank's decode and read mux, the snapshot) on every clock, ~0.4 µs per posedge "
-        "here; the generated scheduler is called directly (one posedge block per clock, the "
-        "input block only when an input changed: ~2.4× Verilator's public eval(), checked "
-        "bit-identical by tests/test_cosim.py), and every control period is simulated twice "
-        "(pass 1 for the bridge voltage, pass 2 with the encoder edges; docs/cosim.md). "
-        "Single-threaded by choice (one core); `--threads 2` was not tried on this shared "
-        "2-core machine.")
+        f"What limits it: Verilator evaluates the whole core (six PWM and six QEP channels, "
+        f"the bank's decode and read mux, the snapshot) on every clock: {us:.2f} µs per "
+        f"evaluated clock here, the generated posedge block called directly (the input block "
+        f"only when an input changed: 2.4× Verilator's public eval() in a free-running loop, "
+        f"bit-identical logs tested by tests/test_cosim.py); pass 1 adds "
+        f"{100 * st['pass1_cycles'] / cyc:.0f} % (completed by the PWM's periodicity in "
+        f"{st['pass1_predicted']} of {st['ticks']} periods, docs/cosim.md).  One thread "
+        f"(one core), on a 2-core machine shared with other jobs.")
     return "\n".join(out)
