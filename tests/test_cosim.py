@@ -100,6 +100,18 @@ def test_watchdog_bites_through_rtl(exe, tmp_path):
     assert hil_fault(r, "WATCHDOG_BITE")
 
 
+def test_hung_cpu_through_rtl(exe, tmp_path):
+    """From tick 40 no firmware write reaches the bus (a hung CPU): the tick is never
+    acknowledged (OVERRUN in the bank), the pets stop, the RTL watchdog takes the pins
+    safe T + 2 clocks after the last pet, the plant sees 0 V."""
+    r = _run(_hold(56, "cosim-hang"), tmp_path, cosim_env=cosim.env(faults="hang@40"))
+    st = r.meta["cosim"]
+    assert st["swallowed_writes"] > 10 and st["overrun_reads"] >= 1
+    latency = st["drives_off_cycle"] - st["last_pet_cycle"]
+    assert st["wdog_timeout"] <= latency <= st["wdog_timeout"] + 4, latency
+    assert np.all(r.log["duty_applied"][50:] == 0) and np.all(r.log["enable"][50:] == 0)
+
+
 def hil_fault(r, name) -> bool:
     from beearm import protocol as P
 
