@@ -90,7 +90,7 @@ e(k) is read after tick k's plant step.  Summation order (both engines): per tic
 |e_j| are added joint 0 to 5 left to right, that sum times t_k (computed (k + 1)·Ts
 first) is added to the running sum; the normalisation is done once in Python.
 
-Engines: ``mse`` runs each case in one C call (``beearm.sim.episode``, ≈ 16–18 µs per tick);
+Engines: ``mse`` runs each case in one C call (``beearm.sim.episode``, ≈ 10–18 µs per tick with the machine's load);
 ``_episode`` steps the same plant from Python with the conversions written out in Python
 integers and is the reference (bit-identical sums, tests/test_tuning_episode.py).
 
