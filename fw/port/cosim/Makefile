@@ -14,7 +14,7 @@ CXX     ?= g++
 EXTRA   ?=
 WARN    := -Wall -Wextra -Werror -Wshadow -Wconversion -Wno-sign-conversion -Wstrict-prototypes -Wmissing-prototypes
 CFLAGS  := -std=c11 $(WARN) -O2 -g -I$(FW)/include -I$(FW)/runtime -I$(FW)/port/posix
-CXXFLAGS := -std=c++17 -O2 -g -Wall -Wextra -I$(VOBJ) -I$(VERILATOR_ROOT)/include -I$(VERILATOR_ROOT)/include/vltstd \
+CXXFLAGS := -std=c++17 -O2 -g -Wall -Wextra -I$(VOBJ) -isystem $(VERILATOR_ROOT)/include -isystem $(VERILATOR_ROOT)/include/vltstd \
             -I$(FW)/include -I$(FW)/runtime $(EXTRA)
 HEADERS := $(wildcard $(FW)/include/beearm/*.h $(FW)/include/beearm/gen/*.h $(FW)/runtime/*.h $(FW)/port/posix/*.h)
 LIBFW   := $(ROOT)/build/fw/host/libbeearm.a
