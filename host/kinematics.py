@@ -32,7 +32,8 @@ SING_TOL_MM (1e-10 mm, far inside the 1e-9 mm target) and takes the member neare
 seed, so a seeded solve returns the seed's configuration when it is a solution:
 * elbow straight, θ4 = 0 (Table 3 pattern 9): θ5 is free (the shoulder rotates about
   the S–W line instead) — θ5 := seed's q5; nearly straight (θ4 <= ELBOW_TILT_MAX) only
-  u_z resolves the tilt — the θ5 family member nearest the seed's q5;
+  u_z resolves the tilt — the θ5 family member nearest the seed's q5 (with θ4 up to
+  √2·ELBOW_TILT_MAX, so a seed on the boundary is kept);
 * shoulder, θ2 = 0 or π (q2 = ±90°, axes 1 and 3 aligned): only θ1 ± θ3 is fixed —
   split nearest to the seed within the limits; nearly aligned: the same inside the band
   that θ1's weak determination allows;
@@ -72,6 +73,12 @@ BAND_MIN_RAD = 1e-10  # rad: narrower tolerance bands are not used (regular pose
 # Elbow tilt below which |u| cannot resolve θ4: |v(θ4)| = L1 + L2 − K θ4² + O(θ4⁴) with
 # K = L1 L2 / (2 (L1 + L2)), so θ4 <= √(SING_TOL_MM / K) changes the reach by <= SING_TOL_MM.
 ELBOW_TILT_MAX = math.sqrt(SING_TOL_MM / (L1 * L2 / (2.0 * (L1 + L2))))
+# The θ4 a nearly-straight solve may return: √2 · ELBOW_TILT_MAX (the reach then differs
+# by <= 2 SING_TOL_MM).  Not ELBOW_TILT_MAX itself: whether a pose counts as nearly
+# straight is decided on |u| to its rounding (≈ 1e-13 mm), so a seed whose θ4 sits at the
+# boundary — an exact solution — could otherwise be rejected by a hair and θ5 moved by
+# up to 1e-3 rad along the family (found by the property test, seed 76376).
+ELBOW_TILT_BAND = math.sqrt(2.0) * ELBOW_TILT_MAX
 
 _PI = math.pi
 _HALF_PI = 0.5 * math.pi
@@ -313,7 +320,7 @@ def _wrist_solutions(u, seed, seeded: bool = True):
         # Nearly straight (θ4 <= ELBOW_TILT_MAX): |u| no longer resolves the tilt, only
         # u_z = −L1 sin θ4 sin θ5 does, so the poses within 2 SING_TOL_MM form a family
         # in θ5; take the member nearest the seed's θ5 with |sin θ5| large enough.
-        t5 = _nearest_sin_at_least(_seed_t5(seed), math.fabs(uz) / (L1 * ELBOW_TILT_MAX))
+        t5 = _nearest_sin_at_least(_seed_t5(seed), math.fabs(uz) / (L1 * ELBOW_TILT_BAND))
         s4 = -uz / (L1 * math.sin(t5))
         t4 = math.asin(s4)
         vx, vy = math.cos(t5) * L1 * s4, L2 + L1 * math.cos(t4)
@@ -731,6 +738,7 @@ def _consts_header() -> str:
         f"#define BK_IK_ORTHO_TOL {_c_double(ORTHO_TOL)} /* max |R^T R - I|, |bottom row - (0 0 0 1)| */",
         f"#define BK_IK_DEDUP_TOL_RAD {_c_double(DEDUP_TOL_RAD)} /* solutions closer than this are one */",
         f"#define BK_IK_ELBOW_TILT_MAX {_c_double(ELBOW_TILT_MAX)} /* rad: below, |u| does not resolve theta4 */",
+        f"#define BK_IK_ELBOW_TILT_BAND {_c_double(ELBOW_TILT_BAND)} /* rad: largest theta4 a nearly-straight solve returns */",
         f"#define BK_IK_BAND_MIN_RAD {_c_double(BAND_MIN_RAD)} /* rad: narrower tolerance bands unused */",
         f"#define BK_IK_FREE_GRID {FREE_GRID} /* scan points over a free joint when the seeded member is out of limits */",
         f"#define BK_PI {_c_double(math.pi)}",

@@ -333,3 +333,18 @@ def test_cli_table3(capsys):
     rows = [ln for ln in out.splitlines() if re.match(r"\s+9\s+10\.000\s+20\.000\s+-30\.000\s+0\.000", ln)]
     assert len(rows) == 3  # the Table 3 row and both solvers' (exact) pattern 9 results
     assert cli.main(["ik", "table3", "--solver", "python", "--no-seed"]) == 0
+
+
+@pytest.mark.parametrize("solver", ["python", "c"])
+def test_seed_on_the_nearly_straight_boundary_is_kept(solver):
+    """θ4 = −1.2674e-6 rad sits at ELBOW_TILT_MAX: whether the pose counts as nearly
+    straight is decided on |u| to its rounding, and the solver once moved θ5 (and θ3) by
+    2.7e-4 rad along the family although the seed itself is an exact solution (found by
+    test_property_round_trip: rng seed 76376, elbow family, vector 202)."""
+    q = np.array([1.2348451540524668, -1.2215596548033896, 1.8163343797631759,
+                  -1.2673713458549053e-06, 2.0552184108554794, 0.33308317425826584])
+    ik = K.ik if solver == "python" else K.c_ik
+    sols = ik(K.fk(q), q)
+    assert np.max(np.abs(sols[0] - q)) <= 1e-8
+    dp, dr = pose_errors(K.fk(np.array(sols)), K.fk(q))
+    assert dp.max() <= 1e-9 and dr.max() <= 1e-9

@@ -163,7 +163,7 @@ static int wrist_solutions(const double u[3], const double seed[6], int seeded, 
     if (r >= reach - BK_IK_SING_TOL_MM && fabs(uz) <= L1 * BK_IK_ELBOW_TILT_MAX) {
         /* Nearly straight: only u_z = -L1 sin th4 sin th5 resolves the tilt; the member
          * of the th5 family nearest the seed's th5 with |sin th5| large enough. */
-        double t5 = nearest_sin_at_least(seed_t5(seed), fabs(uz) / (L1 * BK_IK_ELBOW_TILT_MAX));
+        double t5 = nearest_sin_at_least(seed_t5(seed), fabs(uz) / (L1 * BK_IK_ELBOW_TILT_BAND));
         double s4 = -uz / (L1 * sin(t5));
         double t4 = asin(s4);
         double vx = cos(t5) * L1 * s4, vy = L2 + L1 * cos(t4);

@@ -15,6 +15,7 @@ enum bk_status {
 #define BK_IK_ORTHO_TOL 1e-06 /* max |R^T R - I|, |bottom row - (0 0 0 1)| */
 #define BK_IK_DEDUP_TOL_RAD 1e-10 /* solutions closer than this are one */
 #define BK_IK_ELBOW_TILT_MAX 1.2671940699511302e-06 /* rad: below, |u| does not resolve theta4 */
+#define BK_IK_ELBOW_TILT_BAND 1.792083039883649e-06 /* rad: largest theta4 a nearly-straight solve returns */
 #define BK_IK_BAND_MIN_RAD 1e-10 /* rad: narrower tolerance bands unused */
 #define BK_IK_FREE_GRID 72 /* scan points over a free joint when the seeded member is out of limits */
 #define BK_PI 3.141592653589793
