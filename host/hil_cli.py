@@ -91,7 +91,10 @@ def _run_with(args, experiments, kinds, out, table, circle_kw, emu) -> int:
     backend = (f"the emulated board (`{emu.image.name}` on QEMU npcm750-evb, "
                f"over its UART through `beearm.hilmux`)" if emu is not None else
                f"a board on `{args.port}` (through `beearm.hilmux`)" if mux is not None else
-               f"a controller on `{args.port}`" if getattr(args, "port", None) else None)
+               f"a controller on `{args.port}`" if getattr(args, "port", None) else
+               "`build/cosim/fw-cosim`: the firmware's MMIO HAL on a Verilator model of the shipped "
+               "core Verilog, co-simulated (docs/cosim.md)" if getattr(args, "controller", None) == hil.COSIM
+               else None)
     if backend:
         for rs in groups.values():
             for r in rs:
