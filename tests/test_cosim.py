@@ -134,13 +134,22 @@ def test_encoder_glitch_and_late_tick(exe, tmp_path):
 
 
 def test_sil_model_reads_like_the_rtl(exe, tmp_path):
-    """Differential: the firmware's access pattern of a co-simulated run replayed on the
-    SIL register model gives the same reads as the RTL gave."""
+    """Differential: the firmware's access pattern of a co-simulated run — armed, homing on
+    the one-shot index (absolute counts, so both sides see the same indexes) — replayed on
+    the SIL register model gives the same reads as the RTL gave, INDEX_CTRL's completion
+    and the latched INDEX_COUNT of every joint included."""
     trace = tmp_path / "bus.trace"
-    _run(_hold(50, "cosim-trace"), tmp_path, cosim_env=cosim.env(trace=trace))
+    _run(_hold(300, "cosim-trace"), tmp_path, cosim_env=cosim.env(trace=trace),
+         fw_args=["--home", ",".join(map(str, E.HOME_Q))])
     out = cosim.replay_sil(trace)
-    assert out["ticks"] >= 50 and out["compared"] > 50 * 10
+    assert out["ticks"] >= 300 and out["compared"] > 300 * 10
     assert out["mismatches"] == 0, "\n".join(out["lines"][:20])
+    from beearm.hw import regmap
+
+    index_count = {regmap.MAP[f"QEP{j}_INDEX_COUNT"].offset: j for j in range(6)}
+    latched = {index_count[int(ln.split()[1], 16)] for ln in trace.read_text().splitlines()
+               if ln.startswith("R ") and int(ln.split()[1], 16) in index_count}
+    assert latched == set(range(6)), latched
 
 
 @pytest.mark.parametrize("controller", ["cosim", None], ids=["cosim", "sil"])
