@@ -112,6 +112,20 @@ def test_hung_cpu_through_rtl(exe, tmp_path):
     assert np.all(r.log["duty_applied"][50:] == 0) and np.all(r.log["enable"][50:] == 0)
 
 
+def test_stuck_encoder_phase_is_not_a_quadrature_error(exe, tmp_path):
+    """Encoder 1's phase A stuck from tick 30 while joint 1 is commanded 0.05 rad: x4
+    decoding sees only legal B edges, so the count dithers by one and stops following —
+    no QERR, and the firmware does not notice (a found gap, docs/cosim.md)."""
+    spec = RunSpec("cosim-stuck", "fopid", E.HOME_Q, 110,
+                   [Command(2, "arm"), Command(10, "traj_joint_move", ((0.05, -0.4, 0.0, -0.9, 0.0, 0.0),))])
+    r = _run(spec, tmp_path, cosim_env=cosim.env(faults="stuck:0@30"))
+    plant = sil_q16(r.log["counts"])[:, 0] / 65536
+    meas = r.log["q_measured"][:, 0]
+    assert plant[-1] - plant[30] > 0.03  # the joint moved ~1500 counts ...
+    assert np.abs(meas[31:] - meas[30]).max() < 1e-4  # ... the firmware saw a few counts
+    assert r.meta["faults"] == []
+
+
 def hil_fault(r, name) -> bool:
     from beearm import protocol as P
 
