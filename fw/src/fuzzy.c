@@ -51,8 +51,12 @@ int32_t bk_fuzzy_normalise(int32_t v, int32_t scale)
     return normalise(v, scale);
 }
 
-/* j = first set whose upper edge c + w exceeds x (exists: hi[6] > 1 ≥ x by the coverage
- * rule; hi strictly increasing), by a 3-step binary search; memberships of j and j+1. */
+/* j = first set whose upper edge c + w exceeds x, by a 3-step binary search (hi strictly
+ * increasing), clamped to the last set as the reference does; memberships of j and j+1.
+ * In a validated scheduler hi[6] > 1 ≥ x (the coverage rule), but the coverage check
+ * itself evaluates untrusted sets at x = ±1, where no edge may exceed x: without the
+ * clamp j reached 7 and read past the arrays (and could pass a table whose sets do not
+ * cover +1 — found by test_fuzzy's C-vs-Python validation property). */
 static inline int active(int32_t x, const int32_t *c, const int32_t *w, const int64_t *hi,
                   const uint64_t *r, int32_t mu[2])
 {
@@ -61,6 +65,8 @@ static inline int active(int32_t x, const int32_t *c, const int32_t *w, const in
         j += 2;
     if (hi[j] <= x)
         j += 1;
+    if (j > BK_FUZZY_SETS - 1)
+        j = BK_FUZZY_SETS - 1;
     mu[0] = mu_of(x, c[j], w[j], r[j]);
     mu[1] = j + 1 < BK_FUZZY_SETS ? mu_of(x, c[j + 1], w[j + 1], r[j + 1]) : 0;
     return j;

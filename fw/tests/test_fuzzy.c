@@ -168,6 +168,14 @@ static void m_coverage(bk_fuzzy_params_t *p)
     p->c_e[0] = -ONE + ONE / 8; /* NL no longer reaches -1 */
     p->w_e[0] = ONE / 8;
 }
+/* PL ends exactly at +1 (its upper edge is then not above x = +1): nothing covers the top.
+ * The coverage check's search once ran past the seventh set here and read beyond the
+ * arrays (ASan: stack-buffer-overflow in the sanitizer build). */
+static void m_coverage_top(bk_fuzzy_params_t *p)
+{
+    p->c_e[6] = ONE - ONE / 8;
+    p->w_e[6] = ONE / 8;
+}
 static void m_empty(bk_fuzzy_params_t *p) { p->rule_mask = 0; p->rule_k[24][0] = 0; p->rule_k[24][1] = 0; p->rule_k[24][2] = 0; }
 static void m_mask(bk_fuzzy_params_t *p) { p->rule_mask |= UINT64_C(1) << 49; }
 static void m_unused(bk_fuzzy_params_t *p) { p->rule_k[0][1] = 5; }
@@ -186,6 +194,7 @@ static void test_validation_reasons(void)
     CHECK_EQ_INT(init_with(m_gap), BK_TABLE_E_MF_NO_OVERLAP);
     CHECK_EQ_INT(init_with(m_overlap3), BK_TABLE_E_MF_OVERLAP3);
     CHECK_EQ_INT(init_with(m_coverage), BK_TABLE_E_MF_COVERAGE);
+    CHECK_EQ_INT(init_with(m_coverage_top), BK_TABLE_E_MF_COVERAGE);
     CHECK_EQ_INT(init_with(m_empty), BK_TABLE_E_RULE_EMPTY);
     CHECK_EQ_INT(init_with(m_mask), BK_TABLE_E_RULE_MASK);
     CHECK_EQ_INT(init_with(m_unused), BK_TABLE_E_RULE_UNUSED_NONZERO);
