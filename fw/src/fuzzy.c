@@ -52,11 +52,9 @@ int32_t bk_fuzzy_normalise(int32_t v, int32_t scale)
 }
 
 /* j = first set whose upper edge c + w exceeds x, by a 3-step binary search (hi strictly
- * increasing), clamped to the last set as the reference does; memberships of j and j+1.
- * In a validated scheduler hi[6] > 1 ≥ x (the coverage rule), but the coverage check
- * itself evaluates untrusted sets at x = ±1, where no edge may exceed x: without the
- * clamp j reached 7 and read past the arrays (and could pass a table whose sets do not
- * cover +1 — found by test_fuzzy's C-vs-Python validation property). */
+ * increasing); memberships of j and j+1.  Precondition: hi[6] > x — true of a validated
+ * scheduler (hi[6] > 1 ≥ x by the coverage rule) and ensured by check_sets before it asks
+ * about untrusted sets (otherwise j would be 7, one past the arrays). */
 static inline int active(int32_t x, const int32_t *c, const int32_t *w, const int64_t *hi,
                   const uint64_t *r, int32_t mu[2])
 {
@@ -65,8 +63,6 @@ static inline int active(int32_t x, const int32_t *c, const int32_t *w, const in
         j += 2;
     if (hi[j] <= x)
         j += 1;
-    if (j > BK_FUZZY_SETS - 1)
-        j = BK_FUZZY_SETS - 1;
     mu[0] = mu_of(x, c[j], w[j], r[j]);
     mu[1] = j + 1 < BK_FUZZY_SETS ? mu_of(x, c[j + 1], w[j + 1], r[j + 1]) : 0;
     return j;
@@ -111,6 +107,12 @@ static bk_table_status_t check_sets(const int32_t *c, const int32_t *w, uint64_t
             if (x < -ONE || x > ONE)
                 continue;
         }
+        /* At or above the last upper edge every membership is 0 (and active() would
+         * search past the last set): the sets do not cover x.  The C-vs-Python
+         * validation property found such a table once passing (then j = 7, reading
+         * beyond the arrays; the unit test's PL ending at +1 catches it under ASan). */
+        if (x >= hi[BK_FUZZY_SETS - 1])
+            return BK_TABLE_E_MF_COVERAGE;
         /* ordering and the i/i+2 rule hold here, so only sets j, j+1 can be non-zero:
          * the sum over all seven equals the sum of these two */
         int32_t mu[2];
