@@ -85,31 +85,32 @@ def test_periodic_pass1_equals_full_pass1(exe, tmp_path):
 
 
 def test_watchdog_bites_through_rtl(exe, tmp_path):
-    """The firmware stops petting at tick 40: the RTL watchdog forces the pins safe T + 2
+    """The firmware stops petting at tick 35: the RTL watchdog forces the pins safe T + 2
     clocks after the last pet was performed, the plant sees 0 V, the firmware faults."""
-    spec = _hold(56, "cosim-nopet")
-    r = _run(spec, tmp_path, cosim_env=cosim.env(faults="nopet@40"))
+    spec = _hold(50, "cosim-nopet")
+    r = _run(spec, tmp_path, cosim_env=cosim.env(faults="nopet@35"))
     st = r.meta["cosim"]
     latency = st["drives_off_cycle"] - st["last_pet_cycle"]
+    assert st["voltage_mismatch"] == 0  # the plant got the bite exactly (pass 1 simulated near it)
     assert st["wdog_timeout"] == 250000
     assert st["wdog_timeout"] <= latency <= st["wdog_timeout"] + 4, latency
     bite_tick = int(st["drives_off_cycle"] // 50000)
-    assert 40 < bite_tick < 50
-    after = slice(50, None)
+    assert 35 < bite_tick < 43
+    after = slice(43, None)
     assert np.all(r.log["duty_applied"][after] == 0) and np.all(r.log["enable"][after] == 0)
     assert hil_fault(r, "WATCHDOG_BITE")
 
 
 def test_hung_cpu_through_rtl(exe, tmp_path):
-    """From tick 40 no firmware write reaches the bus (a hung CPU): the tick is never
+    """From tick 35 no firmware write reaches the bus (a hung CPU): the tick is never
     acknowledged (OVERRUN in the bank), the pets stop, the RTL watchdog takes the pins
     safe T + 2 clocks after the last pet, the plant sees 0 V."""
-    r = _run(_hold(56, "cosim-hang"), tmp_path, cosim_env=cosim.env(faults="hang@40"))
+    r = _run(_hold(50, "cosim-hang"), tmp_path, cosim_env=cosim.env(faults="hang@35"))
     st = r.meta["cosim"]
-    assert st["swallowed_writes"] > 10 and st["overrun_reads"] >= 1
+    assert st["swallowed_writes"] > 10 and st["overrun_reads"] >= 1 and st["voltage_mismatch"] == 0
     latency = st["drives_off_cycle"] - st["last_pet_cycle"]
     assert st["wdog_timeout"] <= latency <= st["wdog_timeout"] + 4, latency
-    assert np.all(r.log["duty_applied"][50:] == 0) and np.all(r.log["enable"][50:] == 0)
+    assert np.all(r.log["duty_applied"][43:] == 0) and np.all(r.log["enable"][43:] == 0)
 
 
 def test_stuck_encoder_phase_is_not_a_quadrature_error(exe, tmp_path):
@@ -138,7 +139,7 @@ def test_encoder_glitch_and_late_tick(exe, tmp_path):
     spec = _hold(72, "cosim-enc")
     r = _run(spec, tmp_path, cosim_env=cosim.env(faults="late@30,glitch:1@60"))
     st = r.meta["cosim"]
-    assert st["overrun_reads"] >= 1
+    assert st["overrun_reads"] >= 1 and st["voltage_mismatch"] == 0
     assert st["glitch_cycle"] > 60 * 50000
     assert hil_fault(r, "QUADRATURE"), r.meta["faults"]
     k = int(np.argmax(r.log["state"] == 2))

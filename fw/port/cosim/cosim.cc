@@ -718,7 +718,10 @@ extern "C" void bk_hal_sil_actuation(int16_t duty_q15[BK_SIL_CHANNELS], uint8_t 
     uint64_t W = 2ull * P + 8;
     uint64_t ref = S.last_pet_cycle > S.last_arm_cycle ? S.last_pet_cycle : S.last_arm_cycle;
     bool ok = S.predict && !S.unsure && S.period_len && same && P >= 2 && !S.pwm_period_dirty && !S.pwm_hold &&
-              edge > S.now + W + 1 && edge + 16 < ref + S.wdog_timeout;
+              edge > S.now + W + 1 &&
+              /* no bite before the edge: not due yet, or already past (bitten or not armed:
+               * either way nothing but a bus write changes that) */
+              (edge + 16 < ref + S.wdog_timeout || S.now > ref + S.wdog_timeout + 4);
     if (ok) {
         for (int j = 0; j < NJ; j++) {
             S.ring_lv[j].assign(P, 0);
