@@ -184,3 +184,12 @@ def test_homing_on_the_one_shot_index(exe, tmp_path, controller):
     if controller:  # relative at power-up: joints 2 and 4 read ~0, not -0.4 / -0.9 rad
         assert abs(r.log["q_measured"][3, 1]) < 0.01 and abs(r.log["q_measured"][3, 3]) < 0.01
     np.testing.assert_array_equal(qm[270:], want[270:])
+
+
+def test_sil_index_model_unit(exe):
+    """The SIL HAL's index model on its own (fw/port/cosim/test_sil_index.c): downward
+    crossings, several indexes per tick, CLEAR, ONESHOT alone, negative counts, restarts."""
+    import subprocess
+
+    r = subprocess.run([str(exe.parent / "test-sil-index")], capture_output=True, text=True)
+    assert r.returncode == 0 and " 0 failed" in r.stdout, r.stdout

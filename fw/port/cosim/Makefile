@@ -28,7 +28,7 @@ C_SRC   := runtime/runtime.c runtime/armio.c runtime/homing.c runtime/hal_mmio.c
 C_OBJ   := $(patsubst %.c,$(OUT)/obj/%.o,$(C_SRC))
 
 .PHONY: all replay
-all: $(OUT)/fw-cosim $(OUT)/replay-sil
+all: $(OUT)/fw-cosim $(OUT)/replay-sil $(OUT)/test-sil-index
 
 $(OUT)/obj/%.o: $(FW)/%.c $(HEADERS)
 	@mkdir -p $(dir $@)
@@ -52,3 +52,7 @@ $(OUT)/replay-sil: $(OUT)/obj/replay_sil.o $(OUT)/obj/hal_sil.o $(LIBFW)
 $(OUT)/obj/hal_sil.o: $(FW)/runtime/hal_sil.c $(HEADERS)
 	@mkdir -p $(dir $@)
 	$(CC) $(CFLAGS) -c $< -o $@
+
+# The SIL HAL's index model (tests/test_cosim.py runs it).
+$(OUT)/test-sil-index: test_sil_index.c $(OUT)/obj/hal_sil.o $(HEADERS)
+	$(CC) $(CFLAGS) -I$(FW)/tests -o $@ test_sil_index.c $(OUT)/obj/hal_sil.o
