@@ -1,6 +1,6 @@
 """Acceptance of the co-simulation (docs/cosim.md): a co-simulated circle (one 1 s turn,
 r = 40 mm, the committed tuned FOPID table host/data/tuned_fopid.toml) against the SIL
-run of the same spec.  ~2.5 min of wall time, so opt-in: ``BEEARM_COSIM_CIRCLE=1`` (the
+run of the same spec.  ~1 min of wall time (more on a loaded machine), so opt-in: ``BEEARM_COSIM_CIRCLE=1`` (the
 figures are also what ``make bench BENCH=cosim`` publishes)."""
 
 from __future__ import annotations
@@ -18,7 +18,7 @@ RMS_TOL_MM = 0.05
 
 
 @pytest.mark.slow
-@pytest.mark.skipif(os.environ.get("BEEARM_COSIM_CIRCLE") != "1", reason="opt-in: BEEARM_COSIM_CIRCLE=1 (~2.5 min)")
+@pytest.mark.skipif(os.environ.get("BEEARM_COSIM_CIRCLE") != "1", reason="opt-in: BEEARM_COSIM_CIRCLE=1 (~1 min)")
 def test_cosim_circle_within_tolerance_of_sil(tmp_path):
     r = cosim.circle_vs_sil(tmp_path)
     assert r["table_ok"]
