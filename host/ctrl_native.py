@@ -97,7 +97,7 @@ def _member(obj, path: str):
 def controller_block(p: fopid.FopidParams) -> bytes:
     """The image's controller block of one joint's parameters (the schema names each
     field by its member path, e.g. ``integral.b0``: the same path on FopidParams)."""
-    return T._pack_block(T.CONTROLLER, {f.name: _member(p, f.name) for f in T.CONTROLLER.fields})
+    return T.CONTROLLER.pack({f.name: _member(p, f.name) for f in T.CONTROLLER.fields})
 
 
 def fracop_block(c: fracop.FracopCoef) -> bytes:
@@ -107,7 +107,7 @@ def fracop_block(c: fracop.FracopCoef) -> bytes:
     for f in T.CONTROLLER.fields:
         if f.name.startswith("integral."):
             vals[f.name] = getattr(c, f.name.split(".", 1)[1])
-    return T._pack_block(T.CONTROLLER, vals)
+    return T.CONTROLLER.pack(vals)
 
 
 def coefs_to_c(coefs: list[fracop.FracopCoef]) -> _Structs:

@@ -60,7 +60,7 @@ def params_of(f: fz.Fuzzy, rule_k_extra: dict[int, tuple[int, int, int]] | None 
     vals = {"rule_mask": f.rule_mask if rule_mask is None else rule_mask, "rule_k": rule_k}
     for fld in T.FUZZY.fields:
         vals.setdefault(fld.name, getattr(f, fld.name, None))
-    return FuzzyBlock(T._pack_block(T.FUZZY, vals), tuple(int(g) for g in f.fallback))
+    return FuzzyBlock(T.FUZZY.pack(vals), tuple(int(g) for g in f.fallback))
 
 
 class NativeFuzzy:

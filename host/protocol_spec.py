@@ -35,7 +35,10 @@ not act on it.  Reserved fields have range 0..0.
 from __future__ import annotations
 
 import struct
-from dataclasses import dataclass, field
+from dataclasses import dataclass
+from functools import cached_property
+
+from beearm import schema
 
 PROTOCOL_VERSION = 1
 
@@ -67,44 +70,11 @@ CRC16_POLY, CRC16_INIT, CRC16_CHECK = 0x1021, 0xFFFF, 0x29B1
 CRC32_NAME = "CRC-32/ISO-HDLC (zlib.crc32)"
 CRC32_CHECK = 0xCBF43926
 
-# Struct codes and C types of the scalar kinds a field may have.
-KINDS: dict[str, tuple[str, str, int, int, int]] = {
-    # kind: (struct code, C type, size, min, max)
-    "u8": ("B", "uint8_t", 1, 0, 0xFF),
-    "i8": ("b", "int8_t", 1, -0x80, 0x7F),
-    "u16": ("H", "uint16_t", 2, 0, 0xFFFF),
-    "i16": ("h", "int16_t", 2, -0x8000, 0x7FFF),
-    "u32": ("I", "uint32_t", 4, 0, 0xFFFFFFFF),
-    "i32": ("i", "int32_t", 4, -0x80000000, 0x7FFFFFFF),
-    "u64": ("Q", "uint64_t", 8, 0, 0xFFFFFFFFFFFFFFFF),
-    "i64": ("q", "int64_t", 8, -0x8000000000000000, 0x7FFFFFFFFFFFFFFF),
-}
-
-
-@dataclass(frozen=True)
-class Field:
-    """One body field: ``count`` consecutive scalars of ``kind`` (or a byte tail)."""
-
-    name: str
-    kind: str  # a KINDS key, or "bytes" (variable-length tail, last field only)
-    unit: str
-    doc: str
-    count: int = 1
-    lo: int | None = None
-    hi: int | None = None
-    enum: str | None = None  # name of an Enum in ENUMS the values must belong to
-
-    @property
-    def size(self) -> int:
-        return 0 if self.kind == "bytes" else KINDS[self.kind][2] * self.count
-
-    @property
-    def bounds(self) -> tuple[int, int]:
-        """Inclusive range every element must lie in (kind range if none given)."""
-        if self.kind == "bytes":
-            return (0, 0xFF)
-        _, _, _, kmin, kmax = KINDS[self.kind]
-        return (kmin if self.lo is None else self.lo, kmax if self.hi is None else self.hi)
+# The scalar kinds a field may have, Field and Enum: the one schema framework
+# (beearm.schema), shared with the table image and the register map.
+KINDS = schema.KINDS
+Field = schema.Field
+Enum = schema.Enum
 
 
 @dataclass(frozen=True)
@@ -116,9 +86,14 @@ class Message:
     fields: tuple[Field, ...] = ()
     tail_max: int = 0  # for a "bytes" tail: its largest length (smallest is 1)
 
-    @property
+    @cached_property
+    def body(self) -> schema.Layout:
+        """The body's layout (fixed fields, then an optional byte tail)."""
+        return schema.Layout(self.name, self.fields)
+
+    @cached_property
     def fixed_size(self) -> int:
-        return sum(f.size for f in self.fields)
+        return self.body.size
 
     @property
     def min_len(self) -> int:
@@ -130,31 +105,15 @@ class Message:
 
     @property
     def has_tail(self) -> bool:
-        return bool(self.fields) and self.fields[-1].kind == "bytes"
+        return self.body.has_tail
 
     def offsets(self) -> list[tuple[Field, int]]:
-        out, off = [], 0
-        for f in self.fields:
-            out.append((f, off))
-            off += f.size
-        return out
+        return self.body.offsets()
 
-    @property
+    @cached_property
     def struct_format(self) -> str:
         """``struct`` format of the fixed part (little-endian, no padding)."""
-        return "<" + "".join(
-            f"{f.count}{KINDS[f.kind][0]}" for f in self.fields if f.kind != "bytes"
-        )
-
-
-@dataclass(frozen=True)
-class Enum:
-    name: str  # C prefix BK_<NAME>_
-    doc: str
-    values: tuple[tuple[str, int, str], ...] = field(default_factory=tuple)
-
-    def by_value(self) -> dict[int, tuple[str, str]]:
-        return {v: (n, d) for n, v, d in self.values}
+        return self.body.struct_format
 
 
 # --------------------------------------------------------------------------- enums

@@ -46,6 +46,7 @@ except ImportError:  # Python 3.10
     import tomli as tomllib  # type: ignore[no-redef]
 
 from . import fixedpoint as fx
+from . import schema
 from . import fracop
 from . import fuzzy as fz
 from . import dh
@@ -140,38 +141,11 @@ class ParamError(ValueError):
 # ---- the schema ------------------------------------------------------------------------
 
 
-@dataclass(frozen=True)
-class Field:
-    """One field: ``name`` is also the C member path in the block's struct."""
-
-    name: str
-    ctype: str  # i32 | u16 | u32 | u64
-    count: int = 1
-    fmt: str = ""
-    valid: str = ""
-    doc: str = ""
-
-    @property
-    def size(self) -> int:
-        return {"u16": 2, "u32": 4, "i32": 4, "u64": 8}[self.ctype] * self.count
-
-
-@dataclass(frozen=True)
-class Block:
-    name: str
-    cstruct: str
-    fields: tuple[Field, ...]
-
-    def layout(self) -> list[tuple[Field, int]]:
-        out, off = [], 0
-        for f in self.fields:
-            out.append((f, off))
-            off += f.size
-        return out
-
-    @property
-    def size(self) -> int:
-        return sum(f.size for f in self.fields)
+# Fields and blocks are the schema framework's (beearm.schema), shared with the protocol
+# and the register map: a Field's unit is its Q-format, `valid` its validity rule; a
+# Block(name, fields, cstruct) is a layout the firmware decodes into the C struct cstruct.
+Field = schema.Field
+Block = schema.Layout
 
 
 S = fracop.MAX_SECTIONS
@@ -179,59 +153,59 @@ S = fracop.MAX_SECTIONS
 
 def _fracop_fields(op: str, sym: str, kind: int) -> tuple[Field, ...]:
     return (
-        Field(f"{op}.kind", "i32", 1, "int", f"= {kind}", f"operator kind ({'integral D^-λ' if kind < 0 else 'derivative D^μ'})"),
-        Field(f"{op}.order", "i32", 1, "Q16.16", "[0.05, 1.95]; = 1.0 ⇔ n_sections = 0", f"{sym} (information and check; realised by the coefficients)"),
-        Field(f"{op}.n_sections", "i32", 1, "int", f"0..{S}", "Oustaloup sections in use (0: integer order)"),
-        Field(f"{op}.gain_m", "i32", 1, "int", "> 0", "output gain mantissa (gain = m·2^-shift)"),
-        Field(f"{op}.gain_shift", "i32", 1, "int", "[1, 62]", "output gain shift"),
-        Field(f"{op}.b0", "i32", S, "Q2.30", "|b0| ≤ 1.0; 0 beyond n_sections", "section numerator b0"),
-        Field(f"{op}.b1", "i32", S, "Q2.30", "|b1| ≤ 1.0; 0 beyond n_sections", "section numerator b1"),
-        Field(f"{op}.a1", "i32", S, "Q2.30", "|a1| < 1.0; 0 beyond n_sections", "section pole: y = b0·x + b1·x₁ − a1·y₁"),
+        Field(f"{op}.kind", "i32", "int", f"operator kind ({'integral D^-λ' if kind < 0 else 'derivative D^μ'})", valid=f"= {kind}"),
+        Field(f"{op}.order", "i32", "Q16.16", f"{sym} (information and check; realised by the coefficients)", valid="[0.05, 1.95]; = 1.0 ⇔ n_sections = 0"),
+        Field(f"{op}.n_sections", "i32", "int", "Oustaloup sections in use (0: integer order)", valid=f"0..{S}"),
+        Field(f"{op}.gain_m", "i32", "int", "output gain mantissa (gain = m·2^-shift)", valid="> 0"),
+        Field(f"{op}.gain_shift", "i32", "int", "output gain shift", valid="[1, 62]"),
+        Field(f"{op}.b0", "i32", "Q2.30", "section numerator b0", count=S, valid="|b0| ≤ 1.0; 0 beyond n_sections"),
+        Field(f"{op}.b1", "i32", "Q2.30", "section numerator b1", count=S, valid="|b1| ≤ 1.0; 0 beyond n_sections"),
+        Field(f"{op}.a1", "i32", "Q2.30", "section pole: y = b0·x + b1·x₁ − a1·y₁", count=S, valid="|a1| < 1.0; 0 beyond n_sections"),
     )
 
 
-HEADER = Block("header", "", (
-    Field("magic", "u32", 1, "bytes", "'BKTB' = 0x%08X" % MAGIC, "identifies a beearm table image"),
-    Field("version", "u16", 1, "int", f"= {VERSION}", "schema version"),
-    Field("header_size", "u16", 1, "bytes", f"= {HEADER_SIZE}", "offset of the first joint record"),
-    Field("total_length", "u32", 1, "bytes", "= bytes received = header + joints + 4", "image length including the CRC"),
-    Field("joint_count", "u16", 1, "int", f"= {N_JOINTS}", "joint records that follow"),
-    Field("kind", "u16", 1, "enum", "1 PID, 2 FUZZY_PID, 3 FOPID", "controller kind (selects the record layout)"),
-    Field("joint_size", "u32", 1, "bytes", "= record size of kind", "bytes per joint record"),
-    Field("ts_ns", "u32", 1, "ns", f"[{TS_NS_MIN}, {TS_NS_MAX}]", "sample period the operators were designed for"),
-    Field("flags", "u32", 1, "bits", "= 0", "reserved flag bits"),
-    Field("reserved", "u32", 1, "", "= 0", "reserved"),
-))
+HEADER = Block("header", (
+    Field("magic", "u32", "bytes", "identifies a beearm table image", valid="'BKTB' = 0x%08X" % MAGIC),
+    Field("version", "u16", "int", "schema version", valid=f"= {VERSION}"),
+    Field("header_size", "u16", "bytes", "offset of the first joint record", valid=f"= {HEADER_SIZE}"),
+    Field("total_length", "u32", "bytes", "image length including the CRC", valid="= bytes received = header + joints + 4"),
+    Field("joint_count", "u16", "int", "joint records that follow", valid=f"= {N_JOINTS}"),
+    Field("kind", "u16", "enum", "controller kind (selects the record layout)", valid="1 PID, 2 FUZZY_PID, 3 FOPID"),
+    Field("joint_size", "u32", "bytes", "bytes per joint record", valid="= record size of kind"),
+    Field("ts_ns", "u32", "ns", "sample period the operators were designed for", valid=f"[{TS_NS_MIN}, {TS_NS_MAX}]"),
+    Field("flags", "u32", "bits", "reserved flag bits", valid="= 0"),
+    Field("reserved", "u32", "", "reserved", valid="= 0"),
+), "")
 
-CONTROLLER = Block("controller", "bk_fopid_params_t", (
+CONTROLLER = Block("controller", (
     *_fracop_fields("integral", "λ", fracop.INTEGRAL),
     *_fracop_fields("derivative", "μ", fracop.DERIVATIVE),
-    Field("kp", "i32", 1, "Q16.16 duty/rad", "≥ 0", "base Kp (PID gain; fuzzy fallback)"),
-    Field("ki", "i32", 1, "Q16.16 duty/(rad·s^λ)", "≥ 0", "base Ki"),
-    Field("kd", "i32", 1, "Q16.16 duty·s^μ/rad", "≥ 0", "base Kd"),
-    Field("d_alpha", "i32", 1, "Q2.30", "(0, 1.0]", "derivative low-pass y += α(x − y); 1.0 = none"),
-    Field("d_on_measurement", "i32", 1, "bool", "0 or 1", "D acts on −measured instead of e"),
-    Field("u_min", "i32", 1, "Q16.16 duty", "[-1.0, u_max)", "output lower limit"),
-    Field("u_max", "i32", 1, "Q16.16 duty", "(u_min, 1.0]", "output upper limit"),
-))
+    Field("kp", "i32", "Q16.16 duty/rad", "base Kp (PID gain; fuzzy fallback)", valid="≥ 0"),
+    Field("ki", "i32", "Q16.16 duty/(rad·s^λ)", "base Ki", valid="≥ 0"),
+    Field("kd", "i32", "Q16.16 duty·s^μ/rad", "base Kd", valid="≥ 0"),
+    Field("d_alpha", "i32", "Q2.30", "derivative low-pass y += α(x − y); 1.0 = none", valid="(0, 1.0]"),
+    Field("d_on_measurement", "i32", "bool", "D acts on −measured instead of e", valid="0 or 1"),
+    Field("u_min", "i32", "Q16.16 duty", "output lower limit", valid="[-1.0, u_max)"),
+    Field("u_max", "i32", "Q16.16 duty", "output upper limit", valid="(u_min, 1.0]"),
+), "bk_fopid_params_t")
 
-LIMITS = Block("limits", "bk_joint_limits_t", (
-    Field("pos_min", "i32", 1, "Q16.16 rad", "< pos_max", "soft position limit (supervisor)"),
-    Field("pos_max", "i32", 1, "Q16.16 rad", "> pos_min", "soft position limit (supervisor)"),
-    Field("vel_max", "i32", 1, "Q16.16 rad/s", "> 0", "speed limit (supervisor)"),
-    Field("err_max", "i32", 1, "Q16.16 rad", "> 0", "following-error limit (supervisor)"),
-))
+LIMITS = Block("limits", (
+    Field("pos_min", "i32", "Q16.16 rad", "soft position limit (supervisor)", valid="< pos_max"),
+    Field("pos_max", "i32", "Q16.16 rad", "soft position limit (supervisor)", valid="> pos_min"),
+    Field("vel_max", "i32", "Q16.16 rad/s", "speed limit (supervisor)", valid="> 0"),
+    Field("err_max", "i32", "Q16.16 rad", "following-error limit (supervisor)", valid="> 0"),
+), "bk_joint_limits_t")
 
-FUZZY = Block("fuzzy", "bk_fuzzy_params_t", (
-    Field("scale_e", "i32", 1, "Q16.16 1/rad", "> 0", "input scaling k_e: x_e = sat(k_e·e)"),
-    Field("scale_de", "i32", 1, "Q16.16 s/rad", "> 0", "input scaling k_ė: x_ė = sat(k_ė·ė)"),
-    Field("c_e", "i32", fz.N_SETS, "Q2.30", "[-1, 1], increasing", "centres of e's sets NL..PL"),
-    Field("w_e", "i32", fz.N_SETS, "Q2.30", "[1/64, 1]; see MF rules", "half-widths of e's sets"),
-    Field("c_de", "i32", fz.N_SETS, "Q2.30", "[-1, 1], increasing", "centres of ė's sets NL..PL"),
-    Field("w_de", "i32", fz.N_SETS, "Q2.30", "[1/64, 1]; see MF rules", "half-widths of ė's sets"),
-    Field("rule_mask", "u64", 1, "bits", "≠ 0, bits 0..48 only", "bit 7·i_e + i_ė: that grid cell holds a rule (L = popcount)"),
-    Field("rule_k", "i32", 3 * fz.N_CELLS, "Q16.16", "≥ 0; 0 where no rule", "consequents (Kp, Ki, Kd) per cell, row-major (i_e, i_ė, gain)"),
-))
+FUZZY = Block("fuzzy", (
+    Field("scale_e", "i32", "Q16.16 1/rad", "input scaling k_e: x_e = sat(k_e·e)", valid="> 0"),
+    Field("scale_de", "i32", "Q16.16 s/rad", "input scaling k_ė: x_ė = sat(k_ė·ė)", valid="> 0"),
+    Field("c_e", "i32", "Q2.30", "centres of e's sets NL..PL", count=fz.N_SETS, valid="[-1, 1], increasing"),
+    Field("w_e", "i32", "Q2.30", "half-widths of e's sets", count=fz.N_SETS, valid="[1/64, 1]; see MF rules"),
+    Field("c_de", "i32", "Q2.30", "centres of ė's sets NL..PL", count=fz.N_SETS, valid="[-1, 1], increasing"),
+    Field("w_de", "i32", "Q2.30", "half-widths of ė's sets", count=fz.N_SETS, valid="[1/64, 1]; see MF rules"),
+    Field("rule_mask", "u64", "bits", "bit 7·i_e + i_ė: that grid cell holds a rule (L = popcount)", valid="≠ 0, bits 0..48 only"),
+    Field("rule_k", "i32", "Q16.16", "consequents (Kp, Ki, Kd) per cell, row-major (i_e, i_ė, gain)", count=3 * fz.N_CELLS, valid="≥ 0; 0 where no rule"),
+), "bk_fuzzy_params_t")
 
 
 def joint_blocks(kind: int) -> tuple[Block, ...]:
@@ -280,28 +254,6 @@ def fuzzy_from_block(fb: dict, cb: dict) -> fz.Fuzzy:
     )
 
 
-_PACK = {"u16": "H", "u32": "I", "i32": "i", "u64": "Q"}
-
-
-def _pack_block(block: Block, values: dict) -> bytes:
-    out = bytearray()
-    for f in block.fields:
-        v = values[f.name]
-        vs = list(v) if f.count > 1 else [v]
-        if len(vs) != f.count:
-            raise ValueError(f"{block.name}.{f.name}: {len(vs)} values, schema has {f.count}")
-        out += struct.pack("<" + _PACK[f.ctype] * f.count, *vs)
-    return bytes(out)
-
-
-def _unpack_block(block: Block, buf: bytes, off: int) -> dict:
-    vals = {}
-    for f, o in block.layout():
-        vs = struct.unpack_from("<" + _PACK[f.ctype] * f.count, buf, off + o)
-        vals[f.name] = list(vs) if f.count > 1 else vs[0]
-    return vals
-
-
 def encode(t: Table, *, check: bool = True) -> bytes:
     """The image of ``t``; ``check=False`` skips validation (tests build bad images)."""
     if check:
@@ -309,10 +261,10 @@ def encode(t: Table, *, check: bool = True) -> bytes:
     body = bytearray()
     for j in t.joints:
         for b in joint_blocks(t.kind):
-            body += _pack_block(b, j[b.name])
+            body += b.pack(j[b.name])
     js = joint_size(t.kind) if t.kind in KIND_NAMES else (len(body) // max(1, len(t.joints)))
     total = HEADER_SIZE + len(body) + CRC_SIZE
-    head = _pack_block(HEADER, dict(
+    head = HEADER.pack(dict(
         magic=MAGIC, version=VERSION, header_size=HEADER_SIZE, total_length=total,
         joint_count=len(t.joints), kind=t.kind, joint_size=js, ts_ns=t.ts_ns, flags=0, reserved=0,
     ))
@@ -331,7 +283,7 @@ def parse(img: bytes) -> Table:
     n = len(img)
     if n < HEADER_SIZE + CRC_SIZE:
         raise TableError("TOO_SHORT", "image", f"{n} bytes")
-    h = _unpack_block(HEADER, img, 0)
+    h = HEADER.unpack(img, 0)
     if h["magic"] != MAGIC:
         raise TableError("BAD_MAGIC", "header.magic")
     if h["version"] != VERSION:
@@ -361,7 +313,7 @@ def parse(img: bytes) -> Table:
     for _ in range(N_JOINTS):
         j = {}
         for b in joint_blocks(kind):
-            j[b.name] = _unpack_block(b, img, off)
+            j[b.name] = b.unpack(img, off)
             off += b.size
         t.joints.append(j)
     validate_table(t)
@@ -730,8 +682,8 @@ def _layout_header() -> str:
     for name, v in KINDS.items():
         L.append(f"#define BK_TABLE_KIND_{name.upper()} {v}")
     L += ["", "/* header field offsets */"]
-    for f, o in HEADER.layout():
-        L.append(f"#define BK_TABLE_H_{_c_ident(f.name)} {o} /* {f.ctype} */")
+    for f, o in HEADER.offsets():
+        L.append(f"#define BK_TABLE_H_{_c_ident(f.name)} {o} /* {f.kind} */")
     L += ["", "/* block sizes and per-kind record / image sizes */"]
     for b in (CONTROLLER, LIMITS, FUZZY):
         L.append(f"#define BK_TABLE_{b.name.upper()}_SIZE {b.size}")
@@ -741,7 +693,7 @@ def _layout_header() -> str:
     L.append(f"#define BK_TABLE_IMAGE_SIZE_MAX {max(image_size(v) for v in KINDS.values())}")
     for b in (CONTROLLER, LIMITS, FUZZY):
         L += ["", f"/* {b.name} block ({b.cstruct}) */", f"#define BK_TABLE_{b.name.upper()}_FIELDS(X) \\"]
-        items = [f"    X({f.name}, {o}, {f.count}, {_CT[f.ctype]})" for f, o in b.layout()]
+        items = [f"    X({f.name}, {o}, {f.count}, {_CT[f.kind]})" for f, o in b.offsets()]
         L.append(" \\\n".join(items))
     L += ["", "/* reason codes (host/tables.py REASONS) */", "typedef enum {"]
     for i, (name, doc) in enumerate(REASONS):
@@ -808,9 +760,9 @@ def _defaults_header() -> str:
 
 def _field_rows(block: Block, base: str) -> list[str]:
     rows = ["| offset | field | type | format / unit | valid | meaning |", "| ---: | --- | --- | --- | --- | --- |"]
-    for f, o in block.layout():
-        t = f.ctype + (f"[{f.count}]" if f.count > 1 else "")
-        rows.append(f"| {base}{o} | `{f.name}` | {t} | {f.fmt} | {f.valid} | {f.doc} |")
+    for f, o in block.offsets():
+        t = f.kind + (f"[{f.count}]" if f.count > 1 else "")
+        rows.append(f"| {base}{o} | `{f.name}` | {t} | {f.unit} | {f.valid} | {f.doc} |")
     return rows
 
 

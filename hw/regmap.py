@@ -45,10 +45,12 @@ import sys
 from dataclasses import dataclass, field
 from typing import Iterable
 
+from beearm import schema
+
 HPS_LW_BRIDGE_BASE = 0xFF20_0000
 ADDR_BITS = 12
 SPAN = 1 << ADDR_BITS
-DATA_BITS = 32
+DATA_BITS = schema.REGISTER_BITS  # the AXI4-Lite data width = the register width
 
 ID_MAGIC = 0x4245_4541  # ASCII "BEEA" read as a big-endian word
 VERSION_MAJOR = 1
@@ -60,45 +62,11 @@ TICK_PERIOD_MIN = 500       # 100 kHz at 50 MHz; smaller values are clamped to t
 TICK_PERIOD_DEFAULT = CLK_HZ // 1000
 WDOG_TIMEOUT_DEFAULT = CLK_HZ // 10  # 100 ms
 
-ACCESS = ("RO", "RW", "W1C", "WO")
-
-
-@dataclass(frozen=True)
-class Field:
-    name: str
-    lsb: int
-    width: int
-    access: str
-    reset: int = 0
-    desc: str = ""
-    signed: bool = False
-    values: tuple[tuple[str, int], ...] = ()  # enumerated encodings (name, value)
-    hw_clear: bool = False  # RW field that hardware may clear (see the module doc)
-
-    def __post_init__(self):
-        if self.access not in ACCESS:
-            raise ValueError(f"field {self.name}: access {self.access!r} not in {ACCESS}")
-        if self.hw_clear and self.access != "RW":
-            raise ValueError(f"field {self.name}: only an RW field can be hardware-cleared")
-        if not (0 <= self.lsb and self.width >= 1 and self.lsb + self.width <= DATA_BITS):
-            raise ValueError(f"field {self.name}: bits [{self.lsb}+:{self.width}] outside 32")
-        if not 0 <= self.reset < (1 << self.width):
-            raise ValueError(f"field {self.name}: reset {self.reset:#x} does not fit {self.width} bits")
-        for vname, v in self.values:
-            if not 0 <= v < (1 << self.width):
-                raise ValueError(f"field {self.name}: value {vname}={v} does not fit")
-
-    @property
-    def mask(self) -> int:
-        return ((1 << self.width) - 1) << self.lsb
-
-    def to_dict(self) -> dict:
-        d = {"name": self.name, "lsb": self.lsb, "width": self.width, "access": self.access,
-             "reset": self.reset, "signed": self.signed, "hw_clear": self.hw_clear,
-             "description": self.desc}
-        if self.values:
-            d["values"] = dict(self.values)
-        return d
+# A register's fields are the schema framework's bit fields (beearm.schema.BitField:
+# access RO/RW/W1C/WO, reset, encodings, hardware clear), shared vocabulary with the
+# protocol and the table image.
+ACCESS = schema.ACCESS
+Field = schema.BitField
 
 
 @dataclass(frozen=True)

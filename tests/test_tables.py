@@ -122,8 +122,8 @@ def test_every_truncation_rejected(images, kind):
 
 
 def _hdr(img: bytes, field: str, value: int) -> bytes:
-    off = dict((f.name, o) for f, o in T.HEADER.layout())[field]
-    fmt = "<" + T._PACK[[f for f in T.HEADER.fields if f.name == field][0].ctype]
+    off = dict((f.name, o) for f, o in T.HEADER.offsets())[field]
+    fmt = "<" + [f for f in T.HEADER.fields if f.name == field][0].struct_code
     b = bytearray(img)
     struct.pack_into(fmt, b, off, value)
     return T.reseal(b)
