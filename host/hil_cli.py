@@ -2,7 +2,8 @@
 ``beearm demo`` (the circle for the three controllers → build/report, metrics printed).
 
     beearm hil [--experiment circle|square|robustness|all] [--kinds pid,fuzzy_pid,fopid]
-               [--controller build/fw-host|cosim | --port /dev/ttyUSB0 [--baud N] [--plant-port 5600]]
+               [--controller build/fw-host|cosim | --port /dev/ttyUSB0|socket://HOST:PORT [--baud N]
+                [--plant-port 5600] | --emulate freertos|baremetal|IMAGE.elf]
                [--tables tuned|default | --table IMAGE.bin] [--radius 40] [--period 4]
                [--out build/report] [--no-render]
     beearm demo [--tables tuned|default] [--period 4] [--out build/report]
