@@ -76,7 +76,6 @@ import struct
 import threading
 import time
 import tty
-
 from typing import Callable
 
 from beearm import protocol as P

@@ -52,6 +52,7 @@ finite, R orthonormal with det +1 to ORTHO_TOL, bottom row 0 0 0 1, else BadArgu
 from __future__ import annotations
 
 import math
+
 import numpy as np
 
 from . import dh

@@ -27,7 +27,6 @@ See docs/abc.md for the algorithms, their parameters and the literature check.
 from __future__ import annotations
 
 import json
-import math
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, Callable

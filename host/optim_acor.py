@@ -57,9 +57,9 @@ class ACOR(Optimizer):
     def weights(self) -> np.ndarray:
         """p_l, l = 1..k (normalised omega_l)."""
         k, q = int(self.params["k"]), float(self.params["q"])
-        l = np.arange(k, dtype=np.float64)
+        rank = np.arange(k, dtype=np.float64)  # l = 1..k of the paper, from 0
         # normalise in the log domain: at q = 1e-4 every omega_l but the first underflows
-        lw = -(l**2) / (2 * q * q * k * k)
+        lw = -(rank**2) / (2 * q * q * k * k)
         w = np.exp(lw - lw.max())
         return w / w.sum()
 

@@ -132,36 +132,47 @@ def _body_vectors() -> list[dict]:
 
     act = bytearray(P.HilActuate(tick=1, duty=(0,) * 6, enable=1).body())
     case("hil_actuate", bytes(act), "NONE")
-    b = bytearray(act); b[4:6] = (-32768).to_bytes(2, "little", signed=True)
+    b = bytearray(act)
+    b[4:6] = (-32768).to_bytes(2, "little", signed=True)
     case("hil_actuate", bytes(b), "OUT_OF_RANGE")
-    b = bytearray(act); b[16] = 0x40
+    b = bytearray(act)
+    b[16] = 0x40
     case("hil_actuate", bytes(b), "OUT_OF_RANGE")
-    b = bytearray(act); b[17] = 1
+    b = bytearray(act)
+    b[17] = 1
     case("hil_actuate", bytes(b), "OUT_OF_RANGE")
     case("hil_actuate", bytes(act[:-1]), "BAD_LENGTH")
     nak = bytearray(P.Nak(ref_type=1, reason=1, ref_seq=0, detail=0).body())
-    b = bytearray(nak); b[1] = 0
+    b = bytearray(nak)
+    b[1] = 0
     case("nak", bytes(b), "OUT_OF_RANGE")
-    b = bytearray(nak); b[1] = len(S.ENUMS["nak"].values)
+    b = bytearray(nak)
+    b[1] = len(S.ENUMS["nak"].values)
     case("nak", bytes(b), "OUT_OF_RANGE")
     circ = bytearray(P.TrajCircle(centre=(0, 0, 0), radius=1, plane=0, turns=1, period_ms=1,
                                   rpy=(0, 0, 0)).body())
     case("traj_circle", bytes(circ), "NONE")
-    b = bytearray(circ); b[12:16] = (0).to_bytes(4, "little")
+    b = bytearray(circ)
+    b[12:16] = (0).to_bytes(4, "little")
     case("traj_circle", bytes(b), "OUT_OF_RANGE")
-    b = bytearray(circ); b[16] = 3
+    b = bytearray(circ)
+    b[16] = 3
     case("traj_circle", bytes(b), "OUT_OF_RANGE")
     tel = bytearray(S.BY_NAME["telemetry"].max_len)
     case("telemetry", bytes(tel), "NONE")
-    b = bytearray(tel); b[4] = 3  # state
+    b = bytearray(tel)
+    b[4] = 3  # state
     case("telemetry", bytes(b), "OUT_OF_RANGE")
-    b = bytearray(tel); b[5] = 8  # fault
+    b = bytearray(tel)
+    b[5] = 8  # fault
     case("telemetry", bytes(b), "OUT_OF_RANGE")
     hello = bytearray(P.hello(P.ROLE.FIRMWARE).body())
     case("hello", bytes(hello), "NONE")
-    b = bytearray(hello); b[0:2] = b"\x00\x00"
+    b = bytearray(hello)
+    b[0:2] = b"\x00\x00"
     case("hello", bytes(b), "OUT_OF_RANGE")
-    b = bytearray(hello); b[16:18] = (S.MAX_BODY + 1).to_bytes(2, "little")
+    b = bytearray(hello)
+    b[16:18] = (S.MAX_BODY + 1).to_bytes(2, "little")
     case("hello", bytes(b), "OUT_OF_RANGE")
     case("arm", b"\x00", "BAD_LENGTH")
     out.append({"name": "unknown", "type": 0xEE, "body": "", "reason": "UNKNOWN_TYPE"})

@@ -45,11 +45,9 @@ try:
 except ImportError:  # Python 3.10
     import tomli as tomllib  # type: ignore[no-redef]
 
+from . import dh, fracop, schema
 from . import fixedpoint as fx
-from . import schema
-from . import fracop
 from . import fuzzy as fz
-from . import dh
 from .dh import N_JOINTS
 
 MAGIC = int.from_bytes(b"BKTB", "little")

@@ -38,8 +38,8 @@ import sys
 from pathlib import Path
 
 from amaranth import Cat, Elaboratable, Module
-from amaranth.lib import io
 from amaranth.build import Attrs, Pins, Resource, Subsignal
+from amaranth.lib import io
 from amaranth_boards.de1_soc import DE1SoCPlatform
 
 from . import regmap as rmod

@@ -66,7 +66,7 @@ from __future__ import annotations
 
 import enum as _enum
 
-from amaranth import Module, Mux, Signal, signed, unsigned
+from amaranth import Module, Mux, Signal, signed
 from amaranth.lib import wiring
 from amaranth.lib.wiring import In, Out
 

@@ -24,6 +24,7 @@ Bad files raise :class:`PlantParamsError` naming the key; nothing is silently de
 from __future__ import annotations
 
 import math
+
 try:
     import tomllib
 except ImportError:  # Python 3.10

@@ -10,4 +10,4 @@ sys.path.insert(0, str(Path(__file__).resolve().parent))
 # conftest pytest imported under that name (tests/rtl/conftest.py re-exports too);
 # new code should import from support.
 from support import *  # noqa: E402,F401,F403
-from support import ROOT, IN_CI, fw_build, require_tool, run_c_test  # noqa: E402,F401
+from support import IN_CI, ROOT, fw_build, require_tool, run_c_test  # noqa: E402,F401

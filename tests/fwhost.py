@@ -11,9 +11,7 @@ to inject garbage.
 
 from __future__ import annotations
 
-import os
 import socket
-import struct
 import subprocess
 import threading
 import time

@@ -9,7 +9,8 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from beearm import cosim, experiments as E, hil
+from beearm import cosim, hil
+from beearm import experiments as E
 from beearm.hil import Command, RunSpec
 
 pytestmark = pytest.mark.slow

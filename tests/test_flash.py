@@ -12,7 +12,6 @@ from beearm.cli import main
 from beearm.link import Link
 from fwhost import FwHost, LockstepTestPlant, fw_host_built  # noqa: F401 (fixture)
 
-
 pytestmark = pytest.mark.usefixtures("fw_host_built")
 
 

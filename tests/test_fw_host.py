@@ -18,7 +18,6 @@ from beearm import tables
 from beearm.link import Link, NakError
 from fwhost import FwHost, LockstepTestPlant, fw_host_built  # noqa: F401 (fixture)
 
-
 pytestmark = pytest.mark.usefixtures("fw_host_built")
 
 

@@ -15,11 +15,13 @@ import signal
 
 import numpy as np
 import pytest
-from conftest import fw_build
+from hypothesis import given, settings
+from hypothesis import strategies as st
 
 from beearm import experiments as E
 from beearm import hil, metrics, tables
 from beearm.hil import Command, RunSpec
+from conftest import fw_build
 
 HOME = np.array(E.HOME_Q)
 
@@ -244,9 +246,6 @@ def test_controller_dying_during_a_hold(tmp_path, fw_exe, backend, monkeypatch):
 
 
 # ----------------------------------------------------------------------------- metrics alone
-
-from hypothesis import given, settings
-from hypothesis import strategies as st
 
 
 @settings(max_examples=60, deadline=None)

@@ -297,8 +297,8 @@ def test_greedy_on_objective_does_not_stall_below_1e16():
 def test_acor_weights_and_kernel():
     opt = ACOR(sphere, -np.ones(2), np.ones(2), budget=100, seed=0, k=10, q=0.3)
     w = opt.weights()
-    l = np.arange(10)
-    ref = np.exp(-l**2 / (2 * 0.09 * 100)) / (0.3 * 10 * np.sqrt(2 * np.pi))
+    rank = np.arange(10)
+    ref = np.exp(-rank**2 / (2 * 0.09 * 100)) / (0.3 * 10 * np.sqrt(2 * np.pi))
     assert np.allclose(w, ref / ref.sum(), rtol=1e-14)
     opt.step()
     lsel = np.array([[0, 3, 3, 9]])

@@ -19,8 +19,8 @@ from hypothesis import strategies as st
 from beearm import protocol as P
 from beearm import protocol_c as PC
 from beearm import protocol_spec as S
-from support import ROOT
 from protocol_strategies import messages
+from support import ROOT
 
 VEC = json.loads((ROOT / "tests" / "vectors" / "protocol.json").read_text())
 

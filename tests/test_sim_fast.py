@@ -9,7 +9,6 @@ import struct
 import subprocess
 
 import numpy as np
-import pytest
 
 from beearm import protocol as P
 from beearm.sim.fast import FastPlant

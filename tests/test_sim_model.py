@@ -4,11 +4,11 @@ and it carries exactly the parameter file's numbers."""
 from __future__ import annotations
 
 import math
-import tomllib
 
 import mujoco
 import numpy as np
 import pytest
+import tomllib
 
 from beearm.dh import DH_TABLE, N_JOINTS
 from beearm.sim import model as arm_model

@@ -10,7 +10,6 @@ import sys
 import time
 
 import numpy as np
-import pytest
 from hypothesis import example, given, settings
 from hypothesis import strategies as st
 

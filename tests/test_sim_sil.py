@@ -9,10 +9,10 @@ from __future__ import annotations
 import subprocess
 
 import numpy as np
-from support import fw_build
 
 from beearm.sim.plant import Plant
 from beearm.sim.server import COUNTERS, PlantServer, read_log
+from support import fw_build
 
 
 def test_fw_host_in_lockstep_with_the_plant(tmp_path):

@@ -10,9 +10,8 @@ import subprocess
 
 import pytest
 
-from beearm import cli
+from beearm import cli, tables_cli
 from beearm import tables as T
-from beearm import tables_cli
 from support import ROOT, fw_build
 
 

@@ -8,8 +8,8 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from beearm import fuzzy, tables, tuning
 from beearm import fixedpoint as fx
+from beearm import fuzzy, tables, tuning
 
 
 @settings(max_examples=60, deadline=None)

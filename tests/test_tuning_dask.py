@@ -24,10 +24,10 @@ except ImportError:  # in the dev extra, so `make test` has it; CI must never sk
         raise
     pytest.skip("distributed not installed (pip install -e '.[dev]')", allow_module_level=True)
 
-from beearm import evaluators, optim, tuning  # noqa: E402
-
 # Worker processes cannot import this test module by name: ship its functions by value.
 import cloudpickle  # noqa: E402
+
+from beearm import evaluators, optim, tuning  # noqa: E402
 
 cloudpickle.register_pickle_by_value(sys.modules[__name__])
 

@@ -16,13 +16,13 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-from conftest import fw_build
 
 from beearm import experiments as E
 from beearm import hil, tables, tuning
 from beearm.ctrl_native import NativeCtrl
 from beearm.hil import Command, RunSpec
 from beearm.sim import episode
+from conftest import fw_build
 
 TICKS = 450
 Q0 = np.array(tuning.CIRCLE_Q0)  # a training pose (not HOME_Q): the tuner's own start

@@ -18,7 +18,6 @@ interrupt, so nothing else is counted.
 from __future__ import annotations
 
 import dataclasses
-import re
 import shutil
 import subprocess
 from pathlib import Path

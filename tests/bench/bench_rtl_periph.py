@@ -33,6 +33,7 @@ TITLE = "RTL peripherals: encoder edge rate, PWM resolution, RTL suite time"
 
 def _encoder() -> str:
     import harness
+
     from beearm.hw.qep import QEPChannel, max_edge_rate
 
     v = harness.verilog(QEPChannel(), "beearm_qep")
@@ -78,6 +79,7 @@ def _encoder() -> str:
 
 def _pwm() -> str:
     import harness
+
     from beearm.hw.pwm import CLK_HZ, PWMChannel, resolution_bits
 
     freqs = [1_000, 5_000, 10_000, 20_000, 24_414, 25_000, 50_000, 100_000]

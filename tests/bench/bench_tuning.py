@@ -36,7 +36,6 @@ from __future__ import annotations
 import multiprocessing
 import os
 import re
-import threading
 import time
 from concurrent.futures import ProcessPoolExecutor, ThreadPoolExecutor
 from pathlib import Path

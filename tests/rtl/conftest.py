@@ -6,10 +6,10 @@ from __future__ import annotations
 import collections
 
 import pytest
-
 from harness import SIMULATORS, require_simulator
+
 # Re-exported: see tests/conftest.py (a test's `from conftest import` may land here).
-from support import ROOT, IN_CI, fw_build, require_tool, run_c_test  # noqa: F401
+from support import IN_CI, ROOT, fw_build, require_tool, run_c_test  # noqa: F401
 
 _tally: dict[str, collections.Counter] = {s: collections.Counter() for s in SIMULATORS}
 

@@ -14,12 +14,12 @@ from __future__ import annotations
 import random
 
 import cocotb
-from cocotb.triggers import ClockCycles, FallingEdge, RisingEdge
+from cocotb.triggers import ClockCycles, FallingEdge
 from cocotbext.axi import AxiLiteBus, AxiLiteMaster
+from regmodel import SLVERR, BankModel
+from tbutil import record, reset, start_clock
 
 from beearm.hw import regmap
-from regmodel import OKAY, SLVERR, BankModel
-from tbutil import record, reset, start_clock
 
 RM = regmap.MAP
 A = {r.name: r.offset for r in RM.registers}

@@ -7,7 +7,6 @@ import random
 
 import cocotb
 from cocotb.triggers import ClockCycles, FallingEdge
-
 from tbutil import param, record, reset, start_clock
 
 

@@ -13,9 +13,9 @@ import random
 
 import cocotb
 from cocotb.triggers import FallingEdge, RisingEdge, Timer
+from tbutil import CLK_NS, param, record, reset, start_clock
 
 from beearm.hw.pwm import Align, Mode, pulse_window
-from tbutil import CLK_NS, param, record, reset, start_clock
 
 DUTY_BITS = 17
 

@@ -11,10 +11,10 @@ from __future__ import annotations
 import random
 
 import cocotb
-from cocotb.triggers import FallingEdge, RisingEdge, Timer
+from cocotb.triggers import FallingEdge, Timer
+from tbutil import CLK_NS, param, record, reset, start_clock
 
 from beearm.hw.qep import min_edge_interval
-from tbutil import CLK_NS, param, record, reset, start_clock
 
 PS = 1000 * CLK_NS  # one clock in ps
 GRAY = [(0, 0), (1, 0), (1, 1), (0, 1)]  # forward (A leads B) sequence of (A, B)

@@ -6,13 +6,13 @@ on many more random cases, in the Amaranth simulator: tests/test_bank_sim.py."""
 
 from __future__ import annotations
 
+import harness
+import lintcheck
 import pytest
 from amaranth import Module, Signal
 from amaranth.lib import wiring
 from amaranth.lib.wiring import In, Out
 
-import harness
-import lintcheck
 from beearm.hw import regmap
 from beearm.hw.core import Core
 

@@ -4,12 +4,11 @@ makes the pytest case fail (so a failing cocotb test can never pass silently).""
 
 from __future__ import annotations
 
+import harness
 import pytest
-from amaranth import Module, Signal, unsigned
+from amaranth import Module, unsigned
 from amaranth.lib import wiring
 from amaranth.lib.wiring import In, Out
-
-import harness
 
 
 class Counter(wiring.Component):

@@ -3,9 +3,9 @@ Verilator and Icarus (tests/rtl/tb_pwm.py), and the Verilator -Wall lint."""
 
 from __future__ import annotations
 
+import harness
 import pytest
 
-import harness
 from beearm.hw.pwm import PWMChannel
 
 TOP = "beearm_pwm"

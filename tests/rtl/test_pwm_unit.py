@@ -12,7 +12,8 @@ from __future__ import annotations
 import random
 
 from amaranth.sim import Simulator
-from hypothesis import HealthCheck, given, settings, strategies as st
+from hypothesis import HealthCheck, given, settings
+from hypothesis import strategies as st
 
 from beearm.hw.pwm import MIN_PERIOD, Align, Mode, PWMChannel, pulse_window, resolution_bits
 

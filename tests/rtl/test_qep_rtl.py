@@ -3,9 +3,9 @@ Verilog on Verilator and Icarus (tests/rtl/tb_qep.py), and the Verilator -Wall l
 
 from __future__ import annotations
 
+import harness
 import pytest
 
-import harness
 from beearm.hw.qep import QEPChannel
 
 TOP = "beearm_qep"

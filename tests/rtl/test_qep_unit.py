@@ -9,7 +9,8 @@
 from __future__ import annotations
 
 from amaranth.sim import Simulator
-from hypothesis import given, settings, strategies as st
+from hypothesis import given, settings
+from hypothesis import strategies as st
 
 from beearm.hw.qep import QEPChannel, min_edge_interval
 
