@@ -48,3 +48,22 @@ def run_c_test(binary: Path, *args: str, runner: list[str] | None = None, input:
     sys.stdout.write(proc.stdout)
     assert proc.returncode == 0, f"{binary.name} failed:\n{proc.stdout}\n{proc.stderr}"
     return proc
+
+
+def arm_when_ready(link, timeout: float = 10.0) -> None:
+    """ARM, retried while the firmware answers NAK NOT_READY (no plant snapshot yet: a
+    board on a serial line starts ticking only when the plant's first sense arrives, and
+    under load that can be after the test's first command)."""
+    import time
+
+    from beearm.link import NakError
+
+    deadline = time.monotonic() + timeout
+    while True:
+        try:
+            link.arm()
+            return
+        except NakError as exc:
+            if exc.reason_name != "NOT_READY" or time.monotonic() > deadline:
+                raise
+            time.sleep(0.02)

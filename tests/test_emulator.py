@@ -37,7 +37,7 @@ from beearm import experiments as E
 from beearm import protocol as P
 from beearm.cli import main as beearm_main
 from beearm.link import Link, LinkError, NakError
-from support import fw_build, require_tool
+from support import arm_when_ready, fw_build, require_tool
 
 TICK_HZ = 1000  # configTICK_RATE_HZ (fw/port/freertos/FreeRTOSConfig.h)
 SCTLR_M, SCTLR_C, SCTLR_Z, SCTLR_I = 1 << 0, 1 << 2, 1 << 11, 1 << 12
@@ -384,7 +384,7 @@ def test_plant_loss_latches_link_loss_with_duties_zero(images):
                 with Link.serial(dev) as link:
                     link.hello()
                     link.set_param("TELEMETRY_EVERY", 1)
-                    link.arm()
+                    arm_when_ready(link)
                     deadline = time.monotonic() + 10
                     armed = False
                     while not armed and time.monotonic() < deadline:

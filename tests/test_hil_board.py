@@ -42,7 +42,7 @@ from beearm import hil, hilmux, tables
 from beearm import protocol as P
 from beearm.hil import Command, RunSpec
 from beearm.link import Link
-from support import fw_build, require_tool
+from support import arm_when_ready, fw_build, require_tool
 
 HOME = np.array(E.HOME_Q)
 GOAL = HOME + np.array([0.12, -0.08, 0.0, 0.1, 0.0, -0.15])
@@ -270,7 +270,7 @@ def test_plant_closing_latches_link_loss(fw_exe, tmp_path):
             dev = mux(srv.port)
             with Link.serial(dev) as link:
                 link.hello()
-                link.arm()
+                arm_when_ready(link)
                 assert any(t.state == "ARMED" for t in _records(link, 1.0)), "never armed"
                 srv.stop()
                 last = None
