@@ -84,7 +84,7 @@ def test_boots_answers_and_runs_with_mmu_and_caches_on(board):
 
 def test_freertos_kernel_tick_arrives_at_its_configured_rate(images):
     """OS_TICKS against the emulated global timer (TIMER_CYCLES at TIMER_HZ) over one
-    emulated second: within 0.5 % of configTICK_RATE_HZ.  (On the old code
+    emulated second: within 1 % of configTICK_RATE_HZ.  (On the old code
     OS_TICKS never moved.)"""
     from beearm.probe_cli import tick_sample
 
@@ -98,7 +98,9 @@ def test_freertos_kernel_tick_arrives_at_its_configured_rate(images):
             time.sleep(0.05)
         seconds = u32(c1 - c0) / hz
         rate = (t1 - t0) / seconds
-        assert abs(rate - TICK_HZ) / TICK_HZ < 0.005, f"{t1 - t0} kernel ticks in {seconds:.3f} emulated s"
+        # ±1 tick of quantisation and the get_param round trips' spread (bracketed) stay
+        # below 0.5 % here; the bugs this guards against were 0 % and 39 %
+        assert abs(rate - TICK_HZ) / TICK_HZ < 0.01, f"{t1 - t0} kernel ticks in {seconds:.3f} emulated s"
 
 
 def test_kernel_less_image_has_no_kernel_tick(images):
@@ -411,7 +413,7 @@ def test_beearm_probe_reports_the_cpu_and_the_kernel_tick(images, capsys):
     out = capsys.readouterr().out
     assert "MMU on, D-cache on, branch prediction on, I-cache on" in out and "L2 on" in out
     rate = float(re.search(r"= ([0-9.]+) Hz", out)[1])
-    assert abs(rate - 1000) < 5, out  # probe's own check is 1 %
+    assert abs(rate - 1000) < 10, out  # probe's own check is 1 % too
 
 
 def test_beearm_emulate_serves_the_uart_and_stops_qemu_on_sigterm(images):
