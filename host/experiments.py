@@ -54,6 +54,11 @@ def circle_geometry(radius_mm: float, q0=HOME_Q) -> dict:
 def circle_spec(kind: str, *, radius_mm: float = 40.0, period_s: float = 4.0, turns: int = 1,
                 settle_s: float = 0.5, payload_scale: float = 1.0, friction_scale: float = 1.0,
                 q0=HOME_Q, table_image: bytes | None = None, name: str | None = None) -> RunSpec:
+    """The circle experiment (Figs. 11–12) for controller ``kind``: arm at q0 (rad), hold,
+    then ``turns`` circles of ``radius_mm`` (mm) taking ``period_s`` (s) each in the tool's
+    plane, through the firmware's own IK stream, and ``settle_s`` (s) of holding after;
+    ``payload_scale``/``friction_scale`` change the plant (robustness runs); ``table_image``
+    is downloaded first (None: the firmware's compiled-in table of ``kind``)."""
     g = circle_geometry(radius_mm, q0)
     ramp = min(period_s / 4, 0.5)  # the firmware's tangential ramp (runtime.c cmd_traj_circle)
     duration = period_s * turns + ramp
@@ -70,6 +75,8 @@ def circle_spec(kind: str, *, radius_mm: float = 40.0, period_s: float = 4.0, tu
 
 def square_spec(kind: str, *, amplitude: float = 0.15, half_period_s: float = 0.75,
                 joints=range(6), q0=HOME_Q, table_image: bytes | None = None) -> RunSpec:
+    """The square wave per joint (Fig. 10): for each of ``joints`` in turn, steps of
+    +``amplitude``, −``amplitude`` (rad) about q0 and back, each held ``half_period_s`` (s)."""
     hp = int(round(half_period_s * 1000))
     q0 = np.asarray(q0, float)
     cmds = [Command(ARM_TICK, "arm")]
