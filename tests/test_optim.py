@@ -10,7 +10,7 @@ from hypothesis import strategies as st
 from beearm import optim
 from beearm.optim_abc import ClassicABC, ModifiedABC, fitness
 from beearm.optim_acor import ACOR
-from beearm.optim_functions import FUNCTIONS, rastrigin, sphere
+from optim_functions import FUNCTIONS, rastrigin, sphere
 
 METHODS = ["mabc", "abc", "ga", "acor"]
 

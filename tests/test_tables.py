@@ -15,10 +15,10 @@ import pytest
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
+import tables_c as TC
 from beearm import fixedpoint as fx
 from beearm import fuzzy as fz
 from beearm import tables as T
-from beearm import tables_c as TC
 
 ONE = fz.ONE
 

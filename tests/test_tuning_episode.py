@@ -126,7 +126,8 @@ def test_no_firmware_struct_is_mirrored_in_python():
     import ctypes
     import inspect
 
-    from beearm import ctrl_native, fuzzy_c, tables_c
+    import tables_c
+    from beearm import ctrl_native, fuzzy_c
 
     for mod in (ctrl_native, fuzzy_c, tables_c, episode):
         mirrors = [n for n, o in vars(mod).items() if inspect.isclass(o) and issubclass(o, (ctypes.Structure, ctypes.Union))]

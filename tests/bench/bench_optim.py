@@ -71,7 +71,7 @@ ABC_DOC = ROOT / "docs" / "abc.md"
 
 def _ours(method: str, fname: str, seed: int):
     from beearm import optim
-    from beearm.optim_functions import FUNCTIONS
+    from optim_functions import FUNCTIONS
     f, h = FUNCTIONS[fname]
     t = time.perf_counter()
     opt = optim.make(method, f, -h * np.ones(D), h * np.ones(D), budget=EVALS, seed=seed, runs=RUNS,
@@ -82,7 +82,7 @@ def _ours(method: str, fname: str, seed: int):
 
 
 def _external(name: str, fname: str, seed: int):
-    from beearm.optim_functions import FUNCTIONS
+    from optim_functions import FUNCTIONS
     f, h = FUNCTIONS[fname]
     lo, hi = -h * np.ones(D), h * np.ones(D)
     t = time.perf_counter()

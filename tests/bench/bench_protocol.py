@@ -11,8 +11,8 @@ from __future__ import annotations
 
 import time
 
+import protocol_c as PC
 from beearm import protocol as P
-from beearm import protocol_c as PC
 
 TITLE = "Wire protocol codec throughput (C and Python)"
 

@@ -11,8 +11,8 @@ from __future__ import annotations
 import ctypes as C
 from functools import lru_cache
 
-from . import protocol_spec as S
-from .native import library
+from beearm import protocol_spec as S
+from beearm.native import library
 
 _DROPS = ("oversize", "bad_cobs", "runt", "bad_crc", "unknown_type", "bad_length")
 #: bk_rx_t values -> verdict names used by beearm.protocol

@@ -5,7 +5,7 @@ COMMITTED: from that point on they are the reference that both the Python and th
 implementations are tested against (``tests/test_protocol_vectors.py``), in both
 directions (fields → wire bytes, wire bytes → verdicts, frames and fields).  Unlike the
 codegen outputs they are never rewritten by ``make generate``: a change of the wire
-format must be a deliberate ``python -m beearm.protocol_vectors --write --force`` and a
+format must be a deliberate ``python tests/protocol_vectors.py --write --force`` and a
 reviewed diff, together with a protocol version bump.
 
 Contents: CRC check values; COBS examples; for every message type several seeded-random
@@ -21,9 +21,9 @@ import json
 import random
 import sys
 
-from . import protocol as P
-from . import protocol_spec as S
-from .paths import ROOT
+from beearm import protocol as P
+from beearm import protocol_spec as S
+from beearm.paths import ROOT
 
 PATH = ROOT / "tests" / "vectors" / "protocol.json"
 
@@ -216,7 +216,7 @@ def write_seeds(vectors: dict) -> int:
 
 
 def main(argv: list[str] | None = None) -> int:
-    ap = argparse.ArgumentParser(prog="python -m beearm.protocol_vectors", description=__doc__.split("\n")[0])
+    ap = argparse.ArgumentParser(prog="python tests/protocol_vectors.py", description=__doc__.split("\n")[0])
     ap.add_argument("--write", action="store_true", help=f"write {PATH.relative_to(ROOT)}")
     ap.add_argument("--force", action="store_true", help="overwrite the committed reference")
     ap.add_argument("--seeds", action="store_true",
