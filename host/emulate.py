@@ -113,7 +113,7 @@ class Emulator:
 
     def __init__(self, image: str | os.PathLike, port: int = 0, *, log: Path | None = None,
                  extra: list[str] | None = None, start_timeout: float = 20.0,
-                 wait_ready: bool | None = None, icount: int | None = ICOUNT_SHIFT):
+                 wait_ready: bool | None = None, icount: int | None = ICOUNT_SHIFT, paused: bool = False):
         exe = shutil.which(QEMU)
         if exe is None:
             raise EmulatorError(f"{QEMU} not found (Debian package qemu-system-arm)")
@@ -130,6 +130,7 @@ class Emulator:
                "-monitor", "none",
                "-qmp", f"unix:{self.qmp_path},server=on,wait=off",
                *(["-icount", f"shift={icount},align=off,sleep=off"] if icount is not None else []),
+               *(["-S"] if paused else []),
                *(extra or [])]
         self.cmd = cmd
         self._logf = open(self.log_path, "w")
@@ -152,8 +153,24 @@ class Emulator:
                     raise EmulatorError(f"qemu did not open its UART on 127.0.0.1:{self.port}")
                 time.sleep(0.05)
 
-        if wait_ready:
+        if wait_ready and not paused:
             self.wait_ready(start_timeout)
+
+    def uart_connected(self) -> bool:
+        """Whether QEMU has accepted a client on the board's UART (its chardev says so)."""
+        serial = [c for c in self._qmp_cmd("query-chardev") if c["label"] == "serial0"]
+        return bool(serial) and not serial[0]["filename"].startswith("disconnected:")
+
+    def resume(self, timeout: float = 5.0) -> None:
+        """Start the CPUs of an emulator created with ``paused=True`` once a client is
+        connected to the UART, so not a byte the image sends at boot is lost (QEMU drops
+        what a server chardev sends while nobody is connected)."""
+        deadline = time.monotonic() + timeout
+        while not self.uart_connected():
+            if time.monotonic() > deadline:
+                raise EmulatorError("resume: nobody connected to the board's UART")
+            time.sleep(0.01)
+        self._qmp_cmd("cont")
 
     def wait_ready(self, timeout: float = 10.0) -> None:
         """Until the image answers HELLO on its UART.  Bytes that reach the UART before

@@ -73,6 +73,9 @@ PARAMS: tuple[Param, ...] = (
     Param(28, "CPU_TTBR0", "RO", -(2**31), I32_MAX, 0, "address | bits",
           "TTBR0: physical address of the translation table (bits 31:14) and its walk attributes; 0 on fw-host"),
     Param(29, "CPU_L2", "RO", 0, 1, 0, "—", "1 when the PL310 L2 cache is enabled; 0 on fw-host"),
+    Param(32, "TIMER_AT_OS_TICKS", "RO", -(2**31), I32_MAX, 0, "cycles",
+          "TIMER_CYCLES latched when OS_TICKS was last read: with it the pair is one instant, "
+          "so a tick rate measured over the link owes nothing to round-trip times; 0 on fw-host"),
     # Bench diagnostic (docs/runtime.md "Fault report"): a 32-bit load at a physical
     # address through the MMU.  An address the map leaves unmapped aborts — the fault
     # report on the UART, the core parked, the drives off by the FPGA watchdog — so it is

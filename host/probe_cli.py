@@ -30,12 +30,11 @@ def _connect(args):
 
 
 def tick_sample(link) -> tuple[int, int]:
-    """(OS_TICKS, TIMER_CYCLES at the moment OS_TICKS was read): the timer is read just
-    before and just after and the midpoint taken, so the round trips' time cancels."""
-    a = link.get_param("TIMER_CYCLES") & 0xFFFFFFFF
+    """(OS_TICKS, the global timer at that same instant): the firmware latches the timer
+    when OS_TICKS is read (TIMER_AT_OS_TICKS), so the link's round trips do not enter the
+    measurement — only the ±1 tick of quantisation does."""
     t = link.get_param("OS_TICKS")
-    b = link.get_param("TIMER_CYCLES") & 0xFFFFFFFF
-    return t, (a + (((b - a) & 0xFFFFFFFF) >> 1)) & 0xFFFFFFFF
+    return t, link.get_param("TIMER_AT_OS_TICKS") & 0xFFFFFFFF
 
 
 def probe(link, seconds: float = 1.0) -> tuple[list[str], bool]:

@@ -90,7 +90,7 @@ def test_freertos_kernel_tick_arrives_at_its_configured_rate(images):
 
     with emulate.Emulator("freertos") as emu, Link.serial(emu.url) as link:
         hz = link.get_param("TIMER_HZ")
-        t0, c0 = tick_sample(link)  # the timer read on both sides of OS_TICKS
+        t0, c0 = tick_sample(link)  # OS_TICKS and the timer latched with it
         while True:
             t1, c1 = tick_sample(link)
             if u32(c1 - c0) > hz:
@@ -98,8 +98,8 @@ def test_freertos_kernel_tick_arrives_at_its_configured_rate(images):
             time.sleep(0.05)
         seconds = u32(c1 - c0) / hz
         rate = (t1 - t0) / seconds
-        # ±1 tick of quantisation and the get_param round trips' spread (bracketed) stay
-        # below 0.5 % here; the bugs this guards against were 0 % and 39 %
+        # ±1 tick of quantisation at each end of 1 s: ≤ 0.2 %; the bugs this guards
+        # against were 0 % and 39 % of the rate
         assert abs(rate - TICK_HZ) / TICK_HZ < 0.01, f"{t1 - t0} kernel ticks in {seconds:.3f} emulated s"
 
 
@@ -229,9 +229,10 @@ def test_mmio_image_stops_in_its_no_fpga_state(images, image):
     """Nothing answers at the FPGA bridge of the emulated board: the MMIO image's probe
     of the register bank aborts (synchronous external abort at 0xFF200000), reported
     once on the UART; nothing ever armed the drives."""
-    with emulate.Emulator(image) as emu:
+    with emulate.Emulator(image, paused=True) as emu:  # connected before the image runs
         s = socket.create_connection(("127.0.0.1", emu.port))
         s.settimeout(0.2)
+        emu.resume()
         raw = b""
         deadline = time.monotonic() + 10
         while not FAULT_RE.search(raw) and time.monotonic() < deadline:

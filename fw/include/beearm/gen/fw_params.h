@@ -30,11 +30,12 @@
 #define BK_PARAM_CPU_SCTLR 27u /* bits: Cortex-A9 SCTLR (M bit 0: MMU, C bit 2: D-cache, Z bit 11: branch prediction, I bit 12: I-cache); 0 on fw-host */
 #define BK_PARAM_CPU_TTBR0 28u /* address | bits: TTBR0: physical address of the translation table (bits 31:14) and its walk attributes; 0 on fw-host */
 #define BK_PARAM_CPU_L2 29u /* —: 1 when the PL310 L2 cache is enabled; 0 on fw-host */
+#define BK_PARAM_TIMER_AT_OS_TICKS 32u /* cycles: TIMER_CYCLES latched when OS_TICKS was last read: with it the pair is one instant, so a tick rate measured over the link owes nothing to round-trip times; 0 on fw-host */
 #define BK_PARAM_PEEK_ADDR 30u /* address: physical address (as int32) that reading PEEK_DATA loads from */
 #define BK_PARAM_PEEK_DATA 31u /* —: the 32-bit word at PEEK_ADDR, read when this is read (0 on fw-host: nothing is loaded) */
 
 /* ids are < BK_PARAM_ID_LIMIT: the firmware keeps its values in an array indexed by id */
-#define BK_PARAM_ID_LIMIT 32u
+#define BK_PARAM_ID_LIMIT 33u
 
 /* X(id, NAME, access, lo, hi, default, disarmed_only) */
 #define BK_PARAM_LIST(X) \
@@ -60,6 +61,7 @@
     X(27, CPU_SCTLR, BK_PARAM_RO, -2147483648, 2147483647, 0, 0) \
     X(28, CPU_TTBR0, BK_PARAM_RO, -2147483648, 2147483647, 0, 0) \
     X(29, CPU_L2, BK_PARAM_RO, 0, 1, 0, 0) \
+    X(32, TIMER_AT_OS_TICKS, BK_PARAM_RO, -2147483648, 2147483647, 0, 0) \
     X(30, PEEK_ADDR, BK_PARAM_RW, -2147483648, 2147483647, 0, 1) \
     X(31, PEEK_DATA, BK_PARAM_RO, -2147483648, 2147483647, 0, 0) \
 
