@@ -118,6 +118,7 @@ class Emulator:
         if exe is None:
             raise EmulatorError(f"{QEMU} not found (Debian package qemu-system-arm)")
         self.image = image_path(image)
+        self.machine = MACHINE
         if wait_ready is None:  # the HIL builds answer on their UART; MMIO ones stop (no FPGA)
             wait_ready = "-hil" in self.image.name
         self.port = port or free_port()

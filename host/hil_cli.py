@@ -48,7 +48,7 @@ def _run(args, experiments: tuple[str, ...]) -> int:
         from beearm import emulate
 
         try:  # the emulated board is a board on one serial line: board mode below
-            emu = emulate.Emulator(args.emulate)
+            emu = emulate.Emulator(args.emulate, wait_ready=True)  # an ELF path too: HIL expected
         except emulate.EmulatorError as exc:
             print(f"error: {exc}", file=sys.stderr)
             return 1
@@ -89,7 +89,7 @@ def _run_with(args, experiments, kinds, out, table, circle_kw, emu) -> int:
     finally:
         if mux is not None:
             mux.close()
-    backend = (f"the emulated board (`{emu.image.name}` on QEMU npcm750-evb, "
+    backend = (f"the emulated board (`{emu.image.name}` on QEMU {emu.machine}, "
                f"over its UART through `beearm.hilmux`)" if emu is not None else
                f"a board on `{args.port}` (through `beearm.hilmux`)" if mux is not None else
                f"a controller on `{args.port}`" if getattr(args, "port", None) else

@@ -87,8 +87,7 @@ static void l1_dcache_invalidate_all(void)
 static void l2_enable(void)
 {
 #if BK_BOARD_L2C_BASE
-    const uint32_t b = BK_BOARD_L2C_BASE;
-    if (REG32(b + L2_CTRL) & 1u) return; /* startup.S turned a boot loader's off */
+    const uint32_t b = BK_BOARD_L2C_BASE; /* off here: startup.S turned a boot loader's off */
     REG32(b + L2_TAG_LAT) = BK_BOARD_L2C_TAG_LATENCY;
     REG32(b + L2_DATA_LAT) = BK_BOARD_L2C_DATA_LATENCY;
     REG32(b + L2_AUX) = REG32(b + L2_AUX) | L2_AUX_SET;

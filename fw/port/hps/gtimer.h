@@ -1,7 +1,8 @@
 /* The Cortex-A9 MPCore global timer (PERIPHBASE + 0x200): a 64-bit up-counter at
  * PERIPHCLK (board.h: 231.25 MHz on the DE1-SoC, 100 MHz on the emulated board), shared
  * by both cores — the time base of every HPS image (bk_osal_now_ns on FreeRTOS and bare
- * metal) and the clock the control tick's execution time is measured with. */
+ * metal) and the clock the control tick's execution time is measured with.  Started by
+ * bk_cpu_init() (cpu.c) before main(), so a read is two device loads, no set-up check. */
 #ifndef BEEARM_HPS_GTIMER_H
 #define BEEARM_HPS_GTIMER_H
 
@@ -15,8 +16,7 @@
 
 static inline uint64_t bk_gtimer_cycles(void)
 {
-    uint32_t hi, lo;
-    if (!(BK_GTIMER_CONTROL & 1u)) BK_GTIMER_CONTROL = 1u; /* enable, prescaler 0 */
+    uint32_t hi, lo; /* running since bk_cpu_init (start-up), before any reader */
     do { /* the halves are not latched together: re-read until hi is stable */
         hi = BK_GTIMER_COUNT_HI;
         lo = BK_GTIMER_COUNT_LO;
