@@ -58,9 +58,10 @@ QEMU = "qemu-system-arm"
 # the emulated timers exact (the kernel tick is held against the global timer by the
 # tests) and timing repeatable: without -icount QEMU's timers follow the host's wall clock
 # while the vCPU runs at whatever speed the host gives it, and kernel ticks are lost
-# (measured: 388 kernel ticks per emulated second instead of 1000, docs/runtime.md).
-# Why 8 ns: the vCPU executes some 40–60 M instructions per wall second here (the UART
-# is polled: MMIO-heavy), so emulated time runs at roughly 30–50 % of real time — slow
+# (as many as the host's load decides: 984 of 1000 per emulated second on a quiet machine,
+# 388 under load; make bench BENCH=emulator, docs/runtime.md).
+# Why 8 ns: the vCPU executes some 40–90 M instructions per wall second here (the UART
+# is polled: MMIO-heavy), so emulated time runs at roughly 30–75 % of real time — slow
 # enough that a control tick (≤ 28 k instructions measured, 225 µs emulated) stays far
 # inside its 900 µs deadline, fast enough that the HIL image's 1 s plant-silence timeout
 # passes in a few wall seconds.  The emulated board's *timing* says nothing about the
