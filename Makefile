@@ -44,9 +44,9 @@ test: $(STAMP)
 	$(PY) -m pytest
 
 # The RTL summary (one line per simulator: ran or not, passed/failed/skipped) comes from
-# tests/rtl/conftest.py.
+# tests/hw/rtl/conftest.py.
 sim: $(STAMP)
-	$(PY) -m pytest tests/rtl -q
+	$(PY) -m pytest tests/hw -q
 
 bench: $(BENCH_STAMP)
 	$(PY) tests/bench/run.py $(if $(BENCH),--only $(BENCH),)

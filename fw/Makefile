@@ -81,7 +81,7 @@ endif
 .PHONY: all check size clean fuzz
 all: $(TARGETS)
 
-# Every fw/fuzz/fuzz_<name>.c -> build/fw/fuzz/fuzz_<name> (tests/test_fuzz.py runs them).
+# Every fw/fuzz/fuzz_<name>.c -> build/fw/fuzz/fuzz_<name> (tests/fw/test_fuzz.py runs them).
 fuzz:
 	$(MAKE) VARIANT=fuzz all
 
@@ -131,7 +131,7 @@ POSIX_OBJ  := $(patsubst %.c,$(OUT)/obj/posix/%.o,$(POSIX_SRC))
 .PHONY: fw-host image image-hil fw-arm osal-test hal-sil-test
 fw-host: $(OUT)/fw-host
 
-# Unit test of the POSIX OSAL backend (tests/test_fw_host.py runs it natively and under
+# Unit test of the POSIX OSAL backend (tests/fw/test_fw_host.py runs it natively and under
 # sanitizers).
 osal-test: $(OUT)/tests/posix/test_osal_posix
 
@@ -209,7 +209,7 @@ $(IMG)/beearm-baremetal.elf: $(IMAGE_OBJ) $(OUT)/libbeearm.a port/hps/hps.ld
 # The board in HIL mode: the same super-loop built with -DBK_HIL_BOARD over the SIL HAL
 # (nothing writes the FPGA bank: its outputs stay inert) and the HIL plant link sharing
 # the UART with the host link at BK_HIL_BAUD (docs/runtime.md).  The link map lists
-# every object linked (tests/test_hil_board.py checks hal_mmio is not).
+# every object linked (tests/wire/test_hil_board.py checks hal_mmio is not).
 HIL_IMAGE_SRC := $(RT_SRC) runtime/hal_sil.c runtime/hil_link.c port/baremetal/osal_baremetal.c $(HPS_SRC) port/hps/main_baremetal.c
 HIL_IMAGE_OBJ := $(patsubst %.c,$(IMG)/obj/bmhil/%.o,$(HIL_IMAGE_SRC)) $(STARTUP_OBJ)
 

@@ -43,7 +43,7 @@ from amaranth import Cat, Const, Module, Mux, Signal
 from amaranth.lib import wiring
 from amaranth.lib.wiring import In, Out
 
-from . import regmap as rmod
+from beearm.hw import regmap as rmod
 
 OKAY, SLVERR = 0b00, 0b10
 

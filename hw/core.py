@@ -30,12 +30,13 @@ from amaranth import Module, Signal
 from amaranth.lib import wiring
 from amaranth.lib.wiring import In, Out
 
-from . import regmap as rmod
-from .bank import RegisterBank, axil_members, connect_axil, ro_constants
-from .pwm import PWMChannel
-from .qep import QEPChannel
-from .tick import Snapshot, TickTimer
-from .watchdog import Watchdog
+from beearm.hw import regmap as rmod
+from beearm.hw.bank import RegisterBank, axil_members, connect_axil, ro_constants
+from beearm.hw.pwm import PWMChannel
+from beearm.hw.qep import QEPChannel
+from beearm.hw.tick import Snapshot, TickTimer
+from beearm.hw.verilog import emit
+from beearm.hw.watchdog import Watchdog
 
 
 class Core(wiring.Component):
@@ -153,7 +154,7 @@ class Core(wiring.Component):
 
 def connect_qep(m: Module, bank: RegisterBank, ch: int, q: QEPChannel, timebase) -> None:
     """Wire encoder channel ``q`` (pins excepted) to its QEP``ch`` registers: also used by
-    tests/test_qep_oneshot.py, so the Amaranth-simulator tests see the core's wiring."""
+    tests/hw/test_qep_oneshot.py, so the Amaranth-simulator tests see the core's wiring."""
     reg = lambda n: bank[f"QEP{ch}_{n}"]  # noqa: E731
     qs = reg("STATUS")
     ic = reg("INDEX_CTRL")
@@ -184,7 +185,6 @@ def connect_qep(m: Module, bank: RegisterBank, ch: int, q: QEPChannel, timebase)
 
 def core_verilog(rm: rmod.RegMap = rmod.MAP, name: str = "beearm_core", path=None):
     """Emit the shipped core Verilog (``build/hw/beearm_core/beearm_core.v`` by default)."""
-    from .verilog import emit
 
     return emit(Core(rm), name, path)
 

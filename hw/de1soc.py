@@ -39,10 +39,13 @@ from pathlib import Path
 
 from amaranth import Cat, Elaboratable, Module
 from amaranth.build import Attrs, Pins, Resource, Subsignal
+from amaranth.hdl import Instance
 from amaranth.lib import io
 from amaranth_boards.de1_soc import DE1SoCPlatform
 
-from . import regmap as rmod
+from beearm.hw import regmap as rmod
+from beearm.hw.core import Core
+from beearm.hw.verilog import emit
 
 TOP = "beearm_de1soc"
 CORE = "beearm_core"
@@ -167,7 +170,6 @@ class DE1SoCTop(Elaboratable):
         for table, res in ((HPS_DDR3, ddr), (HPS_IO, hio)):
             for n, (_p, d, qname) in table.items():
                 ports[f"{d}_{qname}"] = getattr(res, n).io
-        from amaranth.hdl import Instance
 
         m.submodules.soc = Instance("soc_system", **ports)
         return m
@@ -325,8 +327,6 @@ def generated_files() -> dict[str, str]:
 
 def build_project(out: Path) -> Path:
     """Write the Quartus project to ``out`` (see module doc); returns ``out``."""
-    from .core import Core
-    from .verilog import emit
 
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)

@@ -65,6 +65,7 @@ registers.  Latency: pins follow the configuration 2 cycles after the boundary c
 from __future__ import annotations
 
 import enum as _enum
+import math
 
 from amaranth import Module, Mux, Signal, signed
 from amaranth.lib import wiring
@@ -90,7 +91,6 @@ class Align(_enum.IntEnum):
 
 def resolution_bits(f_pwm_hz: float, clk_hz: int = CLK_HZ) -> float:
     """Duty resolution in bits at PWM frequency ``f_pwm_hz`` (either alignment)."""
-    import math
 
     return math.log2(clk_hz / f_pwm_hz)
 

@@ -34,7 +34,7 @@ then a digital glitch filter, then the decoder:
 * Latency: ``count`` (and ``edge_time``) change on the (4 + L·S + φ)-th rising clock
   edge after a pin change, φ ∈ [0, S − 1] the sampling phase: 2 synchroniser flops, the
   sample that first sees the level, L more samples, the decoder register; S = 1: 4 + L
-  (tests/rtl/tb_qep.py ``edge_timestamps`` measures it).
+  (tests/hw/rtl/tb_qep.py ``edge_timestamps`` measures it).
 
 Decoder (x4, Gray code), direction: A leading B counts up (+1 per edge):
 (A,B) 00 → 10 → 11 → 01 → 00 is forward.  Both filtered phases changing on the same

@@ -23,7 +23,7 @@ from amaranth import Const, Module, Mux, Signal
 from amaranth.lib import wiring
 from amaranth.lib.wiring import In, Out
 
-from .regmap import TICK_PERIOD_MIN
+from beearm.hw.regmap import TICK_PERIOD_MIN
 
 
 class TickTimer(wiring.Component):

@@ -1,6 +1,6 @@
 """Amaranth → Verilog: the one place gateware becomes the Verilog that ships.
 
-Every consumer of generated Verilog (the cocotb benches under ``tests/rtl``, the Verilator
+Every consumer of generated Verilog (the cocotb benches under ``tests/hw/rtl``, the Verilator
 lint, the yosys resource estimate, the Quartus project) goes through :func:`emit`, so the
 benches test exactly the text that Quartus compiles.
 
@@ -11,7 +11,7 @@ incremental build (Verilator skips identical inputs, Icarus compares mtimes) is 
 triggered by a regeneration that changed nothing.
 
 Amaranth's Verilog carries no ``timescale``; simulators are given one by the runner
-(``tests/rtl/harness.py`` passes 1 ns / 1 ps).
+(``tests/hw/rtl/harness.py`` passes 1 ns / 1 ps).
 """
 
 from __future__ import annotations

@@ -22,7 +22,7 @@ from amaranth import Const, Module, Signal
 from amaranth.lib import wiring
 from amaranth.lib.wiring import In, Out
 
-from .regmap import WDOG_PET_MAGIC
+from beearm.hw.regmap import WDOG_PET_MAGIC
 
 
 class Watchdog(wiring.Component):

@@ -4,16 +4,16 @@ path + sums.
 :func:`sums` steps the Python :class:`beearm.sim.plant.Plant`'s own MuJoCo model and data
 (through the bindings' ``_address`` pointers) under the firmware's control path for
 ``len(target)`` ticks: the table the firmware's parser accepted and its fixed-point tick
-(:class:`beearm.ctrl_native.NativeCtrl`'s C-owned buffers, ``NativeCtrl.from_image``),
+(:class:`beearm.native.ctrl.NativeCtrl`'s C-owned buffers, ``NativeCtrl.from_image``),
 sensing and actuation through the firmware's armio over the SIL bank model (the objects
 fw-host links; ``make -C fw sil-io``).  It returns, with e_j(k) = q*_j(k) − c_j(k)/cpr_j
 and t_k = (k + 1)·Ts (s),
-  se  = Σ_k Σ_j e_j(k)²          in rad²  — the eq. 13 numerator of :mod:`beearm.tuning`;
+  se  = Σ_k Σ_j e_j(k)²          in rad²  — the eq. 13 numerator of :mod:`beearm.tuning.problem`;
   ita = Σ_k t_k · Σ_j |e_j(k)|   in rad·s — times Ts, the ITAE integral (criterion "itae").
 :func:`run` returns se alone; :func:`record` the per-tick duties and readings as well (the
-test against fw-host's SIL log).  ``beearm.tuning._episode`` (pure Python stepping, the
+test against fw-host's SIL log).  ``beearm.tuning.problem._episode`` (pure Python stepping, the
 conversions written out as a reference) stays the reference;
-``tests/test_tuning_episode.py`` holds the two to bit-identical sums.
+``tests/tuning/test_tuning_episode.py`` holds the two to bit-identical sums.
 
 The library is built on first use (gcc against the ``mujoco`` wheel's headers and
 library, the firmware's ``libbeearm.so`` dynamically linked, and fw-host's armio and SIL
@@ -31,10 +31,11 @@ from pathlib import Path
 
 import numpy as np
 
-from beearm.dh import N_JOINTS
+from beearm.arm.dh import N_JOINTS
+from beearm.native import build as fw_build
+from beearm.native.ctrl import lib as ctrl_lib
 from beearm.paths import BUILD, ROOT
-
-from . import cbuild
+from beearm.sim import cbuild
 
 SOURCE = ROOT / "sim" / "cplant" / "episode.c"
 LIB = BUILD / "sim" / "libepisode.so"
@@ -47,7 +48,6 @@ def build() -> Path:
     """Compile libepisode.so if it is missing or older than its sources (sim/cbuild.py);
     libbeearm.so is linked dynamically, only its prototypes are used; armio.o and
     hal_sil.o are fw-host's own objects."""
-    from beearm.native import build as fw_build
 
     fw = fw_build("host", "all", "sil-io")
     objs = [fw / "obj" / "posix" / "runtime" / f"{n}.o" for n in ("armio", "hal_sil")]
@@ -64,7 +64,6 @@ def build() -> Path:
 
 @lru_cache(maxsize=None)
 def lib() -> C.CDLL:
-    from beearm.ctrl_native import lib as ctrl_lib
 
     ctrl_lib()  # libbeearm.so loaded first
     L = C.CDLL(str(build()))

@@ -9,14 +9,14 @@ headers and library, and the firmware's protocol code), writes the arm's MJCF
 = delivered torque / K_t in A, and the cumulative counters — the columns of the Python
 server's CSV log, bit for bit).
 
-**Holds** (``holds=[k, ...]``, used by ``beearm.hil``): before the first sense of each
+**Holds** (``holds=[k, ...]``, used by ``beearm.rig.hil``): before the first sense of each
 listed tick the plant stops and :meth:`FastPlant.next_event` returns ``("hold", k)``;
 the caller issues its host commands and answers :meth:`go` (send the sense) or
 :meth:`abort` (drives unpowered, session end ``abort``).  The channel is the child's
 stdin/stdout; EOF on its stdin (this process gone) is an abort too.
 
 The Python server stays the reference and the full-featured one (paced mode, encoder
-noise, CSV logs): ``tests/test_sim_fast.py`` checks that both give bit-identical states
+noise, CSV logs): ``tests/sim/test_sim_fast.py`` checks that both give bit-identical states
 and currents for the same actuations.  Exit status / ``end`` of a session:
 0 ``done`` (all ticks), 3 ``timeout``, 4 ``error`` (accept/poll failed), 5 ``disconnect``
 (EOF, reset, failed send), 6 ``abort``; 2 is a usage or set-up error (raised at start).
@@ -33,12 +33,12 @@ from pathlib import Path
 
 import numpy as np
 
-from beearm.dh import N_JOINTS
+from beearm.arm.dh import N_JOINTS
+from beearm.native import build as fw_build
 from beearm.paths import BUILD, ROOT
-
-from . import cbuild
-from . import model as arm_model
-from .params import load
+from beearm.sim import cbuild
+from beearm.sim import model as arm_model
+from beearm.sim.params import load
 
 SOURCE = ROOT / "sim" / "cplant" / "plant_fast.c"
 EXE = BUILD / "sim" / "plant_fast"
@@ -55,7 +55,6 @@ class FastPlantError(RuntimeError):
 
 def build() -> Path:
     """Compile plant_fast if it is missing or older than its sources (sim/cbuild.py)."""
-    from beearm.native import build as fw_build
 
     lib = fw_build("host") / "libbeearm.a"
     mj, so = cbuild.mujoco_sdk("plant_fast")

@@ -3,7 +3,7 @@
 Everything physical about the simulated arm except its geometry lives in that file:
 motor constants (paper eqs. 33–36: J_M, B_M, K_M, K_b, R_a, gear ratio), gearhead
 friction, encoder resolution, link masses, payload, bus voltage and the step settings.
-The geometry is ``beearm.dh.DH_TABLE``; joint limits belong to ``beearm.kinematics``.
+The geometry is ``beearm.arm.dh.DH_TABLE``; joint limits belong to ``beearm.arm.kinematics``.
 
 Conventions (see the file's header): SI units; motor quantities at the motor shaft,
 gearhead quantities at the joint; ``gear`` = motor revolutions per joint revolution
@@ -31,6 +31,8 @@ except ImportError:  # Python 3.10
     import tomli as tomllib  # type: ignore[no-redef]
 from dataclasses import dataclass, fields, replace
 from pathlib import Path
+
+from beearm.arm.dh import N_JOINTS
 
 DEFAULT_PATH = Path(__file__).resolve().parent / "data" / "plant.toml"
 
@@ -187,7 +189,6 @@ def parse(doc: dict, n_joints: int) -> PlantParams:
 
 def load(path: str | Path | None = None) -> PlantParams:
     """Read and validate the plant parameter file (default: ``sim/data/plant.toml``)."""
-    from beearm.dh import N_JOINTS
 
     p = Path(path) if path is not None else DEFAULT_PATH
     try:

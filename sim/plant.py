@@ -36,11 +36,10 @@ from typing import NamedTuple
 
 import numpy as np
 
-from beearm.dh import N_JOINTS
-
-from . import model as arm_model
-from .params import PlantParams, load
-from .sensors import EncoderConfig, Encoders
+from beearm.arm.dh import N_JOINTS
+from beearm.sim import model as arm_model
+from beearm.sim.params import PlantParams, load
+from beearm.sim.sensors import EncoderConfig, Encoders
 
 
 class Sense(NamedTuple):

@@ -60,12 +60,12 @@ from typing import IO
 
 import numpy as np
 
-from beearm import protocol as P
-from beearm import protocol_spec as spec
-from beearm.dh import N_JOINTS
-
-from .params import DEFAULT_PATH
-from .plant import Plant
+from beearm.arm.dh import N_JOINTS
+from beearm.sim.params import DEFAULT_PATH
+from beearm.sim.plant import Plant
+from beearm.sim.sensors import EncoderConfig
+from beearm.wire import codec as P
+from beearm.wire import spec
 
 log = logging.getLogger("beearm.sim.server")
 
@@ -82,11 +82,11 @@ _ACT_SPEC = P.BY_NAME["hil_actuate"]
 _ACT_STRUCT = struct.Struct(_ACT_SPEC.struct_format)
 # per flat value (lo, hi) from the catalogue: the per-tick check without the generic
 # dataclass machinery (whose cost exceeds the MuJoCo step); any failure falls back to
-# beearm.protocol.unpack for the NAK reason, so the verdicts stay the catalogue's.
+# beearm.wire.codec.unpack for the NAK reason, so the verdicts stay the catalogue's.
 _ACT_BOUNDS = tuple(f.bounds for f in _ACT_SPEC.fields for _ in range(f.count))
 if (_SENSE_STRUCT.size != P.BY_NAME["hil_sense"].fixed_size
         or len(_ACT_BOUNDS) != len(_ACT_STRUCT.unpack(bytes(_ACT_STRUCT.size)))):
-    raise RuntimeError("beearm.protocol_spec's HIL layouts changed: update the server's fast path")
+    raise RuntimeError("beearm.wire.spec's HIL layouts changed: update the server's fast path")
 _HEAD = struct.Struct("<BBH")
 _CRC = struct.Struct("<H")
 _COBS_CODE = [bytes((n + 1,)) for n in range(254)]  # code byte of a zero-free run of n
@@ -95,12 +95,12 @@ _ACT_RAW_LEN = spec.HEADER_SIZE + _ACT_STRUCT.size + spec.CRC_SIZE
 
 def _crc16(data: bytes) -> int:
     # CRC-16/CCITT-FALSE (poly 0x1021, init 0xFFFF, no reflection) is binascii's CRC-CCITT
-    # started at 0xFFFF: C speed; tests check it against beearm.protocol.crc16
+    # started at 0xFFFF: C speed; tests check it against beearm.wire.codec.crc16
     return binascii.crc_hqx(data, 0xFFFF)
 
 
 def fast_frame(type_id: int, seq: int, body: bytes) -> bytes:
-    """Wire bytes of one frame, as beearm.protocol.encode_frame makes them (tested equal),
+    """Wire bytes of one frame, as beearm.wire.codec.encode_frame makes them (tested equal),
     for frames whose zero-free runs are all < 254 bytes (always true of hil_sense); longer
     runs go through the reference encoder."""
     head = _HEAD.pack(type_id, 0, seq) + body
@@ -155,7 +155,7 @@ class _Disconnected(Exception):
 
 
 class _Decoder(P.Decoder):
-    """``beearm.protocol.Decoder`` with a fast path for the common case — whole frames in
+    """``beearm.wire.codec.Decoder`` with a fast path for the common case — whole frames in
     one ``recv`` — giving the same verdicts and counters: a chunk that starts at a frame
     boundary is split at its 0x00 delimiters and each short piece (≤ MAX_RAW wire bytes,
     so it cannot be oversize) is un-COBSed in one call; anything else (a long piece, a
@@ -549,7 +549,6 @@ def read_log(path: str | Path) -> dict:
 # ---------------------------------------------------------------------------- CLI
 
 def main(argv: list[str] | None = None) -> int:
-    from .sensors import EncoderConfig
 
     ap = argparse.ArgumentParser(prog="python -m beearm.sim.server", description=__doc__.split("\n")[0])
     ap.add_argument("--port", type=int, required=True, help="TCP port on 127.0.0.1 (0: any free port)")

@@ -20,8 +20,8 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from beearm import protocol as P
-from beearm.armconfig import derive
+from beearm.sim.armconfig import derive
+from beearm.wire import codec as P
 
 ROOT = Path(__file__).resolve().parents[1]
 TS = 1e-3

@@ -1,7 +1,7 @@
 """ctypes view of the firmware's C protocol implementation (fw/src/{crc,cobs,protocol}.c).
 
 Used to test the C code against the same vectors and random streams as the Python
-codec (``beearm.protocol``), and by host tools that want the firmware's own decoder.
+codec (``beearm.wire.codec``), and by host tools that want the firmware's own decoder.
 All functions take Python bytes and return Python values; buffers are sized from the
 generated limits, so a call can never overrun them.
 """
@@ -11,11 +11,11 @@ from __future__ import annotations
 import ctypes as C
 from functools import lru_cache
 
-from beearm import protocol_spec as S
 from beearm.native import library
+from beearm.wire import spec as S
 
 _DROPS = ("oversize", "bad_cobs", "runt", "bad_crc", "unknown_type", "bad_length")
-#: bk_rx_t values -> verdict names used by beearm.protocol
+#: bk_rx_t values -> verdict names used by beearm.wire.codec
 RX_NAMES = {1: "ok", 2: "oversize", 3: "bad_cobs", 4: "runt", 5: "bad_crc", 6: "unknown_type", 7: "bad_length"}
 _NAK_BY_VALUE = {v: n for n, v, _ in S.ENUMS["nak"].values}
 

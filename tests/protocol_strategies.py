@@ -7,8 +7,8 @@ from __future__ import annotations
 
 from hypothesis import strategies as st
 
-from beearm import protocol as P
-from beearm import protocol_spec as S
+from beearm.wire import codec as P
+from beearm.wire import spec as S
 
 
 def field_values(f: S.Field, m: S.Message):

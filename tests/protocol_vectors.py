@@ -2,7 +2,7 @@
 
 The vectors are made from the Python codec and the catalogue, reviewed, and then
 COMMITTED: from that point on they are the reference that both the Python and the C
-implementations are tested against (``tests/test_protocol_vectors.py``), in both
+implementations are tested against (``tests/wire/test_protocol_vectors.py``), in both
 directions (fields → wire bytes, wire bytes → verdicts, frames and fields).  Unlike the
 codegen outputs they are never rewritten by ``make generate``: a change of the wire
 format must be a deliberate ``python tests/protocol_vectors.py --write --force`` and a
@@ -21,9 +21,9 @@ import json
 import random
 import sys
 
-from beearm import protocol as P
-from beearm import protocol_spec as S
 from beearm.paths import ROOT
+from beearm.wire import codec as P
+from beearm.wire import spec as S
 
 PATH = ROOT / "tests" / "vectors" / "protocol.json"
 

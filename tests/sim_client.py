@@ -10,8 +10,8 @@ import time
 
 import numpy as np
 
-from beearm import protocol as P
 from beearm.sim.server import _ACT_STRUCT, _Decoder, fast_frame
+from beearm.wire import codec as P
 
 SENSE = P.BY_NAME["hil_sense"].type_id
 NAK = P.BY_NAME["nak"].type_id

@@ -1,6 +1,6 @@
 """Shared test helpers (import with ``from support import ...``).
 
-Not named conftest: tests/rtl has its own conftest.py, and a plain ``import conftest``
+Not named conftest: tests/hw/rtl has its own conftest.py, and a plain ``import conftest``
 would pick whichever pytest imported first.
 
 Tool policy: a check that needs an external tool (iverilog, qemu-arm-static, an ARM
@@ -56,7 +56,7 @@ def arm_when_ready(link, timeout: float = 10.0) -> None:
     under load that can be after the test's first command)."""
     import time
 
-    from beearm.link import NakError
+    from beearm.wire.link import NakError
 
     deadline = time.monotonic() + timeout
     while True:

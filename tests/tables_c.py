@@ -84,7 +84,7 @@ def sweep_truncations(img: bytes) -> np.ndarray:
 
 def schedule(img: bytes, joint: int, e, de) -> np.ndarray:
     """Gains from joint's scheduler as the C parser built it from img: int64 (n, 3)."""
-    from beearm.fuzzy_c import _i32p
+    from beearm.native.fuzzy import _i32p
 
     st, bad, work = parse(img)
     if st:
@@ -95,7 +95,7 @@ def schedule(img: bytes, joint: int, e, de) -> np.ndarray:
     e = np.ascontiguousarray(e, dtype=np.int32)
     de = np.ascontiguousarray(de, dtype=np.int32)
     out = np.empty((e.size, 3), dtype=np.int32)
-    from beearm.fuzzy_c import lib as flib
+    from beearm.native.fuzzy import lib as flib
 
     flib().bk_fuzzy_schedule_batch(f, e.ctypes.data_as(_i32p), de.ctypes.data_as(_i32p),
                                    out.ctypes.data_as(_i32p), e.size)

@@ -22,7 +22,7 @@ def test_every_public_name_resolves_and_is_documented():
 
 
 def test_import_is_cheap():
-    code = "import sys, beearm; print(sorted(m for m in ('numpy', 'mujoco', 'beearm.kinematics') if m in sys.modules))"
+    code = "import sys, beearm; print(sorted(m for m in ('numpy', 'mujoco', 'beearm.arm.kinematics') if m in sys.modules))"
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True).stdout
     assert out.strip() == "[]"
 
@@ -57,7 +57,8 @@ def test_tune_returns_a_parameter_dict_that_builds():
 
 
 def test_run_and_specs_and_link_are_the_documented_objects():
-    from beearm import emulate, experiments, hil, link
+    from beearm.rig import emulate, experiments, hil
+    from beearm.wire import link
 
     assert beearm.run is hil.run and beearm.Link is link.Link and beearm.Emulator is emulate.Emulator
     spec = beearm.circle_spec("fopid", radius_mm=20.0, period_s=2.0)

@@ -18,15 +18,20 @@ from pathlib import Path
 import pytest
 
 ROOT = Path(__file__).resolve().parents[1]
-PACKAGE_DIRS = {"host": "beearm", "hw": "beearm.hw", "sim": "beearm.sim"}
+# source folder → the import name of its files (pyproject.toml's package-dir)
+PACKAGE_DIRS = {"host/beearm": "beearm", "hw": "beearm.hw", "sim": "beearm.sim"}
 
 
 def _python_m_modules() -> list[str]:
     mods = []
     for folder, pkg in PACKAGE_DIRS.items():
-        for path in sorted((ROOT / folder).glob("*.py")):
-            if re.search(r'^if __name__ == "__main__"', path.read_text(), re.M):
-                mods.append(f"{pkg}.{path.stem}")
+        for path in sorted((ROOT / folder).rglob("*.py")):
+            rel = path.relative_to(ROOT / folder).with_suffix("").parts
+            name = ".".join((pkg, *rel))
+            if rel[-1] == "__main__":
+                mods.append(name.rsplit(".", 1)[0])
+            elif re.search(r'^if __name__ == "__main__"', path.read_text(), re.M):
+                mods.append(name.removesuffix(".__init__"))
     return mods
 
 

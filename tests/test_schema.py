@@ -16,9 +16,10 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from beearm import protocol_spec, schema, tables
+from beearm import schema, tables
 from beearm.hw import regmap
 from beearm.paths import FW_INCLUDE_GEN
+from beearm.wire import spec as protocol_spec
 
 LAYOUTS = [tables.HEADER, tables.CONTROLLER, tables.LIMITS, tables.FUZZY] + [m.body for m in protocol_spec.MESSAGES]
 
@@ -75,10 +76,10 @@ def test_field_and_layout_rules():
 
 
 def test_json_dump_agrees_with_the_generated_c():
-    """Every number in ``python -m beearm.schema --json`` that the firmware also holds is
+    """Every number in ``python -m beearm.codegen --schemas`` that the firmware also holds is
     the number in the generated headers: table header offsets and sizes, body lengths of
     every message, register offsets."""
-    out = subprocess.run([sys.executable, "-m", "beearm.schema", "--json"], capture_output=True, text=True,
+    out = subprocess.run([sys.executable, "-m", "beearm.codegen", "--schemas"], capture_output=True, text=True,
                          check=True).stdout
     d = json.loads(out)
     tl = _defines("table_layout.h")

@@ -11,7 +11,7 @@
  *      and read only inside the body they are given (the input is copied to an exactly
  *      sized heap buffer so ASan sees any over-read);
  *   4. one-shot COBS decode/encode round-trips whatever decodes.
- * Run: make -C fw fuzz && build/fw/fuzz/fuzz_protocol [corpus...]  (tests/test_fuzz.py). */
+ * Run: make -C fw fuzz && build/fw/fuzz/fuzz_protocol [corpus...]  (tests/fw/test_fuzz.py). */
 #include <stdint.h>
 #include <stdlib.h>
 #include <string.h>

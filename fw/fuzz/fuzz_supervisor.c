@@ -9,7 +9,7 @@
  *   - the watchdog is never petted in FAULT or by an end without a begin;
  *   - a successful arm implies every precondition held on the latest inputs;
  *   - arm in FAULT is refused with FAULT_ACTIVE; metrics stay ordered (min <= mean <= max).
- * Run: make -C fw fuzz && build/fw/fuzz/fuzz_supervisor [corpus...]  (tests/test_fuzz.py). */
+ * Run: make -C fw fuzz && build/fw/fuzz/fuzz_supervisor [corpus...]  (tests/fw/test_fuzz.py). */
 #include <stdint.h>
 #include <stdlib.h>
 #include <string.h>

@@ -14,7 +14,7 @@
  *   3. every accepted fuzzy scheduler, driven with signals taken from the input, yields
  *      gains in [0, largest consequent] or exactly its fallback (UBSan watches the
  *      arithmetic).
- * Run: make -C fw fuzz && build/fw/fuzz/fuzz_tables [corpus...]  (tests/test_fuzz.py;
+ * Run: make -C fw fuzz && build/fw/fuzz/fuzz_tables [corpus...]  (tests/fw/test_fuzz.py;
  * >= 10^6 inputs: make bench BENCH=tables_fuzz). */
 #include <stdint.h>
 #include <stdlib.h>

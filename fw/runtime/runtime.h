@@ -127,7 +127,7 @@ size_t bk_rt_hello_wire(bk_rt_t *rt, uint8_t *wire, size_t cap);
 /* A host link went quiet/away or came up: counts as host silence for the supervisor. */
 void bk_rt_shutdown(bk_rt_t *rt);
 /* Provided by each port (main): the live value of a platform parameter (OS_TICKS,
- * TIMER_CYCLES, TIMER_HZ, CPU_SCTLR, CPU_TTBR0, CPU_L2, PEEK_DATA; host/fwparams.py).
+ * TIMER_CYCLES, TIMER_HZ, CPU_SCTLR, CPU_TTBR0, CPU_L2, PEEK_DATA; host/beearm/wire/params.py).
  * Returns 1 and sets *v for the ids the port answers, 0 otherwise.  `params_rw` holds the
  * RW parameters (PEEK_ADDR).  Called with the runtime's lock held. */
 int bk_port_param(uint32_t id, const int32_t *params_rw, int32_t *v);

@@ -1,4 +1,4 @@
-/* Six-joint control tick (see beearm/ctrl.h for the math; twin: host/ctrl.py).
+/* Six-joint control tick (see beearm/ctrl.h for the math; twin: host/beearm/control/ctrl.py).
  * Bounds: e - e_prev < 2^32 in int64, times rate <= 10^5 < 2^17: < 2^49, then saturated;
  * 1e9 + ts_ns/2 < 2^32 for ts_ns <= BK_TABLE_TS_NS_MAX (uint32 division, once per tick). */
 #include "beearm/ctrl.h"

@@ -1,5 +1,5 @@
 /* One joint's FOPID (PI^lambda D^mu, paper eq. 12) / PID controller, fixed point.
- * Bit-exact twin: host/fopid.py:step.
+ * Bit-exact twin: host/beearm/control/fopid.py:step.
  *
  *   e = sat(target - measured)                                Q16.16 rad
  *   I = D^-lambda e     (fracop, anti-windup block, below)      Q16.16 rad s^lambda

@@ -1,4 +1,4 @@
-/* Fractional operators s^q in fixed point (bit-exact twin: host/fracop.py:step).
+/* Fractional operators s^q in fixed point (bit-exact twin: host/beearm/control/fracop.py:step).
  *
  * Math (docs/control.md has the derivation and the measured accuracy):
  *   D^mu x      ~ K * BDF2( H_f(x) ),    f = mu - 1,     mu     in [0.05, 1.95]

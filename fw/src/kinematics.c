@@ -1,6 +1,6 @@
 /* Kinematics of the six-DOF arm: D-H forward kinematics and the closed-form inverse.
  *
- * C twin of host/kinematics.py: the same formulas in the same order (scalar libm calls
+ * C twin of host/beearm/arm/kinematics.py: the same formulas in the same order (scalar libm calls
  * only: atan2, sqrt, sin, cos, remainder), so both agree to <= 1e-12 (tests prove it).
  * Units rad and mm; poses row-major double[16].  API, status codes: beearm/kinematics.h.
  *

@@ -1,6 +1,6 @@
 /* Controller table image: bounds-checked parser, validator and encoder.
  *
- * Layout (generated from host/tables.py into beearm/gen/table_layout.h):
+ * Layout (generated from host/beearm/tables.py into beearm/gen/table_layout.h):
  *   header 32 B | joint_count × record(kind) | CRC-32
  *   record = controller block (bk_fopid_params_t) + limits block (bk_joint_limits_t)
  *            [+ fuzzy block (bk_fuzzy_params_t) for FUZZY_PID and FOPID]
@@ -8,7 +8,7 @@
  * no type punning).  The X-macros map every schema field to its struct member, so the
  * parser, the encoder and the Python schema share one definition.
  *
- * Check order (identical in host/tables.py:parse, which the tests hold it to):
+ * Check order (identical in host/beearm/tables.py:parse, which the tests hold it to):
  *   len ≥ 36 · magic · version · header_size · total_length == len · CRC · kind ·
  *   joint_count · joint_size · len == size(kind) · flags/reserved · ts_ns · per joint:
  *   bk_fopid_validate (mapped) · integer orders unless FOPID · limits · bk_fuzzy_init.

@@ -1,9 +1,9 @@
 /* Motion profiles: synchronised trapezoidal joint moves, Cartesian line/circle paths.
  *
  * Math, units and limits: beearm/trajectory.h and docs/trajectory.md.  This file follows
- * host/trajectory.py operation by operation (same formulas, same evaluation order, IEEE
+ * host/beearm/arm/trajectory.py operation by operation (same formulas, same evaluation order, IEEE
  * double, no fused multiply-add on either target) so the two agree to rounding, which
- * tests/test_trajectory.py holds to <= 1e-12 on random vectors.  The key formulas:
+ * tests/arm/test_trajectory.py holds to <= 1e-12 on random vectors.  The key formulas:
  *   minimum time  T = D/v + v/a  (D/v >= v/a, i.e. D >= v^2/a without overflow)
  *                 T = 2 sqrt(D/a) otherwise (triangular);
  *   refit to T    v_c = 2D / (T + sqrt(T^2 - 4D/a)), t_a = min(v_c/a, T/2), with

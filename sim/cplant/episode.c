@@ -10,7 +10,7 @@
  * loop calls them (fw/port/posix/main_host.c, fw/runtime/runtime.c bk_rt_tick).  What is
  * left out of runtime.c is what does not change a healthy armed run's duties: the
  * supervisor (no fault is raised), the trajectory (the caller gives the set-points),
- * telemetry and the host link.  tests/test_tuning_sil.py holds the per-tick duties to
+ * telemetry and the host link.  tests/tuning/test_tuning_sil.py holds the per-tick duties to
  * fw-host's SIL log bit for bit.
  *
  * Per tick k = 0..n-1, from the counts c(0) the caller read after Plant.reset (the bank
@@ -32,14 +32,14 @@
  *   ita    += t_k · (((|e_0| + |e_1|) + …) + |e_5|)                 (left to right)
  *
  * se (rad²) is the eq. 13 numerator; ita (rad·s) times ts is the ITAE integral
- * Σ_k t_k·|e_j(k)|·Ts of beearm.tuning's "itae" criterion (ita_out may be NULL).
+ * Σ_k t_k·|e_j(k)|·Ts of beearm.tuning.problem's "itae" criterion (ita_out may be NULL).
  * Optional per-tick records (n × 6 each, NULL to skip): duty_out the controller's
  * Q16.16 command, raw_out the Q1.15 duty the bank drove (0 while disarmed), meas_out the
  * Q16.16 angle the firmware read.
  *
  * The model and data are the Python Plant's own (mjModel and mjData pointers from the
  * bindings' _address), so nothing about the plant is duplicated here; the table and the
- * controller state are the caller's buffers (beearm.ctrl_native.NativeCtrl.from_image),
+ * controller state are the caller's buffers (beearm.native.ctrl.NativeCtrl.from_image),
  * built by the libbeearm.so this library links.  The bank model and armio keep their
  * state in file-scope variables (one board per process, as on the board): one episode
  * at a time per process.  Units: rad, N·m, V; Q16.16 for the controller's signals.

@@ -1,7 +1,7 @@
 /* plant_fast: the MuJoCo plant server's lockstep loop in C, for fast SIL runs.
  *
  * Same model, same arithmetic, same wire protocol as beearm.sim.server's lockstep mode
- * (which stays the reference; tests/test_sim_fast.py and tests/test_hil.py check the two
+ * (which stays the reference; tests/sim/test_sim_fast.py and tests/rig/test_hil.py check the two
  * agree bit for bit):
  *   1. accept one controller on 127.0.0.1, send HELLO (role PLANT) and hil_sense for
  *      tick 0 (flags b0 "restarted");
@@ -22,7 +22,7 @@
  * (0 V), `timeouts` + 1, the sense re-sent; after --max-timeouts consecutive ones the
  * session ends ("timeout").  `late` is always 0 (lockstep).
  *
- * Holds (--control, for beearm.hil's command schedule): before the first sense of each
+ * Holds (--control, for beearm.rig.hil's command schedule): before the first sense of each
  * tick k in --hold-ticks, the plant writes "HOLD k\n" on stdout and blocks until stdin
  * says "GO" (send the sense, carry on) or "ABORT" (drives unpowered, end "abort"); EOF
  * on stdin (the runner died) or no answer within --hold-timeout-ms is an abort too.  A

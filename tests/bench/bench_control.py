@@ -77,8 +77,9 @@ def _arm_count(exe: Path, kind: int, ticks: int, image: Path, tmp: Path) -> int:
 
 def _image(kind: int, sections, tmp: Path) -> tuple[Path, int]:
     """The default parameter file of kind as an image file, optionally with n_sections set
-    ('auto' = beearm.fracop.default_sections(ts)); returns (path, sections used)."""
-    from beearm import fracop, tables
+    ('auto' = beearm.control.fracop.default_sections(ts)); returns (path, sections used)."""
+    from beearm import tables
+    from beearm.control import fracop
 
     p = tables.load_params(tables.DEFAULT_FILES[KIND_FILE[kind]])
     if sections is not None:
@@ -117,7 +118,9 @@ def _callgrind(exe: Path, kind: int, ticks: int, image: Path, tmp: Path) -> int:
 
 def _python_paths(image: Path, ticks: int) -> tuple[float, float]:
     """µs per tick: the ctypes batch (bk_ctrl_run) and the pure-Python reference."""
-    from beearm import ctrl, ctrl_native, tables
+    from beearm import tables
+    from beearm.control import ctrl
+    from beearm.native import ctrl as ctrl_native
 
     t = tables.parse(image.read_bytes())
     cfg = ctrl.config_from_table(t)
@@ -165,7 +168,7 @@ def run() -> str:
     cc = subprocess.run(["gcc", "--version"], capture_output=True, text=True).stdout.splitlines()[0]
     out = [
         f"Six-joint tick `bk_ctrl_step` on tables built from the committed default parameter files "
-        f"(host/data/default_*.toml: Ts = 1 ms, fuzzy scheduler with 49 rules; the committed FOPID "
+        f"(host/beearm/data/default_*.toml: Ts = 1 ms, fuzzy scheduler with 49 rules; the committed FOPID "
         f"uses 4 sections per operator, the fewest meeting the accuracy bound, docs/control.md), and "
         f"the FOPID with 6 sections for comparison. x86-64 build: {cc}, "
         f"`{' '.join(CFLAGS)}`. Target: ≤ {TARGET_INSTR} instructions per six-joint tick.",

@@ -17,10 +17,10 @@ TITLE = "Co-simulation: firmware MMIO HAL ⇄ Verilated core ⇄ MuJoCo, cycles/
 
 
 def run() -> str:
-    from beearm import cosim
+    from beearm.rig import cosim, cosim_compare
 
     cosim.build()
-    r = cosim.circle_vs_sil(Path(tempfile.mkdtemp(prefix="bench-cosim-")))
+    r = cosim_compare.circle_vs_sil(Path(tempfile.mkdtemp(prefix="bench-cosim-")))
     st = r["stats"]
     cyc = st["cycles"]
     sess = r["cosim_session_s"] or r["cosim_wall_s"]
@@ -58,7 +58,7 @@ def run() -> str:
         f"the bank's decode and read mux, the snapshot) on every clock: {us:.2f} µs per "
         f"evaluated clock here, the generated posedge block called directly (the input block "
         f"only when an input changed: 2.4× Verilator's public eval() in a free-running loop, "
-        f"bit-identical logs tested by tests/test_cosim.py); pass 1 adds "
+        f"bit-identical logs tested by tests/rig/test_cosim.py); pass 1 adds "
         f"{100 * st['pass1_cycles'] / cyc:.0f} % (completed by the PWM's periodicity in "
         f"{st['pass1_predicted']} of {st['ticks']} periods, docs/cosim.md).  One thread "
         f"(one core), on a 2-core machine shared with other jobs.")

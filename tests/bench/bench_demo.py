@@ -65,7 +65,7 @@ def run() -> str:
     return "\n".join([
         f"`python -m beearm.cli demo --out DIR [--no-render]` as `make demo` runs it after building "
         f"fw-host (build time excluded), {REPEATS} runs per configuration; tables: the committed "
-        f"tuned ones (`host/data/tuned_*.toml`).  1-min load average before: {load0:.2f}.  Target "
+        f"tuned ones (`host/beearm/data/tuned_*.toml`).  1-min load average before: {load0:.2f}.  Target "
         "(issue 6): under 2 minutes.", "",
         "| configuration | wall s per run |", "| --- | ---: |", *rows, "",
         f"Metrics tables of all {len(tables)} runs identical: **{'yes' if same else 'NO'}**.  The table "

@@ -3,9 +3,9 @@ lockstep run through its UART goes.
 
 * Kernel tick rate of the FreeRTOS HIL image against the emulated global timer
   (OS_TICKS and TIMER_AT_OS_TICKS, the timer latched with it), over about 1.5 wall
-  seconds, with beearm.emulate's default ``-icount shift=3`` and without -icount (QEMU's
+  seconds, with beearm.rig.emulate's default ``-icount shift=3`` and without -icount (QEMU's
   timers then follow the host clock while the vCPU runs at whatever speed it gets).
-* A lockstep circle through the emulated board's UART (``beearm.hilmux``), both images:
+* A lockstep circle through the emulated board's UART (``beearm.wire.mux``), both images:
   ticks per wall second, and whether its per-tick log equals the SIL run's.
 """
 
@@ -23,8 +23,8 @@ TITLE = "Emulated board (QEMU npcm750-evb): kernel tick with and without -icount
 
 
 def _tick_rate(icount) -> tuple[float, float]:
-    from beearm import emulate
-    from beearm.link import Link
+    from beearm.rig import emulate
+    from beearm.wire.link import Link
 
     with emulate.Emulator("freertos", icount=icount) as emu, Link.serial(emu.url, timeout=5.0) as link:
         hz = link.get_param("TIMER_HZ")
@@ -40,9 +40,11 @@ def _tick_rate(icount) -> tuple[float, float]:
 
 
 def run() -> str:
-    from beearm import emulate, hil, hilmux, tables
-    from beearm import experiments as E
+    from beearm import tables
     from beearm.native import build
+    from beearm.rig import emulate, hil
+    from beearm.rig import experiments as E
+    from beearm.wire import mux as hilmux
 
     if not (shutil.which(emulate.QEMU) and shutil.which("arm-none-eabi-gcc")):
         return "qemu-system-arm or arm-none-eabi-gcc not installed: not measured.\n"
@@ -74,7 +76,7 @@ def run() -> str:
         "| QEMU time | kernel ticks per emulated second | emulated s per wall s |\n| --- | ---: | ---: |\n"
         + "\n".join(rows) + "\n\n"
         "Lockstep circle (tuned FOPID table, 20 mm, 1 s per turn, 1500 ticks) through the emulated "
-        "board's UART and `beearm.hilmux`, against the fast MuJoCo plant:\n\n"
+        "board's UART and `beearm.wire.mux`, against the fast MuJoCo plant:\n\n"
         "| image | ticks | wall s | ticks / s | log identical to SIL | faults |\n"
         "| --- | ---: | ---: | ---: | --- | --- |\n" + "\n".join(runs) + "\n"
     )

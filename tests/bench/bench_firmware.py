@@ -26,7 +26,7 @@ import numpy as np
 
 TITLE = "Board images: sizes, and instructions per control tick on the image (Cortex-A9)"
 ROOT = Path(__file__).resolve().parents[2]
-NS_PER_INSTR = 8  # beearm.emulate.ICOUNT_SHIFT = 3
+NS_PER_INSTR = 8  # beearm.rig.emulate.ICOUNT_SHIFT = 3
 
 
 def _berkeley(elf) -> tuple[int, int, int]:
@@ -45,8 +45,8 @@ def _sym_size(elf: Path, name: str) -> int:
 
 
 def _sizes() -> str:
-    from beearm import emulate
     from beearm.native import build
+    from beearm.rig import emulate
 
     de1 = build("none-eabi", "image", "image-hil", "fw-arm")
     build("none-eabi", "fw-arm", "HIL=1")
@@ -80,8 +80,10 @@ def _sizes() -> str:
 
 
 def _instructions() -> str:
-    from beearm import emulate, hil, hilmux, tables
-    from beearm import experiments as E
+    from beearm import tables
+    from beearm.rig import emulate, hil
+    from beearm.rig import experiments as E
+    from beearm.wire import mux as hilmux
 
     if not shutil.which(emulate.QEMU):
         return "qemu-system-arm not installed: instructions per tick not measured.\n"

@@ -74,7 +74,7 @@ def run() -> str:
                 if len(p) == 3 and p[1] in "tTwW":
                     syms.append((int(p[0], 16), p[2]))
         # fuzzy-PID and FOPID defaults carry the same scheduler, so one row
-        for kind, label in ((3, "default table (49 rules, host/data/default_fopid.toml)"),):
+        for kind, label in ((3, "default table (49 rules, host/beearm/data/default_fopid.toml)"),):
             a, b = _callgrind(exe, kind, 2000, tmp), _callgrind(exe, kind, 4000, tmp)
             again = _callgrind(exe, kind, 4000, tmp)
             x86 = (b - a) / 2000

@@ -1,6 +1,6 @@
 """A board in HIL mode over one serial line, emulated: fw-host ``--plant shared
---serial pty`` (the board's code path, fw/runtime/hil_link.c) driven by beearm.hil
-through host/hilmux.py, against the same run over the normal SIL path (TCP host link,
+--serial pty`` (the board's code path, fw/runtime/hil_link.c) driven by beearm.rig.hil
+through host/beearm/wire/mux.py, against the same run over the normal SIL path (TCP host link,
 TCP plant link).  The demo's circle (r = 40 mm, 4 s/turn) for ABC-fuzzy FOPID.
 
 Measured: the session's real-time factor on each path (first sense of tick 1 to the
@@ -25,9 +25,10 @@ TITLE = "HIL over one serial line: hilmux vs the SIL path, bytes per tick, ticks
 
 
 def run() -> str:
-    from beearm import experiments as E
-    from beearm import hil, hilmux
     from beearm.native import build
+    from beearm.rig import experiments as E
+    from beearm.rig import hil
+    from beearm.wire import mux as hilmux
 
     exe = build("host", "fw-host") / "fw-host"
     tmp = Path(tempfile.mkdtemp(prefix="bench-hilmux-"))

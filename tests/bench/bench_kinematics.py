@@ -5,7 +5,7 @@ seeded with a nearby joint vector (the pose's own joints + N(0, 0.05 rad) noise,
 to the limits), in two sets: uniformly random, and singular neighbourhoods (θ4 = 0,
 q2 = ±90°, q5 = ±90°, exactly or 1e-9 rad off).  The same poses and seeds go to:
 * C   ``bk_ik_nearest_batch`` (libbeearm, x86-64 host build; one ctypes call per batch),
-* Python ``beearm.kinematics.ik_nearest``,
+* Python ``beearm.arm.kinematics.ik_nearest``,
 * Robotics Toolbox for Python ``ikine_LM`` (Levenberg–Marquardt, default tolerances,
   joint limits on, q0 = the seed) and its C++ ``ik_LM`` — the optional bench dependency.
 "Failed" = the solver reported failure or its pose error exceeds 1e-6 mm / 1e-6 rad.
@@ -17,8 +17,9 @@ import time
 
 import numpy as np
 
-from beearm import dh
-from beearm import kinematics as K
+from beearm.arm import dh
+from beearm.arm import kinematics as K
+from beearm.native import kinematics as KC
 
 TITLE = "Inverse kinematics: closed form (C, Python) vs Robotics Toolbox ikine_LM"
 
@@ -107,8 +108,8 @@ def run() -> str:
         rtb_note = f"Robotics Toolbox not available ({type(exc).__name__}: {exc}); `make bench` installs it."
     for set_name, (q, Ts, seeds) in sets.items():
         n = len(q)
-        K.c_ik_nearest_batch(Ts[:10], seeds[:10])  # load/build the library outside the timing
-        t_c, (qc, st) = _best_of(lambda: K.c_ik_nearest_batch(Ts, seeds))
+        KC.c_ik_nearest_batch(Ts[:10], seeds[:10])  # load/build the library outside the timing
+        t_c, (qc, st) = _best_of(lambda: KC.c_ik_nearest_batch(Ts, seeds))
         dp, dr = _errors(Ts, qc)
         lines.append(_row(f"C bk_ik_nearest ({set_name})", n, t_c, st == 0, dp, dr))
 

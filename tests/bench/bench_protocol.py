@@ -12,7 +12,7 @@ from __future__ import annotations
 import time
 
 import protocol_c as PC
-from beearm import protocol as P
+from beearm.wire import codec as P
 
 TITLE = "Wire protocol codec throughput (C and Python)"
 
@@ -67,5 +67,5 @@ def run() -> str:
         *rows,
         "",
         "C: one `bk_proto_decode_all` call on preallocated buffers in `build/fw/host/libbeearm.so` "
-        "(gcc -O2; byte-wise push, nibble-table CRC-16), best of 3; Python 3 `beearm.protocol`.  Byte-wise Python is timed on a tenth of the stream and scaled.",
+        "(gcc -O2; byte-wise push, nibble-table CRC-16), best of 3; Python 3 `beearm.wire.codec`.  Byte-wise Python is timed on a tenth of the stream and scaled.",
     ])

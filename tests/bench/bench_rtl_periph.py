@@ -1,7 +1,7 @@
 """RTL peripherals: encoder edge-rate limit per filter setting, PWM resolution vs
 frequency, RTL suite wall time per simulator.
 
-* Encoder: tests/rtl/tb_qep.py ``max_rate_sweep`` on Verilator: uniform edge spacing
+* Encoder: tests/hw/rtl/tb_qep.py ``max_rate_sweep`` on Verilator: uniform edge spacing
   scanned down in whole clocks from the documented limit; at each spacing two 200-edge
   walks (monotone, and random with reversal probability 0.5; random sub-clock phase)
   must end with count = true position and no error.  Reported: the smallest spacing
@@ -10,8 +10,8 @@ frequency, RTL suite wall time per simulator.
   in silicon, which the simulation doesn't have).
 * PWM: table computed from the design (``beearm.hw.pwm``), and pin measurements of the
   period and the smallest width steps on Verilator at a few frequencies.
-* Wall time: ``pytest tests/rtl -k <sim>`` (every cocotb bench of that simulator in
-  tests/rtl), cold (fresh build tree: includes the simulator compile) and warm.
+* Wall time: ``pytest tests/hw/rtl -k <sim>`` (every cocotb bench of that simulator in
+  tests/hw/rtl), cold (fresh build tree: includes the simulator compile) and warm.
 """
 
 from __future__ import annotations
@@ -123,7 +123,7 @@ def _wall() -> str:
         env["BEEARM_RTL_BUILD"] = str(tmp)
         for cold in (True, False):
             t0 = time.perf_counter()
-            proc = subprocess.run([py, "-m", "pytest", "tests/rtl", "-q", "-k", sim, "-p", "no:cacheprovider"],
+            proc = subprocess.run([py, "-m", "pytest", "tests/hw/rtl", "-q", "-k", sim, "-p", "no:cacheprovider"],
                                   cwd=ROOT, capture_output=True, text=True, env=env)
             times.append(time.perf_counter() - t0)
             tail = [ln for ln in proc.stdout.splitlines() if " passed" in ln or " failed" in ln or "skipped" in ln]
@@ -132,7 +132,7 @@ def _wall() -> str:
         lines.append(f"| {sim} | {times[0]:.1f} s | {times[1]:.1f} s | {summary} |")
     env.pop("BEEARM_RTL_BUILD", None)
     t0 = time.perf_counter()
-    proc = subprocess.run([py, "-m", "pytest", "tests/rtl", "-q", "-p", "no:cacheprovider"], cwd=ROOT,
+    proc = subprocess.run([py, "-m", "pytest", "tests/hw/rtl", "-q", "-p", "no:cacheprovider"], cwd=ROOT,
                           capture_output=True, text=True, env=env)
     whole = time.perf_counter() - t0
     tail = [ln for ln in proc.stdout.splitlines() if " passed" in ln or " failed" in ln]

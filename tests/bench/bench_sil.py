@@ -1,4 +1,4 @@
-"""SIL speed, side by side in one run, on both plant backends of beearm.hil: the real-time
+"""SIL speed, side by side in one run, on both plant backends of beearm.rig.hil: the real-time
 factor of the whole runner at 1 kHz on the demo's experiment (the circle, r = 40 mm,
 4 s/turn, for PID, fuzzy-PID and ABC-fuzzy FOPID, build/fw-host as the controller, its
 telemetry read by the runner every tick), the per-tick round trip (wall time between the
@@ -9,7 +9,7 @@ Real-time factor = simulated s / wall s of the session (first sense of tick 0, a
 host link's greeting, to the end of the session: holds for commands included, process
 start/stop excluded; the whole ``hil.run`` call including start-up, the telemetry
 decode and the log merge is given too).  The same three runs on both backends also check that the merged logs are
-identical (the wall-clock columns excepted), as tests/test_hil.py does on a short run.
+identical (the wall-clock columns excepted), as tests/rig/test_hil.py does on a short run.
 """
 
 from __future__ import annotations
@@ -36,9 +36,9 @@ def _mj_step(n: int) -> tuple[float, float]:
 
 
 def run() -> str:
-    from beearm import experiments as E
-    from beearm import hil
     from beearm.native import build
+    from beearm.rig import experiments as E
+    from beearm.rig import hil
 
     exe = build("host", "fw-host") / "fw-host"
     from beearm.sim.fast import build as build_fast

@@ -38,7 +38,7 @@ def run() -> str:
     return (
         f"fw-host (the firmware runtime, disarmed: the tick, supervisor and SIL HAL run, the "
         f"control law does not) against `plant_fast` (MuJoCo C API, 2 substeps per 1 ms tick, "
-        f"bit-identical to the Python plant: tests/test_sim_fast.py), {TICKS} ticks, best of 3, "
+        f"bit-identical to the Python plant: tests/sim/test_sim_fast.py), {TICKS} ticks, best of 3, "
         f"wall time from plant start to exit.  Target (issue 6): ≥ 10×.  1-min load average "
         f"{load:.1f}.\n\n"
         "| fw-host | ticks | wall s | ticks/s | real-time factor |\n| --- | ---: | ---: | ---: | ---: |\n"

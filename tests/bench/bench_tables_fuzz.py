@@ -4,7 +4,7 @@ under ASan+UBSan (the issue's "long random-mutation run of the C parser, no cras
 The driver's modes (raw image, length/CRC sealed, default image with byte patches,
 see the driver's header) let mutations past the CRC into every payload check; -max_len
 is raised to hold a whole FOPID image (5,988 bytes) in raw mode.  `make test` runs the
-same driver briefly (tests/test_fuzz.py).
+same driver briefly (tests/fw/test_fuzz.py).
 """
 
 from __future__ import annotations

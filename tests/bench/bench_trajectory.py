@@ -114,8 +114,8 @@ def _c_figures(root: Path) -> dict[str, tuple]:
 
 
 def _py_figures() -> dict[str, float]:
-    from beearm import kinematics
-    from beearm import trajectory as tr
+    from beearm.arm import kinematics
+    from beearm.arm import trajectory as tr
 
     q0 = np.array([0.1, -0.4, 0.7, 0.0, 1.1, -2.0])
     q1 = np.array([-1.2, 0.5, 0.75, 2.0, -0.3, 2.5])

@@ -1,6 +1,6 @@
 """Tuning speed and Fig. 13: GA, ACO_R, classic ABC and modified ABC on the tuning problem.
 
-Problem: ``beearm.tuning`` for the FOPID controller (15 genes; fitness = eq. 13, the
+Problem: ``beearm.tuning.problem`` for the FOPID controller (15 genes; fitness = eq. 13, the
 tracking MSE in rad² over the training set, MuJoCo plant closed through the C control
 core).  One evaluation is 3.001 s of simulated time at 1 kHz (three episodes: steps,
 circle, disturbance), each episode one C call (``beearm.sim.episode``).
@@ -60,7 +60,7 @@ ABC_DOC = ROOT / "docs" / "abc.md"
 PNG = ROOT / "docs" / "fig13_convergence.png"
 
 
-# -- statistics (pure; tested in tests/test_tuning.py) ----------------------------------
+# -- statistics (pure; tested in tests/tuning/test_tuning.py) ----------------------------------
 
 def curve(values, budget: int) -> np.ndarray:
     """Best-so-far after evaluation 1..budget from the values in evaluation order.
@@ -121,7 +121,7 @@ def plot(bands: dict[str, dict[str, np.ndarray]], path: Path, title: str) -> Non
 # -- measuring --------------------------------------------------------------------------
 
 def _rate(n1: int = 8, n2: int = 24) -> tuple[float, float]:
-    from beearm import tuning
+    from beearm.tuning import problem as tuning
     lo, hi = tuning.bounds(KIND)
     rng = np.random.default_rng(12345)
     X = lo + rng.random((n1 + 1, lo.size)) * (hi - lo)
@@ -154,7 +154,8 @@ def _default_tune() -> float:
 
 
 def _one_run(pool: ProcessPoolExecutor, method: str, seed: int):
-    from beearm import optim, tuning
+    from beearm import optim
+    from beearm.tuning import problem as tuning
     lo, hi = tuning.bounds(KIND)
     trace: list[float] = []
 
@@ -186,8 +187,8 @@ def _g(v: float) -> str:
 
 
 def run() -> str:
-    from beearm import tuning
-    from beearm.tune_cli import DEFAULT_BUDGET as TUNE_DEFAULT_BUDGET
+    from beearm.cli.tune import DEFAULT_BUDGET as TUNE_DEFAULT_BUDGET
+    from beearm.tuning import problem as tuning
     t_all = time.perf_counter()
     one, allc = _rate()
     tune_wall = _default_tune()
@@ -210,7 +211,7 @@ def run() -> str:
     plot(B, PNG, f"Fig. 13 (beearm): FOPID tuning, {SEEDS} seeds × {EVALS} evaluations per run")
 
     head = (f"Run as `nice -n 5 make bench BENCH=tuning`. "
-            f"Problem: `beearm.tuning`, kind {KIND} ({tuning.bounds(KIND)[0].size} genes), fitness eq. 13 (MSE, rad²). "
+            f"Problem: `beearm.tuning.problem`, kind {KIND} ({tuning.bounds(KIND)[0].size} genes), fitness eq. 13 (MSE, rad²). "
             f"Budget: **{EVALS} evaluations per run, {SEEDS} seeds (0–{SEEDS - 1}) per optimiser, equal for all** "
             f"({total} evaluations, {wall:.0f} s wall on {WORKERS} workers). This is below a production run "
             f"(`beearm tune` defaults to {TUNE_DEFAULT_BUDGET}) because the whole bench must finish in ≤ 30 minutes "

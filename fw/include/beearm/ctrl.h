@@ -1,5 +1,5 @@
 /* The six-joint control tick: one call per tick, target/measured for every joint in,
- * duty commands out (bit-exact twin: host/ctrl.py).
+ * duty commands out (bit-exact twin: host/beearm/control/ctrl.py).
  *
  * The configuration is the validated controller table (beearm/tables.h: kind, Ts, per-
  * joint FOPID parameters and fuzzy schedulers), used read-only, so a new table swaps in

@@ -1,7 +1,7 @@
 /* Host entry points: controller parameters in, as table-image blocks (host glue).
  *
  * Host tools hand the firmware's control core its parameters as the bytes of the table
- * image's blocks (layout generated from host/tables.py into beearm/gen/table_layout.h:
+ * image's blocks (layout generated from host/beearm/tables.py into beearm/gen/table_layout.h:
  * BK_TABLE_CONTROLLER_FIELDS, BK_TABLE_FUZZY_FIELDS), never as a hand-written mirror of
  * a C struct: these functions decode the blocks into the firmware's own structs, which
  * the caller holds as opaque memory (sizes: bk_sizeof_* in beearm/ctrl_batch.h,

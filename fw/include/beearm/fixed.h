@@ -1,4 +1,4 @@
-/* Fixed-point primitives of the control law (bit-exact twin: host/fixedpoint.py).
+/* Fixed-point primitives of the control law (bit-exact twin: host/beearm/fixedpoint.py).
  *
  * Formats (value = raw * 2^-FRAC, constants in the generated beearm/gen/qformat.h):
  *   Q16.16 int32  signals in joint units (rad, rad/s), gains Kp/Ki/Kd, duty (±1.0 = full)

@@ -1,6 +1,6 @@
 /* Fractional operators s^q and the FOPID / PID joint controller (paper eq. 12),
- * fixed point, no allocation, no floating point.  Bit-exact twin: host/fracop.py and
- * host/fopid.py; the design (coefficients) is host/fracop.py:design(); docs/control.md
+ * fixed point, no allocation, no floating point.  Bit-exact twin: host/beearm/control/fracop.py and
+ * host/beearm/control/fopid.py; the design (coefficients) is host/beearm/control/fracop.py:design(); docs/control.md
  * has the math.
  *
  * Fractional operator, q in [0.05, 1.95] (lambda for D^-lambda, mu for D^mu):

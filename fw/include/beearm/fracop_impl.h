@@ -1,7 +1,7 @@
 /* Internal: the fractional operators' per-sample recipe as static inline functions, so the
  * joint controller (fopid.c) runs them without call overhead and with the operator kind
  * known at compile time.  Public entry: bk_fracop_step (fracop.c).  Math, formats and
- * bounds: fw/src/fracop.c; bit-exact twin: host/fracop.py:step. */
+ * bounds: fw/src/fracop.c; bit-exact twin: host/beearm/control/fracop.py:step. */
 #ifndef BEEARM_FRACOP_IMPL_H
 #define BEEARM_FRACOP_IMPL_H
 

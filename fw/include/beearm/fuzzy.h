@@ -7,7 +7,7 @@
  * weighted average (eq. 8).  At most two sets per input are non-zero (validated), so at
  * most four rules are evaluated per call.  No rule firing → the fallback gains.
  * The exact integer recipe, bounds and rounding are documented at the top of
- * host/fuzzy.py, the bit-exact reference (tests/test_fuzzy.py proves agreement).
+ * host/beearm/control/fuzzy.py, the bit-exact reference (tests/control/test_fuzzy.py proves agreement).
  */
 #ifndef BEEARM_FUZZY_H
 #define BEEARM_FUZZY_H

@@ -5,7 +5,7 @@
  * out), framed alike (docs/protocol.md).  The two are told apart by message TYPE alone
  * (no protocol change): HIL_SENSE and HIL_ACTUATE belong to the plant, every other type
  * to the host.  Types both peers use (HELLO, PING/PONG, NAK) are therefore the host's on
- * a shared line; the host-side multiplexer (host/hilmux.py) answers the plant server's
+ * a shared line; the host-side multiplexer (host/beearm/wire/mux.py) answers the plant server's
  * HELLO and PING itself and never forwards plant NAKs, so the firmware sees one peer
  * per type.  docs/runtime.md ("HIL over one serial line") has the whole contract.
  *

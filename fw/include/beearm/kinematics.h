@@ -1,7 +1,7 @@
 /* Kinematics of the six-DOF arm: forward (D-H) and closed-form inverse, double precision.
  *
- * C twin of host/kinematics.py (the reference; same formulas in the same order, held to
- * <= 1e-12 by tests/test_kinematics.py).  Geometry, joint limits, tolerances and status
+ * C twin of host/beearm/arm/kinematics.py (the reference; same formulas in the same order, held to
+ * <= 1e-12 by tests/arm/test_kinematics.py).  Geometry, joint limits, tolerances and status
  * codes are generated from Python (beearm/gen/dh.h, beearm/gen/kinematics_consts.h).
  * Derivation and limits in docs/kinematics.md.
  *

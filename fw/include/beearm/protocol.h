@@ -3,7 +3,7 @@
  * Frame before COBS (little-endian): type u8 | flags u8 | seq u16 | body | crc16 u16,
  * CRC-16/CCITT-FALSE over type..body; on the wire COBS(frame) followed by 0x00.  The
  * message catalogue (ids, lengths, layouts, ranges, units) is generated into
- * beearm/gen/protocol_ids.h from host/protocol_spec.py; docs/protocol.md is the spec.
+ * beearm/gen/protocol_ids.h from host/beearm/wire/spec.py; docs/protocol.md is the spec.
  *
  * Decoder: one byte at a time (bk_decoder_push) or in chunks (bk_decoder_feed); COBS is
  * undone on the fly into a fixed BK_PROTO_MAX_RAW buffer.  Each 0x00 that ends a

@@ -46,7 +46,7 @@
 #define BK_SUP_JOINTS 6
 
 /* Arming preconditions (bits of *missing from bk_sup_arm): the protocol's NOT_READY_*
- * bits, which a NAK NOT_READY carries as its detail (defined in host/protocol_spec.py). */
+ * bits, which a NAK NOT_READY carries as its detail (defined in host/beearm/wire/spec.py). */
 #define BK_SUP_NEED_TABLES BK_NOT_READY_TABLES
 #define BK_SUP_NEED_PLANT BK_NOT_READY_PLANT
 #define BK_SUP_NEED_WATCHDOG BK_NOT_READY_WATCHDOG

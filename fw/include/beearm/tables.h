@@ -1,4 +1,4 @@
-/* Controller table image: parse, validate, encode (the schema: host/tables.py;
+/* Controller table image: parse, validate, encode (the schema: host/beearm/tables.py;
  * byte layout: beearm/gen/table_layout.h; fields, ranges, reasons: docs/tables.md).
  *
  * bk_table_parse never reads outside buf[0..len): it first proves len ≥ 36 and that the
@@ -47,7 +47,7 @@ size_t bk_table_encode(const bk_table_t *t, uint8_t *buf, size_t cap);
 /* Image size of a kind (0 if unknown). */
 size_t bk_table_image_size(uint32_t kind);
 
-/* Compiled-in default image of a kind (generated from host/data/default_<kind>.toml);
+/* Compiled-in default image of a kind (generated from host/beearm/data/default_<kind>.toml);
  * NULL for an unknown kind. */
 const uint8_t *bk_table_default_image(uint32_t kind, size_t *len);
 

@@ -1,7 +1,7 @@
 /* Motion profiles: synchronised trapezoidal joint moves and Cartesian line/circle paths.
  *
- * C twin of host/trajectory.py (the reference; same formulas in the same order, held to
- * <= 1e-12 by tests/test_trajectory.py).  Units: rad, rad/s, rad/s^2 for joints; mm,
+ * C twin of host/beearm/arm/trajectory.py (the reference; same formulas in the same order, held to
+ * <= 1e-12 by tests/arm/test_trajectory.py).  Units: rad, rad/s, rad/s^2 for joints; mm,
  * mm/s, mm/s^2 for paths; s for time.  Poses are 4x4 homogeneous transforms, row-major
  * double[16], as in beearm/kinematics.h.  No malloc, no I/O: callers own every struct.
  *

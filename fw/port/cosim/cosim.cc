@@ -92,6 +92,7 @@ constexpr uint64_t COSIM_EDGE_MARGIN = 32; /* last encoder edge at least this be
 constexpr uint64_t COSIM_PRESET_GAP = 16;  /* clocks between the preset's phase steps */
 
 enum Bridge { BR_PWM_DIR = 0, BR_LAP = 1, BR_IN1_IN2 = 2 };
+constexpr uint32_t PAT_NONE = 0xffffffffu; /* no pin sample in the current run */
 enum FaultKind { F_NOPET, F_HANG, F_LATE, F_GLITCH, F_STUCK };
 struct Fault {
     FaultKind kind;
@@ -120,6 +121,12 @@ struct Sim {
     int64_t from[NJ], to[NJ];  /* pass 2: count(k) -> count(k+1) */
     uint64_t span_t0 = 0, span_len = 0;
     bool moving = false;
+    uint64_t enc_due = UINT64_MAX; /* pass 2: S.now of the next encoder step of any joint */
+    uint64_t enc_next[NJ];         /* per joint: span time t of its next step */
+    /* drive pins, run-length accumulated (sample_pins): the packed pattern of the last
+     * sample and how many samples since it began that are not yet in `acc` */
+    uint32_t pat = PAT_NONE;
+    uint64_t run = 0;
     uint8_t stuck_mask = 0, stuck_a = 0;
     /* periods */
     Acc acc{}, pass1{};
@@ -189,22 +196,51 @@ inline int level(unsigned a, unsigned b, unsigned en)
     return (a && !b) ? 1 : (!a && b) ? -1 : 0;
 }
 
-void sample_pins()
+/* The drive pins are sampled after every posedge, but they change a few times per PWM
+ * period: sample_pins() compares the packed pins with the last sample's and only counts
+ * the run; the run is added to `acc` (its pattern's level × its length) when the pins
+ * change or `acc` is needed (flush_pins).  Exactly the per-sample sums. */
+inline uint32_t pins_now() { return (uint32_t)S.r->drv_a | (uint32_t)S.r->drv_b << 8 | (uint32_t)S.r->drv_en << 16; }
+
+void flush_pins()
 {
-    unsigned a = S.r->drv_a, b = S.r->drv_b, en = S.r->drv_en;
-    if (en) {
+    if (S.run && S.pat != PAT_NONE) {
+        unsigned a = S.pat & 0xffu, b = (S.pat >> 8) & 0xffu, en = S.pat >> 16;
+        int64_t n = (int64_t)S.run;
         for (int j = 0; j < NJ; j++) {
-            unsigned ej = (en >> j) & 1u;
-            if (!ej) continue;
-            S.acc.level[j] += level((a >> j) & 1u, (b >> j) & 1u, 1);
-            S.acc.en_cycles[j]++;
+            if (!((en >> j) & 1u)) continue;
+            S.acc.level[j] += n * level((a >> j) & 1u, (b >> j) & 1u, 1);
+            S.acc.en_cycles[j] += (uint64_t)n;
         }
+        S.acc.cycles += S.run;
+    }
+    S.run = 0;
+}
+
+/* `acc` restarted or restored: the next sample starts a new run. */
+void reset_pins()
+{
+    S.run = 0;
+    S.pat = PAT_NONE;
+}
+
+void pins_changed(uint32_t p)
+{
+    flush_pins();
+    S.pat = p;
+    if (p >> 16) {
         S.drives_were_on = true;
     } else if (S.drives_were_on) {
         S.drives_were_on = false;
         S.bite_pins_cycle = S.now; /* last time every enable fell */
     }
-    S.acc.cycles++;
+}
+
+inline void sample_pins()
+{
+    uint32_t p = pins_now();
+    if (p != S.pat) pins_changed(p);
+    S.run++;
 }
 
 void settle()
@@ -240,26 +276,56 @@ inline bool step()
     return tick;
 }
 
-/* Encoder generator during pass 2: the count at cycle t of the span. */
+/* Encoder generator during pass 2: joint j has made done(t) of its n = |count(k+1) −
+ * count(k)| steps by cycle t of the span (length len):
+ *     done(t) = n for t ≥ len, else min(n, floor((2tn + len) / 2len)),
+ * i.e. step i (0..n-1) at t = ceil((2i+1)·len / 2n), evenly spaced.  done(t) only changes
+ * at those times, so the generator is evaluated there only (enc_due), not every clock. */
+uint64_t enc_done(uint64_t t, uint64_t n)
+{
+    uint64_t done = t >= S.span_len ? n : (2 * t * n + S.span_len) / (2 * S.span_len);
+    return done > n ? n : done;
+}
+
+/* The first span time after t at which done() exceeds `done` (UINT64_MAX: never). */
+uint64_t enc_next_change(uint64_t t, uint64_t done, uint64_t n)
+{
+    if (done >= n) return UINT64_MAX;
+    uint64_t c = ((2 * done + 1) * S.span_len + 2 * n - 1) / (2 * n); /* ceil((2·done+1)·len / 2n) */
+    if (c > S.span_len) c = S.span_len;
+    return c > t ? c : t + 1;
+}
+
 void advance_encoders()
 {
-    if (!S.moving) return;
-    uint64_t t = S.now - S.span_t0;
+    if (!S.moving || S.now < S.enc_due) return;
+    uint64_t t = S.now - S.span_t0, due = UINT64_MAX;
     bool any = false;
     for (int j = 0; j < NJ; j++) {
         int64_t d = S.to[j] - S.from[j];
         if (d == 0) continue;
         uint64_t n = (uint64_t)(d < 0 ? -d : d);
-        /* step i (0..n-1) at floor((2i+1)·len / 2n): steps done by t */
-        uint64_t done = t >= S.span_len ? n : (2 * t * n + S.span_len) / (2 * S.span_len);
-        if (done > n) done = n;
-        int64_t g = S.from[j] + (d < 0 ? -(int64_t)done : (int64_t)done);
-        if (g != S.gen[j]) {
-            S.gen[j] = g;
-            any = true;
+        if (S.enc_next[j] <= t) {
+            uint64_t done = enc_done(t, n);
+            int64_t g = S.from[j] + (d < 0 ? -(int64_t)done : (int64_t)done);
+            if (g != S.gen[j]) {
+                S.gen[j] = g;
+                any = true;
+            }
+            S.enc_next[j] = enc_next_change(t, done, n);
         }
+        if (S.enc_next[j] < due) due = S.enc_next[j];
     }
+    S.enc_due = due == UINT64_MAX ? UINT64_MAX : S.span_t0 + due;
     if (any) set_encoder_pins();
+}
+
+/* Start of a pass-2 span: every joint's generator is due at once. */
+void start_encoders()
+{
+    for (int j = 0; j < NJ; j++) S.enc_next[j] = 0;
+    S.enc_due = S.span_t0;
+    S.moving = true;
 }
 
 /* Clock until the next tick edge (inclusive); pins sampled after every posedge except
@@ -277,6 +343,7 @@ bool run_to_tick(bool encoders, uint64_t limit)
 
 void save()
 {
+    flush_pins();
     std::memcpy(S.saved_root, (void *)S.r, sizeof S.saved_root);
     S.saved_acc = S.acc;
     S.saved_now = S.now;
@@ -287,6 +354,7 @@ void restore()
 {
     std::memcpy((void *)S.r, S.saved_root, sizeof S.saved_root);
     S.acc = S.saved_acc;
+    reset_pins();
     S.now = S.saved_now;
     std::memcpy(S.gen, S.saved_gen, sizeof S.gen);
     S.dirty = true;
@@ -624,7 +692,7 @@ extern "C" int bk_hal_sil_sense(uint32_t tick, uint64_t sim_time_ns, const int32
         uint64_t left = S.have_pass1 ? S.pass1.cycles - (S.acc.cycles) : S.nominal_period;
         S.span_t0 = S.now;
         S.span_len = left > COSIM_EDGE_MARGIN + 1 ? left - COSIM_EDGE_MARGIN : 1;
-        S.moving = true;
+        start_encoders();
         uint64_t glitch_at = UINT64_MAX;
         int glitch_j = -1;
         for (auto &f : S.faults)
@@ -653,6 +721,7 @@ extern "C" int bk_hal_sil_sense(uint32_t tick, uint64_t sim_time_ns, const int32
             sample_pins();
         }
         S.moving = false;
+        flush_pins();
         if (S.have_pass1) {
             bool same = S.acc.cycles == S.pass1.cycles;
             for (int j = 0; j < NJ && same; j++)
@@ -670,6 +739,7 @@ extern "C" int bk_hal_sil_sense(uint32_t tick, uint64_t sim_time_ns, const int32
     S.pwm_period_dirty = false;
     S.plant_tick = tick;
     S.acc = Acc{};
+    reset_pins();
     sample_pins();
     /* The IRQ (registered) rises one clock after the edge: the control tick starts then. */
     for (int i = 0; i < 4 && !S.r->irq; i++) {

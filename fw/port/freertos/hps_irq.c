@@ -88,7 +88,7 @@ void vApplicationFPUSafeIRQHandler(uint32_t ulICCIAR)
 {
     uint32_t id = ulICCIAR & 0x3FFu;
 #ifdef BK_TEST_CLOBBER_FPU_IN_IRQ
-    /* Test builds only (tests/test_emulator.py): scribble over every VFP register and
+    /* Test builds only (tests/fw/test_emulator.py): scribble over every VFP register and
      * FPSCR the AAPCS lets a callee clobber, as compiled code in an ISR may.  A task's
      * floating point survives only if the port saved them around this handler. */
     __asm__ volatile("vmov.i64 d0, #0xff00ff00ff00ff00\n vmov.i64 d1, #0xff00ff00ff00ff00\n"

@@ -12,7 +12,7 @@
  * Built by `make -C fw fw-arm FREERTOS_KERNEL_PATH=…` (README "Board build").
  *
  * HIL mode (`make -C fw fw-arm HIL=1 …`, -DBK_HIL_BOARD): the board against the MuJoCo
- * plant over its one UART (fw/runtime/hil_link.c, shared wiring; host/hilmux.py on the
+ * plant over its one UART (fw/runtime/hil_link.c, shared wiring; host/beearm/wire/mux.py on the
  * PC), as the kernel-less image-hil does: SIL HAL instead of MMIO (nothing writes the
  * FPGA bank), UART0 at BK_HIL_BAUD, no FPGA tick IRQ — the link task signals the
  * control task for each HIL sense and the control task answers the actuation; it

@@ -1,4 +1,4 @@
-/* Platform parameters of the HPS images (runtime.h bk_port_param; host/fwparams.py):
+/* Platform parameters of the HPS images (runtime.h bk_port_param; host/beearm/wire/params.py):
  * the CPU's own view of itself, so a bench user can check with one get_param that the
  * MMU and caches are on, read the time base, and peek at a physical address. */
 #include "beearm/gen/fw_params.h"

@@ -14,7 +14,7 @@
  * against the MuJoCo plant (`beearm hil --port DEV --baud BK_HIL_BAUD`): SIL HAL
  * instead of MMIO, so nothing writes the FPGA bank and its outputs stay inert from
  * reset; UART0 at BK_HIL_BAUD carries the host link AND the plant's HIL link
- * (fw/runtime/hil_link.c, shared wiring; host/hilmux.py on the PC splits them):
+ * (fw/runtime/hil_link.c, shared wiring; host/beearm/wire/mux.py on the PC splits them):
  *   bytes on UART0 → routed by type; host frames → bk_rt_host_frame()
  *   a HIL sense    → the tick edge: bk_rt_tick(), then the actuation queued on UART0
  *                    behind the tick's telemetry

@@ -18,7 +18,7 @@
 #include <stddef.h>
 #include <stdint.h>
 
-#include "beearm/gen/hil_line.h" /* BK_HIL_BAUD, from host/hilmux.py */
+#include "beearm/gen/hil_line.h" /* BK_HIL_BAUD, from host/beearm/wire/mux.py */
 
 void bk_uart_init(uint32_t baud);
 /* Queue a complete frame; returns 0, or -1 (dropped) when it does not fit. */

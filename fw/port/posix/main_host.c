@@ -26,7 +26,7 @@
  *                            line (one decoder, frames routed by type: HIL_SENSE → plant,
  *                            the rest → commands) and the actuation is queued on the
  *                            line's writer behind that tick's telemetry.  The host side
- *                            is host/hilmux.py.  A closed peer cannot be seen on a serial
+ *                            is host/beearm/wire/mux.py.  A closed peer cannot be seen on a serial
  *                            line: a silent plant is LINK_LOSS after LINK_TIMEOUT_TICKS
  *                            lockstep timeouts.
  * SIGINT/SIGTERM: drives off, a final zero actuation and telemetry record, clean exit.

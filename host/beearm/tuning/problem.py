@@ -1,0 +1,484 @@
+"""The controller-tuning problem: agent vector → valid controller → tracking error on the plant.
+
+Agent (paper: {λ, μ, c_i, w_i, L}; here also the base gains and input scaling), every
+gene a box coordinate the optimisers search (``space(kind)`` lists them with bounds):
+
+  lambda, mu        fractional orders λ ∈ [0.5, 1.5], μ ∈ [0.3, 1.2]      (FOPID only)
+  log_kp_s, log_ki_s, log_kd_s   log10 of the shoulder (J1-J3) base gains
+  log_kp_w, log_ki_w, log_kd_w   log10 of the wrist (J4-J6) base gains
+                    kp ∈ [1, 40] duty/rad, ki ∈ [0.05, 20], kd ∈ [0.005, 2]
+  log_scale_e, log_scale_de      log10 of the fuzzy input scalings, scale_e ∈ [1, 16] 1/rad,
+                    scale_de ∈ [0.1, 4] s/rad                            (fuzzy kinds)
+  g_e, rho_e, g_de, rho_de       MF geometry per input (below)           (fuzzy kinds)
+  L                 rule count, floor of a gene in [9, 50) → 9..49        (fuzzy kinds)
+
+MF decoding, valid by construction (the checks of ``beearm.control.fuzzy._validate_sets``:
+ordered centres in [-1, 1], strictly increasing support edges, neighbours overlap, no
+three sets active at once, coverage ≥ 1/256): centres symmetric about AZ = 0 with the
+gaps between consecutive centres outwards a, a·g, a·g² (g ∈ [1, 1.5]: resolution finest
+near zero, the usual fuzzy-PID layout) scaled so that PL = 1; each set's half-width is
+ρ × its gap towards AZ (AZ: ρ·a), ρ ∈ [0.68, 0.95].  With gaps a ≤ b ≤ c:
+  overlap  ρ(a + a) > a,  ρ(a + b) > b,  ρ(b + c) > c   ⇐ ρ > g/(1+g) ≤ 0.6;
+  no triple overlap  2ρa ≤ 2a, ρ(a + b) ≤ a + b, ρ(a + c) ≤ b + c   ⇐ ρ ≤ 1;
+  increasing edges   ρ(b − a) < b, ρ(c − b) < c                       ⇐ ρ < 1;
+the margins (0.68 vs 0.6, 0.95 vs 1) cover the Q2.30 rounding, and the coverage minimum,
+(w_i + w_{i+1} − Δ)/w_i ≥ 0.13, is far above 1/256.  Every decoded agent is therefore
+accepted by ``beearm.tables.from_params`` (the same checks as the firmware's parser);
+``decode`` still runs them, so a violated assumption raises instead of scoring.
+
+Rule base: the L cells nearest the centre AZ/AZ (ranked by max(|i_e|, |i_ė|), then
+|i_e| + |i_ė|, then cell index; levels i ∈ −3..3) keep the consequent factors of the
+committed default rule surface (``host/beearm/data/default_fopid.toml``); the other cells are
+absent and the firmware uses the fallback (base) gains there.
+
+Fitness (paper eq. 13): MSE = mean over ticks k and joints j of (q*_j(k) − q_j(k))², in
+rad², with q_j the encoder reading, over the training set below, run on the MuJoCo plant
+(``beearm.sim.plant.Plant``, default parameters, 1 kHz) closed through the board's own
+control path: the parameters are encoded into the table image the board would be sent
+(``beearm.tables.encode``), the firmware's parser accepts it (``bk_table_parse``, via
+``beearm.native.ctrl.NativeCtrl.from_image``), and every tick runs the firmware's
+``bk_ctrl_step`` between armio's integer conversions over the SIL bank model (encoder
+counts → Q16.16 with the generated K/shift; duty → PWM-period counts → the Q1.15 the
+plant applies) — fw-host's own objects (``sim/cplant/episode.c``; tests/tuning/test_tuning_sil.py
+holds the episode's duties to fw-host's SIL log bit for bit).  Each case starts at rest,
+unpowered, at its start pose, with the controller reset, armed from tick 0:
+
+  step         from q = 0 every joint steps by STEP_RAD (per joint) at t = 20 ms; 0.6 s
+               (600 ticks).
+  circle       a Cartesian circle, r = 30 mm, 1.5 s per turn (cruise 126 mm/s), in the
+               vertical XZ plane, one turn starting at phase 0 = FK(CIRCLE_Q0), tool
+               orientation held, 0.25 s tangential ramps; joint targets by the seeded IK
+               of ``beearm.arm.trajectory.path_to_joints`` (every sample checked against the
+               planner's v/a limits, ``beearm.sim.armconfig``), held 0.15 s at the start and
+               0.1 s at the end; 2.001 s (2001 ticks).  Built once per process (≈ 0.5 s).
+  disturbance  hold q = 0 while a torque pulse of DIST_NM (J2, J3) acts for 0.1 s from
+               t = 0.1 s; 0.4 s (400 ticks).
+
+Weighting: eq. 13 is kept literally, one mean over all 3001 ticks × 6 joints, so a case
+weighs by its length (step 20 %, circle 67 %, disturbance 13 % of the terms); the steps'
+large transient errors still dominate the value (typically ≈ 90 % of it), the circle
+decides between controllers that step alike.  The circle is deliberately NOT the demo's
+evaluation circle (``beearm.rig.experiments.circle_spec``: XY plane, 40 mm, 4 s, from
+HOME_Q = (0, −0.4, 0, −0.9, 0, 0)), which is the test set: a different pose (other side
+of the base, different elbow/wrist bend), a vertical plane (gravity load changes along
+the path), a smaller and 2.7× faster circle (more dynamic, shorter to simulate).  A
+tuned table that does well here and on the demo generalises; one that does well only
+here would show up in the demo's metrics.  The start from rest under gravity (no
+integrator state) is part of every case, as it is of the demo's arm-and-hold.
+
+Criterion (``criterion=``, ``beearm tune --criterion``): "mse" (eq. 13 above, the paper's,
+the default; the committed tuned tables use it) or "itae", a settling-aware alternative.
+Eq. 13 is dominated by the large errors of the rise, so it pays for a fast rise and hardly
+for the overshoot and slow creep after it (docs/abc.md measures 11–14 % overshoot and
+8–17 mrad left after 0.75 s on the Fig. 10 square wave).  ITAE weights each error by the
+time at which it is read:
+
+  ITAE_c = Σ_k Σ_j t_k·|e_j(k)|·Ts   (rad·s²),   t_k = (k + 1)·Ts from the START of case c
+  W_c    = 6 · Σ_k t_k·Ts = 6·Ts²·n_c(n_c + 1)/2   (s²: the same sum for |e| ≡ 1 rad)
+  ITAE   = (1/3) Σ_c ITAE_c / W_c                   (rad)
+
+so each case contributes a time-weighted mean absolute error in rad, independent of its
+length, and the three cases weigh equally (eq. 13's length weighting would let the 2 s
+circle, whose t reaches 2 s, outweigh the 0.6 s step ~10:1 once errors are time-weighted).
+t_k counts from the case's start, not from its excitation, because every case starts
+from rest, unpowered, under gravity: the start is itself an excitation (the arm sags
+until the loop holds it), the step's target moves only 20 ms later (a shift of 3 % of
+its length), and one clock for all cases needs no per-case metadata.  The cost is that
+the disturbance response (pulse at 0.1 s) is weighted from 0.1 s rather than 0: its
+weights run 0.1..0.4 s instead of 0..0.3 s, a flatter ramp.  t_k = (k + 1)·Ts because
+e(k) is read after tick k's plant step.  Summation order (both engines): per tick the
+|e_j| are added joint 0 to 5 left to right, that sum times t_k (computed (k + 1)·Ts
+first) is added to the running sum; the normalisation is done once in Python.
+
+Engines: ``mse`` runs each case in one C call (``beearm.sim.episode``, ≈ 10–18 µs per tick with the machine's load);
+``_episode`` steps the same plant from Python with the conversions written out in Python
+integers and is the reference (bit-identical sums, tests/tuning/test_tuning_episode.py).
+
+Evaluation is parallel over processes (``Evaluator``; ``workers=1`` runs in-process) or
+over a Dask cluster (``DaskEvaluator``, ``beearm tune --scheduler tcp://host:port``); both
+are ``beearm.optim.evaluators`` back-ends and give bit-identical values in population order.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from functools import partial
+from pathlib import Path
+
+import numpy as np
+
+from beearm import fixedpoint as fx
+from beearm import tables as T
+from beearm.arm import kinematics
+from beearm.arm import trajectory as tr
+from beearm.control.ctrl import config_from_table
+from beearm.hw import regmap
+from beearm.native.ctrl import NativeCtrl
+from beearm.optim import evaluators
+from beearm.optim.evaluators import PoolEvaluator
+from beearm.sim import armconfig, episode
+from beearm.sim.plant import Plant
+
+KINDS = ("pid", "fuzzy_pid", "fopid")
+CRITERIA = ("mse", "itae")  # the first is the default (paper eq. 13)
+UNITS = {"mse": "rad²", "itae": "rad"}
+TS = 0.001
+STEP_RAD = np.array([0.3, 0.25, 0.25, 0.4, 0.4, 0.4])
+DIST_NM = np.array([0.0, 2.0, 1.5, 0.0, 0.0, 0.0])
+STEP_T, STEP_AT = 0.6, 0.02
+DIST_T, DIST_AT, DIST_LEN = 0.4, 0.1, 0.1
+CIRCLE_Q0 = (-0.5, -0.6, 0.2, -0.8, 0.3, 0.4)  # rad: start pose (tool ≈ (275, −115, 548) mm)
+CIRCLE_R_MM, CIRCLE_PERIOD, CIRCLE_RAMP = 30.0, 1.5, 0.25  # mm, s per turn, s of tangential ramp
+CIRCLE_HOLD, CIRCLE_SETTLE = 0.15, 0.1  # s holding the start before, the end after the turn
+
+_GAINS = [("log_kp", 0.0, math.log10(40.0)), ("log_ki", math.log10(0.05), math.log10(20.0)),
+          ("log_kd", math.log10(0.005), math.log10(2.0))]
+
+
+@dataclass(frozen=True)
+class Gene:
+    name: str
+    lo: float
+    hi: float
+
+
+def space(kind: str) -> list[Gene]:
+    """The agent's genes for a controller kind (the optimiser's box)."""
+    if kind not in KINDS:
+        raise ValueError(f"kind must be one of {KINDS}, not {kind!r}")
+    g: list[Gene] = []
+    if kind == "fopid":
+        g += [Gene("lambda", 0.5, 1.5), Gene("mu", 0.3, 1.2)]
+    for grp in ("s", "w"):
+        g += [Gene(f"{n}_{grp}", lo, hi) for n, lo, hi in _GAINS]
+    if kind != "pid":
+        g += [Gene("log_scale_e", 0.0, math.log10(16.0)), Gene("log_scale_de", -1.0, math.log10(4.0)),
+              Gene("g_e", 1.0, 1.5), Gene("rho_e", 0.68, 0.95), Gene("g_de", 1.0, 1.5), Gene("rho_de", 0.68, 0.95),
+              Gene("L", 9.0, 49.999)]
+    return g
+
+
+def bounds(kind: str) -> tuple[np.ndarray, np.ndarray]:
+    s = space(kind)
+    return np.array([x.lo for x in s]), np.array([x.hi for x in s])
+
+
+def mf_sets(g: float, rho: float) -> tuple[list[float], list[float]]:
+    """Seven symmetric triangles NL..PL (centres, half-widths), valid by construction."""
+    a = 1.0 / (1.0 + g + g * g)
+    gaps = [a, a * g, a * g * g]
+    pos = np.cumsum(gaps)
+    pos[-1] = 1.0
+    centres = [-pos[2], -pos[1], -pos[0], 0.0, pos[0], pos[1], 1.0]
+    inner = [gaps[2], gaps[1], gaps[0], gaps[0], gaps[0], gaps[1], gaps[2]]
+    return [round(float(c), 9) for c in centres], [round(float(rho * w), 9) for w in inner]
+
+
+def _default_rules() -> list[list]:
+    return T.load_params(T.DEFAULT_FILES["fopid"])["defaults"]["fuzzy"]["rules"]
+
+
+def rule_order() -> list[tuple[int, int]]:
+    """All 49 cells (e level, ė level indices 0..6), nearest AZ/AZ first (documented rank)."""
+    cells = [(ie, ide) for ie in range(7) for ide in range(7)]
+    return sorted(cells, key=lambda c: (max(abs(c[0] - 3), abs(c[1] - 3)), abs(c[0] - 3) + abs(c[1] - 3), c[0] * 7 + c[1]))
+
+
+def params(kind: str, x) -> dict:
+    """Agent → parameter file dict (the tables schema's TOML structure)."""
+    s = space(kind)
+    x = np.asarray(x, dtype=float)
+    if x.shape != (len(s),):
+        raise ValueError(f"{kind} agent needs {len(s)} genes, got shape {x.shape}")
+    lo, hi = bounds(kind)
+    if not (np.all(np.isfinite(x)) and np.all(x >= lo) and np.all(x <= hi)):
+        raise ValueError("agent outside its bounds")
+    v = dict(zip((g.name for g in s), x.tolist()))
+    base = T.load_params(T.DEFAULT_FILES[kind])
+    d = {k: val for k, val in base["defaults"].items() if k != "fuzzy"}
+    if kind == "fopid":
+        d["lambda"], d["mu"] = round(v["lambda"], 6), round(v["mu"], 6)
+    if kind != "pid":
+        ce, we = mf_sets(v["g_e"], v["rho_e"])
+        cd, wd = mf_sets(v["g_de"], v["rho_de"])
+        L = int(math.floor(v["L"]))
+        names = ["NL", "NM", "NS", "AZ", "PS", "PM", "PL"]
+        table = {(r[0], r[1]): r for r in _default_rules()}
+        rules = [list(table[(names[ie], names[ide])]) for ie, ide in rule_order()[:L]]
+        d["fuzzy"] = {"scale_e": round(10 ** v["log_scale_e"], 6), "scale_de": round(10 ** v["log_scale_de"], 6),
+                      "centres_e": ce, "widths_e": we, "centres_de": cd, "widths_de": wd, "rules": rules}
+    joints = []
+    for j in range(6):
+        grp = "s" if j < 3 else "w"
+        joints.append({"name": f"J{j + 1}", "kp": round(10 ** v[f"log_kp_{grp}"], 6),
+                       "ki": round(10 ** v[f"log_ki_{grp}"], 6), "kd": round(10 ** v[f"log_kd_{grp}"], 6)})
+    return {"kind": kind, "ts": TS, "defaults": d, "joint": joints}
+
+
+def decode(kind: str, x):
+    """Agent → validated controller configuration (raises if the construction failed)."""
+    return config_from_table(T.from_params(params(kind, x)))
+
+
+# -- the plant runs -----------------------------------------------------------------------
+
+@dataclass(frozen=True)
+class Case:
+    """One training episode: the plant starts at rest at ``q0`` (rad), tick k has joint
+    targets ``target[k]`` (rad) and, if given, applied joint torques ``torque[k]`` (N·m)."""
+
+    name: str
+    q0: np.ndarray
+    target: np.ndarray
+    torque: np.ndarray | None = None
+
+    @property
+    def ticks(self) -> int:
+        return self.target.shape[0]
+
+
+def _step_case() -> Case:
+    n, at = int(round(STEP_T / TS)), int(round(STEP_AT / TS))
+    tgt = np.zeros((n, 6))
+    tgt[at:] = STEP_RAD
+    return Case("step", np.zeros(6), tgt)
+
+
+def _disturbance_case() -> Case:
+    n = int(round(DIST_T / TS))
+    trq = np.zeros((n, 6))
+    trq[int(round(DIST_AT / TS)):int(round((DIST_AT + DIST_LEN) / TS))] = DIST_NM
+    return Case("disturbance", np.zeros(6), np.zeros((n, 6)), trq)
+
+
+def _circle_case() -> Case:
+    q0 = np.array(CIRCLE_Q0)
+    T = kinematics.fk(q0)
+    r = CIRCLE_R_MM
+    v = tr.TWO_PI * r / CIRCLE_PERIOD  # mm/s at cruise
+    path = tr.Circle(T[:3, 3] - np.array([r, 0.0, 0.0]), r, T[:3, :3], axes=([1.0, 0.0, 0.0], [0.0, 0.0, 1.0]),
+                     period=CIRCLE_PERIOD, accel=v / CIRCLE_RAMP, ts=TS)
+    lim = armconfig.derive()
+    q = tr.path_to_joints(path, q0, lim["vmax"], lim["amax"]).q  # seeded IK, every sample checked
+    tgt = np.concatenate([np.repeat(q[:1], int(round(CIRCLE_HOLD / TS)), axis=0), q,
+                          np.repeat(q[-1:], int(round(CIRCLE_SETTLE / TS)), axis=0)])
+    return Case("circle", q0, tgt)
+
+
+_CASES: tuple[Case, ...] | None = None
+
+
+def training_set() -> tuple[Case, ...]:
+    """The cases of the fitness, in summation order (built once per process)."""
+    global _CASES
+    if _CASES is None:
+        _CASES = (_step_case(), _circle_case(), _disturbance_case())
+    return _CASES
+
+
+_PLANT = None
+
+
+def _plant():
+    global _PLANT
+    if _PLANT is None:
+        _PLANT = Plant(ts=TS)
+    return _PLANT
+
+
+def _board_io():
+    """The board's sensing/actuation constants, from their single sources: K_j and the
+    shift of armio's counts → Q16.16 (``beearm.sim.armconfig``, which generates
+    arm_config.h) and the PWM period the runtime configures (the register's reset value,
+    ``beearm.hw.regmap``, which generates regmap.h)."""
+
+    k = np.array(armconfig.derive()["count_to_q16"], dtype=object)
+    period = regmap.MAP.by_name["PWM0_PERIOD"].reset
+    return k, armconfig.K_SHIFT, period
+
+
+def _episode(ctrl, case: Case, arm_at: int = 0) -> tuple[float, float, int]:
+    """Reference: the episode stepped from Python (NativeCtrl.step for the tick, the
+    board's conversions written out in Python integers, Plant.advance); returns (Σ squared
+    error in rad², Σ_k t_k·Σ_j|e_j(k)| in rad·s, number of ticks).  Per tick, as
+    sim/cplant/episode.c runs them on fw-host's objects:
+
+      measured_j = sat32(round_half_up(counts_j · K_j / 2^24))       (armio, Q16.16 rad)
+      duty       = bk_ctrl_step(np.round(target · 2^16), measured)    (Q16.16, ±1.0 full)
+      DUTY_j     = clamp(round_half_up(duty_j · P / 2^16), ±P)        (armio, PWM counts)
+      raw_j      = clamp(trunc(DUTY_j · 32767 / P), ±32767)           (SIL bank → Q1.15)
+      v_j        = ((raw_j · 2^-15) · enable_j) · V_bus               (the plant server)
+
+    with no tick and 0 V before ``arm_at`` (disarmed), the controller reset at it.  The
+    squares (and the absolute values) of a tick are summed joint 0 to 5 left to right,
+    then added to the running sum, the latter after multiplying by t_k = (k + 1)·Ts (the C
+    episode's order)."""
+    plant = _plant()
+    plant.reset(case.q0)
+    plant.data.qfrc_applied[:] = 0.0
+    ctrl.reset()
+    k_q16, shift, period = _board_io()
+    cpr = plant.counts_per_rad
+    q16 = float(1 << 16)
+    ts = float(plant.params.ts)
+    se = ita = 0.0
+    counts = plant.counts.copy()
+    for k in range(case.ticks):
+        tgt = case.target[k]
+        meas = [fx.sat32(fx.round_shr(int(c) * kj, shift)) for c, kj in zip(counts.tolist(), k_q16)]
+        raw = np.zeros(6)
+        if k >= arm_at:
+            if k == arm_at:
+                ctrl.reset()
+            duty = ctrl.step(np.round(tgt * q16).astype(np.int64), np.array(meas, dtype=np.int64))
+            for j, u in enumerate(duty.tolist()):
+                d = min(max(fx.round_shr(u * period, 16), -period), period)
+                r = abs(d) * 32767 // period * (1 if d >= 0 else -1)  # C division: toward zero
+                raw[j] = min(max(r, -32767), 32767)
+        if case.torque is not None:
+            plant.data.qfrc_applied[:6] = case.torque[k]
+        mask = 1.0 if k >= arm_at else 0.0
+        plant.advance(raw * (1.0 / 32768.0) * mask * plant.v_bus)
+        counts = plant.counts
+        e = tgt - counts.astype(np.float64) / cpr
+        sk = ak = 0.0
+        for v in e.tolist():
+            sk += v * v
+            ak += abs(v)
+        se += sk
+        ita += (k + 1) * ts * ak
+    plant.data.qfrc_applied[:] = 0.0
+    return se, ita, case.ticks
+
+
+def _episode_c(ctrl, case: Case) -> tuple[float, float, int]:
+    """The same episode in one C call on the firmware's objects (beearm.sim.episode):
+    bit-identical to _episode."""
+    plant = _plant()
+    plant.reset(case.q0)
+    plant.data.qfrc_applied[:] = 0.0
+    ctrl.reset()
+    try:
+        se, ita = episode.sums(plant, ctrl, case.target, case.torque)
+    finally:
+        plant.data.qfrc_applied[:] = 0.0
+    return se, ita, case.ticks
+
+
+def describe() -> str:
+    """One line naming the training set (written into tuned files' headers)."""
+    return "training set: " + ", ".join(f"{c.name} {c.ticks} ticks" for c in training_set()) + f" at Ts = {TS:g} s"
+
+
+def check_criterion(criterion) -> str:
+    if criterion not in CRITERIA:
+        raise ValueError(f"criterion must be one of {CRITERIA}, not {criterion!r}")
+    return criterion
+
+
+def mse(kind: str, x, engine: str = "c") -> float:
+    """Eq. 13 over the training set for one agent (rad²); inf if the plant blew up.
+    ``engine`` "c" (default, one C call per case) or "python" (the reference)."""
+    return score_params(params(kind, x), "mse", engine)
+
+
+def itae(kind: str, x, engine: str = "c") -> float:
+    """The normalised ITAE over the training set for one agent (rad, module docstring)."""
+    return score_params(params(kind, x), "itae", engine)
+
+
+def objective(kind: str, x, criterion: str = "mse", engine: str = "c") -> float:
+    return score_params(params(kind, x), criterion, engine)
+
+
+def mse_params(p: dict, engine: str = "c") -> float:
+    """Eq. 13 for a parameter-file dict (e.g. a loaded tuned file): the same number
+    ``mse`` gave the agent it was written from (``params`` already rounds what it writes)."""
+    return score_params(p, "mse", engine)
+
+
+def score_params(p: dict, criterion: str = "mse", engine: str = "c") -> float:
+    """The criterion's value for a parameter-file dict; inf if the plant blew up."""
+    check_criterion(criterion)
+    run = {"c": _episode_c, "python": _episode}[engine]
+    # what the board gets: the image (encode), accepted by the firmware's own parser
+    ctrl = NativeCtrl.from_image(T.encode(T.from_params(p)))
+    se = n = 0
+    it = 0.0
+    for case in training_set():
+        s, a, m = run(ctrl, case)
+        se += s
+        n += m * 6
+        # ITAE_c / W_c with ITAE_c = a·Ts and W_c = 6·Ts²·m(m + 1)/2
+        it += (a * TS) / (6.0 * TS * TS * (m * (m + 1) / 2))
+    v = se / n if criterion == "mse" else it / len(training_set())
+    return v if math.isfinite(v) else math.inf
+
+
+def _rows(kind: str, X: np.ndarray, criterion: str = "mse") -> list[float]:
+    return [objective(kind, x, criterion) for x in X]
+
+
+class Evaluator(PoolEvaluator):
+    """Batch objective for ``beearm.optim``: rows split over a local process pool."""
+
+    def __init__(self, kind: str, workers: int | None = None, criterion: str = "mse"):
+        space(kind)
+        self.kind, self.criterion = kind, check_criterion(criterion)
+        super().__init__(partial(_rows, kind, criterion=criterion), workers)
+
+
+class DaskEvaluator(evaluators.DaskEvaluator):
+    """Batch objective evaluated on a Dask ``distributed`` cluster (``tcp://host:port``)."""
+
+    def __init__(self, kind: str, scheduler, connect_timeout: float | None = None, criterion: str = "mse"):
+        space(kind)
+        self.kind, self.criterion = kind, check_criterion(criterion)
+        super().__init__(partial(_rows, kind, criterion=criterion), scheduler, connect_timeout=connect_timeout)
+
+
+def evaluator(kind: str, workers: int | None = None, scheduler=None, criterion: str = "mse"):
+    """The batch objective for ``kind`` under ``criterion`` ("mse": eq. 13, or "itae"): on
+    the scheduler's cluster if given, else local."""
+    check_criterion(criterion)
+    if scheduler is not None:
+        if workers is not None:
+            raise ValueError("workers and scheduler exclude each other (the cluster's workers evaluate)")
+        return DaskEvaluator(kind, scheduler, criterion=criterion)
+    return Evaluator(kind, workers, criterion)
+
+
+# -- parameter file output -----------------------------------------------------------------
+
+def _toml_value(v) -> str:
+    if isinstance(v, bool):
+        return "true" if v else "false"
+    if isinstance(v, (int, float)):
+        return repr(float(v)) if isinstance(v, float) else str(v)
+    if isinstance(v, str):
+        return '"' + v.replace("\\", "\\\\").replace('"', '\\"') + '"'
+    if isinstance(v, list):
+        return "[" + ", ".join(_toml_value(e) for e in v) + "]"
+    raise TypeError(f"cannot write {type(v).__name__} to TOML")
+
+
+def to_toml(p: dict, header: str = "") -> str:
+    """The parameter dict as a TOML parameter file (the subset the schema uses)."""
+    out = [f"# {line}" if line else "#" for line in header.splitlines()]
+    for k in ("kind", "ts"):
+        out.append(f"{k} = {_toml_value(p[k])}")
+    d = p["defaults"]
+    out += ["", "[defaults]"] + [f"{k} = {_toml_value(v)}" for k, v in d.items() if k != "fuzzy"]
+    if "fuzzy" in d:
+        out += ["", "[defaults.fuzzy]"] + [f"{k} = {_toml_value(v)}" for k, v in d["fuzzy"].items()]
+    for j in p["joint"]:
+        out += ["", "[[joint]]"] + [f"{k} = {_toml_value(v)}" for k, v in j.items()]
+    return "\n".join(out) + "\n"
+
+
+def write_params(path: str | Path, kind: str, x, header: str = "") -> None:
+    p = params(kind, x)
+    text = to_toml(p, header)
+    T.from_params(T.tomllib.loads(text))  # what is written must load
+    Path(path).write_text(text)

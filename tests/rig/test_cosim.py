@@ -1,0 +1,196 @@
+"""Co-simulation (docs/cosim.md): the firmware's MMIO HAL on the Verilated core against
+MuJoCo, compared with SIL (fw-host on the SIL register model) on the same schedule.
+
+Short runs only (each co-simulated tick costs ~40 ms here); the ≥ 1 s circle of the
+acceptance is tests/rig/test_cosim_circle.py / ``make cosim``."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from beearm.rig import cosim, hil
+from beearm.rig import experiments as E
+from beearm.rig.hil import Command, RunSpec
+
+pytestmark = pytest.mark.slow
+
+PWM_COUNT_Q15 = 32767 / 2500  # one PWM count (period 2500) in the telemetry's Q1.15
+
+
+@pytest.fixture(scope="module")
+def exe():
+    return cosim.build()
+
+
+def _hold(ticks, name="cosim-hold"):
+    return RunSpec(name, "fopid", E.HOME_Q, ticks, [Command(2, "arm")])
+
+
+def _run(spec, tmp_path, controller="cosim", **kw):
+    return hil.run(spec, controller=controller, workdir=tmp_path / f"{spec.name}-{controller or 'sil'}", **kw)
+
+
+def test_closed_loop_matches_sil(exe, tmp_path):
+    spec = _hold(100)
+    co, sil = _run(spec, tmp_path), _run(spec, tmp_path, controller=None)
+    assert co.meta["controller"] == "cosim" and sil.meta["controller"] == "sil"
+    st = co.meta["cosim"]
+    assert st["voltage_mismatch"] == 0, "drive pins of pass 2 differ from pass 1's"
+    assert st["slverr"] == 0 and st["ticks"] >= 100
+    assert st["cycles"] >= 100 * 50000
+    assert co.meta["faults"] == [] and co.meta["telemetry_missing"] == 0
+    assert np.all(co.log["state"][3:] == 1)
+    # the snapshot the firmware read is the plant's count at the same tick
+    np.testing.assert_array_equal(np.round(co.log["q_measured"][3:] * 65536),
+                                  np.round(sil_q16(co.log["counts"][3:])))
+    # where the whole count history agrees the duties are bit-identical
+    same = np.all(co.log["counts"] == sil.log["counts"], axis=1)
+    prefix = int(np.argmin(same)) if not same.all() else len(same)
+    assert prefix >= 5
+    np.testing.assert_array_equal(co.log["duty"][:prefix], sil.log["duty"][:prefix])
+    # afterwards: quantisation and the PWM's double buffering (docs/cosim.md)
+    assert np.abs(co.log["counts"] - sil.log["counts"]).max() < 50
+    assert np.abs(co.log["q"] - sil.log["q"]).max() < 1e-3
+
+
+def sil_q16(counts):
+    """counts → rad Q16.16 with the firmware's own constants (beearm.sim.armconfig)."""
+    from beearm.sim import armconfig
+
+    k = np.array(armconfig.derive()["count_to_q16"], float)
+    return np.floor((counts * k + 2 ** (armconfig.K_SHIFT - 1)) / 2 ** armconfig.K_SHIFT)
+
+
+def test_direct_eval_equals_public_eval(exe, tmp_path):
+    spec = _hold(30, "cosim-eval")
+    a = _run(spec, tmp_path, cosim_env=cosim.env(eval_mode="direct"))
+    b = hil.run(spec, controller="cosim", workdir=tmp_path / "public", cosim_env=cosim.env(eval_mode="public"))
+    assert a.meta["cosim"]["eval"] == "direct" and b.meta["cosim"]["eval"] == "public"
+    for f in ("q", "counts", "duty", "duty_applied", "enable"):
+        np.testing.assert_array_equal(a.log[f], b.log[f], err_msg=f)
+    assert a.meta["cosim"]["cycles"] == b.meta["cosim"]["cycles"]
+
+
+def test_periodic_pass1_equals_full_pass1(exe, tmp_path):
+    """Pass 1 completed by the PWM's periodicity gives the plant exactly the voltages of a
+    fully simulated pass 1 (identical logs), and is actually used."""
+    spec = _hold(40, "cosim-pass1")
+    a = _run(spec, tmp_path, cosim_env=cosim.env(pass1="periodic"))
+    b = hil.run(spec, controller="cosim", workdir=tmp_path / "full", cosim_env=cosim.env(pass1="full"))
+    assert a.meta["cosim"]["pass1_predicted"] >= 30 and b.meta["cosim"]["pass1_predicted"] == 0
+    for f in ("q", "counts", "duty", "duty_applied", "enable"):
+        np.testing.assert_array_equal(a.log[f], b.log[f], err_msg=f)
+    assert a.meta["cosim"]["voltage_mismatch"] == 0
+    assert a.meta["cosim"]["cycles_evaluated"] < 0.7 * b.meta["cosim"]["cycles_evaluated"]
+
+
+def test_watchdog_bites_through_rtl(exe, tmp_path):
+    """The firmware stops petting at tick 35: the RTL watchdog forces the pins safe T + 2
+    clocks after the last pet was performed, the plant sees 0 V, the firmware faults."""
+    spec = _hold(50, "cosim-nopet")
+    r = _run(spec, tmp_path, cosim_env=cosim.env(faults="nopet@35"))
+    st = r.meta["cosim"]
+    latency = st["drives_off_cycle"] - st["last_pet_cycle"]
+    assert st["voltage_mismatch"] == 0  # the plant got the bite exactly (pass 1 simulated near it)
+    assert st["wdog_timeout"] == 250000
+    assert st["wdog_timeout"] <= latency <= st["wdog_timeout"] + 4, latency
+    bite_tick = int(st["drives_off_cycle"] // 50000)
+    assert 35 < bite_tick < 43
+    after = slice(43, None)
+    assert np.all(r.log["duty_applied"][after] == 0) and np.all(r.log["enable"][after] == 0)
+    assert hil_fault(r, "WATCHDOG_BITE")
+
+
+def test_hung_cpu_through_rtl(exe, tmp_path):
+    """From tick 35 no firmware write reaches the bus (a hung CPU): the tick is never
+    acknowledged (OVERRUN in the bank), the pets stop, the RTL watchdog takes the pins
+    safe T + 2 clocks after the last pet, the plant sees 0 V."""
+    r = _run(_hold(50, "cosim-hang"), tmp_path, cosim_env=cosim.env(faults="hang@35"))
+    st = r.meta["cosim"]
+    assert st["swallowed_writes"] > 10 and st["overrun_reads"] >= 1 and st["voltage_mismatch"] == 0
+    latency = st["drives_off_cycle"] - st["last_pet_cycle"]
+    assert st["wdog_timeout"] <= latency <= st["wdog_timeout"] + 4, latency
+    assert np.all(r.log["duty_applied"][43:] == 0) and np.all(r.log["enable"][43:] == 0)
+
+
+def test_stuck_encoder_phase_is_not_a_quadrature_error(exe, tmp_path):
+    """Encoder 1's phase A stuck from tick 30 while joint 1 is commanded 0.05 rad: x4
+    decoding sees only legal B edges, so the count dithers by one and stops following —
+    no QERR, and the firmware does not notice (a found gap, docs/cosim.md)."""
+    spec = RunSpec("cosim-stuck", "fopid", E.HOME_Q, 110,
+                   [Command(2, "arm"), Command(10, "traj_joint_move", ((0.05, -0.4, 0.0, -0.9, 0.0, 0.0),))])
+    r = _run(spec, tmp_path, cosim_env=cosim.env(faults="stuck:0@30"))
+    plant = sil_q16(r.log["counts"])[:, 0] / 65536
+    meas = r.log["q_measured"][:, 0]
+    assert plant[-1] - plant[30] > 0.03  # the joint moved ~1500 counts ...
+    assert np.abs(meas[31:] - meas[30]).max() < 1e-4  # ... the firmware saw a few counts
+    assert r.meta["faults"] == []
+
+
+def hil_fault(r, name) -> bool:
+    from beearm.wire import codec as P
+
+    return getattr(P.FAULT, name) in r.meta["faults"]
+
+
+def test_encoder_glitch_and_late_tick(exe, tmp_path):
+    """An illegal A/B transition on encoder 1 → QEP QERR → firmware QUADRATURE fault, duties
+    0; a tick whose writes land after the next tick edge → TICK_STATUS.OVERRUN seen."""
+    spec = _hold(72, "cosim-enc")
+    r = _run(spec, tmp_path, cosim_env=cosim.env(faults="late@30,glitch:1@60"))
+    st = r.meta["cosim"]
+    assert st["overrun_reads"] >= 1 and st["voltage_mismatch"] == 0
+    assert st["glitch_cycle"] > 60 * 50000
+    assert hil_fault(r, "QUADRATURE"), r.meta["faults"]
+    k = int(np.argmax(r.log["state"] == 2))
+    assert 60 <= k <= 63, k
+    assert np.all(r.log["duty"][k:] == 0)
+    assert np.all(r.log["duty_applied"][k + 2:] == 0)
+
+
+def test_sil_model_reads_like_the_rtl(exe, tmp_path):
+    """Differential: the firmware's access pattern of a co-simulated run — armed, homing on
+    the one-shot index (absolute counts, so both sides see the same indexes) — replayed on
+    the SIL register model gives the same reads as the RTL gave, INDEX_CTRL's completion
+    and the latched INDEX_COUNT of every joint included."""
+    trace = tmp_path / "bus.trace"
+    _run(_hold(300, "cosim-trace"), tmp_path, cosim_env=cosim.env(trace=trace),
+         fw_args=["--home", ",".join(map(str, E.HOME_Q))])
+    out = cosim.replay_sil(trace)
+    assert out["ticks"] >= 300 and out["compared"] > 300 * 10
+    assert out["mismatches"] == 0, "\n".join(out["lines"][:20])
+    from beearm.hw import regmap
+
+    index_count = {regmap.MAP[f"QEP{j}_INDEX_COUNT"].offset: j for j in range(6)}
+    latched = {index_count[int(ln.split()[1], 16)] for ln in trace.read_text().splitlines()
+               if ln.startswith("R ") and int(ln.split()[1], 16) in index_count}
+    assert latched == set(range(6)), latched
+
+
+@pytest.mark.parametrize("controller", ["cosim", None], ids=["cosim", "sil"])
+def test_homing_on_the_one_shot_index(exe, tmp_path, controller):
+    """Encoders that count from power-up (cosim without the preset): the firmware homes
+    every joint on its one-shot index at the first arming and from then on reads the
+    plant's absolute counts exactly.  In SIL (absolute counts, index inferred from the
+    counts by the SIL HAL) the same routine must find offsets of 0."""
+    spec = _hold(300, "cosim-home")
+    args = ["--home", ",".join(map(str, E.HOME_Q))]
+    kw = {"cosim_env": cosim.env(preset=False)} if controller else {}
+    r = _run(spec, tmp_path, controller=controller, fw_args=args, **kw)
+    assert r.meta["faults"] == []
+    assert np.all(r.log["state"][3:] == 1)
+    qm = np.round(r.log["q_measured"] * 65536)
+    want = sil_q16(r.log["counts"])
+    if controller:  # relative at power-up: joints 2 and 4 read ~0, not -0.4 / -0.9 rad
+        assert abs(r.log["q_measured"][3, 1]) < 0.01 and abs(r.log["q_measured"][3, 3]) < 0.01
+    np.testing.assert_array_equal(qm[270:], want[270:])
+
+
+def test_sil_index_model_unit(exe):
+    """The SIL HAL's index model on its own (fw/port/cosim/test_sil_index.c): downward
+    crossings, several indexes per tick, CLEAR, ONESHOT alone, negative counts, restarts."""
+    import subprocess
+
+    r = subprocess.run([str(exe.parent / "test-sil-index")], capture_output=True, text=True)
+    assert r.returncode == 0 and " 0 failed" in r.stdout, r.stdout

@@ -1,0 +1,86 @@
+"""The tuner runs what the board runs: for the same table image and the same case, the
+tuning episode (beearm.sim.episode on sim/cplant/episode.c: bk_table_parse's table,
+bk_ctrl_step, armio over the SIL bank — fw-host's own objects) gives, tick for tick,
+the duties fw-host commanded and the plant applied in a SIL run (beearm.rig.hil: build/fw-host
+against the MuJoCo plant), bit for bit, == not approx.
+
+The SIL run arms at E.ARM_TICK and moves the joints with the firmware's own trajectory
+planner; the episode gets the set-points the firmware logged (Q16.16, exact in the log)
+and arms at the same tick.  Compared per tick and joint: the Q1.15 duty the plant applied
+(plant log), the firmware's commanded duty (telemetry, Q16.16 → Q1.15 as the runtime packs
+it) and the angle the firmware read (telemetry, Q16.16).  A one-LSB change of one
+set-point must show in the commanded duties, a 1 mrad one in the applied duties (the
+comparison can fail)."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from beearm import tables
+from beearm.native.ctrl import NativeCtrl
+from beearm.rig import experiments as E
+from beearm.rig import hil
+from beearm.rig.hil import Command, RunSpec
+from beearm.sim import episode
+from beearm.tuning import problem as tuning
+from conftest import fw_build
+
+TICKS = 450
+Q0 = np.array(tuning.CIRCLE_Q0)  # a training pose (not HOME_Q): the tuner's own start
+
+
+@pytest.fixture(scope="module")
+def fw_exe():
+    return fw_build("host", "fw-host") / "fw-host"
+
+
+def _sil(kind: str, image: bytes, fw_exe, tmp_path):
+    goal = Q0 + np.array([0.15, -0.1, 0.12, 0.2, -0.15, 0.25])
+    spec = RunSpec("tuner-vs-sil", kind, tuple(Q0), TICKS,
+                   [Command(E.ARM_TICK, "arm"), Command(40, "target_joint", (tuple(goal),)),
+                    Command(300, "target_joint", (tuple(Q0),))], table_image=image)
+    r = hil.run(spec, controller=fw_exe, workdir=tmp_path)
+    assert r.meta["table_ok"] and r.meta["telemetry_missing"] == 0 and not r.meta["faults"]
+    return r.log
+
+
+def _episode(image: bytes, target: np.ndarray, arm_at: int) -> episode.Record:
+    plant = tuning._plant()
+    plant.reset(Q0)
+    plant.data.qfrc_applied[:] = 0.0
+    return episode.record(plant, NativeCtrl.from_image(image), target, arm_at=arm_at)
+
+
+def _telemetry_q15(duty_q16: np.ndarray) -> np.ndarray:
+    """The runtime's telemetry packing: clamp(round_half_up(u·32767 / 2^16), ±32767)."""
+    v = duty_q16.astype(np.int64) * 32767
+    return np.clip((v >> 16) + ((v >> 15) & 1), -32767, 32767)
+
+
+@pytest.mark.parametrize("kind", tuning.KINDS)
+def test_tuning_episode_duties_equal_fw_host_sil_log(kind, fw_exe, tmp_path):
+    image = tables.encode(tables.from_params(tables.load_params(tables.TUNED_FILES[kind])))
+    log = _sil(kind, image, fw_exe, tmp_path)
+    armed = np.flatnonzero(log["state"] == 1)
+    arm_at = int(armed[0])
+    assert arm_at <= E.ARM_TICK + 1 and np.all(log["state"][arm_at:] == 1)
+    target = log["q_target"]  # rad = Q16.16 / 2^16: exact
+    assert np.all(np.isfinite(target)) and np.ptp(target[:, 1]) > 0.09  # the move happened
+    rec = _episode(image, target, arm_at)
+
+    applied = np.rint(log["duty_applied"] * 32768).astype(np.int64)
+    assert np.array_equal(rec.raw.astype(np.int64), applied)
+    assert np.array_equal(_telemetry_q15(rec.duty), np.rint(log["duty"] * 32768).astype(np.int64))
+    assert np.array_equal(rec.measured.astype(np.int64), np.rint(log["q_measured"] * 65536).astype(np.int64))
+    # the run exercised the path: driven, not saturated throughout, not idle
+    assert np.count_nonzero(applied[arm_at:]) > 0.9 * applied[arm_at:].size
+    assert np.abs(applied).max() > 1000 and len(np.unique(applied[:, 1])) > 100
+
+    # the comparison can fail: one set-point one LSB (15 µrad) off at one tick changes the
+    # controller's command from that tick on; 1 mrad changes what the PWM drives
+    for bump, field in ((1.0 / 65536, "duty"), (1e-3, "raw")):
+        bumped = target.copy()
+        bumped[100, 1] += bump
+        a, b = getattr(_episode(image, bumped, arm_at), field), getattr(rec, field)
+        assert np.array_equal(a[:100], b[:100]) and not np.array_equal(a, b), (bump, field)
