@@ -154,7 +154,7 @@ struct Sim {
     unsigned unsure = 2;         /* periods that must be simulated in full (start, TICK writes) */
     uint32_t pwm_period[NJ], pwm_hold = 0;
     bool pwm_period_dirty = false;
-    std::vector<int8_t> ring_lv[NJ], ring_en[NJ];
+    std::vector<uint32_t> ring_pat; /* pass 1: packed drive pins of the last P samples */
     bool drives_were_on = false;
     int64_t qerr_glitch_cycle = -1, overrun_reads = 0;
     double wall_s = 0;
@@ -793,37 +793,36 @@ extern "C" void bk_hal_sil_actuation(int16_t duty_q15[BK_SIL_CHANNELS], uint8_t 
                * either way nothing but a bus write changes that) */
               (edge + 16 < ref + S.wdog_timeout || S.now > ref + S.wdog_timeout + 4);
     if (ok) {
-        for (int j = 0; j < NJ; j++) {
-            S.ring_lv[j].assign(P, 0);
-            S.ring_en[j].assign(P, 0);
-        }
+        S.ring_pat.assign(P, 0);
         for (uint64_t i = 0; i < W && ok; i++) {
             if (step()) ok = false; /* the edge came early: fall back below */
             sample_pins();
-            if (i >= W - P) {
-                unsigned a = S.r->drv_a, b = S.r->drv_b, e = S.r->drv_en;
-                for (int j = 0; j < NJ; j++) {
-                    unsigned ej = (e >> j) & 1u;
-                    S.ring_lv[j][i - (W - P)] = (int8_t)(ej ? level((a >> j) & 1u, (b >> j) & 1u, 1) : 0);
-                    S.ring_en[j][i - (W - P)] = (int8_t)ej;
-                }
-            }
+            if (i >= W - P) S.ring_pat[i - (W - P)] = S.pat;
         }
         if (ok) {
             uint64_t n = edge - 1 - S.now; /* samples still to come before the edge */
             uint64_t full = n / P, rem = n % P;
-            for (int j = 0; j < NJ; j++) {
-                int64_t sl = 0, se = 0, pl = 0, pe = 0;
-                for (uint64_t i = 0; i < P; i++) {
-                    sl += S.ring_lv[j][i];
-                    se += S.ring_en[j][i];
-                    if (i < rem) {
-                        pl += S.ring_lv[j][i];
-                        pe += S.ring_en[j][i];
-                    }
+            flush_pins();
+            int64_t sl[NJ] = {}, se[NJ] = {}, pl[NJ] = {}, pe[NJ] = {};
+            for (uint64_t i = 0; i < P;) { /* the last P samples, run by run */
+                uint32_t p = S.ring_pat[i];
+                uint64_t e = i + 1;
+                while (e < P && S.ring_pat[e] == p) e++;
+                uint64_t in_rem = e <= rem ? e - i : i < rem ? rem - i : 0;
+                unsigned a = p & 0xffu, b = (p >> 8) & 0xffu, en = p >> 16;
+                for (int j = 0; j < NJ; j++) {
+                    if (!((en >> j) & 1u)) continue;
+                    int lv = level((a >> j) & 1u, (b >> j) & 1u, 1);
+                    sl[j] += lv * (int64_t)(e - i);
+                    se[j] += (int64_t)(e - i);
+                    pl[j] += lv * (int64_t)in_rem;
+                    pe[j] += (int64_t)in_rem;
                 }
-                S.acc.level[j] += (int64_t)full * sl + pl;
-                S.acc.en_cycles[j] += (uint64_t)((int64_t)full * se + pe);
+                i = e;
+            }
+            for (int j = 0; j < NJ; j++) {
+                S.acc.level[j] += (int64_t)full * sl[j] + pl[j];
+                S.acc.en_cycles[j] += (uint64_t)((int64_t)full * se[j] + pe[j]);
             }
             S.acc.cycles += n;
             S.predicted++;
@@ -834,6 +833,7 @@ extern "C" void bk_hal_sil_actuation(int16_t duty_q15[BK_SIL_CHANNELS], uint8_t 
     }
     if (!ok) run_to_tick(false, 4 * S.nominal_period + (1u << 20));
     S.pass1_cycles += S.now - before;
+    flush_pins();
     S.pass1 = S.acc;
     S.have_pass1 = true;
     restore();
