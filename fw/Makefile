@@ -11,7 +11,8 @@
 #   make -C fw fuzz               clang libFuzzer+ASan+UBSan drivers fw/fuzz/fuzz_*.c
 #
 # Layout: src/*.c is the portable core (no OS, no I/O, no malloc); include/beearm/*.h its
-# API; include/beearm/gen/*.h is generated from the Python single sources of truth
+# API; host/*.c the host-only glue of the ctypes bindings and tests (batch loops, tables
+# built from structs), linked into the Linux variants' libraries, never into a board image; include/beearm/gen/*.h is generated from the Python single sources of truth
 # (`make generate` at the top); tests/test_*.c are unit-test programs, one per concept.
 
 VARIANT ?= host
@@ -60,6 +61,12 @@ endif
 
 CORE_SRC  := $(sort $(wildcard src/*.c))
 CORE_OBJ  := $(patsubst src/%.c,$(OUT)/obj/%.o,$(CORE_SRC))
+HOST_SRC  := $(sort $(wildcard host/*.c))
+ifeq ($(VARIANT),none-eabi)
+  LIB_OBJ := $(CORE_OBJ)
+else
+  LIB_OBJ := $(CORE_OBJ) $(patsubst host/%.c,$(OUT)/obj/host/%.o,$(HOST_SRC))
+endif
 TEST_SRC  := $(sort $(wildcard tests/test_*.c))
 TEST_BIN  := $(patsubst tests/%.c,$(OUT)/tests/%,$(TEST_SRC))
 TEST_LIB  := $(patsubst tests/%.c,$(OUT)/obj/tests/%.o,$(wildcard tests/lib_*.c))
@@ -93,16 +100,20 @@ $(OUT)/obj/%.o: src/%.c $(HEADERS)
 	@mkdir -p $(dir $@)
 	$(CC) $(CFLAGS) -c $< -o $@
 
+$(OUT)/obj/host/%.o: host/%.c $(HEADERS)
+	@mkdir -p $(dir $@)
+	$(CC) $(CFLAGS) -c $< -o $@
+
 $(OUT)/obj/tests/%.o: tests/%.c $(HEADERS)
 	@mkdir -p $(dir $@)
 	$(CC) $(CFLAGS) -c $< -o $@
 
-$(OUT)/libbeearm.a: $(CORE_OBJ)
+$(OUT)/libbeearm.a: $(LIB_OBJ)
 	@mkdir -p $(dir $@)
 	rm -f $@
 	$(if $(filter none-eabi,$(VARIANT)),arm-none-eabi-ar,$(if $(filter armhf,$(VARIANT)),arm-linux-gnueabihf-ar,ar)) rcs $@ $^
 
-$(OUT)/libbeearm.so: $(CORE_OBJ)
+$(OUT)/libbeearm.so: $(LIB_OBJ)
 	$(CC) -shared $(LDFLAGS) -o $@ $^ $(LDLIBS)
 
 $(OUT)/tests/%: tests/%.c $(OUT)/libbeearm.a $(TEST_LIB) $(HEADERS)
