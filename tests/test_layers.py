@@ -10,10 +10,10 @@ folders pyproject.toml maps (hw/ and sim/), which is checked too.
 from __future__ import annotations
 
 import ast
-import tomllib
 from pathlib import Path
 
 import pytest
+import tomllib
 
 ROOT = Path(__file__).resolve().parents[1]
 FOLDERS = {"host/beearm": "beearm", "hw": "beearm.hw", "sim": "beearm.sim"}
