@@ -11,9 +11,11 @@
 #   make -C fw fuzz               clang libFuzzer+ASan+UBSan drivers fw/fuzz/fuzz_*.c
 #
 # Layout: src/*.c is the portable core (no OS, no I/O, no malloc); include/beearm/*.h its
-# API; host/*.c the host-only glue of the ctypes bindings and tests (batch loops, tables
-# built from structs), linked into the Linux variants' libraries, never into a board image; include/beearm/gen/*.h is generated from the Python single sources of truth
-# (`make generate` at the top); tests/test_*.c are unit-test programs, one per concept.
+# API; host/*.c (and the generated include/beearm/gen/*.c) the host-only glue of the ctypes
+# bindings and tests (batch loops, tables built from structs, flat protocol views),
+# linked into the Linux variants' libraries, never into a board image;
+# include/beearm/gen/ is generated from the Python single sources of truth (`make
+# generate` at the top); tests/test_*.c are unit-test programs, one per concept.
 
 VARIANT ?= host
 ROOT    := $(abspath ..)
@@ -61,11 +63,11 @@ endif
 
 CORE_SRC  := $(sort $(wildcard src/*.c))
 CORE_OBJ  := $(patsubst src/%.c,$(OUT)/obj/%.o,$(CORE_SRC))
-HOST_SRC  := $(sort $(wildcard host/*.c))
+HOST_SRC  := $(sort $(wildcard host/*.c include/beearm/gen/*.c))
 ifeq ($(VARIANT),none-eabi)
   LIB_OBJ := $(CORE_OBJ)
 else
-  LIB_OBJ := $(CORE_OBJ) $(patsubst host/%.c,$(OUT)/obj/host/%.o,$(HOST_SRC))
+  LIB_OBJ := $(CORE_OBJ) $(patsubst %.c,$(OUT)/obj/%.o,$(HOST_SRC))
 endif
 TEST_SRC  := $(sort $(wildcard tests/test_*.c))
 TEST_BIN  := $(patsubst tests/%.c,$(OUT)/tests/%,$(TEST_SRC))
@@ -101,6 +103,10 @@ $(OUT)/obj/%.o: src/%.c $(HEADERS)
 	$(CC) $(CFLAGS) -c $< -o $@
 
 $(OUT)/obj/host/%.o: host/%.c $(HEADERS)
+	@mkdir -p $(dir $@)
+	$(CC) $(CFLAGS) -c $< -o $@
+
+$(OUT)/obj/include/beearm/gen/%.o: include/beearm/gen/%.c $(HEADERS)
 	@mkdir -p $(dir $@)
 	$(CC) $(CFLAGS) -c $< -o $@
 

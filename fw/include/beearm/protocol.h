@@ -94,7 +94,7 @@ size_t bk_proto_decode_all(const uint8_t *stream, size_t n, uint8_t *verdicts,
                            size_t max_verdicts, uint8_t *frames, size_t frames_cap,
                            size_t *frames_len, uint32_t counters[1 + BK_RX_DROP_COUNT]);
 
-/* Flat int64 views of bodies via the generated structs (fw/src/protocol_values.c):
+/* Flat int64 views of bodies via the generated structs (fw/include/beearm/gen/protocol_values.c):
  * returns the number of values / the body length, or -1. */
 int bk_msg_values_unpack(uint8_t type, const uint8_t *body, size_t len, int64_t *vals, size_t cap);
 int bk_msg_values_pack(uint8_t type, const int64_t *vals, size_t nvals, uint8_t *body, size_t cap);

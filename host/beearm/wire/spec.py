@@ -764,7 +764,7 @@ def _doc_with_tables() -> str:
 
 
 def _c_values() -> str:
-    """fw/src/protocol_values.c: a flat int64 view of every body through the generated
+    """fw/include/beearm/gen/protocol_values.c: a flat int64 view of every body through the generated
     structs, so the C pack/unpack can be checked value by value against Python."""
     L: list[str] = []
     w = L.append
@@ -874,7 +874,7 @@ def generated_files() -> dict[str, str]:
     """codegen entry: the C header and the generated tables of docs/protocol.md."""
     return {
         "fw/include/beearm/gen/protocol_ids.h": _c_header(),
-        "fw/src/protocol_values.c": _c_values(),
+        "fw/include/beearm/gen/protocol_values.c": _c_values(),
         DOC_PATH: _with_section_text(_doc_with_tables(), DOC_PATH, "<!-- gen:protocol-sizes -->",
                                      "<!-- /gen:protocol-sizes -->", doc_sizes()),
         SUP_DOC_PATH: _with_section(SUP_DOC_PATH, "<!-- gen:fault-codes -->",
