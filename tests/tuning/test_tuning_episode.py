@@ -123,14 +123,18 @@ def test_tuner_controller_is_the_parsed_image(kind):
 
 
 def test_no_firmware_struct_is_mirrored_in_python():
-    """The bindings the tuner uses hold firmware structs as opaque bytes only."""
+    """Every ctypes binding (beearm.native.*, the episode, the test drivers) holds firmware
+    structs as opaque bytes only: no ctypes.Structure copies a C layout by hand."""
     import ctypes
+    import importlib
     import inspect
+    import pkgutil
 
+    import beearm.native
     import tables_c
-    from beearm.native import ctrl as ctrl_native
-    from beearm.native import fuzzy as fuzzy_c
 
-    for mod in (ctrl_native, fuzzy_c, tables_c, episode):
+    mods = [importlib.import_module(m.name) for m in pkgutil.iter_modules(beearm.native.__path__, "beearm.native.")]
+    assert len(mods) >= 4, mods
+    for mod in (beearm.native, *mods, tables_c, episode):
         mirrors = [n for n, o in vars(mod).items() if inspect.isclass(o) and issubclass(o, (ctypes.Structure, ctypes.Union))]
         assert not mirrors, (mod.__name__, mirrors)
