@@ -85,6 +85,64 @@ def test_periodic_pass1_equals_full_pass1(exe, tmp_path):
     assert a.meta["cosim"]["cycles_evaluated"] < 0.7 * b.meta["cosim"]["cycles_evaluated"]
 
 
+# A 0.05 rad move of joint 1 after arming: enough duty (several hundred PWM counts, both
+# signs while it settles) to exercise the bridge modes' pins in closed loop.
+_MOVE_TICKS = 120
+
+
+def _move(name):
+    return RunSpec(name, "fopid", E.HOME_Q, _MOVE_TICKS,
+                   [Command(2, "arm"), Command(10, "traj_joint_move", ((0.05, -0.4, 0.0, -0.9, 0.0, 0.0),))])
+
+
+@pytest.fixture(scope="module")
+def move_pwm_dir(exe, tmp_path_factory):
+    return hil.run(_move("cosim-move"), controller="cosim", workdir=tmp_path_factory.mktemp("pwm_dir"),
+                   cosim_env=cosim.env(bridge="pwm_dir"))
+
+
+def _check_bridge_run(r):
+    st = r.meta["cosim"]
+    assert st["voltage_mismatch"] == 0 and st["slverr"] == 0
+    assert st["config_rewrites"] >= 6  # every PWMn_CONFIG write of the arming got the mode
+    assert r.meta["faults"] == [] and np.all(r.log["state"][3:] == 1)
+    # the loop follows the move: joint 1 is more than 0.02 rad on its way after 110 ticks
+    # (how closely it follows PWM+DIR is each test's own tolerance)
+    assert r.log["q"][-1, 0] - r.log["q"][3, 0] > 0.02
+
+
+def test_in1_in2_bridge_equals_pwm_dir(move_pwm_dir, tmp_path):
+    """IN1/IN2 (drive/coast): pin A carries the PWM for duty > 0, pin B for duty < 0, with
+    the same width D = |duty| and alignment as PWM+DIR's pin A — so every period's mean
+    bridge level, hence the whole closed loop, is bit-identical to PWM+DIR's."""
+    r = hil.run(_move("cosim-in1in2"), controller="cosim", workdir=tmp_path / "in1_in2",
+                cosim_env=cosim.env(bridge="in1_in2"))
+    _check_bridge_run(r)
+    assert r.meta["cosim"]["bridge"] == 2 and r.meta["cosim"]["deadtime"] == 0
+    for f in ("q", "counts", "duty", "duty_applied", "enable"):
+        np.testing.assert_array_equal(r.log[f], move_pwm_dir.log[f], err_msg=f)
+
+
+def test_locked_antiphase_bridge_tracks_like_pwm_dir(move_pwm_dir, tmp_path):
+    """Locked antiphase with 25 clocks (500 ns) of dead time: pulse width D = (P + duty) >> 1
+    (P + 1 states: the mean moves in steps of 2/P) and both pins low for the dead time
+    around every edge, which shortens the A and the B pulse alike and leaves the mean
+    (2D − P)/P.  So the plant gets the PWM+DIR voltage to within one PWM count (the
+    truncation of D), and the loop tracks like PWM+DIR: tolerance 20 counts (0.4 mrad at
+    the joint), joint angles within 0.5 mrad, duties within 10 PWM counts."""
+    r = hil.run(_move("cosim-lap"), controller="cosim", workdir=tmp_path / "lap",
+                cosim_env=cosim.env(bridge="lap"))
+    _check_bridge_run(r)
+    assert r.meta["cosim"]["bridge"] == 1 and r.meta["cosim"]["deadtime"] == 25
+    ref = move_pwm_dir.log
+    on = slice(3, None)
+    d = np.abs(r.log["duty_applied"][on] - ref["duty_applied"][on]) * 32768 / PWM_COUNT_Q15
+    assert np.abs(r.log["counts"] - ref["counts"]).max() <= 20
+    assert np.abs(r.log["q"] - ref["q"]).max() < 5e-4
+    assert d.max() <= 10, d.max()
+    assert not np.array_equal(r.log["duty_applied"], ref["duty_applied"])  # LAP really ran
+
+
 def test_watchdog_bites_through_rtl(exe, tmp_path):
     """The firmware stops petting at tick 35: the RTL watchdog forces the pins safe T + 2
     clocks after the last pet was performed, the plant sees 0 V, the firmware faults."""

@@ -37,7 +37,14 @@
  *
  * Environment (set by beearm.cosim):
  *   BEEARM_COSIM_MOTOR_COUNTS  counts per motor revolution per joint (4 × CPR), comma list
- *   BEEARM_COSIM_BRIDGE        pwm_dir | lap | in1_in2: how the H-bridge reads pins A/B/EN
+ *   BEEARM_COSIM_BRIDGE        pwm_dir | lap | in1_in2: how the H-bridge reads pins A/B/EN.
+ *                              The firmware configures PWM_DIR (armio.c); for lap and
+ *                              in1_in2 the bridge puts that mode (and, for lap, the dead
+ *                              time) into the MODE/DEADTIME fields of every PWMn_CONFIG
+ *                              write on its way to the bus, like a port for such a board
+ *                              would: the duty's meaning (±P full scale) is the same in
+ *                              every mode (hw/pwm.py)
+ *   BEEARM_COSIM_DEADTIME      lap only: dead time in clocks (default 25 = 500 ns)
  *   BEEARM_COSIM_PRESET        1 (default): at the first sense the harness writes each
  *                              QEPn_LOAD with the plant's count (an absolute start, as SIL);
  *                              0: the encoders count from power-up (the homing case)
@@ -114,6 +121,8 @@ struct Sim {
     bool fast = true, dirty = true;
     uint64_t now = 0;          /* posedges since the model was built */
     Bridge bridge = BR_PWM_DIR;
+    uint32_t deadtime = 25;    /* lap: PWMn_CONFIG.DEADTIME the bridge substitutes */
+    uint64_t config_rewrites = 0;
     bool preset = true;
     int64_t motor_counts[NJ];
     /* encoder generator */
@@ -153,6 +162,7 @@ struct Sim {
     uint64_t last_edge = 0, period_len = 0, last_arm_cycle = 0, predicted = 0;
     unsigned unsure = 2;         /* periods that must be simulated in full (start, TICK writes) */
     uint32_t pwm_period[NJ], pwm_hold = 0;
+    uint32_t pwm_deadtime[NJ] = {}; /* PWMn_CONFIG.DEADTIME as last written (LAP's on-delay) */
     bool pwm_period_dirty = false;
     std::vector<uint32_t> ring_pat; /* pass 1: packed drive pins of the last P samples */
     bool drives_were_on = false;
@@ -494,7 +504,7 @@ void write_stats()
                  " \"tick_bus_cycles_max\": %llu, \"slverr\": %llu, \"voltage_mismatch\": %llu,\n"
                  " \"swallowed_writes\": %llu, \"last_pet_cycle\": %llu, \"drives_off_cycle\": %llu,\n"
                  " \"wdog_timeout\": %llu, \"glitch_cycle\": %lld, \"overrun_reads\": %lld,\n"
-                 " \"pass1\": \"%s\", \"pass1_predicted\": %llu}\n",
+                 " \"pass1\": \"%s\", \"pass1_predicted\": %llu, \"deadtime\": %u, \"config_rewrites\": %llu}\n",
                  S.fast ? "direct" : "public", (int)S.bridge, (int)S.preset, (unsigned long long)S.now,
                  (unsigned long long)S.evaluated, (unsigned long long)S.pass1_cycles,
                  (unsigned long long)S.ticks, S.wall_s, (unsigned long long)S.reads,
@@ -503,7 +513,8 @@ void write_stats()
                  (unsigned long long)S.mismatches, (unsigned long long)S.swallowed,
                  (unsigned long long)S.last_pet_cycle, (unsigned long long)S.bite_pins_cycle,
                  (unsigned long long)S.wdog_timeout, (long long)S.qerr_glitch_cycle,
-                 (long long)S.overrun_reads, S.predict ? "periodic" : "full", (unsigned long long)S.predicted);
+                 (long long)S.overrun_reads, S.predict ? "periodic" : "full", (unsigned long long)S.predicted,
+                 S.bridge == BR_LAP ? S.deadtime : 0u, (unsigned long long)S.config_rewrites);
     std::fclose(f);
 }
 
@@ -526,6 +537,7 @@ void build_model()
     const char *br = std::getenv("BEEARM_COSIM_BRIDGE");
     S.bridge = !br || !std::strcmp(br, "pwm_dir") ? BR_PWM_DIR : !std::strcmp(br, "lap") ? BR_LAP
              : !std::strcmp(br, "in1_in2") ? BR_IN1_IN2 : (std::fprintf(stderr, "fw-cosim: bad bridge\n"), std::exit(2), BR_PWM_DIR);
+    if (const char *dt = std::getenv("BEEARM_COSIM_DEADTIME")) S.deadtime = (uint32_t)std::strtoul(dt, nullptr, 10) & 0xffu;
     const char *pre = std::getenv("BEEARM_COSIM_PRESET");
     S.preset = !(pre && !std::strcmp(pre, "0"));
     const char *mc = std::getenv("BEEARM_COSIM_MOTOR_COUNTS");
@@ -609,6 +621,15 @@ extern "C" void bk_cosim_bus_write(uintptr_t addr, uint32_t v)
 {
     Clock c;
     uint32_t off = (uint32_t)(addr - (uintptr_t)BEEARM_REG_BASE);
+    if (S.bridge != BR_PWM_DIR)
+        for (int j = 0; j < NJ; j++)
+            if (off == BEEARM_PWM_CONFIG(j)) { /* the board's bridge type: mode (+ dead time) */
+                uint32_t mode = S.bridge == BR_LAP ? BEEARM_PWM_CONFIG_MODE_LAP : BEEARM_PWM_CONFIG_MODE_IN1_IN2;
+                uint32_t dt = S.bridge == BR_LAP ? S.deadtime : 0u;
+                v = (v & ~(BEEARM_PWM_CONFIG_MODE_MASK | BEEARM_PWM_CONFIG_DEADTIME_MASK)) |
+                    (mode << BEEARM_PWM_CONFIG_MODE_SHIFT) | (dt << BEEARM_PWM_CONFIG_DEADTIME_SHIFT);
+                S.config_rewrites++;
+            }
     if (S.trace) std::fprintf(S.trace, "W %x %x\n", off, v);
     if (S.hang || (S.nopet && off == BEEARM_WDOG_PET_OFFSET)) {
         S.swallowed++;
@@ -625,6 +646,9 @@ extern "C" void bk_cosim_bus_write(uintptr_t addr, uint32_t v)
     if (off == BEEARM_CONTROL_OFFSET) S.last_arm_cycle = S.now;
     if (off == BEEARM_TICK_PERIOD_OFFSET || off == BEEARM_TICK_CONTROL_OFFSET) S.unsure = 2;
     if (off == BEEARM_PWM_HOLD_OFFSET) S.pwm_hold = v;
+    for (int j = 0; j < NJ; j++)
+        if (off == BEEARM_PWM_CONFIG(j))
+            S.pwm_deadtime[j] = (v & BEEARM_PWM_CONFIG_DEADTIME_MASK) >> BEEARM_PWM_CONFIG_DEADTIME_SHIFT;
     for (int j = 0; j < NJ; j++)
         if (off == BEEARM_PWM_PERIOD(j) && v != S.pwm_period[j]) {
             S.pwm_period[j] = v & BEEARM_PWM_PERIOD_VALUE_MASK;
@@ -773,8 +797,8 @@ extern "C" void bk_hal_sil_actuation(int16_t duty_q15[BK_SIL_CHANNELS], uint8_t 
     /* PASS 1: the rest of this control period with the encoders held, from a save point.
      * By periodicity where that is exact: with no bus write until the tick edge, every
      * PWM channel has sampled its registers within one of its periods P (+2 clocks to
-     * the pins) and repeats from then on, so after W = 2P + 8 simulated clocks the rest
-     * of the period is the last P clocks repeated.  Not used (the whole pass simulated)
+     * the pins, + the dead time in LAP) and repeats from then on, so after W = 2P + 8 +
+     * dead time simulated clocks the rest of the period is the last P clocks repeated.  Not used (the whole pass simulated)
      * when the tick edge is not known from the previous period (start, a TICK_* write),
      * a PWM period was written in this period or the channels' periods differ, PWM_HOLD
      * is set, or the watchdog could bite before the edge (last pet or arming + timeout);
@@ -785,7 +809,11 @@ extern "C" void bk_hal_sil_actuation(int16_t duty_q15[BK_SIL_CHANNELS], uint8_t 
     bool same = true;
     for (int j = 1; j < NJ; j++) same = same && S.pwm_period[j] == P;
     uint64_t edge = S.last_edge + S.period_len; /* the tick posedge's S.now */
-    uint64_t W = 2ull * P + 8;
+    /* the pins at clock c depend on the raw pulse over [c − dead time, c] (LAP's on-delay
+     * counters carry over the boundary): periodic from boundary + 2 + dead time on */
+    uint32_t dt_max = 0;
+    for (int j = 0; j < NJ; j++) dt_max = S.pwm_deadtime[j] > dt_max ? S.pwm_deadtime[j] : dt_max;
+    uint64_t W = 2ull * P + 8 + dt_max;
     uint64_t ref = S.last_pet_cycle > S.last_arm_cycle ? S.last_pet_cycle : S.last_arm_cycle;
     bool ok = S.predict && !S.unsure && S.period_len && same && P >= 2 && !S.pwm_period_dirty && !S.pwm_hold &&
               edge > S.now + W + 1 &&

@@ -134,13 +134,19 @@ def motor_counts() -> list[int]:
 
 
 def env(faults: str | None = None, stats: Path | None = None, trace: Path | None = None,
-        preset: bool = True, bridge: str = "pwm_dir", eval_mode: str = "direct", pass1: str = "periodic") -> dict:
-    """The BEEARM_COSIM_* variables for one fw-cosim run (see fw/port/cosim/cosim.cc)."""
+        preset: bool = True, bridge: str = "pwm_dir", eval_mode: str = "direct", pass1: str = "periodic",
+        deadtime: int | None = None) -> dict:
+    """The BEEARM_COSIM_* variables for one fw-cosim run (see fw/port/cosim/cosim.cc).
+    ``bridge``: how the H-bridge reads the drive pins; for ``lap`` and ``in1_in2`` the
+    bridge also puts that PWM mode into the firmware's PWMn_CONFIG writes (``deadtime``:
+    lap's dead time in clocks, default 25 = 500 ns)."""
     if bridge not in BRIDGES or eval_mode not in EVAL_MODES or pass1 not in ("periodic", "full"):
         raise ValueError(f"bridge one of {BRIDGES}, eval one of {EVAL_MODES}, pass1 periodic|full")
     e = {"BEEARM_COSIM_MOTOR_COUNTS": ",".join(map(str, motor_counts())),
          "BEEARM_COSIM_BRIDGE": bridge, "BEEARM_COSIM_PRESET": "1" if preset else "0",
          "BEEARM_COSIM_EVAL": eval_mode, "BEEARM_COSIM_PASS1": pass1}
+    if deadtime is not None:
+        e["BEEARM_COSIM_DEADTIME"] = str(int(deadtime))
     if faults:
         e["BEEARM_COSIM_FAULTS"] = faults
     if stats is not None:
