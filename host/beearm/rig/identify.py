@@ -238,14 +238,15 @@ class Schedule:
         self.q = q_goal
 
 
-def static_spec(n_poses: int = 24, *, hold_s: float = 1.2, seed: int = 0, kind: str = "pid",
-                table_image: bytes | None = None, payload_scale: float = 1.0, friction_scale: float = 1.0,
-                name: str = "identify-static") -> RunSpec:
-    """Static poses held ``hold_s`` s each (the last ``hold_s − STATIC_SETTLE_S`` measured)."""
+def static_spec(n_poses: int = 24, *, hold_s: float = 1.2, seed: int = 0, move_speed: float = SPEED_MOVE,
+                kind: str = "pid", table_image: bytes | None = None, payload_scale: float = 1.0,
+                friction_scale: float = 1.0, name: str = "identify-static") -> RunSpec:
+    """Static poses held ``hold_s`` s each (the last ``hold_s − STATIC_SETTLE_S`` measured),
+    reached by moves whose fastest joint peaks at ``move_speed`` rad/s."""
     q0 = np.asarray(experiments_home(), float)
     s = Schedule(q0.copy())
     for q in random_poses(n_poses, seed, q0):
-        s.move(q, SPEED_MOVE, "static", settle_s=STATIC_SETTLE_S, hold_s=hold_s)
+        s.move(q, move_speed, "static", settle_s=STATIC_SETTLE_S, hold_s=hold_s)
     s.move(q0, SPEED_MOVE, hold_s=0.2)
     return _spec(name, kind, q0, s, table_image, payload_scale, friction_scale, {"poses": n_poses, "hold_s": hold_s})
 
@@ -299,13 +300,15 @@ def _spec(name, kind, q0, s: Schedule, table_image, payload_scale, friction_scal
                    meta={"experiment": "identify", "windows": s.windows, **extra})
 
 
-def excitation(level: str = "full", **kw) -> list[RunSpec]:
-    """The excitation runs: ``full`` (lab: 40 poses, 3 speeds, 1.6 rad sweeps, ≈ 4 min of
-    plant time) or ``quick`` (tests: 20 poses, 2 speeds, 1.0 rad sweeps, ≈ 1.5 min)."""
+def excitation(level: str = "full", seed: int = 0, **kw) -> list[RunSpec]:
+    """The excitation runs: ``full`` (the lab's: 40 poses held 1.2 s, sweeps of 1.6 rad at
+    0.2, 0.5, 1.0 rad/s; ≈ 5 min of plant time) or ``quick`` (the tests': 12 poses held
+    0.8 s, sweeps of 1.0 rad at 0.5, 1.2 rad/s; ≈ 1.7 min)."""
     if level == "full":
-        return [static_spec(40, **kw), sweep_spec((0.2, 0.5, 1.0), span=1.6, **kw)]
+        return [static_spec(40, seed=seed, **kw), sweep_spec((0.2, 0.5, 1.0), span=1.6, **kw)]
     if level == "quick":
-        return [static_spec(20, hold_s=1.0, **kw), sweep_spec((0.3, 0.9), span=1.0, **kw)]
+        return [static_spec(12, hold_s=0.8, move_speed=1.5, seed=seed, **kw),
+                sweep_spec((0.5, 1.2), span=1.0, **kw)]
     raise IdentifyError(f"excitation level {level!r}: one of full, quick")
 
 
