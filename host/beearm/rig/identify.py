@@ -572,7 +572,7 @@ def fit(s: Samples, ff_tau, ff_c_vel=None, *, weighted: bool = True) -> Fit:
     Kd = np.zeros((r, len(d_idx)))
     if len(d_idx):
         Kd = np.linalg.lstsq(R[:, b_loc], R[:, d_loc], rcond=None)[0]  # scaled coordinates
-        Kd = Kd / D[d_idx][None, :] * D[b_idx][:, None]
+        Kd = Kd * D[d_idx][None, :] / D[b_idx][:, None]  # W_d = W_b·Kd in physical units
         Kd[np.abs(Kd) < 1e-9] = 0.0
     base_map = np.zeros((r, n_par))
     base_map[np.arange(r), b_idx] = 1.0
