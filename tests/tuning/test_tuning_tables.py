@@ -18,7 +18,7 @@ from beearm.tuning import problem as tuning
 DATA = ROOT / "host" / "beearm" / "data"
 HEADER = re.compile(r"^# beearm controller parameters: (\w+), tuned by `(beearm tune [^`]*)`\n"
                     r"# method (\w+), seed (\d+), budget (\d+) evaluations \((\d+) used\), "
-                    r"best training MSE (\S+) rad² \(beearm\.tuning, eq\. 13; (training set: [^)]*)\)\n")
+                    r"best training MSE (\S+) rad² \(beearm\.tuning\.problem, eq\. 13; (training set: [^)]*)\)\n")
 
 
 def _header(kind: str) -> dict:
