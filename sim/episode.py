@@ -39,9 +39,11 @@ from beearm.sim import cbuild
 
 SOURCE = ROOT / "sim" / "cplant" / "episode.c"
 LIB = BUILD / "sim" / "libepisode.so"
-ABI = 3  # 2: ts argument and the ITAE accumulator; 3: the board's path (armio + SIL bank), records
+ABI = 4  # 2: ts argument and the ITAE accumulator; 3: the board's path (armio + SIL bank), records;
+#         4: the set-point's velocity/acceleration and the table's feedforward (issue 13)
 FW = ROOT / "fw"
-HEADERS = [FW / "include" / "beearm" / "ctrl.h", FW / "runtime" / "armio.h", FW / "runtime" / "hal_sil.h"]
+HEADERS = [FW / "include" / "beearm" / "ctrl.h", FW / "include" / "beearm" / "feedforward.h",
+           FW / "include" / "beearm" / "tables.h", FW / "runtime" / "armio.h", FW / "runtime" / "hal_sil.h"]
 
 
 def build() -> Path:
@@ -72,7 +74,8 @@ def lib() -> C.CDLL:
         raise RuntimeError(f"{LIB} has ABI {L.bk_episode_abi()}, expected {ABI}: delete it to rebuild")
     P = C.POINTER
     L.bk_episode.argtypes = [C.c_void_p, C.c_void_p, C.c_int, C.c_double, P(C.c_double), C.c_void_p,
-                             C.c_void_p, C.c_size_t, C.c_size_t, P(C.c_double), P(C.c_double), P(C.c_int32),
+                             C.c_void_p, C.c_size_t, C.c_size_t, P(C.c_double), P(C.c_double), P(C.c_double),
+                             P(C.c_double), P(C.c_int32),
                              C.c_uint32, C.c_double, P(C.c_double), P(C.c_double), P(C.c_int32),
                              P(C.c_int16), P(C.c_int32)]
     L.bk_episode.restype = C.c_int
@@ -99,33 +102,38 @@ class Record:
     measured: np.ndarray
 
 
-def run(plant, ctrl, target, torque=None) -> float:
+def run(plant, ctrl, target, torque=None, target_vel=None, target_acc=None) -> float:
     """Σ squared error (rad²) of ``len(target)`` ticks (see :func:`sums`)."""
-    return sums(plant, ctrl, target, torque)[0]
+    return sums(plant, ctrl, target, torque, target_vel, target_acc)[0]
 
 
-def sums(plant, ctrl, target, torque=None) -> tuple[float, float]:
+def sums(plant, ctrl, target, torque=None, target_vel=None, target_acc=None) -> tuple[float, float]:
     """(Σ squared error in rad², Σ_k t_k·Σ_j|e_j| in rad·s) of ``len(target)`` ticks from the
     plant's and ctrl's current state (the caller resets both); ``target`` (n, 6) rad,
     ``torque`` (n, 6) N·m or None; t_k = (k + 1)·plant Ts.  Armed from tick 0.
-    The plant's MuJoCo state advances; its Python-side tick/counts do not (reset it next)."""
-    r = _call(plant, ctrl, target, torque, 0, False)
+    The plant's MuJoCo state advances; its Python-side tick/counts do not (reset it next).
+    ``target_vel``/``target_acc`` (n, 6) rad/s, rad/s² (None = 0): the profile's q̇, q̈,
+    quantised like the target (rint·2^16) into the tick's d_source VELOCITY input and, with
+    the target, the table's feedforward (bk_ff_step, as the runtime)."""
+    r = _call(plant, ctrl, target, torque, 0, False, target_vel, target_acc)
     return r.se, r.ita
 
 
-def record(plant, ctrl, target, torque=None, arm_at: int = 0) -> Record:
+def record(plant, ctrl, target, torque=None, arm_at: int = 0, target_vel=None, target_acc=None) -> Record:
     """:func:`sums` with the per-tick records; drives off and no controller tick before
     ``arm_at`` (a disarmed runtime), the controller reset at ``arm_at`` (arming)."""
-    return _call(plant, ctrl, target, torque, arm_at, True)
+    return _call(plant, ctrl, target, torque, arm_at, True, target_vel, target_acc)
 
 
-def _call(plant, ctrl, target, torque, arm_at: int, keep: bool) -> Record:
+def _call(plant, ctrl, target, torque, arm_at: int, keep: bool, target_vel=None, target_acc=None) -> Record:
     if plant.encoders.config.noise_counts or plant.encoders.config.miss_prob or plant.encoders.config.latency_ticks:
         raise ValueError("the C episode models the ideal encoder only")
     tgt = np.ascontiguousarray(target, dtype=np.float64)
     n = tgt.shape[0] if tgt.ndim == 2 else -1
     tgt = _f64(tgt, (n, N_JOINTS), "target")
     trq = None if torque is None else _f64(torque, (n, N_JOINTS), "torque")
+    vel = None if target_vel is None else _f64(target_vel, (n, N_JOINTS), "target_vel")
+    acc = None if target_acc is None else _f64(target_acc, (n, N_JOINTS), "target_acc")
     if not 0 <= arm_at <= n:
         raise ValueError(f"arm_at must be in 0..{n}, got {arm_at}")
     cpr = _f64(plant.counts_per_rad, (N_JOINTS,), "counts_per_rad")
@@ -139,6 +147,8 @@ def _call(plant, ctrl, target, torque, arm_at: int, keep: bool) -> Record:
     rc = lib().bk_episode(plant.model._address, plant.data._address, int(plant.params.substeps),
                           float(plant.v_bus), cpr.ctypes.data_as(P(C.c_double)), C.addressof(ctrl.state),
                           C.addressof(ctrl.table), n, int(arm_at), tgt.ctypes.data_as(P(C.c_double)),
+                          None if vel is None else vel.ctypes.data_as(P(C.c_double)),
+                          None if acc is None else acc.ctypes.data_as(P(C.c_double)),
                           None if trq is None else trq.ctypes.data_as(P(C.c_double)),
                           c0.ctypes.data_as(P(C.c_int32)), int(plant.ts_ns), float(plant.params.ts), C.byref(se),
                           C.byref(ita), out(duty, C.c_int32), out(raw, C.c_int16), out(meas, C.c_int32))

@@ -1,7 +1,10 @@
 /* Cost of one six-joint control tick (bk_ctrl_step) for each controller kind, on the
  * compiled-in default tables (PID, fuzzy-PID, ABC-fuzzy FOPID).  Built and run by
  * tests/bench/bench_control.py (natively for ns/tick, under valgrind --tool=callgrind
- * --toggle-collect=bk_ctrl_step for instructions/tick).
+ * --toggle-collect=bk_ctrl_step --toggle-collect=bk_ff_step for instructions/tick).
+ * A table with feedforward (IMAGE) adds the runtime's bk_ff_step of the set-point to
+ * every tick, as fw/runtime/runtime.c does; the set-point's velocity and acceleration are
+ * the triangle's slope (±1.5..3.5 rad/s) and a pseudo-random ±0.5 rad/s².
  *
  *   bench_ctrl KIND TICKS [REPEATS [IMAGE]]  ->  "kind=K ticks=N ns_per_tick=<median> min=<min>"
  *   IMAGE: a table image file (beearm export) instead of the compiled-in default of KIND.
@@ -62,6 +65,7 @@ int main(int argc, char **argv)
     /* Precomputed inputs (the generator is not part of the measured cost). */
     enum { NIN = 4096 };
     static int32_t tgt[NIN][BK_CTRL_JOINTS], meas[NIN][BK_CTRL_JOINTS];
+    static int32_t vel[NIN][BK_CTRL_JOINTS], acc[NIN][BK_CTRL_JOINTS];
     uint32_t lcg = 12345u;
     for (int k = 0; k < NIN; k++)
         for (int j = 0; j < BK_CTRL_JOINTS; j++) {
@@ -70,16 +74,22 @@ int main(int argc, char **argv)
             int32_t t = (phase < 0 ? -phase : phase) * 32;           /* 0..0.5 rad */
             tgt[k][j] = t;
             meas[k][j] = t - 300 + (int32_t)(lcg >> 22); /* error -5..+11 mrad */
+            vel[k][j] = (phase < 0 ? -1 : 1) * 32 * (j + 3) * 1000; /* the slope, Q16.16 rad/s */
+            acc[k][j] = (int32_t)(lcg >> 16) - 32768;                                       /* ±0.5 rad/s² */
         }
     double per[64];
     int32_t duty[BK_CTRL_JOINTS];
     int64_t sink = 0;
     static bk_ctrl_state_t st;
+    static bk_ctrl_ff_t ff;
     for (int r = 0; r < repeats; r++) {
         bk_ctrl_reset(&st);
         double t0 = now_ns();
         for (long k = 0; k < ticks; k++) {
-            bk_ctrl_step(&st, &table, tgt[k % NIN], meas[k % NIN], duty);
+            const long i = k % NIN;
+            for (int j = 0; j < BK_CTRL_JOINTS; j++) ff.dq_ref[j] = vel[i][j];
+            if (table.ff_on) bk_ff_step(table.ff, table.gravity, tgt[i], vel[i], acc[i], ff.u);
+            bk_ctrl_step(&st, &table, tgt[i], meas[i], &ff, duty);
             sink += duty[k % BK_CTRL_JOINTS];
         }
         per[r] = (now_ns() - t0) / (double)ticks;

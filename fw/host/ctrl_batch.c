@@ -41,7 +41,7 @@ void bk_batch_fopid(const bk_fopid_params_t *params, bk_fopid_state_t *state, si
     for (size_t c = 0; c < n_ctrl; c++)
         for (size_t t = 0; t < n_steps; t++) {
             const size_t k = c * n_steps + t;
-            u[k] = bk_fopid_step(&state[c], &params[c], target[k], measured[k], &gains[3 * k]);
+            u[k] = bk_fopid_step(&state[c], &params[c], target[k], measured[k], 0, 0, &gains[3 * k]);
         }
 }
 

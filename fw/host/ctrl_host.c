@@ -7,11 +7,11 @@
 #include "beearm/ctrl.h"
 
 void bk_ctrl_run(bk_ctrl_state_t *s, const bk_table_t *t, size_t n, const int32_t *target,
-                 const int32_t *measured, int32_t *duty)
+                 const int32_t *measured, const bk_ctrl_ff_t *ff, int32_t *duty)
 {
     for (size_t k = 0; k < n; k++)
         bk_ctrl_step(s, t, &target[k * BK_CTRL_JOINTS], &measured[k * BK_CTRL_JOINTS],
-                     &duty[k * BK_CTRL_JOINTS]);
+                     ff ? &ff[k] : NULL, &duty[k * BK_CTRL_JOINTS]);
 }
 
 bk_table_status_t bk_ctrl_table_build(bk_table_t *t, uint32_t kind, uint32_t ts_ns,

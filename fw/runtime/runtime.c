@@ -148,17 +148,19 @@ static void traj_cancel(bk_rt_t *rt)
     rt->traj_pending = 0;
 }
 
-/* Advance the active trajectory one tick: writes q_target; returns a BK_TRAJ_E* code on
- * an unexpected failure (the path was dry-run before it was accepted). */
+/* Advance the active trajectory one tick: writes q_target, qd_target, qdd_target (the
+ * profile's q, q̇, q̈: bk_traj_joint_eval's analytic ones for a move or an approach, the
+ * IK stream's central differences on a path); returns a BK_TRAJ_E* code on an unexpected
+ * failure (the path was dry-run before it was accepted).  The caller zeroed qd/qdd. */
 static int traj_advance(bk_rt_t *rt)
 {
     bk_rt_traj_t *tr = &rt->traj[rt->traj_active];
-    double q[BK_ARM_JOINTS], t;
+    double q[BK_ARM_JOINTS], qd[BK_ARM_JOINTS], qdd[BK_ARM_JOINTS], t;
     if (tr->kind == BK_TRAJ_NONE) return 0;
     double ts = (double)rt->cfg.tick_ns * 1e-9;
     if (tr->kind == BK_TRAJ_MOVE || (tr->kind == BK_TRAJ_PATH && tr->phase == 0)) {
         t = (double)((int64_t)rt->tick - tr->started) * ts;
-        bk_traj_joint_eval(&tr->move, t, q, NULL, NULL);
+        bk_traj_joint_eval(&tr->move, t, q, qd, qdd);
         if (t >= tr->move.T) {
             if (tr->kind == BK_TRAJ_MOVE) {
                 tr->kind = BK_TRAJ_NONE;
@@ -169,14 +171,18 @@ static int traj_advance(bk_rt_t *rt)
             }
         }
     } else {
-        int rc = bk_path_ik_next(&tr->stream, &t, q, NULL, NULL);
+        int rc = bk_path_ik_next(&tr->stream, &t, q, qd, qdd);
         if (rc < 0) return rc;
         if (rc == 0) {
             tr->kind = BK_TRAJ_NONE;
             return 0;
         }
     }
-    for (int j = 0; j < BK_ARM_JOINTS; j++) rt->q_target[j] = rad_to_q16(q[j]);
+    for (int j = 0; j < BK_ARM_JOINTS; j++) {
+        rt->q_target[j] = rad_to_q16(q[j]);
+        rt->qd_target[j] = rad_to_q16(qd[j]);
+        rt->qdd_target[j] = rad_to_q16(qdd[j]);
+    }
     return 0;
 }
 
@@ -264,6 +270,9 @@ void bk_rt_tick(bk_rt_t *rt, uint64_t t_sched_ns)
         rt->traj_pending = 0;
     }
 
+    /* at rest unless a profile is running this tick (hold, homing, a direct target) */
+    memset(rt->qd_target, 0, sizeof rt->qd_target);
+    memset(rt->qdd_target, 0, sizeof rt->qdd_target);
     int traj_rc = 0;
     if (rt->sup.state == BK_STATE_ARMED) traj_rc = traj_advance(rt);
 
@@ -309,7 +318,18 @@ void bk_rt_tick(bk_rt_t *rt, uint64_t t_sched_ns)
             if (!(rt->home.done & (1u << j))) rt->q_target[j] = bk_home_target(&rt->home, j);
 
     if (out.drive) {
-        bk_ctrl_step(&rt->ctrl, &rt->tables[rt->active], rt->q_target, rt->snap.q, rt->duty);
+        /* Feedforward of the set-point (gravity at q_target, q̇/q̈ of the profile; 0 at rest).
+         * At arming q_target = the measured pose, so the first tick already holds the arm
+         * against gravity: the duty steps from 0 to the holding duty while the position
+         * does not move (bumpless in position; the integrator starts at 0 and only has to
+         * take the model error).  During homing the gravity uses the boot-pose angles. */
+        const bk_table_t *t = &rt->tables[rt->active];
+        memcpy(rt->ff.dq_ref, rt->qd_target, sizeof rt->ff.dq_ref);
+        if (t->ff_on)
+            bk_ff_step(t->ff, t->gravity, rt->q_target, rt->qd_target, rt->qdd_target, rt->ff.u);
+        else
+            memset(rt->ff.u, 0, sizeof rt->ff.u);
+        bk_ctrl_step(&rt->ctrl, t, rt->q_target, rt->snap.q, &rt->ff, rt->duty);
         drives(rt, 1);
     } else {
         memset(rt->duty, 0, sizeof rt->duty);

@@ -100,6 +100,9 @@ typedef struct {
     uint32_t last_seq;
     uint8_t have_snapshot;
     int32_t q_target[BK_ARM_JOINTS];
+    int32_t qd_target[BK_ARM_JOINTS];  /* the profile's velocity (Q16.16 rad/s), 0 at rest */
+    int32_t qdd_target[BK_ARM_JOINTS]; /* and acceleration (Q16.16 rad/s²) */
+    bk_ctrl_ff_t ff;                   /* the tick's feedforward input (feedforward.h) */
     int32_t duty[BK_ARM_JOINTS];
     uint8_t drives_on;
     uint32_t wdog_cycles;      /* watchdog timeout written to the FPGA (read back each tick) */

@@ -11,7 +11,8 @@ void bk_ctrl_reset(bk_ctrl_state_t *s)
 }
 
 void bk_ctrl_step(bk_ctrl_state_t *s, const bk_table_t *t, const int32_t target[BK_CTRL_JOINTS],
-                  const int32_t measured[BK_CTRL_JOINTS], int32_t duty[BK_CTRL_JOINTS])
+                  const int32_t measured[BK_CTRL_JOINTS], const bk_ctrl_ff_t *ff,
+                  int32_t duty[BK_CTRL_JOINTS])
 {
     if (t->kind != BK_TABLE_KIND_PID && t->kind != BK_TABLE_KIND_FUZZY_PID &&
         t->kind != BK_TABLE_KIND_FOPID) {
@@ -36,7 +37,8 @@ void bk_ctrl_step(bk_ctrl_state_t *s, const bk_table_t *t, const int32_t target[
             g[BK_GAIN_KI] = p->ki;
             g[BK_GAIN_KD] = p->kd;
         }
-        duty[j] = bk_fopid_step(&s->joint[j], p, target[j], measured[j], g);
+        duty[j] = bk_fopid_step(&s->joint[j], p, target[j], measured[j], ff ? ff->dq_ref[j] : 0,
+                                ff ? ff->u[j] : 0, g);
     }
     s->primed = 1;
 }

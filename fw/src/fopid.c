@@ -3,10 +3,12 @@
  *
  *   e = sat(target - measured)                                Q16.16 rad
  *   I = D^-lambda e     (fracop, anti-windup block, below)      Q16.16 rad s^lambda
- *   D = LP(D^mu v),  v = e or -measured (d_on_measurement)      Q16.16 rad s^-mu
+ *   D = LP(D^mu v),  v = e (d_source ERROR) or -measured        Q16.16 rad s^-mu
+ *       (MEASUREMENT; VELOCITY adds dq_ref: sat(D^mu(-measured) + dq_ref))
  *   LP: F += alpha (D - y), y = round(F / 2^30) with F in Q16.46 (y kept in the state):
  *       no dead band for small alpha (a Q16.16 state would stick once alpha (D - y) < 1 LSB)
- *   u* = round(Kp e) + round(Ki I) + round(Kd D)   (each < 2^47 in int64, sum < 2^49)
+ *   u* = round(Kp e) + round(Ki I) + round(Kd D) + u_ff  (each < 2^47 in int64, sum < 2^50;
+ *        u_ff the feedforward, Q16.16 duty, any int32)
  *   u  = clamp(u*, u_min, u_max);  sat = sign of the clamp (+1 high, -1 low, 0 none)
  * Anti-windup (conditional integration): the next sample's integrator increment is
  * dropped when it has the sign block = sat * sign(Ki), i.e. when it would drive Ki*I
@@ -29,7 +31,7 @@ bk_fopid_status_t bk_fopid_validate(const bk_fopid_params_t *p)
         return BK_FOPID_E_FIXED_GAIN;
     if (p->d_alpha <= 0 || p->d_alpha > BK_ONE_COEF)
         return BK_FOPID_E_ALPHA;
-    if (p->d_on_measurement != 0 && p->d_on_measurement != 1)
+    if (p->d_source < BK_D_SOURCE_ERROR || p->d_source > BK_D_SOURCE_VELOCITY)
         return BK_FOPID_E_FLAG;
     if (p->u_min < -BK_DUTY_FULL || p->u_max > BK_DUTY_FULL || p->u_min >= p->u_max)
         return BK_FOPID_E_LIMITS;
@@ -50,19 +52,21 @@ static int32_t lowpass(int64_t *state, int32_t *y_prev, int32_t x, int32_t alpha
 }
 
 int32_t bk_fopid_step(bk_fopid_state_t *s, const bk_fopid_params_t *p, int32_t target,
-                      int32_t measured, const int32_t gains[3])
+                      int32_t measured, int32_t dq_ref, int32_t u_ff, const int32_t gains[3])
 {
     const int32_t kp = gains[BK_GAIN_KP], ki = gains[BK_GAIN_KI], kd = gains[BK_GAIN_KD];
     const int32_t e = bk_sub_sat32(target, measured);
     const int32_t block = s->sat * bk_sign64(ki);
     const int32_t i_out = bk_frac_integral(&s->integral, &p->integral, e, block);
-    const int32_t v = p->d_on_measurement ? bk_neg_sat32(measured) : e;
-    const int32_t d_raw = bk_frac_derivative(&s->derivative, &p->derivative, v);
+    const int32_t v = p->d_source != BK_D_SOURCE_ERROR ? bk_neg_sat32(measured) : e;
+    int32_t d_raw = bk_frac_derivative(&s->derivative, &p->derivative, v);
+    if (p->d_source == BK_D_SOURCE_VELOCITY)
+        d_raw = bk_add_sat32(d_raw, dq_ref);
     const int32_t d_out = lowpass(&s->d_filt, &s->d_prev, d_raw, p->d_alpha);
 
     const int64_t u = bk_round_shr64((int64_t)kp * e, BK_SIG_FRAC) +
                       bk_round_shr64((int64_t)ki * i_out, BK_SIG_FRAC) +
-                      bk_round_shr64((int64_t)kd * d_out, BK_SIG_FRAC);
+                      bk_round_shr64((int64_t)kd * d_out, BK_SIG_FRAC) + u_ff; /* < 2^50 */
     s->sat = u > p->u_max ? 1 : u < p->u_min ? -1 : 0;
     return (int32_t)bk_clamp64(u, p->u_min, p->u_max);
 }

@@ -1,8 +1,9 @@
 /* Controller table image: bounds-checked parser, validator and encoder.
  *
  * Layout (generated from host/beearm/tables.py into beearm/gen/table_layout.h):
- *   header 32 B | joint_count × record(kind) | CRC-32
+ *   header 32 B | joint_count × record(kind) | gravity 96 B | CRC-32
  *   record = controller block (bk_fopid_params_t) + limits block (bk_joint_limits_t)
+ *            + feedforward block (bk_ff_joint_t)
  *            [+ fuzzy block (bk_fuzzy_params_t) for FUZZY_PID and FOPID]
  * Fields are little-endian and read byte-wise (no alignment or endianness assumption,
  * no type punning).  The X-macros map every schema field to its struct member, so the
@@ -11,7 +12,8 @@
  * Check order (identical in host/beearm/tables.py:parse, which the tests hold it to):
  *   len ≥ 36 · magic · version · header_size · total_length == len · CRC · kind ·
  *   joint_count · joint_size · len == size(kind) · flags/reserved · ts_ns · per joint:
- *   bk_fopid_validate (mapped) · integer orders unless FOPID · limits · bk_fuzzy_init.
+ *   bk_fopid_validate (mapped) · integer orders unless FOPID · limits · feedforward ranges ·
+ *   bk_fuzzy_init; then the gravity block's ranges (joint index -1). 
  */
 #include "beearm/tables.h"
 
@@ -104,8 +106,12 @@ static void put_U64(uint8_t *dst, const void *src, size_t count)
 #define ASSERT_CTRL(m, o, c, T) ASSERT_FIELD(bk_fopid_params_t, m, o, c, T)
 #define ASSERT_LIM(m, o, c, T) ASSERT_FIELD(bk_joint_limits_t, m, o, c, T)
 #define ASSERT_FUZ(m, o, c, T) ASSERT_FIELD(bk_fuzzy_params_t, m, o, c, T)
+#define ASSERT_FF(m, o, c, T) ASSERT_FIELD(bk_ff_joint_t, m, o, c, T)
 BK_TABLE_CONTROLLER_FIELDS(ASSERT_CTRL)
 BK_TABLE_LIMITS_FIELDS(ASSERT_LIM)
+BK_TABLE_FEEDFORWARD_FIELDS(ASSERT_FF)
+_Static_assert(sizeof(bk_ff_joint_t) == BK_TABLE_FEEDFORWARD_SIZE, "schema/struct: feedforward");
+_Static_assert(BK_TABLE_GRAVITY_SIZE == 4 * BK_TABLE_GRAVITY_COUNT, "schema: gravity");
 BK_TABLE_FUZZY_FIELDS(ASSERT_FUZ)
 
 #define GET(m, o, c, T) get_##T(rec + (o), &dst->m, (c));
@@ -114,6 +120,8 @@ BK_TABLE_FUZZY_FIELDS(ASSERT_FUZ)
 static void get_ctrl(const uint8_t *rec, bk_fopid_params_t *dst) { BK_TABLE_CONTROLLER_FIELDS(GET) }
 static void get_lim(const uint8_t *rec, bk_joint_limits_t *dst) { BK_TABLE_LIMITS_FIELDS(GET) }
 static void get_fuz(const uint8_t *rec, bk_fuzzy_params_t *dst) { BK_TABLE_FUZZY_FIELDS(GET) }
+static void get_ff(const uint8_t *rec, bk_ff_joint_t *dst) { BK_TABLE_FEEDFORWARD_FIELDS(GET) }
+static void put_ff(uint8_t *rec, const bk_ff_joint_t *src) { BK_TABLE_FEEDFORWARD_FIELDS(PUT) }
 static void put_ctrl(uint8_t *rec, const bk_fopid_params_t *src) { BK_TABLE_CONTROLLER_FIELDS(PUT) }
 static void put_lim(uint8_t *rec, const bk_joint_limits_t *src) { BK_TABLE_LIMITS_FIELDS(PUT) }
 static void put_fuz(uint8_t *rec, const bk_fuzzy_params_t *src) { BK_TABLE_FUZZY_FIELDS(PUT) }
@@ -140,7 +148,7 @@ static size_t joint_size(uint32_t kind)
 size_t bk_table_image_size(uint32_t kind)
 {
     size_t js = joint_size(kind);
-    return js ? BK_TABLE_HEADER_SIZE + BK_TABLE_JOINTS * js + BK_TABLE_CRC_SIZE : 0;
+    return js ? BK_TABLE_HEADER_SIZE + BK_TABLE_JOINTS * js + BK_TABLE_GRAVITY_SIZE + BK_TABLE_CRC_SIZE : 0;
 }
 
 static bk_table_status_t map_fopid(bk_fopid_status_t st)
@@ -163,13 +171,24 @@ static bk_table_status_t map_fopid(bk_fopid_status_t st)
     case BK_FOPID_E_ALPHA:
         return BK_TABLE_E_D_ALPHA;
     case BK_FOPID_E_FLAG:
-        return BK_TABLE_E_D_FLAG;
+        return BK_TABLE_E_D_SOURCE;
     case BK_FOPID_E_LIMITS:
         return BK_TABLE_E_OUTPUT_LIMITS;
     case BK_FOPID_E_FIXED_GAIN:
         return BK_TABLE_E_GAIN_RANGE;
     }
     return BK_TABLE_E_FRAC_KIND; /* unreachable for a valid enum value */
+}
+
+/* The feedforward block's fields in schema order (host/beearm/tables.py _check_ff). */
+static bk_table_status_t check_ff(const bk_ff_joint_t *f)
+{
+#define IN(v, name) ((v) >= BK_TABLE_##name##_MIN && (v) <= BK_TABLE_##name##_MAX)
+    if (!IN(f->ff_tau, FF_TAU) || !IN(f->ff_v, FF_V) || !IN(f->ff_c, FF_C) ||
+        !IN(f->ff_c_vel, FF_C_VEL) || !IN(f->ff_a, FF_A))
+        return BK_TABLE_E_FF_RANGE;
+#undef IN
+    return BK_TABLE_OK;
 }
 
 static bk_table_status_t parse_joint(const uint8_t *rec, uint32_t kind, bk_table_t *t, int j)
@@ -186,10 +205,16 @@ static bk_table_status_t parse_joint(const uint8_t *rec, uint32_t kind, bk_table
     get_lim(rec + BK_TABLE_CONTROLLER_SIZE, l);
     if (!(l->pos_min < l->pos_max && l->vel_max > 0 && l->err_max > 0))
         return BK_TABLE_E_JOINT_LIMITS;
+    bk_ff_joint_t *ff = &t->ff[j];
+    get_ff(rec + BK_TABLE_CONTROLLER_SIZE + BK_TABLE_LIMITS_SIZE, ff);
+    if (check_ff(ff) != BK_TABLE_OK)
+        return BK_TABLE_E_FF_RANGE;
+    if (ff->ff_tau || ff->ff_v || ff->ff_c || ff->ff_a)
+        t->ff_on = 1;
     if (is_fuzzy_kind(kind)) {
         bk_fuzzy_params_t fp;
         memset(&fp, 0, sizeof fp);
-        get_fuz(rec + BK_TABLE_CONTROLLER_SIZE + BK_TABLE_LIMITS_SIZE, &fp);
+        get_fuz(rec + BK_TABLE_CONTROLLER_SIZE + BK_TABLE_LIMITS_SIZE + BK_TABLE_FEEDFORWARD_SIZE, &fp);
         fp.fallback[BK_GAIN_KP] = c->kp;
         fp.fallback[BK_GAIN_KI] = c->ki;
         fp.fallback[BK_GAIN_KD] = c->kd;
@@ -240,6 +265,13 @@ static bk_table_status_t parse(const uint8_t *buf, size_t len, bk_table_t *out, 
             return st;
         }
     }
+    const uint8_t *grav = buf + BK_TABLE_HEADER_SIZE + (size_t)BK_TABLE_JOINTS * joint_size(kind);
+    get_I32(grav, out->gravity, BK_TABLE_GRAVITY_COUNT);
+    for (int k = 0; k < BK_TABLE_GRAVITY_COUNT; k++) {
+        if (out->gravity[k] < -BK_TABLE_GRAVITY_MAX || out->gravity[k] > BK_TABLE_GRAVITY_MAX)
+            return BK_TABLE_E_GRAVITY_RANGE;
+        if (out->gravity[k]) out->ff_on = 1;
+    }
     return BK_TABLE_OK;
 }
 
@@ -274,9 +306,12 @@ size_t bk_table_encode(const bk_table_t *t, uint8_t *buf, size_t cap)
         uint8_t *rec = buf + BK_TABLE_HEADER_SIZE + (size_t)j * js;
         put_ctrl(rec, &t->ctrl[j]);
         put_lim(rec + BK_TABLE_CONTROLLER_SIZE, &t->limits[j]);
+        put_ff(rec + BK_TABLE_CONTROLLER_SIZE + BK_TABLE_LIMITS_SIZE, &t->ff[j]);
         if (is_fuzzy_kind(t->kind))
-            put_fuz(rec + BK_TABLE_CONTROLLER_SIZE + BK_TABLE_LIMITS_SIZE, &t->fuzzy[j].p);
+            put_fuz(rec + BK_TABLE_CONTROLLER_SIZE + BK_TABLE_LIMITS_SIZE + BK_TABLE_FEEDFORWARD_SIZE,
+                    &t->fuzzy[j].p);
     }
+    put_I32(buf + BK_TABLE_HEADER_SIZE + (size_t)BK_TABLE_JOINTS * js, t->gravity, BK_TABLE_GRAVITY_COUNT);
     wr_u32(buf + n - BK_TABLE_CRC_SIZE, bk_crc32(0u, buf, n - BK_TABLE_CRC_SIZE));
     return n;
 }

@@ -27,7 +27,7 @@ static void test_zeroed_table_is_safe(void)
     bk_ctrl_reset(&st);
     int32_t tgt[BK_CTRL_JOINTS] = {1 << 16, -(1 << 16), 5, 6, 7, 8}, meas[BK_CTRL_JOINTS] = {0};
     int32_t duty[BK_CTRL_JOINTS] = {1, 1, 1, 1, 1, 1};
-    bk_ctrl_step(&st, &table, tgt, meas, duty);
+    bk_ctrl_step(&st, &table, tgt, meas, NULL, duty);
     for (int j = 0; j < BK_CTRL_JOINTS; j++)
         CHECK_EQ_INT(duty[j], 0);
 }
@@ -49,7 +49,7 @@ static void test_defaults_full_range(uint32_t kind)
             tgt[j] = rnd_i32();
             meas[j] = (k & 64) ? rnd_i32() : bk_sat32((int64_t)tgt[j] - rnd_i32() / 64);
         }
-        bk_ctrl_step(&st, &table, tgt, meas, duty);
+        bk_ctrl_step(&st, &table, tgt, meas, NULL, duty);
         for (int j = 0; j < BK_CTRL_JOINTS; j++)
             out_of_range += duty[j] < table.ctrl[j].u_min || duty[j] > table.ctrl[j].u_max;
         gain_changes += st.gains[0][BK_GAIN_KP] != last_kp;

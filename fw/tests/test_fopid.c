@@ -41,7 +41,7 @@ static bk_fopid_params_t pid_params(void)
 {
     bk_fopid_params_t p = {.integral = tustin_1ms(), .derivative = bdf2_1ms(),
                            .kp = 2 * BK_ONE_SIG, .ki = BK_ONE_SIG, .kd = BK_ONE_SIG / 10,
-                           .d_alpha = BK_ONE_COEF, .d_on_measurement = 0,
+                           .d_alpha = BK_ONE_COEF, .d_source = 0,
                            .u_min = -BK_DUTY_FULL, .u_max = BK_DUTY_FULL};
     return p;
 }
@@ -76,13 +76,13 @@ static void test_anti_windup(void)
     const int32_t g[3] = {p.kp, p.ki, 0};
     int32_t u = 0;
     for (int k = 0; k < 5000; k++) /* e = 1 rad for 5 s: Kp e alone exceeds u_max */
-        u = bk_fopid_step(&s, &p, BK_ONE_SIG, 0, g);
+        u = bk_fopid_step(&s, &p, BK_ONE_SIG, 0, 0, 0, g);
     CHECK_EQ_INT(u, p.u_max);
     CHECK_EQ_INT(s.sat, 1);
     /* Clamped: the integral stayed at its first-sample value (Ts/2 * e). */
     CHECK(s.integral.acc <= ((int64_t)1 << 40) / 1000);
     /* Error reverses: the output leaves the limit at once (no wound-up integral). */
-    u = bk_fopid_step(&s, &p, -BK_ONE_SIG / 4, 0, g);
+    u = bk_fopid_step(&s, &p, -BK_ONE_SIG / 4, 0, 0, 0, g);
     CHECK(u < 0);
 }
 
@@ -100,8 +100,8 @@ static void test_gain_changes_leave_states(void)
                               (int32_t)(rnd() % 8u)};
         /* |e| <= 0.25 rad, |de/dt| <= 250 rad/s: Kd D stays far from the output limit. */
         int32_t target = (int32_t)(rnd() % 16384u) - 8192, measured = (int32_t)(rnd() % 16384u) - 8192;
-        (void)bk_fopid_step(&a, &p, target, measured, g_fixed);
-        (void)bk_fopid_step(&b, &p, target, measured, g_sched);
+        (void)bk_fopid_step(&a, &p, target, measured, 0, 0, g_fixed);
+        (void)bk_fopid_step(&b, &p, target, measured, 0, 0, g_sched);
         CHECK_EQ_INT(a.sat, 0);
         CHECK_EQ_INT(b.sat, 0);
     }
@@ -139,7 +139,7 @@ static void test_validation(void)
     CHECK_EQ_INT(bk_fopid_validate(&q), BK_FOPID_E_FIXED_GAIN);
     q = p; q.d_alpha = 0;
     CHECK_EQ_INT(bk_fopid_validate(&q), BK_FOPID_E_ALPHA);
-    q = p; q.d_on_measurement = 2;
+    q = p; q.d_source = 3;
     CHECK_EQ_INT(bk_fopid_validate(&q), BK_FOPID_E_FLAG);
     q = p; q.u_min = q.u_max;
     CHECK_EQ_INT(bk_fopid_validate(&q), BK_FOPID_E_LIMITS);
@@ -167,14 +167,14 @@ static void test_full_range_sweep(void)
             }
         }
         p.d_alpha = variant & 1 ? 1 : BK_ONE_COEF;
-        p.d_on_measurement = variant & 1;
+        p.d_source = variant % 3;
         CHECK_EQ_INT(bk_fopid_validate(&p), BK_FOPID_OK);
         bk_fopid_state_t s;
         bk_fopid_reset(&s);
         int32_t lo = INT32_MAX, hi = INT32_MIN;
         for (int k = 0; k < 20000; k++) {
             int32_t g[3] = {rnd_i32(), rnd_i32(), rnd_i32()};
-            int32_t u = bk_fopid_step(&s, &p, rnd_i32(), rnd_i32(), g);
+            int32_t u = bk_fopid_step(&s, &p, rnd_i32(), rnd_i32(), rnd_i32(), rnd_i32(), g);
             lo = u < lo ? u : lo;
             hi = u > hi ? u : hi;
         }

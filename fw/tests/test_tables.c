@@ -85,12 +85,31 @@ static void test_kind(uint32_t kind, size_t stride)
     CHECK_EQ_INT(bk_table_parse(buf, len, &work2, NULL), BK_TABLE_E_BAD_TS);
     /* a joint-level fault names its joint: joint 4's u_max (last controller field) */
     memcpy(buf, img, len);
-    size_t rec = BK_TABLE_HEADER_SIZE + 4 * (len - 36) / BK_TABLE_JOINTS;
+    const size_t js = (len - 36 - BK_TABLE_GRAVITY_SIZE) / BK_TABLE_JOINTS;
+    size_t rec = BK_TABLE_HEADER_SIZE + 4 * js;
     memset(buf + rec + BK_TABLE_CONTROLLER_SIZE - 4, 0x80, 4);
     reseal(buf, len);
     CHECK_EQ_INT(bk_table_parse(buf, len, &work2, &bad), BK_TABLE_E_OUTPUT_LIMITS);
     CHECK_EQ_INT(bad, 4);
     CHECK(all_zero(&work2, sizeof work2));
+    /* feedforward (version 2): joint 2's ff_c_vel 0 (must be > 0), then a gravity value
+     * beyond ±100 (a table-level reason: no joint) */
+    memcpy(buf, img, len);
+    rec = BK_TABLE_HEADER_SIZE + 2 * js + BK_TABLE_CONTROLLER_SIZE + BK_TABLE_LIMITS_SIZE;
+    memset(buf + rec + 12, 0, 4);
+    reseal(buf, len);
+    CHECK_EQ_INT(bk_table_parse(buf, len, &work2, &bad), BK_TABLE_E_FF_RANGE);
+    CHECK_EQ_INT(bad, 2);
+    memcpy(buf, img, len);
+    const size_t grav = BK_TABLE_HEADER_SIZE + BK_TABLE_JOINTS * js;
+    buf[grav + 4 * 7 + 3] = 0x7F; /* θ[7] = 0x7Fxxxxxx > 100·2^24 */
+    reseal(buf, len);
+    CHECK_EQ_INT(bk_table_parse(buf, len, &work2, &bad), BK_TABLE_E_GRAVITY_RANGE);
+    CHECK_EQ_INT(bad, -1);
+    CHECK(all_zero(&work2, sizeof work2));
+    /* the default tables carry no feedforward */
+    CHECK_EQ_INT(bk_table_parse(img, len, &work2, NULL), BK_TABLE_OK);
+    CHECK_EQ_INT(work2.ff_on, 0);
 }
 
 int main(void)

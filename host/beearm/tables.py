@@ -53,7 +53,7 @@ from beearm.control import fracop
 from beearm.control import fuzzy as fz
 
 MAGIC = int.from_bytes(b"BKTB", "little")
-VERSION = 1
+VERSION = 2  # 2: d_source (replaces d_on_measurement), feedforward and gravity blocks (issue 13)
 HEADER_SIZE = 32
 CRC_SIZE = 4
 
@@ -94,7 +94,7 @@ REASONS: list[tuple[str, str]] = [
     ("FRAC_GAIN", "operator gain mantissa ≤ 0 or shift outside [1, 62]"),
     ("GAIN_RANGE", "a gain (fixed, consequent or fallback) is negative"),
     ("D_ALPHA", "derivative low-pass α outside (0, 1.0]"),
-    ("D_FLAG", "d_on_measurement is not 0 or 1"),
+    ("D_SOURCE", "d_source is not 0 (error), 1 (measurement) or 2 (velocity error)"),
     ("OUTPUT_LIMITS", "output limits not -1.0 ≤ u_min < u_max ≤ 1.0"),
     ("KIND_ORDER", "a PID / FUZZY_PID table carries a fractional order (λ, μ must be 1)"),
     ("JOINT_LIMITS", "joint limits not pos_min < pos_max, vel_max > 0, err_max > 0"),
@@ -108,6 +108,8 @@ REASONS: list[tuple[str, str]] = [
     ("RULE_EMPTY", "the rule base has no rule"),
     ("RULE_MASK", "rule_mask has bits beyond the 49 cells of the 7×7 grid"),
     ("RULE_UNUSED_NONZERO", "a consequent of a cell without a rule is not zero"),
+    ("FF_RANGE", "a per-joint feedforward parameter outside its range (feedforward block)"),
+    ("GRAVITY_RANGE", "a gravity parameter (m, h of a link) outside ±100"),
 ]
 REASON_CODE = {name: i for i, (name, _) in enumerate(REASONS)}
 REASON_NAME = {i: name for i, (name, _) in enumerate(REASONS)}
@@ -115,7 +117,7 @@ REASON_NAME = {i: name for i, (name, _) in enumerate(REASONS)}
 # bk_fopid_status_t (fopid.h) → our reason
 FOPID_STATUS = {
     "FRAC_KIND": 1, "FRAC_ORDER": 2, "FRAC_SECTIONS": 3, "FRAC_COEF": 4, "FRAC_UNSTABLE": 5,
-    "FRAC_GAIN": 6, "D_ALPHA": 7, "D_FLAG": 8, "OUTPUT_LIMITS": 9, "GAIN_RANGE": 10,
+    "FRAC_GAIN": 6, "D_ALPHA": 7, "D_SOURCE": 8, "OUTPUT_LIMITS": 9, "GAIN_RANGE": 10,
 }
 
 
@@ -184,7 +186,7 @@ CONTROLLER = Block("controller", (
     Field("ki", "i32", "Q16.16 duty/(rad·s^λ)", "base Ki", valid="≥ 0"),
     Field("kd", "i32", "Q16.16 duty·s^μ/rad", "base Kd", valid="≥ 0"),
     Field("d_alpha", "i32", "Q2.30", "derivative low-pass y += α(x − y); 1.0 = none", valid="(0, 1.0]"),
-    Field("d_on_measurement", "i32", "bool", "D acts on −measured instead of e", valid="0 or 1"),
+    Field("d_source", "i32", "enum", "D acts on: 0 e = q_ref − q; 1 −q (no set-point kick); 2 q̇_ref − q̇ (the profile's q̇_ref)", valid="0, 1 or 2"),
     Field("u_min", "i32", "Q16.16 duty", "output lower limit", valid="[-1.0, u_max)"),
     Field("u_max", "i32", "Q16.16 duty", "output upper limit", valid="(u_min, 1.0]"),
 ), "bk_fopid_params_t")
@@ -208,8 +210,38 @@ FUZZY = Block("fuzzy", (
 ), "bk_fuzzy_params_t")
 
 
+# Feedforward (docs/control.md "Feedforward"; /tmp/ff_spec.md): every value Q8.24 (±128,
+# LSB 6·10⁻⁸), converted exactly to double by the firmware's feedforward (fw/src/feedforward.c).
+FF_FRAC = 24
+FF_ONE = 1 << FF_FRAC
+FF_LIMITS = {  # name: (lo, hi) in physical units, inclusive; the raw bounds are these × 2^24
+    "ff_tau": (-64.0, 64.0),
+    "ff_v": (-64.0, 64.0),
+    "ff_c": (-1.0, 1.0),
+    "ff_c_vel": (1.0 / 1024, 64.0),
+    "ff_a": (-64.0, 64.0),
+}
+FF_C_VEL_DEFAULT = 0.01  # rad/s: the Coulomb ramp's half-width when a file does not say
+GRAVITY_MAX = 100.0      # |m| kg, |h| kg·m (a min-norm least-squares θ_g may be negative)
+FF_RAW = {k: (int(round(lo * FF_ONE)), int(round(hi * FF_ONE))) for k, (lo, hi) in FF_LIMITS.items()}
+GRAVITY_RAW = int(round(GRAVITY_MAX * FF_ONE))
+
+FEEDFORWARD = Block("feedforward", (
+    Field("ff_tau", "i32", "Q8.24 duty/(N·m)", "gravity: u += ff_tau·g_j(q_ref) (= R/(Kt·G·V_bus))", valid="[-64, 64]"),
+    Field("ff_v", "i32", "Q8.24 duty·s/rad", "back-EMF + viscous: u += ff_v·q̇_ref", valid="[-64, 64]"),
+    Field("ff_c", "i32", "Q8.24 duty", "Coulomb: u += ff_c·sat(q̇_ref/ff_c_vel, ±1)", valid="[-1, 1]"),
+    Field("ff_c_vel", "i32", "Q8.24 rad/s", "Coulomb ramp half-width", valid="[1/1024, 64]"),
+    Field("ff_a", "i32", "Q8.24 duty·s²/rad", "inertia (diagonal): u += ff_a·q̈_ref", valid="[-64, 64]"),
+), "bk_ff_joint_t")
+
+GRAVITY = Block("gravity", (
+    Field("theta", "i32", "Q8.24 kg, kg·m", "θ_g: per link i = 1..6 [m_i, h_i,x, h_i,y, h_i,z], h_i = m_i·c_i in D-H frame i (metres)",
+          count=4 * N_JOINTS, valid="|·| ≤ 100"),
+), "")
+
+
 def joint_blocks(kind: int) -> tuple[Block, ...]:
-    return (CONTROLLER, LIMITS, FUZZY) if kind in FUZZY_KINDS else (CONTROLLER, LIMITS)
+    return (CONTROLLER, LIMITS, FEEDFORWARD, FUZZY) if kind in FUZZY_KINDS else (CONTROLLER, LIMITS, FEEDFORWARD)
 
 
 def joint_size(kind: int) -> int:
@@ -217,7 +249,7 @@ def joint_size(kind: int) -> int:
 
 
 def image_size(kind: int, joints: int = N_JOINTS) -> int:
-    return HEADER_SIZE + joints * joint_size(kind) + CRC_SIZE
+    return HEADER_SIZE + joints * joint_size(kind) + GRAVITY.size + CRC_SIZE
 
 
 assert HEADER.size == HEADER_SIZE
@@ -233,6 +265,13 @@ class Table:
     kind: int
     ts_ns: int
     joints: list[dict[str, dict[str, int | list[int]]]] = field(default_factory=list)
+    gravity: list[int] = field(default_factory=lambda: [0] * (4 * N_JOINTS))  # θ_g, Q8.24
+
+    @property
+    def has_ff(self) -> bool:
+        """Any feedforward term non-zero (the firmware skips the feedforward otherwise)."""
+        return any(self.gravity) or any(jt["feedforward"][k] for jt in self.joints
+                                        for k in ("ff_tau", "ff_v", "ff_c", "ff_a"))
 
     def fuzzy(self, j: int) -> fz.Fuzzy | None:
         """Joint j's scheduler in the reference model's form (None for PID)."""
@@ -262,7 +301,8 @@ def encode(t: Table, *, check: bool = True) -> bytes:
     for j in t.joints:
         for b in joint_blocks(t.kind):
             body += b.pack(j[b.name])
-    js = joint_size(t.kind) if t.kind in KIND_NAMES else (len(body) // max(1, len(t.joints)))
+    body += GRAVITY.pack({"theta": t.gravity})
+    js = joint_size(t.kind) if t.kind in KIND_NAMES else ((len(body) - GRAVITY.size) // max(1, len(t.joints)))
     total = HEADER_SIZE + len(body) + CRC_SIZE
     head = HEADER.pack(dict(
         magic=MAGIC, version=VERSION, header_size=HEADER_SIZE, total_length=total,
@@ -316,6 +356,7 @@ def parse(img: bytes) -> Table:
             j[b.name] = b.unpack(img, off)
             off += b.size
         t.joints.append(j)
+    t.gravity = GRAVITY.unpack(img, off)["theta"]
     validate_table(t)
     return t
 
@@ -356,8 +397,8 @@ def _check_controller(c: dict, path: str) -> None:
             raise TableError("GAIN_RANGE", f"{path}.{g}")
     if not 0 < c["d_alpha"] <= fx.ONE_COEF:
         raise TableError("D_ALPHA", f"{path}.d_alpha")
-    if c["d_on_measurement"] not in (0, 1):
-        raise TableError("D_FLAG", f"{path}.d_on_measurement")
+    if c["d_source"] not in (0, 1, 2):
+        raise TableError("D_SOURCE", f"{path}.d_source")
     if not (-fx.DUTY_FULL <= c["u_min"] < c["u_max"] <= fx.DUTY_FULL):
         raise TableError("OUTPUT_LIMITS", f"{path}.u_min")
 
@@ -405,8 +446,20 @@ def validate_table(t: Table) -> None:
         lim = jt["limits"]
         if not (lim["pos_min"] < lim["pos_max"] and lim["vel_max"] > 0 and lim["err_max"] > 0):
             raise TableError("JOINT_LIMITS", f"joint[{j}].limits")
+        _check_ff(jt["feedforward"], f"joint[{j}].feedforward")
         if t.kind in FUZZY_KINDS:
             _check_fuzzy(jt["fuzzy"], c, f"joint[{j}].fuzzy")
+    for i, v in enumerate(t.gravity):
+        if not -GRAVITY_RAW <= v <= GRAVITY_RAW:
+            raise TableError("GRAVITY_RANGE", f"gravity.theta[{i}]")
+
+
+def _check_ff(ff: dict, path: str) -> None:
+    """Same order as fw/src/tables.c check_ff: the block's fields in schema order."""
+    for f in FEEDFORWARD.fields:
+        lo, hi = FF_RAW[f.name]
+        if not lo <= ff[f.name] <= hi:
+            raise TableError("FF_RANGE", f"{path}.{f.name}")
 
 
 # ---- parameter files → Table -----------------------------------------------------------
@@ -420,7 +473,8 @@ JOINT_KEYS: dict[str, tuple[str, str]] = {
     "mu": ("number in [0.05, 1.95]", "derivative order μ (FOPID; must be 1 or absent otherwise)"),
     "n_sections": ("int 1..8", "Oustaloup sections per fractional operator (default 6)"),
     "d_cutoff_hz": ("number ≥ 0", "derivative low-pass cut-off; 0 = no filter"),
-    "d_on_measurement": ("bool", "derivative on −measured (no set-point kick)"),
+    "d_source": ('"error", "measurement" or "velocity"', "derivative on e, on −measured (no set-point kick; default), or on q̇_ref − q̇"),
+    "d_on_measurement": ("bool", "schema version 1's form of d_source: true = measurement, false = error"),
     "u_min": ("number in [-1, 1]", "output lower limit, fraction of full duty"),
     "u_max": ("number in [-1, 1]", "output upper limit, fraction of full duty"),
     "pos_min": ("number (rad)", "soft position limit"),
@@ -429,6 +483,16 @@ JOINT_KEYS: dict[str, tuple[str, str]] = {
     "err_max": ("number > 0 (rad)", "following-error limit"),
     "fuzzy": ("table", "fuzzy scheduler (FUZZY_PID, FOPID)"),
     "name": ("string", "joint name (information only, [[joint]] entries)"),
+}
+D_SOURCE_ERROR, D_SOURCE_MEASUREMENT, D_SOURCE_VELOCITY = 0, 1, 2
+D_SOURCES = {"error": D_SOURCE_ERROR, "measurement": D_SOURCE_MEASUREMENT, "velocity": D_SOURCE_VELOCITY}
+FF_KEYS: dict[str, tuple[str, str]] = {
+    "gravity": ("6 rows [m, hx, hy, hz], each in [-100, 100]", "θ_g: link i's mass (kg) and first moment h_i = m_i·c_i (kg·m) in D-H frame i (metres)"),
+    "ff_tau": ("6 numbers in [-64, 64]", "duty per N·m of joint torque (gravity term; = R/(Kt·G·V_bus))"),
+    "ff_v": ("6 numbers in [-64, 64]", "duty·s/rad: back-EMF + viscous (≈ (Ke·G + R·b/(Kt·G))/V_bus)"),
+    "ff_c": ("6 numbers in [-1, 1]", "duty: Coulomb (≈ ff_tau·τ_c)"),
+    "ff_c_vel": ("6 numbers in [1/1024, 64]", f"rad/s: the Coulomb term's linear ramp below this speed (default {FF_C_VEL_DEFAULT})"),
+    "ff_a": ("6 numbers in [-64, 64]", "duty·s²/rad: inertia (≈ ff_tau·(M_jj + J_rotor·G²))"),
 }
 FUZZY_KEYS: dict[str, tuple[str, str]] = {
     "scale_e": ("number > 0 (1/rad)", "e that maps to the normalised ±1 is 1/scale_e"),
@@ -539,7 +603,7 @@ def _fuzzy_block(d, path: str, kp: int, ki: int, kd: int) -> dict:
     return blk
 
 
-def _joint(d: dict, kind: int, ts: float, index: int, path: str) -> dict:
+def _joint(d: dict, kind: int, ts: float, index: int, path: str, ff: dict) -> dict:
     for k in d:
         if k not in JOINT_KEYS:
             raise ParamError(f"{path}.{k}", "unknown key")
@@ -562,9 +626,18 @@ def _joint(d: dict, kind: int, ts: float, index: int, path: str) -> dict:
             raise ParamError(f"{path}.{key}", str(exc), "FRAC_ORDER") from None
     fc = _num(d, "d_cutoff_hz", path, lo=0, default=0.0)
     alpha = fx.ONE_COEF if fc == 0 else min(fx.ONE_COEF, max(1, fx.to_q30(1.0 - math.exp(-2 * math.pi * fc * ts))))
-    don = d.get("d_on_measurement", True)
-    if not isinstance(don, bool):
-        raise ParamError(f"{path}.d_on_measurement", "must be true or false")
+    if "d_source" in d and "d_on_measurement" in d:
+        raise ParamError(f"{path}.d_source", "give d_source or the older d_on_measurement, not both")
+    if "d_on_measurement" in d:  # schema version 1's bool: true = measurement, false = error
+        don = d["d_on_measurement"]
+        if not isinstance(don, bool):
+            raise ParamError(f"{path}.d_on_measurement", "must be true or false")
+        dsrc = D_SOURCE_MEASUREMENT if don else D_SOURCE_ERROR
+    else:
+        dsrc = d.get("d_source", "measurement")
+        if dsrc not in D_SOURCES:
+            raise ParamError(f"{path}.d_source", f"must be one of {', '.join(D_SOURCES)}, not {dsrc!r}", "D_SOURCE")
+        dsrc = D_SOURCES[dsrc]
     u_min = fx.to_q16(_num(d, "u_min", path, lo=-1, hi=1, default=-1.0))
     u_max = fx.to_q16(_num(d, "u_max", path, lo=-1, hi=1, default=1.0))
     if not u_min < u_max:
@@ -573,7 +646,7 @@ def _joint(d: dict, kind: int, ts: float, index: int, path: str) -> dict:
     for op, c in (("integral", ops["lambda"]), ("derivative", ops["mu"])):
         for k, v in c.as_dict().items():
             ctrl[f"{op}.{k}"] = list(v) if isinstance(v, list) else v
-    ctrl.update(kp=kp, ki=ki, kd=kd, d_alpha=alpha, d_on_measurement=int(don), u_min=u_min, u_max=u_max)
+    ctrl.update(kp=kp, ki=ki, kd=kd, d_alpha=alpha, d_source=dsrc, u_min=u_min, u_max=u_max)
     lim = {}
     geo = dh.JOINT_LIMITS_RAD[index]  # the geometry's limits unless the file narrows them
     for k, dflt in (("pos_min", geo[0]), ("pos_max", geo[1])):
@@ -584,12 +657,53 @@ def _joint(d: dict, kind: int, ts: float, index: int, path: str) -> dict:
         raise ParamError(f"{path}.pos_min", "pos_min must be < pos_max", "JOINT_LIMITS")
     if lim["vel_max"] <= 0 or lim["err_max"] <= 0:
         raise ParamError(f"{path}.vel_max", "vel_max and err_max must be ≥ 1 LSB", "JOINT_LIMITS")
-    j = {"controller": ctrl, "limits": lim}
+    j = {"controller": ctrl, "limits": lim, "feedforward": dict(ff)}
     if kind in FUZZY_KINDS:
         j["fuzzy"] = _fuzzy_block(d.get("fuzzy"), f"{path}.fuzzy", kp, ki, kd)
     elif "fuzzy" in d:
         raise ParamError(f"{path}.fuzzy", "a PID table has no fuzzy scheduler")
     return j
+
+
+def _ff_value(v, path: str, lo: float, hi: float, reason: str) -> int:
+    if isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v):
+        raise ParamError(path, f"must be a finite number, not {v!r}", reason)
+    if not lo <= v <= hi:
+        raise ParamError(path, f"{v} outside [{lo:g}, {hi:g}]", reason)
+    return fx.to_fixed(float(v), FF_FRAC)
+
+
+def _feedforward(d) -> tuple[list[dict], list[int]]:
+    """The [feedforward] section → six feedforward blocks and θ_g (Q8.24); absent → zero
+    feedforward (ff_c_vel at its default, every term 0: the old behaviour)."""
+    zero = {k: 0 for k in FF_LIMITS}
+    zero["ff_c_vel"] = fx.to_fixed(FF_C_VEL_DEFAULT, FF_FRAC)
+    joints = [dict(zero) for _ in range(N_JOINTS)]
+    gravity = [0] * (4 * N_JOINTS)
+    if d is None:
+        return joints, gravity
+    if not isinstance(d, dict):
+        raise ParamError("feedforward", "must be a table")
+    for k in d:
+        if k not in FF_KEYS:
+            raise ParamError(f"feedforward.{k}", f"unknown key (expected {', '.join(FF_KEYS)})")
+    for k, (lo, hi) in FF_LIMITS.items():
+        if k not in d:
+            continue
+        v = d[k]
+        if not isinstance(v, list) or len(v) != N_JOINTS:
+            raise ParamError(f"feedforward.{k}", f"must be a list of {N_JOINTS} numbers (one per joint)")
+        for j, x in enumerate(v):
+            joints[j][k] = _ff_value(x, f"feedforward.{k}[{j}]", lo, hi, "FF_RANGE")
+    if "gravity" in d:
+        g = d["gravity"]
+        if not isinstance(g, list) or len(g) != N_JOINTS or not all(isinstance(r, list) and len(r) == 4 for r in g):
+            raise ParamError("feedforward.gravity", f"must be {N_JOINTS} rows [m, hx, hy, hz] (kg, kg·m, D-H frame i)")
+        for i, row in enumerate(g):
+            for c, x in enumerate(row):
+                gravity[4 * i + c] = _ff_value(x, f"feedforward.gravity[{i}][{c}]", -GRAVITY_MAX, GRAVITY_MAX,
+                                               "GRAVITY_RANGE")
+    return joints, gravity
 
 
 def _merge(base: dict, over: dict) -> dict:
@@ -604,8 +718,8 @@ def from_params(p: dict) -> Table:
     if not isinstance(p, dict):
         raise ParamError("<file>", "top level must be a table / object")
     for k in p:
-        if k not in ("kind", "ts", "defaults", "joint"):
-            raise ParamError(k, "unknown key (expected kind, ts, defaults, joint)")
+        if k not in ("kind", "ts", "defaults", "joint", "feedforward"):
+            raise ParamError(k, "unknown key (expected kind, ts, defaults, joint, feedforward)")
     kind_name = p.get("kind")
     if kind_name not in KINDS:
         raise ParamError("kind", f"must be one of {', '.join(KINDS)}, not {kind_name!r}", "BAD_KIND")
@@ -623,9 +737,10 @@ def from_params(p: dict) -> Table:
     joints = p.get("joint", [{}] * N_JOINTS)
     if not isinstance(joints, list) or len(joints) != N_JOINTS or not all(isinstance(j, dict) for j in joints):
         raise ParamError("joint", f"must be exactly {N_JOINTS} [[joint]] tables (or absent)", "BAD_JOINT_COUNT")
-    t = Table(kind=kind, ts_ns=ts_ns)
+    ff_joints, gravity = _feedforward(p.get("feedforward"))
+    t = Table(kind=kind, ts_ns=ts_ns, gravity=gravity)
     for i, jo in enumerate(joints):
-        t.joints.append(_joint(_merge(defaults, jo), kind, ts, i, f"joint[{i}]"))
+        t.joints.append(_joint(_merge(defaults, jo), kind, ts, i, f"joint[{i}]", ff_joints[i]))
     validate_table(t)  # the parser's own checks: a file that passes here loads on the board
     return t
 
@@ -685,13 +800,19 @@ def _layout_header() -> str:
     for f, o in HEADER.offsets():
         L.append(f"#define BK_TABLE_H_{_c_ident(f.name)} {o} /* {f.kind} */")
     L += ["", "/* block sizes and per-kind record / image sizes */"]
-    for b in (CONTROLLER, LIMITS, FUZZY):
+    for b in (CONTROLLER, LIMITS, FEEDFORWARD, FUZZY, GRAVITY):
         L.append(f"#define BK_TABLE_{b.name.upper()}_SIZE {b.size}")
     for name, v in KINDS.items():
         L.append(f"#define BK_TABLE_JOINT_SIZE_{name.upper()} {joint_size(v)}")
         L.append(f"#define BK_TABLE_IMAGE_SIZE_{name.upper()} {image_size(v)}")
     L.append(f"#define BK_TABLE_IMAGE_SIZE_MAX {max(image_size(v) for v in KINDS.values())}")
-    for b in (CONTROLLER, LIMITS, FUZZY):
+    L += ["", "/* feedforward (Q8.24) raw bounds, inclusive */", f"#define BK_TABLE_FF_FRAC {FF_FRAC}"]
+    for k, (lo, hi) in FF_RAW.items():
+        L.append(f"#define BK_TABLE_{k.upper()}_MIN ({lo})")
+        L.append(f"#define BK_TABLE_{k.upper()}_MAX ({hi})")
+    L.append(f"#define BK_TABLE_GRAVITY_MAX ({GRAVITY_RAW})")
+    L.append(f"#define BK_TABLE_GRAVITY_COUNT {4 * N_JOINTS}")
+    for b in (CONTROLLER, LIMITS, FEEDFORWARD, FUZZY):
         L += ["", f"/* {b.name} block ({b.cstruct}) */", f"#define BK_TABLE_{b.name.upper()}_FIELDS(X) \\"]
         items = [f"    X({f.name}, {o}, {f.count}, {_CT[f.kind]})" for f, o in b.offsets()]
         L.append(" \\\n".join(items))
@@ -774,6 +895,7 @@ def _doc() -> str:
                         for i, (n, d) in enumerate(REASONS))
     jkeys = "\n".join(f"| `{k}` | {t} | {d} |" for k, (t, d) in JOINT_KEYS.items())
     fkeys = "\n".join(f"| `fuzzy.{k}` | {t} | {d} |" for k, (t, d) in FUZZY_KEYS.items())
+    ffkeys = "\n".join(f"| `feedforward.{k}` | {t} | {d} |" for k, (t, d) in FF_KEYS.items())
     return "\n".join([
         "<!-- GENERATED by `make generate` from host/beearm/tables.py -- do not edit. -->",
         "# Controller table image",
@@ -787,7 +909,7 @@ def _doc() -> str:
         "",
         "## Framing",
         "",
-        "    header (32 B) | joint record × joint_count | CRC-32 (4 B)",
+        "    header (32 B) | joint record × joint_count | gravity (96 B) | CRC-32 (4 B)",
         "",
         "Little-endian throughout.  The CRC-32 is zlib's (IEEE 802.3, reflected 0xEDB88320,",
         "init/xorout 0xFFFFFFFF) over every byte before it.  A parser checks, in order:",
@@ -803,7 +925,9 @@ def _doc() -> str:
         sizes,
         "",
         "Joint j's record starts at `32 + j·joint_size`; its blocks follow each other in the",
-        "order listed (controller, limits, fuzzy).",
+        "order listed (controller, limits, feedforward, fuzzy).  The gravity block follows the",
+        "last joint record.  Version 2 (issue 13) added the feedforward and gravity blocks and",
+        "replaced the controller block's `d_on_measurement` by `d_source`.",
         "",
         "## Header",
         "",
@@ -826,6 +950,24 @@ def _doc() -> str:
         "",
         *_field_rows(LIMITS, f"+{CONTROLLER.size}+"),
         "",
+        "## Feedforward block (`bk_ff_joint_t`, every kind)",
+        "",
+        "Per joint, added to the feedback duty before saturation and anti-windup",
+        "(docs/control.md \"Feedforward\"): u_ff = ff_tau·g_j(q_ref) + ff_v·q̇_ref +",
+        "ff_c·sat(q̇_ref/ff_c_vel, ±1) + ff_a·q̈_ref, evaluated in double precision from the",
+        "Q8.24 values (exact) and quantised once to Q16.16 duty.  All zero = no feedforward",
+        "(what a parameter file without `[feedforward]` builds).",
+        "",
+        *_field_rows(FEEDFORWARD, f"+{CONTROLLER.size + LIMITS.size}+"),
+        "",
+        "## Gravity block (table level, after the joint records)",
+        "",
+        "θ_g of the gravity model g(q) = Y_g(q)·θ_g shared by the joints: link i (the body",
+        "moving with joint i) has mass m_i and first moment h_i = m_i·c_i, expressed in D-H",
+        "frame i in metres; g0 = (0, 0, −9.81) m/s² in the base frame.",
+        "",
+        *_field_rows(GRAVITY, f"{HEADER_SIZE}+6·joint_size+"),
+        "",
         "## Fuzzy block (`bk_fuzzy_params_t`, FUZZY_PID and FOPID)",
         "",
         "The Takagi–Sugeno scheduler of docs/control.md (\"Fuzzy gain scheduler\").  The",
@@ -835,7 +977,7 @@ def _doc() -> str:
         "not (at most two active sets per input, at most four rules per sample); membership",
         "sum ≥ 1/256 everywhere on [-1, 1].",
         "",
-        *_field_rows(FUZZY, f"+{CONTROLLER.size + LIMITS.size}+"),
+        *_field_rows(FUZZY, f"+{CONTROLLER.size + LIMITS.size + FEEDFORWARD.size}+"),
         "",
         "## Reason codes",
         "",
@@ -861,6 +1003,15 @@ def _doc() -> str:
         "| --- | --- | --- |",
         jkeys,
         fkeys,
+        "",
+        "The optional top-level `[feedforward]` section (written by `beearm identify`, alone or",
+        "merged into a parameter file) holds lists of 6 (one per joint) and the 6 × 4 gravity",
+        "rows; a missing key is zero (`ff_c_vel`: its default), a missing section zero",
+        "feedforward.",
+        "",
+        "| key | type | meaning |",
+        "| --- | --- | --- |",
+        ffkeys,
         "",
         "Exit codes of `beearm export`: 0 written; 1 invalid parameters or image (message",
         "on stderr names the field and reason); 2 usage error; 3 output not writable.",

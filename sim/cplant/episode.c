@@ -20,8 +20,10 @@
  *   bk_io_tick_ack, bk_io_read_snapshot → q_meas      (counts → Q16.16, armio)
  *   k <  arm_at: duty = 0, drives off                 (a DISARMED runtime)
  *   k == arm_at: bk_ctrl_reset, then as below; drives on after the tick (bumpless arm)
- *   k >= arm_at: duty = bk_ctrl_step(rint(tgt·2^16), q_meas)   (rint: round-half-even,
- *                 the host's quantisation of its own set-point stream, as np.round)
+ *   k >= arm_at: duty = bk_ctrl_step(rint(tgt·2^16), q_meas, ff)   (rint: round-half-even,
+ *                 the host's quantisation of its own set-point stream, as np.round; ff =
+ *                 {bk_ff_step(table, Q16.16 q, q̇, q̈) if the table has feedforward, else 0;
+ *                 q̇ = rint(target_vel·2^16)}, q̇, q̈ 0 where target_vel/target_acc are NULL)
  *   bk_io_write_duties(duty); bk_io_pet              (DUTY = round(u·PERIOD/2^16), clamped)
  *   bk_hal_sil_actuation → raw_j (Q1.15), enable     (what fw-host answers the plant)
  *   qfrc_applied[0..5] = torque[k]   (if torque != NULL: the disturbance, N·m)
@@ -73,13 +75,14 @@
 int bk_episode_abi(void);
 int bk_episode(const mjModel *m, mjData *d, int substeps, double vbus, const double cpr[NJ],
                bk_ctrl_state_t *s, const bk_table_t *t, size_t n, size_t arm_at, const double *target,
-               const double *torque, const int32_t counts0[NJ], uint32_t ts_ns, double ts, double *se_out,
-               double *ita_out, int32_t *duty_out, int16_t *raw_out, int32_t *meas_out);
+               const double *target_vel, const double *target_acc, const double *torque,
+               const int32_t counts0[NJ], uint32_t ts_ns, double ts, double *se_out, double *ita_out,
+               int32_t *duty_out, int16_t *raw_out, int32_t *meas_out);
 
 /* A version the binding checks, so a stale library is never called with a new layout
  * (2: the ts argument and the ITAE accumulator; 3: the board's path — armio over the SIL
  * bank — arm_at, ts_ns and the per-tick records). */
-int bk_episode_abi(void) { return 3; }
+int bk_episode_abi(void) { return 4; } /* 4: target_vel/target_acc and the feedforward */
 
 static int32_t counter_of(double x)
 {
@@ -99,8 +102,9 @@ static int32_t q16_of(double x)
 
 int bk_episode(const mjModel *m, mjData *d, int substeps, double vbus, const double cpr[NJ],
                bk_ctrl_state_t *s, const bk_table_t *t, size_t n, size_t arm_at, const double *target,
-               const double *torque, const int32_t counts0[NJ], uint32_t ts_ns, double ts, double *se_out,
-               double *ita_out, int32_t *duty_out, int16_t *raw_out, int32_t *meas_out)
+               const double *target_vel, const double *target_acc, const double *torque,
+               const int32_t counts0[NJ], uint32_t ts_ns, double ts, double *se_out, double *ita_out,
+               int32_t *duty_out, int16_t *raw_out, int32_t *meas_out)
 {
     if (!m || !d || !s || !t || !target || !counts0 || !se_out || substeps < 1 || m->nu != NJ || m->nv < NJ ||
         !(ts > 0.0 && ts < 1.0) || ts_ns == 0)
@@ -112,7 +116,9 @@ int bk_episode(const mjModel *m, mjData *d, int substeps, double vbus, const dou
     int drives_on = 0;
     bk_io_snapshot_t snap;
     memset(&snap, 0, sizeof snap);
-    int32_t counts[NJ], tq[NJ], duty[NJ];
+    int32_t counts[NJ], tq[NJ], tqd[NJ], tqdd[NJ], duty[NJ];
+    bk_ctrl_ff_t ff;
+    memset(&ff, 0, sizeof ff);
     int16_t raw[NJ];
     uint8_t en = 0;
     for (int j = 0; j < NJ; j++) counts[j] = counts0[j];
@@ -126,8 +132,15 @@ int bk_episode(const mjModel *m, mjData *d, int substeps, double vbus, const dou
         }
         if (k >= arm_at) {
             if (k == arm_at) bk_ctrl_reset(s);
-            for (int j = 0; j < NJ; j++) tq[j] = q16_of(tgt[j]);
-            bk_ctrl_step(s, t, tq, snap.q, duty);
+            for (int j = 0; j < NJ; j++) {
+                tq[j] = q16_of(tgt[j]);
+                tqd[j] = target_vel ? q16_of(target_vel[k * NJ + (size_t)j]) : 0;
+                tqdd[j] = target_acc ? q16_of(target_acc[k * NJ + (size_t)j]) : 0;
+            }
+            /* as runtime.c: the set-point's velocity, and the feedforward when the table has one */
+            memcpy(ff.dq_ref, tqd, sizeof ff.dq_ref);
+            if (t->ff_on) bk_ff_step(t->ff, t->gravity, tq, tqd, tqdd, ff.u);
+            bk_ctrl_step(s, t, tq, snap.q, &ff, duty);
             if (!drives_on) bk_io_drives(1);
             drives_on = 1;
         } else {

@@ -177,7 +177,7 @@ def _long_consistent(images):
 REASON_CASES = {
     "TOO_SHORT": lambda im: im["pid"][:35],
     "BAD_MAGIC": lambda im: _hdr(im["pid"], "magic", 0x42544B43),
-    "BAD_VERSION": lambda im: _hdr(im["pid"], "version", 2),
+    "BAD_VERSION": lambda im: _hdr(im["pid"], "version", 1),  # version 1 (no feedforward) is refused
     "BAD_HEADER_SIZE": lambda im: _hdr(im["pid"], "header_size", 36),
     "BAD_LENGTH": _long_consistent,
     "BAD_CRC": lambda im: im["pid"][:-1] + bytes([im["pid"][-1] ^ 0x80]),
@@ -194,7 +194,7 @@ REASON_CASES = {
     "FRAC_GAIN": _joint("pid", 0, "controller", "derivative.gain_shift", 63),
     "GAIN_RANGE": _joint("fuzzy_pid", 4, "fuzzy", "rule_k", -5, index=100),
     "D_ALPHA": _joint("pid", 1, "controller", "d_alpha", fx.ONE_COEF + 1),
-    "D_FLAG": _joint("pid", 2, "controller", "d_on_measurement", 2),
+    "D_SOURCE": _joint("pid", 2, "controller", "d_source", 3),
     "OUTPUT_LIMITS": _joint("fopid", 5, "controller", "u_max", -fx.DUTY_FULL),
     "KIND_ORDER": _as_fuzzy_pid,
     "JOINT_LIMITS": _joint("pid", 3, "limits", "err_max", 0),
@@ -208,7 +208,45 @@ REASON_CASES = {
     "RULE_EMPTY": _joint("fopid", 1, "fuzzy", "", fn=_empty),
     "RULE_MASK": _joint("fopid", 2, "fuzzy", "rule_mask", (1 << 49) - 1 | 1 << 50),
     "RULE_UNUSED_NONZERO": _joint("fopid", 3, "fuzzy", "", fn=_unused),
+    "FF_RANGE": _joint("fuzzy_pid", 4, "feedforward", "ff_c_vel", 0),
+    "GRAVITY_RANGE": lambda im: _gravity(im["fopid"], 9, T.GRAVITY_RAW + 1),
 }
+
+
+def _gravity(img: bytes, index: int, value: int) -> bytes:
+    t = copy.deepcopy(T.parse(img))
+    t.gravity[index] = value
+    return T.encode(t, check=False)
+
+
+# every feedforward field's bounds, both sides, in C and Python alike (FF_RANGE names the joint)
+FF_BOUND_CASES = [(name, j, v) for j, name in enumerate(T.FF_RAW)
+                  for v in (T.FF_RAW[name][0] - 1, T.FF_RAW[name][1] + 1, -(2 ** 31), 2 ** 31 - 1)
+                  if not T.FF_RAW[name][0] <= v <= T.FF_RAW[name][1]]
+
+
+@pytest.mark.parametrize("name,j,value", FF_BOUND_CASES)
+def test_feedforward_bounds_same_reason_in_c_and_python(images, name, j, value):
+    for kind in T.KINDS:
+        img = _joint(kind, j, "feedforward", name, value)(images)
+        with pytest.raises(T.TableError) as exc:
+            T.parse(img)
+        assert exc.value.reason == "FF_RANGE" and exc.value.path == f"joint[{j}].feedforward.{name}"
+        assert TC.parse(img)[:2] == (T.REASON_CODE["FF_RANGE"], j)
+        ok = _joint(kind, j, "feedforward", name, T.FF_RAW[name][0 if value < 0 else 1])(images)
+        assert TC.status(ok) == 0 and T.parse(ok)
+
+
+@pytest.mark.parametrize("value", [T.GRAVITY_RAW + 1, -T.GRAVITY_RAW - 1, 2 ** 31 - 1, -(2 ** 31)])
+def test_gravity_bounds_same_reason_in_c_and_python(images, value):
+    for i in (0, 23):
+        img = _gravity(images["pid"], i, value)
+        with pytest.raises(T.TableError) as exc:
+            T.parse(img)
+        assert exc.value.reason == "GRAVITY_RANGE"
+        assert TC.parse(img)[:2] == (T.REASON_CODE["GRAVITY_RANGE"], -1)
+    edge = _gravity(images["pid"], 5, -T.GRAVITY_RAW)
+    assert TC.status(edge) == 0 and T.parse(edge).has_ff
 
 
 def test_every_reason_has_a_case():
@@ -248,6 +286,17 @@ PARAM_ERRORS = [
     (lambda p: p["defaults"].update(mu=2.5), "joint[0].mu", "FRAC_ORDER"),
     (lambda p: p["defaults"].update(u_min=1.0), "joint[0].u_min", "OUTPUT_LIMITS"),
     (lambda p: p["defaults"].update(d_on_measurement=1), "joint[0].d_on_measurement", None),
+    (lambda p: p["defaults"].update(d_source="velocity", d_on_measurement=True), "joint[0].d_source", None),
+    (lambda p: p["defaults"].pop("d_on_measurement") and p["defaults"].update(d_source="speed"),
+     "joint[0].d_source", "D_SOURCE"),
+    (lambda p: p.update(feedforward={"ff_tau": [0.1] * 5}), "feedforward.ff_tau", None),
+    (lambda p: p.update(feedforward={"ff_v": [0.1] * 5 + [65.0]}), "feedforward.ff_v[5]", "FF_RANGE"),
+    (lambda p: p.update(feedforward={"ff_c_vel": [0.0] * 6}), "feedforward.ff_c_vel[0]", "FF_RANGE"),
+    (lambda p: p.update(feedforward={"ff_a": [float("nan")] * 6}), "feedforward.ff_a[0]", "FF_RANGE"),
+    (lambda p: p.update(feedforward={"ff_k": [0.0] * 6}), "feedforward.ff_k", None),
+    (lambda p: p.update(feedforward={"gravity": [[1.0, 0, 0, 0]] * 5}), "feedforward.gravity", None),
+    (lambda p: p.update(feedforward={"gravity": [[1.0, 0, 0, 0]] * 5 + [[1.0, 0, 101.0, 0]]}),
+     "feedforward.gravity[5][2]", "GRAVITY_RANGE"),
     (lambda p: p["joint"][4].update(pos_min=3.0, pos_max=2.0), "joint[4].pos_min", "JOINT_LIMITS"),
     (lambda p: p.update(joint=p["joint"][:5]), "joint", "BAD_JOINT_COUNT"),
     (lambda p: p["defaults"]["fuzzy"].update(scale_e=0), "joint[0].fuzzy.scale_e", None),
@@ -318,7 +367,15 @@ def random_params(draw):
     p = _params(kind if kind != "pid" else "pid")
     d = p["defaults"]
     d.update(kp=draw(_gain), ki=draw(_gain), kd=draw(_gain),
-             d_cutoff_hz=draw(st.floats(0, 400)), d_on_measurement=draw(st.booleans()))
+             d_cutoff_hz=draw(st.floats(0, 400)))
+    d.pop("d_on_measurement", None)
+    d["d_source"] = draw(st.sampled_from(list(T.D_SOURCES)))
+    if draw(st.booleans()):
+        fin = lambda lo, hi: st.floats(lo, hi, allow_nan=False)  # noqa: E731
+        p["feedforward"] = {k: [draw(fin(lo, hi)) for _ in range(6)] for k, (lo, hi) in T.FF_LIMITS.items()
+                            if draw(st.booleans())}
+        if draw(st.booleans()):
+            p["feedforward"]["gravity"] = [[draw(fin(-100, 100)) for _ in range(4)] for _ in range(6)]
     if kind == "fopid":
         d.update(**{"lambda": draw(st.floats(0.05, 1.95)), "mu": draw(st.floats(0.05, 1.95)),
                     "n_sections": draw(st.integers(1, 8))})

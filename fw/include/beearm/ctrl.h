@@ -11,7 +11,9 @@
  *   e = sat(target - measured) (Q16.16 rad);  ė = sat((e - e_prev) * rate), rate =
  *   round(1e9 / ts_ns) Hz (one integer division per tick, none per joint); ė = 0 on the
  *   first tick after bk_ctrl_reset (no start-up spike into the scheduler);
- *   duty[j] = bk_fopid_step(...) in Q16.16, ±1.0 = full duty (HAL: -PERIOD..+PERIOD).
+ *   duty[j] = bk_fopid_step(..., ff->dq_ref[j], ff->u[j], ...) in Q16.16, ±1.0 = full duty
+ *   (HAL: -PERIOD..+PERIOD); ff (NULL = none) is the feedforward duty, added before the
+ *   clamp and the anti-windup, and the set-point velocity for d_source VELOCITY.
  * No allocation, no floating point, no I/O; state is caller-owned.  Reset the state when
  * a table with a different kind or Ts is swapped in.
  */
@@ -24,6 +26,13 @@
 #include "beearm/tables.h"
 
 #define BK_CTRL_JOINTS BK_TABLE_JOINTS
+
+/* The tick's feedforward input (Q16.16): u = u_ff per joint (duty; bk_ff_step), dq_ref the
+ * set-point's velocity (rad/s; used by d_source VELOCITY).  NULL = all zero. */
+typedef struct {
+    int32_t u[BK_CTRL_JOINTS];
+    int32_t dq_ref[BK_CTRL_JOINTS];
+} bk_ctrl_ff_t;
 
 typedef struct {
     bk_fopid_state_t joint[BK_CTRL_JOINTS];
@@ -38,13 +47,14 @@ void bk_ctrl_reset(bk_ctrl_state_t *s);
 /* One tick.  t must have passed bk_table_parse (or be a compiled-in default); a table
  * whose kind is not PID / FUZZY_PID / FOPID (e.g. zeroed) yields zero duty on every joint. */
 void bk_ctrl_step(bk_ctrl_state_t *s, const bk_table_t *t, const int32_t target[BK_CTRL_JOINTS],
-                  const int32_t measured[BK_CTRL_JOINTS], int32_t duty[BK_CTRL_JOINTS]);
+                  const int32_t measured[BK_CTRL_JOINTS], const bk_ctrl_ff_t *ff,
+                  int32_t duty[BK_CTRL_JOINTS]);
 
 /* Host/test entry points: n ticks (arrays n x BK_CTRL_JOINTS, row-major); and building a
  * bk_table_t from parameter structs without an image (returns bk_fuzzy_init's status of
  * the first failing joint, or BK_TABLE_OK). */
 void bk_ctrl_run(bk_ctrl_state_t *s, const bk_table_t *t, size_t n, const int32_t *target,
-                 const int32_t *measured, int32_t *duty);
+                 const int32_t *measured, const bk_ctrl_ff_t *ff, int32_t *duty);
 bk_table_status_t bk_ctrl_table_build(bk_table_t *t, uint32_t kind, uint32_t ts_ns,
                                       const bk_fopid_params_t ctrl[BK_CTRL_JOINTS],
                                       const bk_fuzzy_params_t fuzzy[BK_CTRL_JOINTS]);

@@ -52,6 +52,16 @@
 #define BK_FRACOP_INTEGRAL (-1)  /* D^-lambda */
 #define BK_FRACOP_DERIVATIVE 1   /* D^mu */
 
+/* Derivative source (bk_fopid_params_t.d_source, table version 2):
+ *   ERROR        D = LP(D^mu e), e = target - measured
+ *   MEASUREMENT  D = LP(D^mu (-measured))               (no derivative kick on set-point steps)
+ *   VELOCITY     D = LP(sat(D^mu (-measured) + dq_ref)) (q̇_ref - q̇ for mu = 1, with the
+ *                profile's exact q̇_ref instead of a differenced q_ref; for a fractional mu
+ *                the reference enters at first order: D^mu of -q plus q̇_ref) */
+#define BK_D_SOURCE_ERROR 0
+#define BK_D_SOURCE_MEASUREMENT 1
+#define BK_D_SOURCE_VELOCITY 2
+
 /* Gain vector index (matches the fuzzy scheduler's out[3]). */
 #define BK_GAIN_KP 0
 #define BK_GAIN_KI 1
@@ -68,7 +78,7 @@ typedef enum {
     BK_FOPID_E_UNSTABLE,   /* |a1| >= 1.0: a section pole on/outside the unit circle */
     BK_FOPID_E_GAIN,       /* gain_m <= 0, or gain_shift outside [SHIFT_MIN, SHIFT_MAX] */
     BK_FOPID_E_ALPHA,      /* d_alpha outside (0, 1.0] */
-    BK_FOPID_E_FLAG,       /* d_on_measurement not 0/1 */
+    BK_FOPID_E_FLAG,       /* d_source not 0/1/2 */
     BK_FOPID_E_LIMITS,     /* not -1.0 <= u_min < u_max <= 1.0 */
     BK_FOPID_E_FIXED_GAIN  /* a fixed gain kp/ki/kd negative */
 } bk_fopid_status_t;
@@ -100,7 +110,7 @@ typedef struct {
     bk_fracop_coef_t derivative; /* kind BK_FRACOP_DERIVATIVE */
     int32_t kp, ki, kd;          /* fixed gains, Q16.16, >= 0 (PID; fuzzy fallback) */
     int32_t d_alpha;             /* derivative low-pass, Q2.30 in (0, 2^30] */
-    int32_t d_on_measurement;    /* 0: D acts on e; 1: on -measured (no set-point kick) */
+    int32_t d_source;            /* BK_D_SOURCE_*: what D^mu acts on (see below) */
     int32_t u_min, u_max;        /* Q16.16, -65536 <= u_min < u_max <= 65536 */
 } bk_fopid_params_t;
 
@@ -120,8 +130,10 @@ int32_t bk_fracop_step(bk_fracop_state_t *s, const bk_fracop_coef_t *c, int32_t 
 bk_fopid_status_t bk_fopid_validate(const bk_fopid_params_t *p);
 void bk_fopid_reset(bk_fopid_state_t *s);
 /* One sample of one joint: returns u (Q16.16, within [u_min, u_max]).  gains[BK_GAIN_*]
- * are this sample's Kp, Ki, Kd (Q16.16, any sign; scheduled or p->kp/ki/kd). */
+ * are this sample's Kp, Ki, Kd (Q16.16, any sign; scheduled or p->kp/ki/kd).  dq_ref
+ * (Q16.16 rad/s) is used by d_source VELOCITY only; u_ff (Q16.16 duty) is added to the
+ * feedback sum before the clamp, so the clamp and the anti-windup see the total. */
 int32_t bk_fopid_step(bk_fopid_state_t *s, const bk_fopid_params_t *p, int32_t target,
-                      int32_t measured, const int32_t gains[3]);
+                      int32_t measured, int32_t dq_ref, int32_t u_ff, const int32_t gains[3]);
 
 #endif

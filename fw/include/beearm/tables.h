@@ -15,6 +15,7 @@
 #include <stddef.h>
 #include <stdint.h>
 
+#include "beearm/feedforward.h"
 #include "beearm/fopid.h"
 #include "beearm/fuzzy.h"
 #include "beearm/gen/table_layout.h"
@@ -31,6 +32,10 @@ typedef struct {
     uint32_t ts_ns; /* sample period the operators were designed for */
     bk_fopid_params_t ctrl[BK_TABLE_JOINTS];
     bk_joint_limits_t limits[BK_TABLE_JOINTS];
+    bk_ff_joint_t ff[BK_TABLE_JOINTS];        /* feedforward blocks (Q8.24) */
+    int32_t gravity[BK_TABLE_GRAVITY_COUNT]; /* θ_g (Q8.24), the table-level gravity block */
+    int32_t ff_on; /* set by the parser: some ff_tau/ff_v/ff_c/ff_a or θ_g is non-zero */
+    int32_t spare;
     bk_fuzzy_t fuzzy[BK_TABLE_JOINTS]; /* validated schedulers; all zero for PID tables */
 } bk_table_t;
 

@@ -67,7 +67,7 @@ def config_from_table(t) -> CtrlConfig:
                                                                "gain_shift", "b0", "b1", "a1")})
                for op in ("integral", "derivative")]
         joints.append(fopid.FopidParams(*ops, c["kp"], c["ki"], c["kd"], c["d_alpha"],
-                                        c["d_on_measurement"], c["u_min"], c["u_max"]))
+                                        c["d_source"], c["u_min"], c["u_max"]))
         if t.kind in SCHEDULED:
             fz.append(t.fuzzy(j))
     return CtrlConfig(t.kind, t.ts_ns, joints, fz or None)
@@ -89,7 +89,9 @@ class Ctrl:
         self.gains = np.zeros((JOINTS, 3), np.int64)
         self.primed = False
 
-    def step(self, target, measured) -> np.ndarray:
+    def step(self, target, measured, u_ff=None, dq_ref=None) -> np.ndarray:
+        """One tick; ``u_ff`` (feedforward duty) and ``dq_ref`` (set-point velocity), six
+        Q16.16 ints or None (zero): bk_ctrl_step's ff argument."""
         target = np.asarray(target, dtype=np.int64)
         measured = np.asarray(measured, dtype=np.int64)
         cfg = self.cfg
@@ -102,9 +104,9 @@ class Ctrl:
         else:
             self.gains[:] = [[p.kp, p.ki, p.kd] for p in cfg.joints]
         self.primed = True
-        return fopid.step(self.state, self.params, target, measured, self.gains)
+        return fopid.step(self.state, self.params, target, measured, self.gains, dq_ref, u_ff)
 
-    def run(self, target, measured) -> np.ndarray:
+    def run(self, target, measured, u_ff=None, dq_ref=None) -> np.ndarray:
         """n ticks at once: target/measured (n, 6) → duty (n, 6), identical to n ``step``
         calls.  The scheduler is memoryless, so the gains of all ticks are computed in one
         vectorised call per joint before the (sequential) controller loop."""
@@ -126,6 +128,7 @@ class Ctrl:
         self.primed = True
         duty = np.empty((n, JOINTS), np.int64)
         for k in range(n):
-            duty[k] = fopid.step(self.state, self.params, target[k], measured[k], gains[k])
+            duty[k] = fopid.step(self.state, self.params, target[k], measured[k], gains[k],
+                                 None if dq_ref is None else dq_ref[k], None if u_ff is None else u_ff[k])
         self.gains = np.array(gains[-1])
         return duty

@@ -5,7 +5,8 @@ Math (per joint, per tick; all values Q16.16 unless stated)
 
     e  = sat(target − measured)                               rad
     I  = D^-λ e            (beearm.control.fracop, with anti-windup)   rad·s^λ
-    D  = LP(D^μ v),  v = e, or −measured when d_on_measurement  rad·s^-μ
+    D  = LP(D^μ v),  v = e (d_source 0), or −measured (1); 2: sat(D^μ(−measured) + q̇_ref)
+    u* += u_ff (the feedforward, Q16.16 duty) before the clamp
     LP : F ← F + α (D − y),  y ← round(F) (Q16.16, kept),  F in Q16.46, α ∈ (0, 1] (Q2.30)
     u* = round(Kp e) + round(Ki I) + round(Kd D);   u = clamp(u*, u_min, u_max)
 
@@ -31,6 +32,9 @@ import numpy as np
 from beearm import fixedpoint as fx
 from beearm.control import fracop
 
+# Derivative source (bk_fopid_params_t.d_source, BK_D_SOURCE_*).
+D_SOURCE_ERROR, D_SOURCE_MEASUREMENT, D_SOURCE_VELOCITY = 0, 1, 2
+
 # Validation results (bk_fopid_status_t).
 OK, E_KIND, E_ORDER, E_SECTIONS, E_COEF, E_UNSTABLE, E_GAIN, E_ALPHA, E_FLAG, E_LIMITS, \
     E_FIXED_GAIN = range(11)
@@ -48,13 +52,13 @@ class FopidParams:
     ki: int = 0
     kd: int = 0
     d_alpha: int = fx.ONE_COEF
-    d_on_measurement: int = 0
+    d_source: int = 0  # D_SOURCE_*: 0 error, 1 −measured, 2 −measured + q̇_ref
     u_min: int = -fx.DUTY_FULL
     u_max: int = fx.DUTY_FULL
 
 
 def design(lam: float, mu: float, ts: float, kp: float, ki: float, kd: float,
-           tf: float = 0.0, d_on_measurement: bool = True, u_limit: float = 1.0,
+           tf: float = 0.0, d_on_measurement: bool = True, u_limit: float = 1.0, d_source: int | None = None,
            **fracop_kw) -> FopidParams:
     """Quantised parameters from real-valued orders, gains (duty per rad·s^…) and the
     derivative filter time constant tf (s; 0 = no filter)."""
@@ -71,7 +75,8 @@ def design(lam: float, mu: float, ts: float, kp: float, ki: float, kd: float,
         integral=fracop.design(lam, ts, fracop.INTEGRAL, **fracop_kw),
         derivative=fracop.design(mu, ts, fracop.DERIVATIVE, **fracop_kw),
         kp=fx.to_q16(kp), ki=fx.to_q16(ki), kd=fx.to_q16(kd),
-        d_alpha=max(1, fx.to_q30(alpha)), d_on_measurement=int(bool(d_on_measurement)),
+        d_alpha=max(1, fx.to_q30(alpha)),
+        d_source=int(bool(d_on_measurement)) if d_source is None else int(d_source),
         u_min=-lim, u_max=lim)
 
 
@@ -114,7 +119,7 @@ def validate(p: FopidParams) -> int:
         return E_FIXED_GAIN
     if not (0 < p.d_alpha <= fx.ONE_COEF):
         return E_ALPHA
-    if p.d_on_measurement not in (0, 1):
+    if p.d_source not in (D_SOURCE_ERROR, D_SOURCE_MEASUREMENT, D_SOURCE_VELOCITY):
         return E_FLAG
     if p.u_min < -fx.DUTY_FULL or p.u_max > fx.DUTY_FULL or p.u_min >= p.u_max:
         return E_LIMITS
@@ -128,7 +133,7 @@ class ParamArrays:
     integral: fracop.CoefArrays
     derivative: fracop.CoefArrays
     d_alpha: np.ndarray
-    d_on_measurement: np.ndarray
+    d_source: np.ndarray
     u_min: np.ndarray
     u_max: np.ndarray
 
@@ -137,7 +142,7 @@ class ParamArrays:
         a = lambda name: np.array([getattr(p, name) for p in ps], dtype=np.int64)  # noqa: E731
         return cls(fracop.CoefArrays.of([p.integral for p in ps]),
                    fracop.CoefArrays.of([p.derivative for p in ps]),
-                   a("d_alpha"), a("d_on_measurement"), a("u_min"), a("u_max"))
+                   a("d_alpha"), a("d_source"), a("u_min"), a("u_max"))
 
 
 @dataclass
@@ -154,8 +159,10 @@ class FopidState:
                    np.zeros(batch, np.int64), np.zeros(batch, np.int64), np.zeros(batch, np.int64))
 
 
-def step(st: FopidState, p: ParamArrays, target, measured, gains) -> np.ndarray:
-    """One sample of B controllers. gains (B, 3) = Kp, Ki, Kd (Q16.16). Returns u (B,)."""
+def step(st: FopidState, p: ParamArrays, target, measured, gains, dq_ref=None, u_ff=None) -> np.ndarray:
+    """One sample of B controllers. gains (B, 3) = Kp, Ki, Kd (Q16.16); dq_ref (d_source
+    VELOCITY's set-point velocity) and u_ff (feedforward duty), (B,) Q16.16 or None = 0.
+    Returns u (B,)."""
     target = np.asarray(target, dtype=np.int64)
     measured = np.asarray(measured, dtype=np.int64)
     gains = np.asarray(gains, dtype=np.int64)
@@ -163,12 +170,17 @@ def step(st: FopidState, p: ParamArrays, target, measured, gains) -> np.ndarray:
     e = fx.sub_sat32(target, measured)
     block = st.sat * np.sign(ki)
     i_out = fracop.step(st.integral, p.integral, e, block)
-    v = np.where(p.d_on_measurement != 0, fx.neg_sat32(measured), e)
+    v = np.where(p.d_source != D_SOURCE_ERROR, fx.neg_sat32(measured), e)
     d_raw = fracop.step(st.derivative, p.derivative, v, np.zeros_like(v))
+    if dq_ref is not None:
+        d_raw = np.where(p.d_source == D_SOURCE_VELOCITY,
+                         fx.add_sat32(d_raw, np.asarray(dq_ref, dtype=np.int64)), d_raw)
     st.d_filt = st.d_filt + p.d_alpha * (d_raw - st.d_prev)
     d_out = st.d_prev = fx.sat32(fx.round_shr(st.d_filt, fx.COEF_FRAC))
     u = (fx.round_shr(kp * e, fx.SIG_FRAC) + fx.round_shr(ki * i_out, fx.SIG_FRAC)
          + fx.round_shr(kd * d_out, fx.SIG_FRAC))
+    if u_ff is not None:
+        u = u + np.asarray(u_ff, dtype=np.int64)
     st.sat = np.where(u > p.u_max, 1, np.where(u < p.u_min, -1, 0))
     return np.clip(u, p.u_min, p.u_max)
 

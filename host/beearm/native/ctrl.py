@@ -58,7 +58,7 @@ def lib() -> C.CDLL:
     L.bk_blocks_ctrl_table.restype = C.c_int
     L.bk_table_parse.argtypes = [C.c_char_p, sz, VP, P(I32)]
     L.bk_table_parse.restype = C.c_int
-    L.bk_ctrl_run.argtypes = [VP, VP, sz, P(I32), P(I32), P(I32)]
+    L.bk_ctrl_run.argtypes = [VP, VP, sz, P(I32), P(I32), P(I32), P(I32)]
     L.bk_ctrl_run.restype = None
     L.bk_ctrl_reset.argtypes = [VP]
     L.bk_ctrl_reset.restype = None
@@ -241,16 +241,27 @@ class NativeCtrl:
     def reset(self) -> None:
         self._lib.bk_ctrl_reset(self.state)
 
-    def run(self, target, measured) -> np.ndarray:
-        """n ticks: target/measured (n, 6) Q16.16 → duty (n, 6); state carries over."""
+    def run(self, target, measured, u_ff=None, dq_ref=None) -> np.ndarray:
+        """n ticks: target/measured (n, 6) Q16.16 → duty (n, 6); state carries over.
+        ``u_ff`` (feedforward duty) and ``dq_ref`` (set-point velocity), (n, 6) Q16.16 or
+        None (zero), form bk_ctrl_step's ff argument."""
         t = np.ascontiguousarray(target, dtype=np.int32)
         m = np.ascontiguousarray(measured, dtype=np.int32)
         if t.shape != m.shape or t.ndim != 2 or t.shape[1] != 6:
             raise ValueError("target/measured must be (n, 6)")
+        ff = None
+        if u_ff is not None or dq_ref is not None:
+            ff = np.zeros((t.shape[0], 12), np.int32)  # bk_ctrl_ff_t: u[6], dq_ref[6]
+            if u_ff is not None:
+                ff[:, :6] = np.asarray(u_ff, dtype=np.int64).reshape(t.shape)
+            if dq_ref is not None:
+                ff[:, 6:] = np.asarray(dq_ref, dtype=np.int64).reshape(t.shape)
         d = np.empty_like(t)
         self._lib.bk_ctrl_run(self.state, self.table, t.shape[0], _ptr(t, I32), _ptr(m, I32),
-                              _ptr(d, I32))
+                              None if ff is None else _ptr(ff, I32), _ptr(d, I32))
         return d
 
-    def step(self, target, measured) -> np.ndarray:
-        return self.run(np.asarray(target)[None, :], np.asarray(measured)[None, :])[0].astype(np.int64)
+    def step(self, target, measured, u_ff=None, dq_ref=None) -> np.ndarray:
+        row = lambda a: None if a is None else np.asarray(a)[None, :]  # noqa: E731
+        return self.run(np.asarray(target)[None, :], np.asarray(measured)[None, :], row(u_ff),
+                        row(dq_ref))[0].astype(np.int64)

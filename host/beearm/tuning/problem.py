@@ -114,6 +114,7 @@ from beearm.arm import kinematics
 from beearm.arm import trajectory as tr
 from beearm.control.ctrl import config_from_table
 from beearm.hw import regmap
+from beearm.native import feedforward as native_ff
 from beearm.native.ctrl import NativeCtrl
 from beearm.optim import evaluators
 from beearm.optim.evaluators import PoolEvaluator
@@ -232,6 +233,10 @@ class Case:
     q0: np.ndarray
     target: np.ndarray
     torque: np.ndarray | None = None
+    # the profile's q̇, q̈ (rad/s, rad/s²; None = at rest): the tick's d_source VELOCITY
+    # input and, with the target, the table's feedforward — as the runtime hands them
+    target_vel: np.ndarray | None = None
+    target_acc: np.ndarray | None = None
 
     @property
     def ticks(self) -> int:
@@ -260,10 +265,12 @@ def _circle_case() -> Case:
     path = tr.Circle(T[:3, 3] - np.array([r, 0.0, 0.0]), r, T[:3, :3], axes=([1.0, 0.0, 0.0], [0.0, 0.0, 1.0]),
                      period=CIRCLE_PERIOD, accel=v / CIRCLE_RAMP, ts=TS)
     lim = armconfig.derive()
-    q = tr.path_to_joints(path, q0, lim["vmax"], lim["amax"]).q  # seeded IK, every sample checked
-    tgt = np.concatenate([np.repeat(q[:1], int(round(CIRCLE_HOLD / TS)), axis=0), q,
-                          np.repeat(q[-1:], int(round(CIRCLE_SETTLE / TS)), axis=0)])
-    return Case("circle", q0, tgt)
+    smp = tr.path_to_joints(path, q0, lim["vmax"], lim["amax"])  # seeded IK, every sample checked
+    q = smp.q
+    hold, settle = int(round(CIRCLE_HOLD / TS)), int(round(CIRCLE_SETTLE / TS))
+    tgt = np.concatenate([np.repeat(q[:1], hold, axis=0), q, np.repeat(q[-1:], settle, axis=0)])
+    rest = lambda a: np.concatenate([np.zeros((hold, 6)), a, np.zeros((settle, 6))])  # noqa: E731
+    return Case("circle", q0, tgt, target_vel=rest(smp.qd), target_acc=rest(smp.qdd))
 
 
 _CASES: tuple[Case, ...] | None = None
@@ -305,7 +312,8 @@ def _episode(ctrl, case: Case, arm_at: int = 0) -> tuple[float, float, int]:
     sim/cplant/episode.c runs them on fw-host's objects:
 
       measured_j = sat32(round_half_up(counts_j · K_j / 2^24))       (armio, Q16.16 rad)
-      duty       = bk_ctrl_step(np.round(target · 2^16), measured)    (Q16.16, ±1.0 full)
+      duty       = bk_ctrl_step(np.round(target · 2^16), measured, ff)   (Q16.16, ±1.0 full;
+                   ff = bk_ff_step of the rounded q, q̇, q̈ when the table has feedforward)
       DUTY_j     = clamp(round_half_up(duty_j · P / 2^16), ±P)        (armio, PWM counts)
       raw_j      = clamp(trunc(DUTY_j · 32767 / P), ±32767)           (SIL bank → Q1.15)
       v_j        = ((raw_j · 2^-15) · enable_j) · V_bus               (the plant server)
@@ -331,7 +339,13 @@ def _episode(ctrl, case: Case, arm_at: int = 0) -> tuple[float, float, int]:
         if k >= arm_at:
             if k == arm_at:
                 ctrl.reset()
-            duty = ctrl.step(np.round(tgt * q16).astype(np.int64), np.array(meas, dtype=np.int64))
+            tq = np.round(tgt * q16).astype(np.int64)
+            # the set-point's q̇, q̈ and the table's feedforward, as the C episode and the runtime
+            zero = np.zeros(6, np.int64)
+            tqd = zero if case.target_vel is None else np.round(case.target_vel[k] * q16).astype(np.int64)
+            tqdd = zero if case.target_acc is None else np.round(case.target_acc[k] * q16).astype(np.int64)
+            u_ff = native_ff.table_step(ctrl, tq, tqd, tqdd)[0]
+            duty = ctrl.step(tq, np.array(meas, dtype=np.int64), u_ff, tqd)
             for j, u in enumerate(duty.tolist()):
                 d = min(max(fx.round_shr(u * period, 16), -period), period)
                 r = abs(d) * 32767 // period * (1 if d >= 0 else -1)  # C division: toward zero
@@ -360,7 +374,7 @@ def _episode_c(ctrl, case: Case) -> tuple[float, float, int]:
     plant.data.qfrc_applied[:] = 0.0
     ctrl.reset()
     try:
-        se, ita = episode.sums(plant, ctrl, case.target, case.torque)
+        se, ita = episode.sums(plant, ctrl, case.target, case.torque, case.target_vel, case.target_acc)
     finally:
         plant.data.qfrc_applied[:] = 0.0
     return se, ita, case.ticks

@@ -8,7 +8,7 @@
 #define BEEARM_GEN_TABLE_LAYOUT_H
 
 #define BK_TABLE_MAGIC 0x42544B42u /* 'BKTB' */
-#define BK_TABLE_VERSION 1
+#define BK_TABLE_VERSION 2
 #define BK_TABLE_HEADER_SIZE 32
 #define BK_TABLE_CRC_SIZE 4
 #define BK_TABLE_JOINTS 6
@@ -35,14 +35,31 @@
 /* block sizes and per-kind record / image sizes */
 #define BK_TABLE_CONTROLLER_SIZE 260
 #define BK_TABLE_LIMITS_SIZE 16
+#define BK_TABLE_FEEDFORWARD_SIZE 20
 #define BK_TABLE_FUZZY_SIZE 716
-#define BK_TABLE_JOINT_SIZE_PID 276
-#define BK_TABLE_IMAGE_SIZE_PID 1692
-#define BK_TABLE_JOINT_SIZE_FUZZY_PID 992
-#define BK_TABLE_IMAGE_SIZE_FUZZY_PID 5988
-#define BK_TABLE_JOINT_SIZE_FOPID 992
-#define BK_TABLE_IMAGE_SIZE_FOPID 5988
-#define BK_TABLE_IMAGE_SIZE_MAX 5988
+#define BK_TABLE_GRAVITY_SIZE 96
+#define BK_TABLE_JOINT_SIZE_PID 296
+#define BK_TABLE_IMAGE_SIZE_PID 1908
+#define BK_TABLE_JOINT_SIZE_FUZZY_PID 1012
+#define BK_TABLE_IMAGE_SIZE_FUZZY_PID 6204
+#define BK_TABLE_JOINT_SIZE_FOPID 1012
+#define BK_TABLE_IMAGE_SIZE_FOPID 6204
+#define BK_TABLE_IMAGE_SIZE_MAX 6204
+
+/* feedforward (Q8.24) raw bounds, inclusive */
+#define BK_TABLE_FF_FRAC 24
+#define BK_TABLE_FF_TAU_MIN (-1073741824)
+#define BK_TABLE_FF_TAU_MAX (1073741824)
+#define BK_TABLE_FF_V_MIN (-1073741824)
+#define BK_TABLE_FF_V_MAX (1073741824)
+#define BK_TABLE_FF_C_MIN (-16777216)
+#define BK_TABLE_FF_C_MAX (16777216)
+#define BK_TABLE_FF_C_VEL_MIN (16384)
+#define BK_TABLE_FF_C_VEL_MAX (1073741824)
+#define BK_TABLE_FF_A_MIN (-1073741824)
+#define BK_TABLE_FF_A_MAX (1073741824)
+#define BK_TABLE_GRAVITY_MAX (1677721600)
+#define BK_TABLE_GRAVITY_COUNT 24
 
 /* controller block (bk_fopid_params_t) */
 #define BK_TABLE_CONTROLLER_FIELDS(X) \
@@ -66,7 +83,7 @@
     X(ki, 236, 1, I32) \
     X(kd, 240, 1, I32) \
     X(d_alpha, 244, 1, I32) \
-    X(d_on_measurement, 248, 1, I32) \
+    X(d_source, 248, 1, I32) \
     X(u_min, 252, 1, I32) \
     X(u_max, 256, 1, I32)
 
@@ -76,6 +93,14 @@
     X(pos_max, 4, 1, I32) \
     X(vel_max, 8, 1, I32) \
     X(err_max, 12, 1, I32)
+
+/* feedforward block (bk_ff_joint_t) */
+#define BK_TABLE_FEEDFORWARD_FIELDS(X) \
+    X(ff_tau, 0, 1, I32) \
+    X(ff_v, 4, 1, I32) \
+    X(ff_c, 8, 1, I32) \
+    X(ff_c_vel, 12, 1, I32) \
+    X(ff_a, 16, 1, I32)
 
 /* fuzzy block (bk_fuzzy_params_t) */
 #define BK_TABLE_FUZZY_FIELDS(X) \
@@ -110,7 +135,7 @@ typedef enum {
     BK_TABLE_E_FRAC_GAIN = 17, /* operator gain mantissa ≤ 0 or shift outside [1, 62] */
     BK_TABLE_E_GAIN_RANGE = 18, /* a gain (fixed, consequent or fallback) is negative */
     BK_TABLE_E_D_ALPHA = 19, /* derivative low-pass α outside (0, 1.0] */
-    BK_TABLE_E_D_FLAG = 20, /* d_on_measurement is not 0 or 1 */
+    BK_TABLE_E_D_SOURCE = 20, /* d_source is not 0 (error), 1 (measurement) or 2 (velocity error) */
     BK_TABLE_E_OUTPUT_LIMITS = 21, /* output limits not -1.0 ≤ u_min < u_max ≤ 1.0 */
     BK_TABLE_E_KIND_ORDER = 22, /* a PID / FUZZY_PID table carries a fractional order (λ, μ must be 1) */
     BK_TABLE_E_JOINT_LIMITS = 23, /* joint limits not pos_min < pos_max, vel_max > 0, err_max > 0 */
@@ -124,7 +149,9 @@ typedef enum {
     BK_TABLE_E_RULE_EMPTY = 31, /* the rule base has no rule */
     BK_TABLE_E_RULE_MASK = 32, /* rule_mask has bits beyond the 49 cells of the 7×7 grid */
     BK_TABLE_E_RULE_UNUSED_NONZERO = 33, /* a consequent of a cell without a rule is not zero */
+    BK_TABLE_E_FF_RANGE = 34, /* a per-joint feedforward parameter outside its range (feedforward block) */
+    BK_TABLE_E_GRAVITY_RANGE = 35, /* a gravity parameter (m, h of a link) outside ±100 */
 } bk_table_status_t;
-#define BK_TABLE_N_STATUS 34
+#define BK_TABLE_N_STATUS 36
 
 #endif
