@@ -23,6 +23,7 @@ COMMAND_MODULES: list[str] = [
     "beearm.cli.tune",
     "beearm.cli.emulate",
     "beearm.cli.probe",
+    "beearm.cli.compare",
     "beearm.cli.identify",
 ]
 

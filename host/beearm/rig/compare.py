@@ -1,0 +1,429 @@
+"""The comparison behind "ABC-fuzzy FOPID beats PID and fuzzy-PID", done with statistics.
+
+The paper compares one tuning run per controller on one test trajectory.  Here every
+(controller kind, optimiser, seed) cell is tuned on the **training** cases of
+``beearm.tuning.problem`` (the only thing the optimiser ever sees), scored on a
+**validation** set (used for one decision only: which run's table to commit) and
+measured on a **test** set that is never used for selection.  The three sets share no
+trajectory: other start poses, radii, speeds, step sizes, and plant changes.
+
+Sets (SIL lockstep runs of the firmware, ``beearm.rig.hil.run``, through the firmware's
+own IK stream and table download; metrics from ``beearm.rig.metrics``):
+
+  validation  circle r = 30 mm, 3 s/turn from Q_VAL; square wave ±0.1 rad, 0.5 s holds
+  test        the demo circle (r = 40 mm, 4 s, HOME_Q); circle r = 25 mm, 2 s from Q_TEST;
+              circle r = 50 mm, 6 s from HOME_Q; the Fig. 10 square wave (±0.15 rad,
+              0.75 s); the demo circle with payload ×0.5, ×1.5 and friction ×0.5, ×1.5
+
+Score of one run on a set (dimensionless, lower is better; 1 = "on target" on average):
+the mean over the set's cases of the case's normalised error — a circle: Cartesian RMS
+/ 0.1 mm; a square wave: the mean of overshoot / 2 %, 2 % settling time / 0.3 s and final
+error / 0.5 mrad (each the worst joint) — the targets of issue #13.  A run that faults or
+leaves the band forever (settling = ∞) scores ∞; ranks handle that without special cases.
+
+Statistics (scipy.stats and statsmodels, nothing hand-rolled):
+  * per (kind, optimiser): median test score and its 95 % bootstrap CI (BCa, 10 000
+    resamples; percentile where BCa is degenerate);
+  * controllers against each other: paired Wilcoxon signed-rank tests on the test score,
+    the pairs being (optimiser, seed) blocks — the same search budget, algorithm and seed
+    for both controllers — with the matched-pairs rank-biserial correlation as the
+    effect size; optimisers against each other within a kind: Friedman's test blocked
+    by seed, then paired Wilcoxon; every family of p-values Holm-corrected
+    (``statsmodels.stats.multitest.multipletests``);
+  * whether training fitness predicts test score: Spearman's ρ per kind.
+The verdict names a winner only where the Holm-adjusted p < α (0.05); otherwise it says
+"no significant difference", next to the paper's claim.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import time
+from dataclasses import asdict, dataclass, field
+from itertools import combinations
+from pathlib import Path
+from typing import Callable
+
+import numpy as np
+from scipy import stats
+
+from beearm import tables
+from beearm.optim import minimize
+from beearm.rig import experiments as E
+from beearm.rig import hil, metrics
+from beearm.tuning import problem as tuning
+
+ALPHA = 0.05
+WORST = 1e12  # stands in for an infinite score inside the statistics: ranks last, sums stay finite
+KINDS = tuning.KINDS
+METHODS = ("mabc", "abc", "ga", "acor")
+PAPER_CLAIM = "ABC-fuzzy FOPID tracks better than fuzzy-PID, which tracks better than PID (paper, Figs. 11-13)"
+
+# targets (issue #13) that normalise each metric
+CIRCLE_RMS_MM = 0.1
+OVERSHOOT_PCT, SETTLING_S, FINAL_ERR_RAD = 2.0, 0.3, 0.5e-3
+
+Q_VAL = (0.3, -0.5, 0.1, -1.0, 0.2, -0.2)  # rad: validation start pose
+Q_TEST = (-0.3, -0.3, -0.1, -1.1, -0.2, 0.3)  # rad: a test start pose
+
+
+@dataclass(frozen=True)
+class Case:
+    name: str
+    make: Callable[[str, bytes], hil.RunSpec]  # (kind, table image) → run spec
+
+
+def validation_set() -> tuple[Case, ...]:
+    return (
+        Case("circle-r30-p3-qval", lambda k, img: E.circle_spec(k, radius_mm=30.0, period_s=3.0, q0=Q_VAL,
+                                                                 table_image=img, name=f"val-circle-{k}")),
+        Case("square-a0.10-h0.5", lambda k, img: E.square_spec(k, amplitude=0.10, half_period_s=0.5,
+                                                                table_image=img)),
+    )
+
+
+def test_set() -> tuple[Case, ...]:
+    cases = [
+        Case("demo-circle", lambda k, img: E.circle_spec(k, table_image=img, name=f"test-circle-{k}")),
+        Case("circle-r25-p2-qtest", lambda k, img: E.circle_spec(k, radius_mm=25.0, period_s=2.0, q0=Q_TEST,
+                                                                  table_image=img, name=f"test-c25-{k}")),
+        Case("circle-r50-p6", lambda k, img: E.circle_spec(k, radius_mm=50.0, period_s=6.0, table_image=img,
+                                                            name=f"test-c50-{k}")),
+        Case("square-fig10", lambda k, img: E.square_spec(k, table_image=img)),
+    ]
+    for what, scale in E.ROBUSTNESS:
+        kw = {"payload_scale": scale} if what == "payload" else {"friction_scale": scale}
+        cases.append(Case(f"demo-circle-{what}{scale:g}",
+                          lambda k, img, kw=kw, n=f"{what}{scale:g}": E.circle_spec(
+                              k, table_image=img, name=f"test-circle-{n}-{k}", **kw)))
+    return tuple(cases)
+
+
+def case_score(m: dict) -> float:
+    """Normalised error of one case's metrics (1 = on target); ∞ for a faulted run."""
+    if m.get("fault") or m.get("faults"):
+        return math.inf
+    if "cart_rms_mm" in m:
+        return m["cart_rms_mm"] / CIRCLE_RMS_MM
+    return (m["overshoot_pct"] / OVERSHOOT_PCT + m["settling_s"] / SETTLING_S
+            + m["final_err_rad"] / FINAL_ERR_RAD) / 3.0
+
+
+def measure(kind: str, image: bytes, cases, workdir: Path) -> dict[str, dict]:
+    """Metrics of one table on every case of a set (SIL runs)."""
+    out = {}
+    for c in cases:
+        spec = c.make(kind, image)
+        r = hil.run(spec, workdir=workdir / c.name)
+        m = metrics.metrics(r.log, r.meta)
+        m["table_ok"] = bool(r.meta.get("table_ok", True))
+        if not m["table_ok"]:
+            m["fault"] = True
+        m["score"] = case_score(m)
+        out[c.name] = m
+    return out
+
+
+def set_score(per_case: dict[str, dict]) -> float:
+    return float(np.mean([m["score"] for m in per_case.values()]))
+
+
+@dataclass
+class Run:
+    kind: str
+    method: str
+    seed: int
+    budget: int
+    criterion: str
+    train_f: float
+    params: dict
+    wall_s: float
+    validation: dict = field(default_factory=dict)
+    test: dict = field(default_factory=dict)
+
+    @property
+    def key(self) -> str:
+        return f"{self.kind}-{self.method}-s{self.seed}"
+
+    @property
+    def val_score(self) -> float:
+        return set_score(self.validation)
+
+    @property
+    def test_score(self) -> float:
+        return set_score(self.test)
+
+
+def tune_and_measure(kind: str, method: str, seed: int, budget: int, criterion: str, workers: int | None,
+                     workdir: Path, val_cases=None, test_cases=None) -> Run:
+    """One cell: tune on the training cases, then measure on validation and test (the
+    module's sets unless given)."""
+    t0 = time.monotonic()
+    lo, hi = tuning.bounds(kind)
+    with tuning.evaluator(kind, workers, criterion=criterion) as ev:
+        res = minimize(ev, lo, hi, method=method, budget=budget, seed=seed)
+    p = tuning.params(kind, res.x)
+    image = tables.encode(tables.from_params(p))
+    run = Run(kind, method, seed, budget, criterion, float(res.f), p, 0.0)
+    run.validation = measure(kind, image, val_cases or validation_set(), workdir / run.key / "val")
+    run.test = measure(kind, image, test_cases or test_set(), workdir / run.key / "test")
+    run.wall_s = time.monotonic() - t0
+    return run
+
+
+def _jsonable(o):
+    if isinstance(o, float) and not math.isfinite(o):
+        return str(o)
+    if isinstance(o, dict):
+        return {k: _jsonable(v) for k, v in o.items()}
+    if isinstance(o, (list, tuple)):
+        return [_jsonable(v) for v in o]
+    if isinstance(o, np.generic):
+        return _jsonable(o.item())
+    return o
+
+
+def _unjson(o):
+    if o in ("inf", "-inf", "nan"):
+        return float(o)
+    if isinstance(o, dict):
+        return {k: _unjson(v) for k, v in o.items()}
+    if isinstance(o, list):
+        return [_unjson(v) for v in o]
+    return o
+
+
+def save_run(run: Run, path: Path) -> None:
+    path.parent.mkdir(parents=True, exist_ok=True)
+    tmp = path.with_suffix(".tmp")
+    tmp.write_text(json.dumps(_jsonable(asdict(run)), indent=1))
+    tmp.replace(path)  # a killed study never leaves a torn result behind
+
+
+def load_run(path: Path) -> Run:
+    return Run(**_unjson(json.loads(path.read_text())))
+
+
+def study(out: Path, kinds=KINDS, methods=METHODS, seeds=range(10), budget: int = 5000, criterion: str = "mse",
+          workers: int | None = None, log=print, val_cases=None, test_cases=None) -> list[Run]:
+    """Every (kind, method, seed) cell, resumable: a cell whose result file exists is read,
+    not re-run (the production study takes hours)."""
+    out = Path(out)
+    runs = []
+    for kind in kinds:
+        for method in methods:
+            for seed in seeds:
+                path = out / "runs" / f"{kind}-{method}-s{seed}.json"
+                if path.exists():
+                    r = load_run(path)
+                    if (r.budget, r.criterion) == (budget, criterion):
+                        runs.append(r)
+                        continue
+                r = tune_and_measure(kind, method, int(seed), budget, criterion, workers, out / "work",
+                                     val_cases, test_cases)
+                save_run(r, path)
+                log(f"{r.key}: train {r.train_f:.4g}, validation {r.val_score:.3g}, test {r.test_score:.3g} "
+                    f"({r.wall_s:.0f} s)")
+                runs.append(r)
+    return runs
+
+
+# ------------------------------------------------------------------------ statistics
+
+def median_ci(x, *, confidence: float = 0.95, seed: int = 0) -> tuple[float, float, float]:
+    """(median, CI low, CI high): scipy's bootstrap (BCa; percentile if BCa degenerates)."""
+    x = np.asarray(x, float)
+    med = float(np.median(x))
+    if len(x) < 2 or np.all(x == x[0]):
+        return med, med, med
+    finite = np.minimum(x, WORST)  # ∞ ranks last, medians stay defined
+    for method in ("BCa", "percentile"):
+        r = stats.bootstrap((finite,), np.median, confidence_level=confidence, n_resamples=10_000,
+                            method=method, random_state=np.random.default_rng(seed))
+        lo, hi = float(r.confidence_interval.low), float(r.confidence_interval.high)
+        if math.isfinite(lo) and math.isfinite(hi):
+            return med, (math.inf if lo >= WORST else lo), (math.inf if hi >= WORST else hi)
+    return med, math.nan, math.nan
+
+
+def paired_test(a, b) -> dict:
+    """Wilcoxon signed-rank on paired samples a, b (lower is better) and the matched-pairs
+    rank-biserial correlation r = (W⁺ − W⁻)/(W⁺ + W⁻) of d = b − a (r > 0: a better)."""
+    a, b = np.minimum(np.asarray(a, float), WORST), np.minimum(np.asarray(b, float), WORST)
+    d = b - a
+    nz = d[d != 0]
+    if len(nz) == 0:
+        return {"n": len(d), "p": 1.0, "r_rb": 0.0, "statistic": math.nan}
+    res = stats.wilcoxon(a, b, zero_method="wilcox", alternative="two-sided")
+    ranks = stats.rankdata(np.abs(nz))
+    w_plus, w_minus = float(ranks[nz > 0].sum()), float(ranks[nz < 0].sum())
+    return {"n": int(len(nz)), "p": float(res.pvalue), "statistic": float(res.statistic),
+            "r_rb": (w_plus - w_minus) / (w_plus + w_minus)}
+
+
+def holm(pvalues: list[float]) -> list[float]:
+    from statsmodels.stats.multitest import multipletests  # heavy: statsmodels pulls pandas
+
+    if not pvalues:
+        return []
+    return [float(p) for p in multipletests(pvalues, alpha=ALPHA, method="holm")[1]]
+
+
+def analyse(runs: list[Run]) -> dict:
+    """Medians with CIs, controller and optimiser tests, Holm-corrected, and the verdict."""
+    by = {(r.kind, r.method, r.seed): r for r in runs}
+    kinds = sorted({r.kind for r in runs}, key=KINDS.index)
+    methods = sorted({r.method for r in runs}, key=lambda m: METHODS.index(m) if m in METHODS else 99)
+    cells = {}
+    for k in kinds:
+        allk = [r.test_score for r in runs if r.kind == k]
+        cells[k] = {"all": dict(zip(("median", "ci_low", "ci_high"), median_ci(allk)), n=len(allk))}
+        for m in methods:
+            x = [r.test_score for r in runs if (r.kind, r.method) == (k, m)]
+            if x:
+                cells[k][m] = dict(zip(("median", "ci_low", "ci_high"), median_ci(x)), n=len(x))
+    # controllers, paired by (method, seed) blocks present for both
+    ctrl = []
+    for a, b in combinations(kinds, 2):
+        blocks = sorted({(m, s) for (k, m, s) in by if k == a} & {(m, s) for (k, m, s) in by if k == b})
+        if len(blocks) < 2:
+            continue
+        xa = [by[(a, m, s)].test_score for m, s in blocks]
+        xb = [by[(b, m, s)].test_score for m, s in blocks]
+        ctrl.append({"a": a, "b": b, **paired_test(xa, xb),
+                     "median_a": float(np.median(xa)), "median_b": float(np.median(xb))})
+    for row, p in zip(ctrl, holm([c["p"] for c in ctrl])):
+        row["p_holm"] = p
+    # optimisers within each kind, blocked by seed
+    optim = {}
+    for k in kinds:
+        seeds = sorted(set.intersection(*[{s for (kk, m, s) in by if kk == k and m == mm} for mm in methods]))
+        entry = {"seeds": len(seeds)}
+        if len(methods) >= 3 and len(seeds) >= 2:
+            data = [[min(by[(k, m, s)].test_score, WORST) for s in seeds] for m in methods]
+            fr = stats.friedmanchisquare(*data)
+            entry["friedman_p"] = float(fr.pvalue)
+        pairs = []
+        for m1, m2 in combinations(methods, 2):
+            if len(seeds) >= 2:
+                pairs.append({"a": m1, "b": m2, **paired_test([by[(k, m1, s)].test_score for s in seeds],
+                                                                [by[(k, m2, s)].test_score for s in seeds])})
+        for row, p in zip(pairs, holm([q["p"] for q in pairs])):
+            row["p_holm"] = p
+        entry["pairs"] = pairs
+        optim[k] = entry
+    # does the training fitness predict the test score?
+    predict = {}
+    for k in kinds:
+        tr = [r.train_f for r in runs if r.kind == k]
+        te = [min(r.test_score, WORST) for r in runs if r.kind == k]
+        if len(tr) >= 3 and len(set(tr)) > 1 and len(set(te)) > 1:
+            rho = stats.spearmanr(tr, te)
+            predict[k] = {"spearman_rho": float(rho.statistic), "p": float(rho.pvalue), "n": len(tr)}
+    selected = {}
+    for k in kinds:
+        best = min((r for r in runs if r.kind == k), key=lambda r: (r.val_score, r.seed))
+        selected[k] = {"run": best.key, "val_score": best.val_score, "test_score": best.test_score}
+    return {"cells": cells, "controllers": ctrl, "optimisers": optim, "train_predicts_test": predict,
+            "selected": selected, "verdict": verdict(ctrl), "alpha": ALPHA, "paper_claim": PAPER_CLAIM,
+            "n_runs": len(runs), "budget": sorted({r.budget for r in runs}),
+            "criterion": sorted({r.criterion for r in runs})}
+
+
+def verdict(ctrl: list[dict]) -> list[str]:
+    lines = []
+    for c in ctrl:
+        p = c["p_holm"]
+        stat = (f"median test score {c['median_a']:.3g} vs {c['median_b']:.3g}, n = {c['n']} paired blocks, "
+                f"Holm-adjusted p = {p:.3g}, rank-biserial r = {c['r_rb']:+.2f}")
+        if p < ALPHA:
+            better, worse = (c["a"], c["b"]) if c["r_rb"] > 0 else (c["b"], c["a"])
+            lines.append(f"{better} is better than {worse} ({stat}).")
+        else:
+            lines.append(f"{c['a']} vs {c['b']}: no significant difference at α = {ALPHA} ({stat}).")
+    return lines
+
+
+def _fmt(x: float) -> str:
+    return "∞" if x == math.inf else ("n/a" if not math.isfinite(x) else f"{x:.3g}")
+
+
+def report(runs: list[Run], result: dict, out: Path, command: str) -> Path:
+    """compare.md (tables, tests, verdict next to the paper's claim) and box plots."""
+    out = Path(out)
+    out.mkdir(parents=True, exist_ok=True)
+    L = ["# Controller comparison", "", f"Command: `{command}`", "",
+         f"{result['n_runs']} tuning runs (budget {', '.join(map(str, result['budget']))} evaluations, "
+         f"criterion {', '.join(result['criterion'])}); scores are dimensionless, 1 = on the issue #13 targets "
+         "on average over the set (docs of beearm.rig.compare); lower is better.", "",
+         "## Test score: medians with 95 % bootstrap CIs", "",
+         "| kind | all optimisers | " + " | ".join(m for m in METHODS if any(m in c for c in result["cells"].values()))
+         + " |", "|---|---|" + "---|" * sum(any(m in c for c in result["cells"].values()) for m in METHODS)]
+    for k, c in result["cells"].items():
+        cols = [f"{_fmt(v['median'])} [{_fmt(v['ci_low'])}, {_fmt(v['ci_high'])}] (n={v['n']})"
+                for m, v in c.items() if m != "all"]
+        a = c["all"]
+        L.append(f"| {k} | {_fmt(a['median'])} [{_fmt(a['ci_low'])}, {_fmt(a['ci_high'])}] (n={a['n']}) | "
+                 + " | ".join(cols) + " |")
+    L += ["", "## Controllers (paired Wilcoxon over (optimiser, seed) blocks, Holm-corrected)", "",
+          "| a | b | n | median a | median b | p | p (Holm) | rank-biserial r |", "|---|---|---|---|---|---|---|---|"]
+    for c in result["controllers"]:
+        L.append(f"| {c['a']} | {c['b']} | {c['n']} | {_fmt(c['median_a'])} | {_fmt(c['median_b'])} | "
+                 f"{c['p']:.3g} | {c['p_holm']:.3g} | {c['r_rb']:+.2f} |")
+    L += ["", "## Verdict", "", f"Paper: {PAPER_CLAIM}.", ""] + [f"- {v}" for v in result["verdict"]]
+    L += ["", "## Optimisers within a kind (Friedman blocked by seed; paired Wilcoxon, Holm)", ""]
+    for k, o in result["optimisers"].items():
+        fr = o.get("friedman_p")
+        L.append(f"- {k}: {o['seeds']} common seeds" + (f", Friedman p = {fr:.3g}" if fr is not None else "")
+                 + "".join(f"; {q['a']} vs {q['b']} p(Holm) = {q['p_holm']:.3g}, r = {q['r_rb']:+.2f}"
+                           for q in o["pairs"]))
+    L += ["", "## Does training fitness predict the test score?", ""]
+    for k, v in result["train_predicts_test"].items():
+        L.append(f"- {k}: Spearman ρ = {v['spearman_rho']:+.2f} (p = {v['p']:.3g}, n = {v['n']})")
+    L += ["", "## Selected on the validation set", ""]
+    for k, v in result["selected"].items():
+        L.append(f"- {k}: {v['run']} (validation {_fmt(v['val_score'])}, test {_fmt(v['test_score'])})")
+    L += ["", "![test scores](compare_box.png)", ""]
+    (out / "compare.md").write_text("\n".join(L) + "\n")
+    (out / "compare.json").write_text(json.dumps(_jsonable(result), indent=1))
+    _box(runs, out / "compare_box.png")
+    return out / "compare.md"
+
+
+def _box(runs: list[Run], path: Path) -> None:
+    import matplotlib  # heavy optional
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    kinds = [k for k in KINDS if any(r.kind == k for r in runs)]
+    methods = [m for m in METHODS if any(r.method == m for r in runs)]
+    fig, ax = plt.subplots(figsize=(1.6 + 1.2 * len(kinds) * len(methods), 4.0))
+    data, labels = [], []
+    for k in kinds:
+        for m in methods:
+            x = [r.test_score for r in runs if (r.kind, r.method) == (k, m) and math.isfinite(r.test_score)]
+            data.append(x or [math.nan])
+            labels.append(f"{k}\n{m}")
+    ax.boxplot(data, showmeans=False)
+    ax.set_xticks(range(1, len(labels) + 1), labels, fontsize=7)
+    ax.set_yscale("log")
+    ax.axhline(1.0, color="grey", lw=0.8, ls="--")
+    ax.set_ylabel("test score (1 = on target)")
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+
+
+def write_selected(runs: list[Run], result: dict, out: Path) -> list[Path]:
+    """The validation-selected parameter file of each kind (what `make demo` would run)."""
+    paths = []
+    for k, sel in result["selected"].items():
+        r = next(r for r in runs if r.key == sel["run"])
+        header = (f"selected by `beearm compare` on the validation set: {r.key}, budget {r.budget}, criterion "
+                  f"{r.criterion}; validation score {sel['val_score']:.4g}, test score {sel['test_score']:.4g}")
+        p = Path(out) / f"selected_{k}.toml"
+        p.write_text(tuning.to_toml(r.params, header=header))
+        paths.append(p)
+    return paths

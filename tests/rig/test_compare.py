@@ -1,0 +1,128 @@
+"""beearm compare: the statistics on planted effects, the case sets, and one tiny study
+end to end through the real tuner and SIL runs."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+from beearm.arm import kinematics
+from beearm.arm import trajectory as tr
+from beearm.rig import compare as C
+from beearm.rig import experiments as E
+from beearm.sim import armconfig
+
+
+def _runs(scores: dict[str, np.ndarray], methods=("mabc", "ga")) -> list[C.Run]:
+    """Fake runs whose test score is given (per kind: array (methods, seeds))."""
+    out = []
+    for kind, arr in scores.items():
+        for mi, m in enumerate(methods):
+            for s, v in enumerate(arr[mi]):
+                r = C.Run(kind, m, s, 10, "mse", float(v), {}, 0.0)
+                r.test = {"c": {"score": float(v)}}
+                r.validation = {"c": {"score": float(v) * 1.1}}
+                out.append(r)
+    return out
+
+
+def test_a_planted_difference_is_found_and_named():
+    rng = np.random.default_rng(1)
+    base = rng.lognormal(0, 0.3, size=(2, 10))
+    res = C.analyse(_runs({"pid": base * 3.0, "fopid": base}))
+    (c,) = res["controllers"]
+    assert c["p_holm"] < 0.001 and c["r_rb"] < -0.9  # b (fopid) better
+    assert res["verdict"][0].startswith("fopid is better than pid")
+    assert res["selected"]["fopid"]["test_score"] == pytest.approx(float(base.min()))
+
+
+def test_no_difference_is_reported_as_such():
+    rng = np.random.default_rng(2)
+    res = C.analyse(_runs({"pid": rng.lognormal(0, 0.3, (2, 10)), "fopid": rng.lognormal(0, 0.3, (2, 10))}))
+    (c,) = res["controllers"]
+    assert c["p_holm"] >= C.ALPHA
+    assert "no significant difference" in res["verdict"][0]
+
+
+def test_holm_adjusts_a_family_of_three():
+    rng = np.random.default_rng(3)
+    b = rng.lognormal(0, 0.3, (2, 10))
+    res = C.analyse(_runs({"pid": b * 2, "fuzzy_pid": b * 1.5, "fopid": b}))
+    ps = [c["p"] for c in res["controllers"]]
+    adj = [c["p_holm"] for c in res["controllers"]]
+    assert len(ps) == 3 and all(a >= p for a, p in zip(adj, ps))
+    assert max(adj) <= 1.0
+
+
+@settings(max_examples=30, deadline=None)
+@given(st.lists(st.floats(0.01, 100.0), min_size=3, max_size=25))
+def test_median_ci_brackets_the_median(x):
+    med, lo, hi = C.median_ci(x)
+    assert med == pytest.approx(float(np.median(x)))
+    assert lo <= med + 1e-12 and med <= hi + 1e-12
+
+
+def test_a_faulted_run_ranks_last_without_breaking_the_statistics():
+    rng = np.random.default_rng(4)
+    a = rng.lognormal(0, 0.3, (2, 10))
+    b = a * 2
+    b[0, 3] = math.inf
+    res = C.analyse(_runs({"pid": b, "fopid": a}))
+    assert res["controllers"][0]["r_rb"] < 0 and res["controllers"][0]["p_holm"] < 0.01
+    assert math.isfinite(res["cells"]["pid"]["all"]["median"])
+    assert C.case_score({"fault": True, "cart_rms_mm": 0.01}) == math.inf
+
+
+def test_case_scores_are_the_targets_ratios():
+    assert C.case_score({"cart_rms_mm": 0.2}) == pytest.approx(2.0)
+    assert C.case_score({"overshoot_pct": 2.0, "settling_s": 0.3, "final_err_rad": 0.5e-3}) == pytest.approx(1.0)
+
+
+def test_the_sets_share_no_case_and_every_circle_is_reachable():
+    val, test = C.validation_set(), C.test_set()
+    assert not {c.name for c in val} & {c.name for c in test}
+    specs = [c.make("fopid", None) for c in (*val, *test)]
+    cfg = armconfig.derive()
+    vmax, amax = np.array(cfg["vmax"]), np.array(cfg["amax"])
+    for s in specs:
+        if s.meta["experiment"] != "circle":
+            continue
+        circ = s.meta["circle"]
+        T = kinematics.fk(np.asarray(s.q0))
+        speed = 2 * math.pi * circ["radius_mm"] / circ["period_s"]
+        ramp = min(circ["period_s"] / 4, 0.5)  # as the firmware's cmd_traj_circle
+        path = tr.Circle(circ["centre_mm"], circ["radius_mm"], T[:3, :3], axes=(np.eye(3)[0], np.eye(3)[1]),
+                         period=circ["period_s"], accel=speed / ramp)
+        tr.path_to_joints(path, np.asarray(s.q0), vmax, amax)  # raises if unreachable or too fast
+    # the training circle is none of them
+    from beearm.tuning import problem
+
+    assert all(s.q0 != problem.CIRCLE_Q0 for s in specs)
+
+
+@pytest.mark.slow
+def test_tiny_study_end_to_end(tmp_path):
+    """Two kinds, one optimiser, two seeds, a tiny budget and one short case per set: the
+    real tuner, table build and SIL runs, the report and the selected files; a second
+    call resumes from the saved results instead of re-running."""
+    short = (C.Case("square-j1", lambda k, img: E.square_spec(k, amplitude=0.05, half_period_s=0.2, joints=[0],
+                                                              table_image=img)),)
+    runs = C.study(tmp_path, kinds=("pid", "fopid"), methods=("ga",), seeds=range(2), budget=8, workers=1,
+                   log=lambda s: None, val_cases=short, test_cases=short)
+    assert len(runs) == 4 and all(math.isfinite(r.train_f) for r in runs)
+    assert all("square-j1" in r.test and "overshoot_pct" in r.test["square-j1"] for r in runs)
+    res = C.analyse(runs)
+    md = C.report(runs, res, tmp_path, "beearm compare (test)")
+    assert "## Verdict" in md.read_text() and (tmp_path / "compare_box.png").stat().st_size > 1000
+    paths = C.write_selected(runs, res, tmp_path)
+    from beearm import tables
+
+    for p in paths:
+        tables.build(p)  # the selected files export to images the firmware accepts
+    again = C.study(tmp_path, kinds=("pid", "fopid"), methods=("ga",), seeds=range(2), budget=8, workers=1,
+                    log=lambda s: pytest.fail("re-ran a saved cell"), val_cases=short, test_cases=short)
+    assert [r.key for r in again] == [r.key for r in runs]
