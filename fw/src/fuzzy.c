@@ -4,6 +4,7 @@
  *   μ_i = 0 if |x − c_i| ≥ w_i, else 1 − ((|x − c_i|·R_i + 2^31) >> 32),  R_i = ⌊2^62/w_i⌋
  *   α_k = (μ_e·μ_ė + 2^29) >> 30              Q2.30, at most four non-zero
  *   r   = ⌊2^62 / Σα⌋,  β_k = (α_k·r) >> 32    Q2.30 normalised weights, Σβ ≤ 2^30
+ *         (exact quotient without a divide: recip.h, see below)
  *   K   = round(Σ β_k·K_k / 2^30)             gain format; Σα = 0 → fallback gains
  * round() is fixed.h's round half up (bk_round_shr64); unsigned terms add 2^(s-1) and
  * shift, which is the same rule.
@@ -11,15 +12,35 @@
  * Limits: centres in [-1, 1], widths in [1/64, 1], supports ordered, adjacent supports
  * overlapping, set i and i+2 disjoint (so only sets j, j+1 can be non-zero, where j is the
  * first set whose upper edge exceeds x), membership sum ≥ 1/256 on [-1, 1].  All products
- * are bounded inside 64 bits (d·R < 2^62, μ·μ ≤ 2^60, α·r ≤ 2^62, |Σβ·K| ≤ 2^61).
+ * are bounded inside 64 bits (d·R < 2^62, μ·μ ≤ 2^60, α·r ≤ 2^62, |Σβ·K| ≤ 2^61), and
+ * 1 ≤ Σα ≤ 2^32 − 3 (at most one α reaches 2^30: see CANDIDATE), so Σα is a uint32.
+ *
+ * r per tick: the Cortex-A9 has no divide instruction, and `2^62 / Σα` in C is a libgcc
+ * __aeabi_uldivmod call (a shift-subtract loop; replacing it saved ≈ 335 A9 instructions
+ * per call, i.e. per joint and tick).
+ * bk_recip62 (recip.h) returns the same ⌊2^62/Σα⌋ exactly from 32×32→64 multiplies in
+ * ≈ 58 straight-line A9 instructions: normalise Σα to d ∈ [2^31, 2^32) (clz), the 32-bit
+ * reciprocal v = ⌊(2^64−1)/d⌋ − 2^32 (Möller–Granlund: 512-entry seed table, a Newton
+ * and a third-order step, one exact +1 adjustment), then two 2-by-1 divisions by d with v
+ * (one multiply each, the quotient word corrected from the exact remainder, at most −1
+ * then +1).  Exact by construction for every 1 ≤ Σα < 2^32, and checked against the
+ * 64-bit division for all of them (fw/tests/test_recip.c --exhaustive; by default the
+ * edges and 10^7 random), so the Python twin's integer division is reproduced bit for
+ * bit.  64-bit targets (the x86-64 host build) keep the one-instruction hardware divide
+ * and the int64 |x − c| in mu_of, fewer instructions there; BK_WORD64 (recip.h) selects,
+ * and both paths give identical integers.  R_i = ⌊2^62/w_i⌋ is still divided, once per
+ * set, at validation (check_sets), not per tick.
  * Cost: two 3-compare searches over the precomputed upper edges, ≤ 4 memberships, 4
- * products, one 64-bit division, ≤ 12 multiply-accumulates.  Reference and rationale: host/fuzzy.py.
+ * products, one 64-bit shift for the four rule-mask bits, one division-free reciprocal
+ * (9 multiplies, no calls), ≤ 12 multiply-accumulates.
+ * Reference and rationale: host/beearm/control/fuzzy.py.
  */
 #include "beearm/fuzzy.h"
 
 #include <string.h>
 
 #include "beearm/fixed.h"
+#include "recip.h"
 
 #define ONE BK_FUZZY_ONE
 #define W_MIN (ONE >> 6)
@@ -28,12 +49,18 @@
 
 static inline int32_t mu_of(int32_t x, int32_t c, int32_t w, uint64_t r)
 {
+#if BK_WORD64
     int64_t diff = (int64_t)x - c;
     uint64_t d = (uint64_t)(diff < 0 ? -diff : diff);
-    if (d >= (uint64_t)w)
+#else
+    /* 32-bit target: x, c ∈ [-1, 1] (normalise, check_sets), so |x − c| ≤ 2^31 is exact
+     * as a uint32 difference — the same d without 64-bit subtract and abs (recip.h) */
+    uint32_t d = x >= c ? (uint32_t)x - (uint32_t)c : (uint32_t)c - (uint32_t)x;
+#endif
+    if (d >= (uint32_t)w)
         return 0;
     /* d < w, so d·r < 2^62 and the subtrahend is ≤ 2^30 */
-    return ONE - (int32_t)((d * r + (UINT64_C(1) << 31)) >> 32);
+    return ONE - (int32_t)(((uint64_t)d * r + (UINT64_C(1) << 31)) >> 32);
 }
 
 static inline int32_t normalise(int32_t v, int32_t scale)
@@ -164,17 +191,20 @@ bk_table_status_t bk_fuzzy_init(bk_fuzzy_t *f, const bk_fuzzy_params_t *p)
     return BK_TABLE_OK;
 }
 
-/* One candidate cell (je + a, jd + b).  A zero membership (including the j + 1 = 7
- * "set" past PL) gives α = 0 and is skipped before its cell index is used, so k ≤ 48
- * whenever the mask or rule_k is read. */
+/* One candidate cell k0 + 7a + b = (je + a, jd + b), its mask bit read from the window
+ * win = mask >> k0.  A zero membership (including the j + 1 = 7 "set" past PL) gives
+ * α = 0 and is skipped, so the cell is ≤ 48 whenever rule_k is read.
+ * α ≤ 2^30, and α = 2^30 only if μ_e = μ_ė = 2^30, i.e. x is exactly a centre for both
+ * inputs (μ = 2^30 needs d·R < 2^31, R ≥ 2^32: d = 0); the two active sets of an input
+ * have distinct centres, so at most one of the four α is 2^30 and
+ * den ≤ 2^30 + 3·(2^30 − 1) = 2^32 − 3: the sum fits uint32. */
 #define CANDIDATE(a, b)                                                                   \
     do {                                                                                  \
-        uint64_t al_ = ((uint64_t)(uint32_t)me[a] * (uint32_t)md[b] + (UINT64_C(1) << 29)) >> 30; \
-        int k_ = (je + (a)) * BK_FUZZY_SETS + jd + (b);                                   \
-        if (al_ != 0 && ((p->rule_mask >> k_) & 1u)) {                                    \
+        uint32_t al_ = (uint32_t)(((uint64_t)(uint32_t)me[a] * (uint32_t)md[b] + (UINT64_C(1) << 29)) >> 30); \
+        if (al_ != 0 && ((win >> ((a) * BK_FUZZY_SETS + (b))) & 1u)) {                   \
             alpha[n] = al_;                                                               \
-            cell[n] = k_;                                                                 \
-            den += al_; /* ≤ 4·2^30 */                                                    \
+            cell[n] = k0 + (a) * BK_FUZZY_SETS + (b);                                     \
+            den += al_; /* ≤ 2^32 − 3 in all */                                           \
             n++;                                                                          \
         }                                                                                 \
     } while (0)
@@ -185,8 +215,12 @@ void bk_fuzzy_schedule(const bk_fuzzy_t *f, int32_t e, int32_t de, int32_t out[3
     int32_t me[2], md[2];
     int je = active(normalise(e, p->scale_e), p->c_e, p->w_e, f->hi_e, f->r_e, me);
     int jd = active(normalise(de, p->scale_de), p->c_de, p->w_de, f->hi_de, f->r_de, md);
-    uint64_t alpha[4], den = 0;
+    uint32_t alpha[4], den = 0;
     int cell[4], n = 0;
+    /* the four candidates' mask bits k0, k0 + 1, k0 + 7, k0 + 8 in one 64-bit shift
+     * (k0 ≤ 48; bits past 48 are 0 in a validated mask) */
+    const int k0 = je * BK_FUZZY_SETS + jd;
+    const uint32_t win = (uint32_t)(p->rule_mask >> k0);
     CANDIDATE(0, 0);
     CANDIDATE(0, 1);
     CANDIDATE(1, 0);
@@ -199,14 +233,14 @@ void bk_fuzzy_schedule(const bk_fuzzy_t *f, int32_t e, int32_t de, int32_t out[3
     }
     /* Consequents are ≥ 0 (validated), so the sums are unsigned and rounding half up is
      * an add and a shift: Σβ·K ≤ 2^30·(2^31 − 1), the result ≤ max K_k fits int32. */
-    uint64_t r = (UINT64_C(1) << 62) / den;
+    uint64_t r = bk_q62(den); /* ⌊2^62/den⌋ exactly; on the A9 without a divide (recip.h) */
     uint64_t acc0 = 0, acc1 = 0, acc2 = 0;
     for (int i = 0; i < n; i++) {
-        uint64_t beta = (alpha[i] * r) >> 32; /* ≤ 2^30, Σβ ≤ 2^30 */
+        uint32_t beta = (uint32_t)(((uint64_t)alpha[i] * r) >> 32); /* ≤ 2^30, Σβ ≤ 2^30 */
         const int32_t *k = p->rule_k[cell[i]];
-        acc0 += beta * (uint32_t)k[0];
-        acc1 += beta * (uint32_t)k[1];
-        acc2 += beta * (uint32_t)k[2];
+        acc0 += (uint64_t)beta * (uint32_t)k[0];
+        acc1 += (uint64_t)beta * (uint32_t)k[1];
+        acc2 += (uint64_t)beta * (uint32_t)k[2];
     }
     out[0] = (int32_t)((acc0 + (UINT64_C(1) << 29)) >> 30);
     out[1] = (int32_t)((acc1 + (UINT64_C(1) << 29)) >> 30);
