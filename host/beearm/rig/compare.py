@@ -156,13 +156,13 @@ class Run:
 
 
 def tune_and_measure(kind: str, method: str, seed: int, budget: int, criterion: str, workers: int | None,
-                     workdir: Path, val_cases=None, test_cases=None) -> Run:
+                     workdir: Path, val_cases=None, test_cases=None, optim_params: dict | None = None) -> Run:
     """One cell: tune on the training cases, then measure on validation and test (the
     module's sets unless given)."""
     t0 = time.monotonic()
     lo, hi = tuning.bounds(kind)
     with tuning.evaluator(kind, workers, criterion=criterion) as ev:
-        res = minimize(ev, lo, hi, method=method, budget=budget, seed=seed)
+        res = minimize(ev, lo, hi, method=method, budget=budget, seed=seed, **(optim_params or {}).get(method, {}))
     p = tuning.params(kind, res.x)
     image = tables.encode(tables.from_params(p))
     run = Run(kind, method, seed, budget, criterion, float(res.f), p, 0.0)
@@ -206,9 +206,11 @@ def load_run(path: Path) -> Run:
 
 
 def study(out: Path, kinds=KINDS, methods=METHODS, seeds=range(10), budget: int = 5000, criterion: str = "mse",
-          workers: int | None = None, log=print, val_cases=None, test_cases=None) -> list[Run]:
+          workers: int | None = None, log=print, val_cases=None, test_cases=None,
+          optim_params: dict | None = None) -> list[Run]:
     """Every (kind, method, seed) cell, resumable: a cell whose result file exists is read,
-    not re-run (the production study takes hours)."""
+    not re-run (the production study takes hours).  ``optim_params``: method → its
+    parameters (e.g. smaller populations for a small budget); default the optimisers'."""
     out = Path(out)
     runs = []
     for kind in kinds:
@@ -221,7 +223,7 @@ def study(out: Path, kinds=KINDS, methods=METHODS, seeds=range(10), budget: int 
                         runs.append(r)
                         continue
                 r = tune_and_measure(kind, method, int(seed), budget, criterion, workers, out / "work",
-                                     val_cases, test_cases)
+                                     val_cases, test_cases, optim_params)
                 save_run(r, path)
                 log(f"{r.key}: train {r.train_f:.4g}, validation {r.val_score:.3g}, test {r.test_score:.3g} "
                     f"({r.wall_s:.0f} s)")
