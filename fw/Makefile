@@ -72,7 +72,7 @@ endif
 TEST_SRC  := $(sort $(wildcard tests/test_*.c))
 TEST_BIN  := $(patsubst tests/%.c,$(OUT)/tests/%,$(TEST_SRC))
 TEST_LIB  := $(patsubst tests/%.c,$(OUT)/obj/tests/%.o,$(wildcard tests/lib_*.c))
-HEADERS   := $(wildcard include/beearm/*.h include/beearm/gen/*.h tests/*.h)
+HEADERS   := $(wildcard include/beearm/*.h include/beearm/gen/*.h src/*.h tests/*.h)
 
 TARGETS := $(OUT)/libbeearm.a
 ifdef SHARED
