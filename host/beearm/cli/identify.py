@@ -3,7 +3,7 @@
     beearm identify [--port DEV [--baud N] | --emulate IMAGE | (default) SIL]
                     --out ff.toml [--merge tuned_fopid.toml] [--plant-params FILE]
                     [--excitation full|quick] [--payload-scale X] [--friction-scale X]
-                    [--logs DIR] [--from-logs DIR]
+                    [--logs DIR] [--from-logs DIR] [--versus-model]
 
 Runs the exciting trajectories (static poses, per-joint sweeps; beearm.rig.identify) in
 closed loop through the hil runner against the MuJoCo plant — with the SIL controller
@@ -94,6 +94,8 @@ def cmd_identify(args) -> int:
         print(f"error: cannot write {args.out}: {exc.strerror}", file=sys.stderr)
         return 1
     text = f"{how}\n{f.report()}\n"
+    if args.versus_model:
+        text += I.versus_model(f, p, payload_scale=args.payload_scale, friction_scale=args.friction_scale) + "\n"
     report = out.with_suffix(".report.txt")
     report.write_text(f"$ {command}\n{text}", encoding="utf-8")
     print(text + f"wrote {out} (report {report})")
@@ -155,4 +157,7 @@ def register(sub) -> None:
     p.add_argument("--logs", default=str(BUILD / "identify"), help="directory for the runs' merged logs "
                                                                    "(default build/identify)")
     p.add_argument("--from-logs", metavar="DIR", help="no runs: refit the identify-*.npz logs in DIR")
+    p.add_argument("--versus-model", action="store_true",
+                   help="also compare with the MuJoCo model the plant simulates (g(q) at held-out poses in N·m, "
+                        "base parameters, ff_v/ff_c/ff_a vs the datasheet, %%)")
     p.set_defaults(func=cmd_identify)

@@ -594,6 +594,39 @@ def fit(s: Samples, ff_tau, ff_c_vel=None, *, weighted: bool = True) -> Fit:
                zero_cols=[names[i] for i in np.flatnonzero(~nz)])
 
 
+def versus_model(f: Fit, plant=None, *, payload_scale: float = 1.0, friction_scale: float = 1.0,
+                 n_poses: int = 200, seed: int = 99) -> str:
+    """How far the fit is from the MuJoCo model it was run on (SIL/emulated plant only):
+    g(q) at ``n_poses`` held-out random poses, the gravity base parameters, and ff_v,
+    ff_c, ff_a against :func:`datasheet` (ff_a: rotor + the link's M_jj at SWEEP_POSE,
+    which is what the sweeps of joint j see: M_jj does not depend on q_j)."""
+    p = _params(plant)
+    links = true_links(p, payload_scale=payload_scale)
+    dyn = dynamics.Dynamics(links)
+    qs = random_poses(n_poses, seed)
+    g = np.array([dyn.gravity(q) for q in qs])
+    e = np.array([f.gravity_torque(q, dyn) for q in qs]) - g
+    rms_g, rms_e = np.sqrt(np.mean(g ** 2, 0)), np.sqrt(np.mean(e ** 2, 0))
+    ds = datasheet(p, friction_scale=friction_scale)
+    ff_a = ds["ff_a"] + ds["ff_tau"] * np.diag(dyn.mass_matrix(np.array(SWEEP_POSE)))
+    truth = f.base_map @ np.concatenate([dynamics.gravity_params(links).ravel(), ds["ff_v"], ds["ff_c"], ff_a])
+    pct = lambda a, b: "  ".join(f"{100 * (x / y - 1):+.1f}" for x, y in zip(a, b))  # noqa: E731
+    lines = [f"versus the MuJoCo model (payload ×{payload_scale:g}, friction ×{friction_scale:g}), "
+             f"{n_poses} held-out poses (seed {seed}):",
+             "  g(q) RMS error per joint (N·m): " + " ".join(f"{x:.4f}" for x in rms_e),
+             "  g(q) RMS per joint (N·m):       " + " ".join(f"{x:.4f}" for x in rms_g),
+             "  relative (joints 2–6, %):       " + " ".join(f"{100 * a / b:.2f}" for a, b in zip(rms_e[1:], rms_g[1:])),
+             f"  g(q) max error (N·m): {np.abs(e).max():.4f}",
+             "  gravity base parameters (identified / model):"]
+    for nm, v, t in zip(f.base_cols, f.base_values, truth):
+        if not nm.startswith("ff_"):
+            lines.append(f"    {nm:5s} {v: .5f} / {t: .5f}  (Δ {v - t:+.1e})")
+    lines += ["  ff_v vs datasheet (%): " + pct(f.ff("ff_v"), ds["ff_v"]),
+              "  ff_c vs datasheet (%): " + pct(f.ff("ff_c"), ds["ff_c"]),
+              "  ff_a vs ff_tau·(J_M·G² + M_jj(SWEEP_POSE)) (%): " + pct(f.ff("ff_a"), ff_a)]
+    return "\n".join(lines)
+
+
 # ----------------------------------------------------------------------------- file
 
 def _fmt(x: float) -> str:
