@@ -69,7 +69,7 @@ def cmd_identify(args) -> int:
                 print(f"error: no identify-*.npz logs in {args.from_logs}", file=sys.stderr)
                 return 1
             results = [hil.load(x) for x in logs]
-            how = f"refit of {len(logs)} logs in {args.from_logs}"
+            how = f"refit of {len(logs)} logs in {_shown(args.from_logs)}"
         else:
             kind, image = I.controller_table(Path(args.merge) if args.merge else None)
             specs = I.excitation(args.excitation, kind=kind, table_image=image, seed=args.seed,
@@ -125,7 +125,16 @@ def _run(args, specs):
             if args.port else "SIL (fw-host)")
     ticks = sum(s.ticks for s in specs)
     return results, (f"{args.excitation} excitation, {ticks / 1000:.0f} s of plant time on {what}, "
-                     f"payload ×{args.payload_scale:g}, friction ×{args.friction_scale:g}; logs in {args.logs}")
+                     f"payload ×{args.payload_scale:g}, friction ×{args.friction_scale:g}; logs in {_shown(args.logs)}")
+
+
+def _shown(path) -> str:
+    """``path`` relative to the working directory when it is inside it (reports, headers)."""
+    p = Path(path).resolve()
+    try:
+        return p.relative_to(Path.cwd()).as_posix()
+    except ValueError:
+        return str(path)
 
 
 def register(sub) -> None:

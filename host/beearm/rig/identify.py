@@ -493,16 +493,19 @@ class Fit:
         for key, unit in (("ff_v", "duty·s/rad"), ("ff_c", "duty"), ("ff_a", "duty·s²/rad")):
             v, e = self.ff(key), self.ff_stderr(key)
             lines.append(f"  {key:5s} [{unit}]: " + "  ".join(f"{a:.5g}±{b:.1g}" for a, b in zip(v, e)))
-        lines.append("base parameters (QR pivot column: value ± standard error; gravity in kg / kg·m):")
-        for nm, v, e in zip(self.base_cols, self.base_values, self.base_stderr):
+        lines.append("gravity base parameters (QR pivot column = the combination: value ± standard error, "
+                     "kg / kg·m):")
+        for k, (nm, v, e) in enumerate(zip(self.base_cols, self.base_values, self.base_stderr)):
             if nm.startswith("ff_"):
                 continue
             rel = f" ({100 * e / abs(v):.2g} %)" if v else ""
-            lines.append(f"  {nm:6s} {v: .6g} ± {e:.2g}{rel}")
+            terms = [(c, names[i]) for i, c in enumerate(self.base_map[k]) if abs(c) > 1e-6]
+            expr = " ".join(f"{'+' if c > 0 else '−'} {abs(c):.4g}·{n}" if abs(c - 1) > 1e-9 else f"+ {n}"
+                            for c, n in terms).lstrip("+ ")
+            lines.append(f"  {nm:6s} {v: .6g} ± {e:.2g}{rel}   = {expr}")
         lines.append("min-norm θ_g [m kg, hx hy hz kg·m] per link:")
         for i, row in enumerate(self.gravity):
             lines.append(f"  link {i + 1}: " + " ".join(f"{x: .5f}" for x in row))
-        del names
         return "\n".join(lines)
 
 
