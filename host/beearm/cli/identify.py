@@ -45,6 +45,8 @@ def _known(args, p) -> tuple:
             ff = {}
         ff_tau = ff.get("ff_tau", ff_tau)
         ff_c_vel = ff.get("ff_c_vel", ff_c_vel)
+    if args.ff_c_vel is not None:
+        ff_c_vel = [args.ff_c_vel] * len(ff_c_vel)
     return ff_tau, ff_c_vel
 
 
@@ -159,6 +161,9 @@ def register(sub) -> None:
     p.add_argument("--excitation", choices=("full", "quick"), default="full",
                    help="full: 40 poses + sweeps at 0.2/0.5/1.0 rad/s (≈ 5 min plant time); quick: 12 poses "
                         "+ sweeps at 0.5/1.2 rad/s (≈ 2 min)")
+    p.add_argument("--ff-c-vel", type=float, metavar="RAD_S",
+                   help=f"the Coulomb ramp half-width fixed in the fit and written, rad/s (default: --merge's "
+                        f"ff_c_vel, else {I.FF_C_VEL})")
     p.add_argument("--seed", type=int, default=0, help="seed of the random static poses")
     p.add_argument("--payload-scale", type=float, default=1.0,
                    help="plant: × the nominal payload mass (0.3 kg at the tool; 2.667 = +0.5 kg)")
