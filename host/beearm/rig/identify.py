@@ -38,6 +38,11 @@ from __future__ import annotations
 
 import math
 import re
+
+try:
+    import tomllib
+except ImportError:  # Python 3.10
+    import tomli as tomllib  # type: ignore[no-redef]
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -676,8 +681,6 @@ def merge_text(base_text: str, section: str) -> str:
 
 def write(f: Fit, out: Path, merge: Path | None = None, header: str = "") -> Path:
     """Write the parameter file: the section alone, or merged into ``merge``'s text."""
-    import tomllib
-
     sec = feedforward_toml(f)
     if merge is not None:
         try:
@@ -699,8 +702,6 @@ def write(f: Fit, out: Path, merge: Path | None = None, header: str = "") -> Pat
 
 def read_feedforward(path: Path) -> dict:
     """The [feedforward] section of a parameter file as arrays (IdentifyError if malformed)."""
-    import tomllib
-
     try:
         doc = tomllib.loads(Path(path).read_text(encoding="utf-8"))
     except (OSError, UnicodeDecodeError, tomllib.TOMLDecodeError) as exc:
