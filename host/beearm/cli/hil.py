@@ -1,5 +1,7 @@
 """``beearm hil`` (run experiments SIL or against an external controller) and
-``beearm demo`` (the circle for the three controllers → build/report, metrics printed).
+``beearm demo`` (the circle and the square wave for the three controllers → build/report;
+printed: circle RMS / max next to overshoot, settling and final error per joint, then the
+full tables).
 
     beearm hil [--experiment circle|square|robustness|all] [--kinds pid,fuzzy_pid,fopid]
                [--controller build/fw-host|cosim | --port /dev/ttyUSB0|socket://HOST:PORT [--baud N]
@@ -104,6 +106,9 @@ def _run_with(args, experiments, kinds, out, table, circle_kw, emu) -> int:
                                 robustness=groups.get("robustness"), render=not args.no_render,
                                 command="beearm " + " ".join(sys.argv[1:]))
     print(f"report: {index}  ({time.monotonic() - t0:.1f} s)")
+    if groups.get("circle") and groups.get("square"):
+        print(report.summary_table(groups["circle"], groups["square"]))
+        print()
     for name, fmt in (("circle", report.circle_table), ("square", report.square_table),
                         ("robustness", report.robustness_table)):
         if groups.get(name):
@@ -159,7 +164,7 @@ def cmd_hil(args) -> int:
 
 def cmd_demo(args) -> int:
     args.kinds = ",".join(hil.CONTROLLERS)
-    return _run(args, ("circle",))
+    return _run(args, ("circle", "square"))
 
 
 def _common(p) -> None:
@@ -194,6 +199,7 @@ def register(sub) -> None:
     p.add_argument("--table", help="table image (.bin) to download before the run (one kind)")
     _common(p)
     p.set_defaults(func=cmd_hil)
-    d = sub.add_parser("demo", help="circle experiment for PID, fuzzy-PID, ABC-fuzzy FOPID → build/report")
+    d = sub.add_parser("demo", help="circle and square-wave experiments for PID, fuzzy-PID, ABC-fuzzy FOPID "
+                                    "→ build/report")
     _common(d)
     d.set_defaults(func=cmd_demo, controller=None, port=None, plant_port=0, table=None, emulate=None)

@@ -11,17 +11,24 @@ Window: from the motion command's tick (``meta["motion_tick"]``) to the end of t
   it (after the joint-space approach), is reported as ``path_dev_mm``).  RMS = sqrt(mean |e_k|²); max = max |e_k|; per-axis RMS of e_x, e_y,
   e_z (Fig. 12).
 * Per-joint RMS error: sqrt(mean (q_target − q)²), rad.
-* Overshoot (square wave), per step of size s from target a to b = a + s: the largest
-  excursion past b, max(sign(s)·(q − b)) / |s| × 100 %, 0 if none; reported: the worst
-  step.
-* Settling time, per step: time from the step until |q − b| stays ≤ max(2 % |s|,
-  1 mrad) up to the next step (∞ if never); reported: the worst step.
-* Final error, per step: |q − b| at the last tick before the next step (what a slow
-  integrator or Coulomb friction leaves); reported: the worst step.
+* Square wave, per step of size s from target a to b = a + s, the window running from the
+  step's tick to the next step's (the hold), t from the step; the definitions are
+  ``beearm.tuning.response``'s (the "engineer" tuning criterion measures the same):
+  overshoot % = 100·max(0, max σ(q − b))/|s| (σ = sign s); 2 % settling time = time after
+  which |q − b| stays ≤ max(2 % |s|, 1 mrad) up to the next step (∞ if still outside at
+  its end); rise time = 10 % → 90 % of the step (first crossings; ∞ if 90 % never
+  reached); final (steady-state) error = |mean q over the last 50 ms of the hold − b|;
+  effort RMS = sqrt(mean duty_j²) and saturation = share of ticks with |duty_j| ≥ 0.99
+  over the joint's own steps; windup = time the output is saturated towards the step
+  while the joint is already past the target (σ·duty ≥ 0.99 and σ(q − b) > 0: a P+D law
+  pushes back there, so it is the integrator unwinding; 0 for a loop without windup).
+  Per joint the worst of its steps is reported (effort, saturation: over all its steps;
+  windup: the sum), and the worst joint as the headline.
 * Control effort: sqrt(mean Σ_j duty_j²) (duty, 1 = full on one joint), and the
   electrical energy delivered, Σ_k Σ_j V_bus·duty_j·i_j·Ts (J; braking returns show
   as negative contributions).
 * Time in saturation: share of window ticks with any |duty_j| ≥ 0.99 (%).
+* Circle (Cartesian) tracking: RMS and max of |e_k| in mm, above.
 * Faults: any tick with the supervisor in FAULT (the run then measures a stopped arm).
 """
 
@@ -32,10 +39,11 @@ import math
 import numpy as np
 
 from beearm.arm import kinematics
+from beearm.tuning import response as R
 
-SAT_LEVEL = 0.99
-SETTLE_FRAC = 0.02
-SETTLE_MIN_RAD = 1e-3
+SAT_LEVEL = R.SAT_LEVEL
+SETTLE_FRAC = R.SETTLE_FRAC
+SETTLE_MIN_RAD = R.SETTLE_MIN_RAD
 
 
 def _window(log: dict, meta: dict) -> slice:
@@ -100,35 +108,37 @@ def step_response(t: np.ndarray, q: np.ndarray, target: float, size: float) -> t
     """(overshoot %, settling time s) of one step, t measured from the step."""
     if size == 0:
         return 0.0, 0.0
-    over = max(0.0, float(np.max(np.sign(size) * (q - target)))) / abs(size) * 100.0
-    band = max(SETTLE_FRAC * abs(size), SETTLE_MIN_RAD)
-    outside = np.nonzero(np.abs(q - target) > band)[0]
-    if len(outside) == 0:
-        return over, 0.0
-    last = outside[-1]
-    if last == len(q) - 1:
-        return over, math.inf
-    return over, float(t[last + 1] - t[0])
+    return R.overshoot_pct(q, target, size), R.settling_s(t, q, target, size)
+
+
+PER_JOINT = ("overshoot_pct", "settling_s", "rise_s", "final_err_rad", "windup_s", "effort_rms", "saturation_pct")
 
 
 def square_metrics(log: dict, meta: dict) -> dict:
     steps = meta["steps"]
     per_joint: dict[int, dict] = {}
+    dsum: dict[int, list] = {}
     n = len(log["tick"])
+    duty = log["duty_applied"]
     for i, s in enumerate(steps):
         j = s["joint"]
         k0 = s["tick"]
         k1 = steps[i + 1]["tick"] if i + 1 < len(steps) else n
-        t = log["time_s"][k0:k1]
-        ov, ts = step_response(t, log["q"][k0:k1, j], s["target"], s["size"])
-        d = per_joint.setdefault(j, {"overshoot_pct": 0.0, "settling_s": 0.0, "final_err_rad": 0.0})
-        d["overshoot_pct"] = max(d["overshoot_pct"], ov)
-        d["settling_s"] = max(d["settling_s"], ts)
-        d["final_err_rad"] = max(d["final_err_rad"], abs(float(log["q"][k1 - 1, j]) - s["target"]))
-    out = {"per_joint": {str(j): v for j, v in sorted(per_joint.items())},
-           "overshoot_pct": max(v["overshoot_pct"] for v in per_joint.values()),
-           "settling_s": max(v["settling_s"] for v in per_joint.values()),
-           "final_err_rad": max(v["final_err_rad"] for v in per_joint.values())}
+        t = log["time_s"][k0:k1] - log["time_s"][k0]
+        r = R.step(t, log["q"][k0:k1, j], s["target"], s["size"], duty[k0:k1, j])
+        d = per_joint.setdefault(j, {"overshoot_pct": 0.0, "settling_s": 0.0, "rise_s": 0.0, "final_err_rad": 0.0,
+                                     "windup_s": 0.0})
+        for k in ("overshoot_pct", "settling_s", "rise_s", "final_err_rad"):
+            d[k] = max(d[k], r[k])
+        d["windup_s"] += r["windup_s"]
+        dsum.setdefault(j, []).append(duty[k0:k1, j])
+    for j, d in per_joint.items():
+        u = np.concatenate(dsum[j])
+        d["effort_rms"] = float(np.sqrt(np.mean(u * u)))
+        d["saturation_pct"] = float(100.0 * np.mean(np.abs(u) >= SAT_LEVEL))
+    out = {"per_joint": {str(j): v for j, v in sorted(per_joint.items())}}
+    for k in ("overshoot_pct", "settling_s", "rise_s", "final_err_rad", "windup_s"):
+        out[k] = max(v[k] for v in per_joint.values())
     out.update(common(log, meta))
     return out
 

@@ -230,21 +230,51 @@ def _faults(m) -> str:
     return ", ".join(P.FAULT.name(f) for f in m["faults"]) or "FAULT"
 
 
+def _joints(pj: dict, key: str, fmt) -> str:
+    return " ".join(fmt(v[key]) for v in pj.values())
+
+
 def square_table(results: list[RunResult]) -> str:
     rows = ["| controller | worst overshoot (%) | worst settling (s) | overshoot per joint 1–6 (%) "
-            "| settling per joint 1–6 (s) | final error per joint 1–6 (mrad) | joint RMS 1–6 (mrad) "
-            "| saturated (%) | faults |",
-            "| --- | --- | --- | --- | --- | --- | --- | --- | --- |"]
+            "| settling per joint 1–6 (s) | rise 10–90 % per joint 1–6 (s) | final error per joint 1–6 (mrad) "
+            "| effort RMS per joint 1–6 (duty) | saturated per joint 1–6 (%) | windup per joint 1–6 (s) "
+            "| joint RMS 1–6 (mrad) | saturated (%) | faults |",
+            "| --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- |"]
     for r in results:
         m = M.metrics(r.log, r.meta)
         pj = m["per_joint"]
         rows.append(
             f"| {LABEL[r.spec.kind]} | {_f(m['overshoot_pct'], 1)} | {_f(m['settling_s'], 3)} | "
-            + " ".join(_f(v["overshoot_pct"], 1) for v in pj.values()) + " | "
-            + " ".join(_f(v["settling_s"], 3) for v in pj.values()) + " | "
-            + " ".join(f"{1000 * v['final_err_rad']:.1f}" for v in pj.values()) + " | "
+            + _joints(pj, "overshoot_pct", lambda x: _f(x, 1)) + " | "
+            + _joints(pj, "settling_s", lambda x: _f(x, 3)) + " | "
+            + _joints(pj, "rise_s", lambda x: _f(x, 3)) + " | "
+            + _joints(pj, "final_err_rad", lambda x: f"{1000 * x:.2f}") + " | "
+            + _joints(pj, "effort_rms", lambda x: _f(x, 3)) + " | "
+            + _joints(pj, "saturation_pct", lambda x: _f(x, 1)) + " | "
+            + _joints(pj, "windup_s", lambda x: _f(x, 3)) + " | "
             + " ".join(f"{1000 * x:.1f}" for x in m["joint_rms_rad"])
             + f" | {_f(m['saturation_pct'], 1)} | {_faults(m)} |")
+    return "\n".join(rows)
+
+
+def summary_table(circle: list[RunResult], square: list[RunResult]) -> str:
+    """Per controller: the circle's Cartesian RMS / max next to the square wave's overshoot,
+    2 % settling time and final error per joint (what ``beearm demo`` prints first)."""
+    sq = {r.spec.kind: M.metrics(r.log, r.meta) for r in square}
+    rows = ["| controller | circle RMS / max (mm) | overshoot J1–J6 (%) | settling J1–J6 (s) "
+            "| final error J1–J6 (mrad) | faults |",
+            "| --- | --- | --- | --- | --- | --- |"]
+    for r in circle:
+        c = M.metrics(r.log, r.meta)
+        m = sq.get(r.spec.kind)
+        if m is None:
+            continue
+        pj = m["per_joint"]
+        rows.append(f"| {LABEL[r.spec.kind]} | {_f(c['cart_rms_mm'])} / {_f(c['cart_max_mm'])} | "
+                    + _joints(pj, "overshoot_pct", lambda x: _f(x, 1)) + " | "
+                    + _joints(pj, "settling_s", lambda x: _f(x, 3)) + " | "
+                    + _joints(pj, "final_err_rad", lambda x: f"{1000 * x:.2f}") + " | "
+                    + ("none" if not (c["fault"] or m["fault"]) else f"{_faults(c)}; {_faults(m)}") + " |")
     return "\n".join(rows)
 
 
@@ -315,14 +345,21 @@ def write_report(out: Path, *, circle: list[RunResult], square: list[RunResult] 
         "arithmetic, tested to give the same log).", "",
         "## Tables used", "", tables_statement(circle + (square or []) + (robustness or [])), "",
     ]
+    if circle and square:
+        md += ["## Summary", "", "Circle tracking next to the square wave's step figures per joint "
+               "(definitions: `beearm.rig.metrics`; targets of the engineer criterion, docs/abc.md: circle "
+               "RMS 0.1 mm, overshoot ≤ 2 %, 2 % settling ≤ 0.3 s, final error ≤ 0.5 mrad).", "",
+               summary_table(circle, square), ""]
     if circle:
         md += _circle_section(circle, out, render)
     if square:
         md += ["## Square wave per joint (Fig. 10)", "",
                f"Steps of ±{square[0].meta['amplitude']:g} rad about q0, each held "
                f"{square[0].meta['half_period_s']:g} s, one joint after another.  Overshoot and "
-               "settling (2 % band, at least 1 mrad; ∞ = still outside it when the next step came) "
-               "and final error per step; the table gives the worst step.", "",
+               "settling (2 % band, at least 1 mrad; ∞ = still outside it when the next step came), "
+               "rise (10–90 %), final error (mean of the last 50 ms of the hold) and windup (s saturated "
+               "towards the step past the target) per step; the table gives each joint's worst step, "
+               "effort RMS and saturation over the joint's steps (definitions: `beearm.rig.metrics`).", "",
                square_table(square), "", f"![fig10]({plot_square(square, out).name})", ""]
     if robustness:
         md += ["## Robustness (payload and friction ±50 %)", "", robustness_table(robustness), ""]
