@@ -131,7 +131,8 @@ class _ABCBase(Optimizer):
 
     def _phase(self, idx: np.ndarray, unique: bool = False):
         gi, V = self._candidates(idx)
-        fv = self._evaluate(V)
+        # a move replaces its source only if strictly better: the source's value bounds it
+        fv = self._evaluate(V, bound=self.F.reshape(-1)[gi] if self.params["prune"] else None)
         self._greedy(gi, V, fv, unique)
 
     def _onlookers(self) -> np.ndarray:
@@ -157,7 +158,7 @@ class ClassicABC(_ABCBase):
     """Karaboga's reference ABC (one dimension per move, limit, one scout per cycle)."""
 
     name = "abc"
-    defaults = {"sn": 25, "limit": None}
+    defaults = {"sn": 25, "limit": None, "prune": True}
 
     def _move(self, xij, xkj, phi, j):
         return xij + phi * (xij - xkj)
@@ -186,7 +187,8 @@ class ModifiedABC(_ABCBase):
     single-point mutation in the scout phase."""
 
     name = "mabc"
-    defaults = {"sn": 25, "limit": None, "w0": 0.9, "w_end": 0.4, "centre": "bounds", "mutation_rate": 1.0}
+    defaults = {"sn": 25, "limit": None, "w0": 0.9, "w_end": 0.4, "centre": "bounds", "mutation_rate": 1.0,
+                "prune": True}
 
     def _check_params(self, params):
         p = super()._check_params(params)
@@ -235,7 +237,8 @@ class ModifiedABC(_ABCBase):
         V = self.X[r, i].copy()
         rows = np.arange(r.size)
         V[rows, j] = self.lo[j] + u[2] * (self.hi[j] - self.lo[j])
-        self._greedy(r * self.sn + i, V, self._evaluate(V, r), unique=True)
+        b = self.F[r, i] if self.params["prune"] else None
+        self._greedy(r * self.sn + i, V, self._evaluate(V, r, bound=b), unique=True)
 
     def _scout(self):
         super()._scout()

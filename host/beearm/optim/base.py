@@ -141,11 +141,22 @@ class Optimizer:
         raise NotImplementedError
 
     # -- evaluation ------------------------------------------------------------------
-    def _evaluate(self, X: np.ndarray, run: np.ndarray | None = None) -> np.ndarray:
+    def _evaluate(self, X: np.ndarray, run: np.ndarray | None = None, bound: np.ndarray | None = None) -> np.ndarray:
         """Evaluate the rows of X (n, D); ``run`` (n,) names each row's run, rows grouped
         by run in ascending order (None: n = R c rows, c per run, run-major).
 
         Rows beyond their run's budget are not evaluated and score +inf.
+
+        ``bound`` (n,) or None — early termination: row i's value matters to the method only
+        if it is below bound[i] (an ABC move is kept only if strictly better than its
+        source, bound = the source's value).  An objective with ``bounded = True`` gets
+        them (``objective(X, bound=b)``) and may stop a row as soon as it knows the value
+        is ≥ bound[i], returning any value ≥ bound[i] (the tuning fitness returns its
+        partial sum, a lower bound of the full value).  Every bound is ≥ the run's best
+        value (a source's value was evaluated in full), so such a row changes neither the
+        selection, nor the memorised best, nor the counters: the run is the same to the
+        bit, only the returned values of rejected rows differ.  Scouts, initial
+        populations, GA and ACO_R pass no bound (they use every value).
         """
         X = np.ascontiguousarray(X, dtype=np.float64)
         n = X.shape[0]
@@ -163,7 +174,11 @@ class Optimizer:
         f = np.full(n, np.inf)
         if m == 0:
             return f
-        y = np.asarray(self.objective(Xe), dtype=np.float64)
+        if bound is not None and getattr(self.objective, "bounded", False):
+            be = np.asarray(bound, dtype=np.float64) if ok is None else np.asarray(bound, dtype=np.float64)[ok]
+            y = np.asarray(self.objective(Xe, bound=be), dtype=np.float64)
+        else:
+            y = np.asarray(self.objective(Xe), dtype=np.float64)
         if y.shape != (m,):
             raise ValueError(f"objective must return shape ({m},) for a ({m}, {self.dim}) batch, got {y.shape}")
         if not np.all(np.isfinite(y)):

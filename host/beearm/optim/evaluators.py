@@ -29,6 +29,7 @@ import os
 import socket
 import threading
 from concurrent.futures import ProcessPoolExecutor
+from functools import partial
 from typing import Callable, Sequence
 
 import numpy as np
@@ -38,6 +39,10 @@ Rows = Callable[[np.ndarray], Sequence[float]]
 # Seconds to wait for a scheduler to answer; read at construction (a test lowers it).
 CONNECT_TIMEOUT_S = 10.0
 DEFAULT_PORT = 8786  # dask-scheduler's default
+
+
+def _bounded(rows: Rows, X: np.ndarray, bound: np.ndarray):
+    return rows(X, bound=bound)
 
 
 def split(X: np.ndarray, slots: int) -> list[np.ndarray]:
@@ -64,18 +69,30 @@ class _Closing:
 
 
 class PoolEvaluator(_Closing):
-    """Rows split over a local process pool (``workers`` processes; 1 = in-process)."""
+    """Rows split over a local process pool (``workers`` processes; 1 = in-process).
+
+    ``bounded``: the row function takes ``bound=`` (per-row early-termination bounds, see
+    ``beearm.optim.base.Optimizer._evaluate``); a subclass whose row function does sets it.
+    """
+
+    bounded = False
 
     def __init__(self, rows: Rows, workers: int | None = None):
         self.rows = rows
         self.workers = max(1, int(workers or os.cpu_count() or 1))
         self.pool = ProcessPoolExecutor(self.workers) if self.workers > 1 else None
 
-    def __call__(self, X: np.ndarray) -> np.ndarray:
+    def __call__(self, X: np.ndarray, bound: np.ndarray | None = None) -> np.ndarray:
         X = np.asarray(X, dtype=float)
+        if bound is not None and not self.bounded:
+            raise TypeError("this evaluator's row function takes no bound")
         if self.pool is None:
-            return np.array(list(self.rows(X)), dtype=np.float64)
-        return _join(self.pool.map(self.rows, split(X, self.workers)))
+            r = self.rows(X) if bound is None else self.rows(X, bound=np.asarray(bound, float))
+            return np.array(list(r), dtype=np.float64)
+        if bound is None:
+            return _join(self.pool.map(self.rows, split(X, self.workers)))
+        return _join(self.pool.map(partial(_bounded, self.rows), split(X, self.workers),
+                                   split(np.asarray(bound, float), self.workers)))
 
     def close(self) -> None:
         if self.pool is not None:
@@ -161,13 +178,22 @@ class DaskEvaluator(_Closing):
     def slots(self) -> int:
         return max(1, sum(self.client.nthreads().values()))
 
-    def __call__(self, X: np.ndarray) -> np.ndarray:
+    bounded = False
+
+    def __call__(self, X: np.ndarray, bound: np.ndarray | None = None) -> np.ndarray:
         X = np.asarray(X, dtype=float)
         if len(X) == 0:
             return np.zeros(0)
+        if bound is not None and not self.bounded:
+            raise TypeError("this evaluator's row function takes no bound")
         # pure=False: never reuse a result cached under the same arguments (an objective may
         # be stateful); the futures list is in chunk order and gather keeps that order.
-        futures = self.client.map(self.rows, split(X, self.slots()), pure=False)
+        n = self.slots()
+        if bound is None:
+            futures = self.client.map(self.rows, split(X, n), pure=False)
+        else:
+            futures = self.client.map(partial(_bounded, self.rows), split(X, n),
+                                      split(np.asarray(bound, float), n), pure=False)
         try:
             return _join(self.client.gather(futures))
         finally:
