@@ -50,7 +50,10 @@
  * x86-64).
  *
  * Why it exists: the same episode stepped from Python costs ~170 µs per tick in the
- * interpreter; here it costs the MuJoCo step and the tick.
+ * interpreter; here it costs the MuJoCo step and the tick.  MuJoCo's profiling timers
+ * (d->timer, read by nobody here) are switched off for the episode: mjcb_time points at a
+ * function returning 0 and is restored on return, which saves the clock_gettime calls of
+ * every mj_step (≈ 3 % of an evaluation; the state and the sums do not change).
  * Build: gcc -O2 -fPIC -ffp-contract=off (no fused multiply-add: the sums must round
  * exactly as numpy's separate multiply and add do).
  */
@@ -83,6 +86,8 @@ int bk_episode(const mjModel *m, mjData *d, int substeps, double vbus, const dou
  * (2: the ts argument and the ITAE accumulator; 3: the board's path — armio over the SIL
  * bank — arm_at, ts_ns and the per-tick records). */
 int bk_episode_abi(void) { return 4; } /* 4: target_vel/target_acc and the feedforward */
+
+static mjtNum no_time(void) { return 0; }
 
 static int32_t counter_of(double x)
 {
@@ -123,6 +128,8 @@ int bk_episode(const mjModel *m, mjData *d, int substeps, double vbus, const dou
     uint8_t en = 0;
     for (int j = 0; j < NJ; j++) counts[j] = counts0[j];
     double se = 0.0, ita = 0.0;
+    mjfTime timer = mjcb_time;
+    mjcb_time = no_time;
     for (size_t k = 0; k < n; k++) {
         const double *tgt = &target[k * NJ];
         bk_hal_sil_sense((uint32_t)k, (uint64_t)k * ts_ns, counts, 0, k == 0 ? BK_SENSE_FLAG_RESTARTED : 0);
@@ -170,6 +177,7 @@ int bk_episode(const mjModel *m, mjData *d, int substeps, double vbus, const dou
         se += sk;
         ita += (double)(k + 1) * ts * ak;
     }
+    mjcb_time = timer;
     bk_io_drives(0);
     *se_out = se;
     if (ita_out) *ita_out = ita;

@@ -31,7 +31,7 @@ def test_c_episode_is_bit_identical_to_the_python_reference(kind, u):
         assert ref[1] > 0 and ref[2] == case.ticks
 
 
-@pytest.mark.parametrize("criterion", tuning.CRITERIA)
+@pytest.mark.parametrize("criterion", ["mse", "itae"])  # engineer: tests/tuning/test_tuning_criteria.py
 @pytest.mark.parametrize("kind", tuning.KINDS)
 def test_criterion_engines_agree_on_a_random_agent(kind, criterion):
     x = _agent(kind, np.random.default_rng(7 + len(kind)).random(15))

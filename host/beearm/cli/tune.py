@@ -1,7 +1,7 @@
 """``beearm tune``: tune a controller on the plant with one of beearm's optimisers.
 
     beearm tune [--config tune.toml] [--kind fopid] [--method mabc] [--seed N]
-                [--criterion mse|itae] [--budget EVALS] [--workers N | --scheduler tcp://HOST:PORT]
+                [--criterion mse|itae|engineer] [--gains group|joint] [--budget EVALS] [--workers N | --scheduler tcp://HOST:PORT]
                 [--out PARAMS.toml] [--log LOG.csv]
                 [--checkpoint FILE [--resume]]
 
@@ -11,9 +11,11 @@ parameters (e.g. ``sn = 10``); command-line options override the file.  Writes t
 controller as a parameter file (the tables schema; ``beearm export`` takes it) and a
 convergence log (CSV: step, evaluations, best value, elapsed s; the value's column is
 ``best_mse_rad2`` or ``best_itae_rad``).  ``--criterion`` picks the objective
-(``beearm.tuning.problem``): ``mse``, eq. 13, the paper's and the default, or ``itae``, the
-normalised time-weighted absolute error that also pays for settling; the written file's
-header records it.  With
+(``beearm.tuning.problem``): ``mse``, eq. 13, the paper's and the default, ``itae``, the
+normalised time-weighted absolute error that also pays for settling, or ``engineer``,
+circle tracking plus overshoot, settling, final-error and effort terms normalised by their
+targets; the written file's header records it.  ``--gains joint`` searches one set of base
+gains per joint instead of one per shoulder/wrist group.  With
 ``--checkpoint`` the optimiser state is saved every step; ``--resume`` continues from it
 exactly.  Progress (tqdm) goes to stderr.  ``--scheduler`` evaluates each population on
 the workers of a running Dask ``distributed`` scheduler instead of local processes (needs
@@ -35,7 +37,7 @@ from beearm import tables as T
 from beearm.tuning import problem as tuning
 
 DEFAULT_BUDGET = 5000  # ≈ 3.5 min on 2 idle cores at ≈ 25 evaluations/s (docs/benchmarks.md)
-OPTS = ("kind", "method", "criterion", "seed", "budget", "workers", "scheduler", "out", "log")
+OPTS = ("kind", "method", "criterion", "gains", "seed", "budget", "workers", "scheduler", "out", "log")
 
 
 def _tune(args) -> int:
@@ -57,14 +59,15 @@ def _tune(args) -> int:
             cfg[k] = getattr(args, k)
     kind, method = cfg.get("kind", "fopid"), cfg.get("method", "mabc")
     criterion = cfg.get("criterion", tuning.CRITERIA[0])
+    gains = cfg.get("gains", tuning.GAIN_LAYOUTS[0])
     seed, budget = cfg.get("seed", 0), cfg.get("budget", DEFAULT_BUDGET)
     out = Path(cfg.get("out", f"tuned_{kind}.toml"))
     log = Path(cfg.get("log", out.with_suffix(".log.csv")))
     ev = None
     try:
         tuning.check_criterion(criterion)
-        lo, hi = tuning.bounds(kind)
-        ev = tuning.evaluator(kind, cfg.get("workers"), cfg.get("scheduler"), criterion=criterion)
+        lo, hi = tuning.bounds(kind, gains)
+        ev = tuning.evaluator(kind, cfg.get("workers"), cfg.get("scheduler"), criterion=criterion, gains=gains)
         opt = optim.make(method, ev, lo, hi, budget=budget, seed=seed, **oparams)
         if args.resume:
             if not args.checkpoint:
@@ -91,15 +94,15 @@ def _tune(args) -> int:
         res = opt.run(callback=progress, checkpoint=args.checkpoint, checkpoint_every=1 if args.checkpoint else 0)
     bar.close()
     cmd = "beearm tune " + " ".join(sys.argv[2:]) if len(sys.argv) > 2 else "beearm tune"
-    what = {"mse": "eq. 13", "itae": "normalised ITAE"}[criterion]
+    what = {"mse": "eq. 13", "itae": "normalised ITAE", "engineer": "engineer's criterion"}[criterion]
     # line 2 keeps its eq. 13 format (tests/tuning/test_tuning_tables.py parses it); line 3 names
     # the criterion for every file
     header = (f"beearm controller parameters: {kind}, tuned by `{cmd}`\n"
               f"method {method}, seed {seed}, budget {budget} evaluations ({res.evaluations} used), "
               f"best training {criterion.upper()} {res.f!r} {unit} (beearm.tuning.problem, {what}; {tuning.describe()})\n"
-              f"criterion {criterion} ({what}, {unit})")
+              f"criterion {criterion} ({what}, {unit})" + ("" if gains == "group" else f"; gains per {gains}"))
     try:
-        tuning.write_params(out, kind, res.x, header)
+        tuning.write_params(out, kind, res.x, header, gains)
         log.write_text("\n".join(rows) + "\n")
     except OSError as exc:
         print(f"error: {exc}", file=sys.stderr)
@@ -113,7 +116,9 @@ def register(sub) -> None:
     p.add_argument("--config", help="TOML file with [tune] and [optimiser] tables")
     p.add_argument("--kind", choices=["pid", "fuzzy_pid", "fopid"])
     p.add_argument("--method", choices=["mabc", "abc", "ga", "acor"])
-    p.add_argument("--criterion", help="objective: mse (eq. 13, default) or itae (settling-aware)")
+    p.add_argument("--criterion", help="objective: mse (eq. 13, default), itae (settling-aware) or engineer "
+                                       "(tracking + overshoot/settling/final-error specs + effort)")
+    p.add_argument("--gains", help="base-gain genes: group (shoulder/wrist shared, default) or joint (per joint)")
     p.add_argument("--seed", type=int)
     p.add_argument("--budget", type=int, help=f"objective evaluations (default {DEFAULT_BUDGET})")
     p.add_argument("--workers", type=int, help="evaluation processes (default: all cores)")

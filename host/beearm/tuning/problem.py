@@ -101,9 +101,10 @@ are ``beearm.optim.evaluators`` back-ends and give bit-identical values in popul
 
 from __future__ import annotations
 
+import copy
 import math
 from dataclasses import dataclass
-from functools import partial
+from functools import lru_cache, partial
 from pathlib import Path
 
 import numpy as np
@@ -120,10 +121,11 @@ from beearm.optim import evaluators
 from beearm.optim.evaluators import PoolEvaluator
 from beearm.sim import armconfig, episode
 from beearm.sim.plant import Plant
+from beearm.tuning import response
 
 KINDS = ("pid", "fuzzy_pid", "fopid")
-CRITERIA = ("mse", "itae")  # the first is the default (paper eq. 13)
-UNITS = {"mse": "rad²", "itae": "rad"}
+CRITERIA = ("mse", "itae", "engineer")  # the first is the default (paper eq. 13)
+UNITS = {"mse": "rad²", "itae": "rad", "engineer": "1"}
 TS = 0.001
 STEP_RAD = np.array([0.3, 0.25, 0.25, 0.4, 0.4, 0.4])
 DIST_NM = np.array([0.0, 2.0, 1.5, 0.0, 0.0, 0.0])
@@ -133,8 +135,24 @@ CIRCLE_Q0 = (-0.5, -0.6, 0.2, -0.8, 0.3, 0.4)  # rad: start pose (tool ≈ (275,
 CIRCLE_R_MM, CIRCLE_PERIOD, CIRCLE_RAMP = 30.0, 1.5, 0.25  # mm, s per turn, s of tangential ramp
 CIRCLE_HOLD, CIRCLE_SETTLE = 0.15, 0.1  # s holding the start before, the end after the turn
 
-_GAINS = [("log_kp", 0.0, math.log10(40.0)), ("log_ki", math.log10(0.05), math.log10(20.0)),
-          ("log_kd", math.log10(0.005), math.log10(2.0))]
+# Boxes (log10).  ki's ceiling (was 20), kd's floor (was 0.005) and scale_e's ceiling (was
+# 16) were widened 2026-12-16: the eq. 13 tables sat on them (PID ki = 20 on both groups
+# and kd = 0.005 on the wrist, FOPID shoulder ki = 20 and scale_e = 16, fuzzy-PID scale_e
+# = 16), so the optimum lay outside the old box.
+KI_MAX, KD_MIN, SCALE_E_MAX = 100.0, 0.0005, 64.0
+_GAINS = [("log_kp", 0.0, math.log10(40.0)), ("log_ki", math.log10(0.05), math.log10(KI_MAX)),
+          ("log_kd", math.log10(KD_MIN), math.log10(2.0))]
+GAIN_LAYOUTS = ("group", "joint")  # group: shoulder J1-J3 / wrist J4-J6 share gains; joint: one set per joint
+
+
+def _groups(gains: str) -> list[str]:
+    if gains not in GAIN_LAYOUTS:
+        raise ValueError(f"gains must be one of {GAIN_LAYOUTS}, not {gains!r}")
+    return ["s", "w"] if gains == "group" else [str(j + 1) for j in range(6)]
+
+
+def _group_of(j: int, gains: str) -> str:
+    return ("s" if j < 3 else "w") if gains == "group" else str(j + 1)
 
 
 @dataclass(frozen=True)
@@ -144,24 +162,25 @@ class Gene:
     hi: float
 
 
-def space(kind: str) -> list[Gene]:
-    """The agent's genes for a controller kind (the optimiser's box)."""
+def space(kind: str, gains: str = "group") -> list[Gene]:
+    """The agent's genes for a controller kind (the optimiser's box); ``gains`` "group"
+    (shoulder/wrist share base gains, the default) or "joint" (per-joint base gains)."""
     if kind not in KINDS:
         raise ValueError(f"kind must be one of {KINDS}, not {kind!r}")
     g: list[Gene] = []
     if kind == "fopid":
         g += [Gene("lambda", 0.5, 1.5), Gene("mu", 0.3, 1.2)]
-    for grp in ("s", "w"):
+    for grp in _groups(gains):
         g += [Gene(f"{n}_{grp}", lo, hi) for n, lo, hi in _GAINS]
     if kind != "pid":
-        g += [Gene("log_scale_e", 0.0, math.log10(16.0)), Gene("log_scale_de", -1.0, math.log10(4.0)),
+        g += [Gene("log_scale_e", 0.0, math.log10(SCALE_E_MAX)), Gene("log_scale_de", -1.0, math.log10(4.0)),
               Gene("g_e", 1.0, 1.5), Gene("rho_e", 0.68, 0.95), Gene("g_de", 1.0, 1.5), Gene("rho_de", 0.68, 0.95),
               Gene("L", 9.0, 49.999)]
     return g
 
 
-def bounds(kind: str) -> tuple[np.ndarray, np.ndarray]:
-    s = space(kind)
+def bounds(kind: str, gains: str = "group") -> tuple[np.ndarray, np.ndarray]:
+    s = space(kind, gains)
     return np.array([x.lo for x in s]), np.array([x.hi for x in s])
 
 
@@ -176,8 +195,15 @@ def mf_sets(g: float, rho: float) -> tuple[list[float], list[float]]:
     return [round(float(c), 9) for c in centres], [round(float(rho * w), 9) for w in inner]
 
 
+@lru_cache(maxsize=None)
+def _default_file(kind: str) -> dict:
+    """The committed default parameter file of ``kind``, parsed once per process (callers
+    copy before changing it): two TOML parses per evaluation were ≈ 10 % of its CPU."""
+    return T.load_params(T.DEFAULT_FILES[kind])
+
+
 def _default_rules() -> list[list]:
-    return T.load_params(T.DEFAULT_FILES["fopid"])["defaults"]["fuzzy"]["rules"]
+    return _default_file("fopid")["defaults"]["fuzzy"]["rules"]
 
 
 def rule_order() -> list[tuple[int, int]]:
@@ -186,17 +212,17 @@ def rule_order() -> list[tuple[int, int]]:
     return sorted(cells, key=lambda c: (max(abs(c[0] - 3), abs(c[1] - 3)), abs(c[0] - 3) + abs(c[1] - 3), c[0] * 7 + c[1]))
 
 
-def params(kind: str, x) -> dict:
+def params(kind: str, x, gains: str = "group") -> dict:
     """Agent → parameter file dict (the tables schema's TOML structure)."""
-    s = space(kind)
+    s = space(kind, gains)
     x = np.asarray(x, dtype=float)
     if x.shape != (len(s),):
         raise ValueError(f"{kind} agent needs {len(s)} genes, got shape {x.shape}")
-    lo, hi = bounds(kind)
+    lo, hi = bounds(kind, gains)
     if not (np.all(np.isfinite(x)) and np.all(x >= lo) and np.all(x <= hi)):
         raise ValueError("agent outside its bounds")
     v = dict(zip((g.name for g in s), x.tolist()))
-    base = T.load_params(T.DEFAULT_FILES[kind])
+    base = copy.deepcopy(_default_file(kind))
     d = {k: val for k, val in base["defaults"].items() if k != "fuzzy"}
     if kind == "fopid":
         d["lambda"], d["mu"] = round(v["lambda"], 6), round(v["mu"], 6)
@@ -211,15 +237,15 @@ def params(kind: str, x) -> dict:
                       "centres_e": ce, "widths_e": we, "centres_de": cd, "widths_de": wd, "rules": rules}
     joints = []
     for j in range(6):
-        grp = "s" if j < 3 else "w"
+        grp = _group_of(j, gains)
         joints.append({"name": f"J{j + 1}", "kp": round(10 ** v[f"log_kp_{grp}"], 6),
                        "ki": round(10 ** v[f"log_ki_{grp}"], 6), "kd": round(10 ** v[f"log_kd_{grp}"], 6)})
     return {"kind": kind, "ts": TS, "defaults": d, "joint": joints}
 
 
-def decode(kind: str, x):
+def decode(kind: str, x, gains: str = "group"):
     """Agent → validated controller configuration (raises if the construction failed)."""
-    return config_from_table(T.from_params(params(kind, x)))
+    return config_from_table(T.from_params(params(kind, x, gains)))
 
 
 # -- the plant runs -----------------------------------------------------------------------
@@ -288,9 +314,15 @@ _PLANT = None
 
 
 def _plant():
+    """The tuning plant (default parameters).  Its model skips MuJoCo's contact detection
+    (no geom can collide: contype = conaffinity = 0, beearm.sim.model) and constraint-island
+    discovery (one kinematic tree): work whose result is not used, ≈ 3 % of an evaluation;
+    tests/tuning/test_tuning_criteria.py holds the sums equal to the bit with and without."""
     global _PLANT
     if _PLANT is None:
         _PLANT = Plant(ts=TS)
+        off = _PLANT._mj.mjtDisableBit  # the plant's mujoco module
+        _PLANT.model.opt.disableflags |= int(off.mjDSBL_CONTACT | off.mjDSBL_ISLAND)
     return _PLANT
 
 
@@ -305,7 +337,7 @@ def _board_io():
     return k, armconfig.K_SHIFT, period
 
 
-def _episode(ctrl, case: Case, arm_at: int = 0) -> tuple[float, float, int]:
+def _episode(ctrl, case: Case, arm_at: int = 0, keep: bool = False) -> tuple:
     """Reference: the episode stepped from Python (NativeCtrl.step for the tick, the
     board's conversions written out in Python integers, Plant.advance); returns (Σ squared
     error in rad², Σ_k t_k·Σ_j|e_j(k)| in rad·s, number of ticks).  Per tick, as
@@ -321,7 +353,8 @@ def _episode(ctrl, case: Case, arm_at: int = 0) -> tuple[float, float, int]:
     with no tick and 0 V before ``arm_at`` (disarmed), the controller reset at it.  The
     squares (and the absolute values) of a tick are summed joint 0 to 5 left to right,
     then added to the running sum, the latter after multiplying by t_k = (k + 1)·Ts (the C
-    episode's order)."""
+    episode's order).  ``keep``: also the per-tick readings (Q16.16) and the Q1.15 duties
+    the bank drove, (n, 6) each, as ``beearm.sim.episode.record`` returns them."""
     plant = _plant()
     plant.reset(case.q0)
     plant.data.qfrc_applied[:] = 0.0
@@ -332,6 +365,7 @@ def _episode(ctrl, case: Case, arm_at: int = 0) -> tuple[float, float, int]:
     ts = float(plant.params.ts)
     se = ita = 0.0
     counts = plant.counts.copy()
+    rec_m, rec_r = [], []
     for k in range(case.ticks):
         tgt = case.target[k]
         meas = [fx.sat32(fx.round_shr(int(c) * kj, shift)) for c, kj in zip(counts.tolist(), k_q16)]
@@ -353,6 +387,9 @@ def _episode(ctrl, case: Case, arm_at: int = 0) -> tuple[float, float, int]:
         if case.torque is not None:
             plant.data.qfrc_applied[:6] = case.torque[k]
         mask = 1.0 if k >= arm_at else 0.0
+        if keep:
+            rec_m.append(meas)
+            rec_r.append(raw.astype(np.int64))
         plant.advance(raw * (1.0 / 32768.0) * mask * plant.v_bus)
         counts = plant.counts
         e = tgt - counts.astype(np.float64) / cpr
@@ -363,7 +400,22 @@ def _episode(ctrl, case: Case, arm_at: int = 0) -> tuple[float, float, int]:
         se += sk
         ita += (k + 1) * ts * ak
     plant.data.qfrc_applied[:] = 0.0
+    if keep:
+        return se, ita, case.ticks, np.array(rec_m, np.int64).reshape(-1, 6), np.array(rec_r).reshape(-1, 6)
     return se, ita, case.ticks
+
+
+def _episode_c_record(ctrl, case: Case) -> episode.Record:
+    """_episode_c with the per-tick records (beearm.sim.episode.record)."""
+    plant = _plant()
+    plant.reset(case.q0)
+    plant.data.qfrc_applied[:] = 0.0
+    ctrl.reset()
+    try:
+        return episode.record(plant, ctrl, case.target, case.torque, target_vel=case.target_vel,
+                              target_acc=case.target_acc)
+    finally:
+        plant.data.qfrc_applied[:] = 0.0
 
 
 def _episode_c(ctrl, case: Case) -> tuple[float, float, int]:
@@ -402,8 +454,8 @@ def itae(kind: str, x, engine: str = "c") -> float:
     return score_params(params(kind, x), "itae", engine)
 
 
-def objective(kind: str, x, criterion: str = "mse", engine: str = "c") -> float:
-    return score_params(params(kind, x), criterion, engine)
+def objective(kind: str, x, criterion: str = "mse", engine: str = "c", gains: str = "group") -> float:
+    return score_params(params(kind, x, gains), criterion, engine)
 
 
 def mse_params(p: dict, engine: str = "c") -> float:
@@ -412,55 +464,183 @@ def mse_params(p: dict, engine: str = "c") -> float:
     return score_params(p, "mse", engine)
 
 
-def score_params(p: dict, criterion: str = "mse", engine: str = "c") -> float:
-    """The criterion's value for a parameter-file dict; inf if the plant blew up."""
+def score_params(p: dict, criterion: str = "mse", engine: str = "c", bound: float = math.inf) -> float:
+    """The criterion's value for a parameter-file dict; inf if the plant blew up.
+
+    ``bound`` (early termination): the cases run in training-set order and, after each but
+    the last, the criterion's value so far — a lower bound of the final value, every term
+    being ≥ 0 — is compared with it; once it is ≥ ``bound`` the remaining cases are skipped
+    and that lower bound is returned (≥ ``bound``, never below the true value).  An
+    optimiser that passes, per row, the value a candidate must beat to change its state
+    (``beearm.optim``: the source's value for an ABC move) therefore takes the same
+    decisions as with the full value (docs/abc.md, "Early termination")."""
     check_criterion(criterion)
-    run = {"c": _episode_c, "python": _episode}[engine]
     # what the board gets: the image (encode), accepted by the firmware's own parser
     ctrl = NativeCtrl.from_image(T.encode(T.from_params(p)))
-    se = n = 0
+    cases = training_set()
+    if criterion == "engineer":
+        v = _engineer(ctrl, cases, engine, bound)
+        return v if math.isfinite(v) else math.inf
+    run = {"c": _episode_c, "python": _episode}[engine]
+    n_all = 6 * sum(c.ticks for c in cases)
+    se = 0.0
     it = 0.0
-    for case in training_set():
+    for i, case in enumerate(cases):
         s, a, m = run(ctrl, case)
         se += s
-        n += m * 6
         # ITAE_c / W_c with ITAE_c = a·Ts and W_c = 6·Ts²·m(m + 1)/2
         it += (a * TS) / (6.0 * TS * TS * (m * (m + 1) / 2))
-    v = se / n if criterion == "mse" else it / len(training_set())
-    return v if math.isfinite(v) else math.inf
+        v = se / n_all if criterion == "mse" else it / len(cases)
+        if not math.isfinite(v):
+            return math.inf
+        if i + 1 < len(cases) and v >= bound:
+            return v
+    return v
 
 
-def _rows(kind: str, X: np.ndarray, criterion: str = "mse") -> list[float]:
-    return [objective(kind, x, criterion) for x in X]
+# -- the engineer's criterion ------------------------------------------------------------
+
+ENG_CIRCLE_RMS_MM = 0.1      # target: Cartesian RMS tracking error on the circle, mm
+ENG_OVERSHOOT_PCT = 2.0      # target: overshoot of the step, % of the step
+ENG_SETTLING_S = 0.3         # target: 2 % settling time of the step, s
+ENG_FINAL_RAD = 0.5e-3       # target: final (steady-state) error, rad
+ENG_SPEC_WEIGHT = 10.0       # weight of a spec's relative excess (per joint, averaged)
+ENG_EFFORT_REF = 0.5         # duty whose mean square scores 1 in the effort term
+ENG_EFFORT_WEIGHT = 1.0
+ENG_TERMS = ("tracking", "overshoot", "settling", "final", "effort")
+
+
+def _hinge(r) -> np.ndarray:
+    return np.maximum(0.0, np.asarray(r, float) - 1.0)
+
+
+def _run_keep(ctrl, case: Case, engine: str):
+    """(se, ita, meas rad (n, 6) — the reading at the start of each tick, duty (n, 6) the
+    bank drove, 1 = full)."""
+    if engine == "python":
+        se, ita, _, meas, raw = _episode(ctrl, case, keep=True)
+    else:
+        r = _episode_c_record(ctrl, case)
+        se, ita, meas, raw = r.se, r.ita, r.measured, r.raw
+    return se, ita, np.asarray(meas, np.float64) * (1.0 / 65536.0), np.asarray(raw, np.float64) * (1.0 / 32768.0)
+
+
+_JAC: dict = {}
+
+
+def _circle_jacobian(case: Case) -> np.ndarray:
+    """Position Jacobians (n, 3, 6) in mm/rad along the case's target path, central
+    differences of ``kinematics.fk`` (h = 1e-6 rad), once per process."""
+    if case.name not in _JAC:
+        q = case.target
+        h = 1e-6
+        J = np.empty((q.shape[0], 3, 6))
+        for j in range(6):
+            d = np.zeros(6)
+            d[j] = h
+            J[:, :, j] = (kinematics.fk(q + d)[:, :3, 3] - kinematics.fk(q - d)[:, :3, 3]) / (2 * h)
+        _JAC[case.name] = J
+    return _JAC[case.name]
+
+
+def engineer_terms(ctrl, engine: str = "c", bound: float = math.inf, cases=None) -> dict:
+    """The engineer criterion's terms (module docstring) and their sum ``value``; with a
+    finite ``bound``, stops after the case whose partial sum reaches it (``pruned``)."""
+    cases = training_set() if cases is None else cases
+    n_all = 6 * sum(c.ticks for c in cases)
+    t = {k: 0.0 for k in ENG_TERMS}
+    fe_step = np.zeros(6)
+    fe = np.zeros(6)
+    u2 = 0.0
+    out = {"pruned": False}
+    for i, case in enumerate(cases):
+        _, _, q, u = _run_keep(ctrl, case, engine)
+        u2 += float(np.sum(u * u))
+        t["effort"] = ENG_EFFORT_WEIGHT * (u2 / n_all) / (ENG_EFFORT_REF ** 2)
+        if case.name == "step":
+            at = int(round(STEP_AT / TS))
+            tt = np.arange(case.ticks - at) * TS
+            os_, ts_ = np.zeros(6), np.zeros(6)
+            for j in range(6):
+                qj, b, s = q[at:, j], float(case.target[-1, j]), float(STEP_RAD[j])
+                os_[j] = response.overshoot_pct(qj, b, s)
+                ts_[j] = min(response.settling_s(tt, qj, b, s), float(tt[-1]))  # not settled: the window
+                fe_step[j] = response.final_error_rad(tt, qj, b)
+            fe = np.maximum(fe, fe_step)
+            t["overshoot"] = ENG_SPEC_WEIGHT * float(np.mean(_hinge(os_ / ENG_OVERSHOOT_PCT)))
+            t["settling"] = ENG_SPEC_WEIGHT * float(np.mean(_hinge(ts_ / ENG_SETTLING_S)))
+            out.update(overshoot_pct=os_, settling_s=ts_)
+        elif case.name == "circle":
+            k0 = int(round(CIRCLE_HOLD / TS))
+            e = case.target[k0:-1] - q[k0 + 1:]  # the reading after tick k's step, as e in eq. 13
+            ec = np.einsum("kij,kj->ki", _circle_jacobian(case)[k0:-1], e)
+            rms = float(np.sqrt(np.mean(np.sum(ec * ec, axis=1))))
+            t["tracking"] = rms / ENG_CIRCLE_RMS_MM
+            out["circle_rms_mm"] = rms
+        elif case.name == "disturbance":
+            tt = np.arange(case.ticks) * TS
+            fe = np.maximum(fe, [response.final_error_rad(tt, q[:, j], 0.0) for j in range(6)])
+        t["final"] = ENG_SPEC_WEIGHT * float(np.mean(_hinge(fe / ENG_FINAL_RAD)))
+        v = sum(t.values())
+        if not math.isfinite(v):
+            v = math.inf
+            break
+        if i + 1 < len(cases) and v >= bound:
+            out["pruned"] = True
+            break
+    out.update(t)
+    out["final_err_rad"] = fe
+    out["value"] = v
+    return out
+
+
+def _engineer(ctrl, cases, engine: str, bound: float) -> float:
+    if set(c.name for c in cases) != {"step", "circle", "disturbance"}:
+        raise ValueError("the engineer criterion needs the step, circle and disturbance cases")
+    return engineer_terms(ctrl, engine, bound, cases)["value"]
+
+
+def _rows(kind: str, X: np.ndarray, criterion: str = "mse", bound=None, gains: str = "group") -> list[float]:
+    """The criterion of each row of X; ``bound`` (n,) or None: per-row early termination
+    bounds (``score_params``)."""
+    b = np.full(len(X), math.inf) if bound is None else np.asarray(bound, float)
+    return [score_params(params(kind, x, gains), criterion, bound=float(bi)) for x, bi in zip(X, b)]
 
 
 class Evaluator(PoolEvaluator):
-    """Batch objective for ``beearm.optim``: rows split over a local process pool."""
+    """Batch objective for ``beearm.optim``: rows split over a local process pool; takes
+    per-row early-termination bounds (``bounded``)."""
 
-    def __init__(self, kind: str, workers: int | None = None, criterion: str = "mse"):
-        space(kind)
-        self.kind, self.criterion = kind, check_criterion(criterion)
-        super().__init__(partial(_rows, kind, criterion=criterion), workers)
+    bounded = True
+
+    def __init__(self, kind: str, workers: int | None = None, criterion: str = "mse", gains: str = "group"):
+        space(kind, gains)
+        self.kind, self.criterion, self.gains = kind, check_criterion(criterion), gains
+        super().__init__(partial(_rows, kind, criterion=criterion, gains=gains), workers)
 
 
 class DaskEvaluator(evaluators.DaskEvaluator):
     """Batch objective evaluated on a Dask ``distributed`` cluster (``tcp://host:port``)."""
 
-    def __init__(self, kind: str, scheduler, connect_timeout: float | None = None, criterion: str = "mse"):
-        space(kind)
-        self.kind, self.criterion = kind, check_criterion(criterion)
-        super().__init__(partial(_rows, kind, criterion=criterion), scheduler, connect_timeout=connect_timeout)
+    bounded = True
+
+    def __init__(self, kind: str, scheduler, connect_timeout: float | None = None, criterion: str = "mse",
+                 gains: str = "group"):
+        space(kind, gains)
+        self.kind, self.criterion, self.gains = kind, check_criterion(criterion), gains
+        super().__init__(partial(_rows, kind, criterion=criterion, gains=gains), scheduler,
+                         connect_timeout=connect_timeout)
 
 
-def evaluator(kind: str, workers: int | None = None, scheduler=None, criterion: str = "mse"):
-    """The batch objective for ``kind`` under ``criterion`` ("mse": eq. 13, or "itae"): on
-    the scheduler's cluster if given, else local."""
+def evaluator(kind: str, workers: int | None = None, scheduler=None, criterion: str = "mse", gains: str = "group"):
+    """The batch objective for ``kind`` under ``criterion`` ("mse": eq. 13, "itae" or
+    "engineer") over the gene layout ``gains``: on the scheduler's cluster if given, else local."""
     check_criterion(criterion)
     if scheduler is not None:
         if workers is not None:
             raise ValueError("workers and scheduler exclude each other (the cluster's workers evaluate)")
-        return DaskEvaluator(kind, scheduler, criterion=criterion)
-    return Evaluator(kind, workers, criterion)
+        return DaskEvaluator(kind, scheduler, criterion=criterion, gains=gains)
+    return Evaluator(kind, workers, criterion, gains)
 
 
 # -- parameter file output -----------------------------------------------------------------
@@ -491,8 +671,8 @@ def to_toml(p: dict, header: str = "") -> str:
     return "\n".join(out) + "\n"
 
 
-def write_params(path: str | Path, kind: str, x, header: str = "") -> None:
-    p = params(kind, x)
+def write_params(path: str | Path, kind: str, x, header: str = "", gains: str = "group") -> None:
+    p = params(kind, x, gains)
     text = to_toml(p, header)
     T.from_params(T.tomllib.loads(text))  # what is written must load
     Path(path).write_text(text)

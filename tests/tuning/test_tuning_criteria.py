@@ -1,0 +1,124 @@
+"""The engineer criterion, per-joint gains, the widened boxes and early termination: a
+bounded evaluation never reads below the true value, and an ABC run with early
+termination is the run without it, to the bit."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+from beearm import optim
+from beearm import tables as T
+from beearm.tuning import problem as tuning
+
+
+def _agent(kind: str, u: float, gains: str = "group") -> np.ndarray:
+    lo, hi = tuning.bounds(kind, gains)
+    return lo + u * (hi - lo)
+
+
+def test_engineer_engines_agree_and_terms_add_up():
+    x = _agent("pid", 0.55)
+    v = tuning.objective("pid", x, "engineer")
+    assert v == tuning.objective("pid", x, "engineer", engine="python")
+    ctrl = tuning.NativeCtrl.from_image(T.encode(T.from_params(tuning.params("pid", x))))
+    r = tuning.engineer_terms(ctrl)
+    assert r["value"] == v and not r["pruned"]
+    assert v == pytest.approx(sum(r[k] for k in tuning.ENG_TERMS), rel=1e-12)
+    assert all(r[k] >= 0 for k in tuning.ENG_TERMS)
+    # the tracking term is the circle's Cartesian RMS in units of the 0.1 mm target
+    assert r["tracking"] == pytest.approx(r["circle_rms_mm"] / tuning.ENG_CIRCLE_RMS_MM)
+
+
+def test_circle_jacobian_error_matches_fk_difference():
+    """The tracking term's Cartesian error is J(q*)·e: within 2 % of the FK difference at
+    3 mrad per joint (measured 1.4 %; second order in e, so less at smaller errors)."""
+    case = next(c for c in tuning.training_set() if c.name == "circle")
+    J = tuning._circle_jacobian(case)
+    rng = np.random.default_rng(2)
+    k = rng.integers(0, case.ticks, 50)
+    e = rng.normal(0, 3e-3, (50, 6))
+    lin = np.einsum("kij,kj->ki", J[k], e)
+    fk = tuning.kinematics.fk(case.target[k])[:, :3, 3] - tuning.kinematics.fk(case.target[k] - e)[:, :3, 3]
+    assert np.linalg.norm(lin - fk, axis=1).max() < 0.02 * np.linalg.norm(fk, axis=1).mean()
+
+
+@pytest.mark.parametrize("criterion", tuning.CRITERIA)
+def test_a_bound_never_reads_below_the_value(criterion):
+    p = tuning.params("pid", _agent("pid", 0.4))
+    full = tuning.score_params(p, criterion)
+    assert tuning.score_params(p, criterion, bound=full) == full  # reaching the bound only at the end: full
+    for frac in (0.05, 0.5, 0.95):
+        v = tuning.score_params(p, criterion, bound=frac * full)
+        assert frac * full <= v <= full
+
+
+@pytest.mark.parametrize("method", ["mabc", "abc"])
+@pytest.mark.parametrize("criterion", ["mse", "engineer"])
+def test_early_termination_leaves_the_run_bit_identical(method, criterion):
+    lo, hi = tuning.bounds("pid")
+    res = {}
+    for prune in (True, False):
+        with tuning.evaluator("pid", 1, criterion=criterion) as ev:
+            res[prune] = optim.make(method, ev, lo, hi, budget=36, seed=4, sn=4, prune=prune).run()
+    a, b = res[True], res[False]
+    assert a.f == b.f and a.x.tobytes() == b.x.tobytes() and a.evaluations == b.evaluations
+    assert np.asarray(a.history).tobytes() == np.asarray(b.history).tobytes()
+
+
+def test_pool_passes_bounds_in_row_order():
+    X = np.stack([_agent("pid", u) for u in (0.2, 0.5, 0.7, 0.9)])
+    with tuning.Evaluator("pid", workers=1) as e1, tuning.Evaluator("pid", workers=2) as e2:
+        full = e1(X)
+        bound = np.array([math.inf, 0.5 * full[1], math.inf, 0.5 * full[3]])
+        a, b = e1(X, bound=bound), e2(X, bound=bound)
+    assert a.tobytes() == b.tobytes()
+    assert a[0] == full[0] and a[2] == full[2]
+    assert np.all(a >= np.minimum(bound, full)) and np.all(a <= full)
+
+
+def test_per_joint_gains_decode_joint_by_joint():
+    lo, hi = tuning.bounds("fopid", "joint")
+    assert lo.size == tuning.bounds("fopid")[0].size + 12
+    x = lo + np.linspace(0.1, 0.9, lo.size) * (hi - lo)
+    p = tuning.params("fopid", x, "joint")
+    names = [g.name for g in tuning.space("fopid", "joint")]
+    for j, jd in enumerate(p["joint"]):
+        assert jd["kp"] == round(10 ** x[names.index(f"log_kp_{j + 1}")], 6)
+    assert len({jd["kp"] for jd in p["joint"]}) == 6
+    for corner in (lo, hi):
+        tuning.decode("fopid", corner, "joint")  # the firmware parser's checks
+    with pytest.raises(ValueError):
+        tuning.space("fopid", "pairs")
+
+
+def test_committed_tables_sit_inside_the_widened_boxes():
+    """The eq. 13 tables sat on ki = 20, kd = 0.005 and scale_e = 16, the old bounds; each
+    is now strictly inside its box."""
+    for kind in tuning.KINDS:
+        p = T.load_params(T.TUNED_FILES[kind])
+        for j in p["joint"]:
+            assert 0.05 < j["ki"] < tuning.KI_MAX and tuning.KD_MIN < j["kd"] < 2.0
+        if kind != "pid":
+            assert p["defaults"]["fuzzy"]["scale_e"] < tuning.SCALE_E_MAX
+
+
+def test_skipped_mujoco_stages_change_nothing():
+    """The tuning plant skips contact detection and island discovery (tuning._plant): the
+    episode's sums are those of the full pipeline, to the bit, for a random agent of each kind."""
+    plant = tuning._plant()
+    flags = plant.model.opt.disableflags
+    assert flags != 0
+    rng = np.random.default_rng(11)
+    try:
+        for kind in tuning.KINDS:
+            ctrl = tuning.NativeCtrl(tuning.decode(kind, _agent(kind, rng.random())))
+            fast = [tuning._episode_c(ctrl, c) for c in tuning.training_set()]
+            plant.model.opt.disableflags = 0
+            full = [tuning._episode_c(ctrl, c) for c in tuning.training_set()]
+            plant.model.opt.disableflags = flags
+            assert fast == full, kind
+    finally:
+        plant.model.opt.disableflags = flags
