@@ -30,8 +30,11 @@ def run() -> str:
         ("co-simulation session wall time", f"{sess:.1f} s"),
         ("**simulated FPGA cycles per wall second**", f"**{cyc / sess / 1e6:.2f} M/s**"),
         ("**co-simulation real-time factor**", f"**{r['sim_s'] / sess:.3f}×** (target ≥ 0.2×)"),
-        ("RTL evaluated (pass 1 + pass 2 + bus), cycles per RTL wall second",
-         f"{st['cycles_evaluated'] / st['rtl_wall_s'] / 1e6:.2f} M/s ({st['eval']} eval)"),
+        ("simulated FPGA cycles per CPU second of fw-cosim (the machine's load taken out)",
+         f"{cyc / st['process_cpu_s'] / 1e6:.2f} M/s, real-time factor {r['sim_s'] / st['process_cpu_s']:.3f}×"),
+        ("RTL evaluated (pass 1 + pass 2 + bus), cycles per RTL wall second / per RTL CPU second",
+         f"{st['cycles_evaluated'] / st['rtl_wall_s'] / 1e6:.2f} / {st['cycles_evaluated'] / st['rtl_cpu_s'] / 1e6:.2f} M/s "
+         f"({st['model']} model, {st['eval']} eval)"),
         ("share of the session spent in the RTL", f"{100 * st['rtl_wall_s'] / sess:.0f} %"),
         ("SIL real-time factor, same spec, same run", f"{r['sim_s'] / (r['sil_session_s'] or r['sil_wall_s']):.1f}×"),
         ("bus: reads / writes / cycles, max cycles in one tick",
@@ -53,13 +56,16 @@ def run() -> str:
     out = ["| quantity | value |", "| --- | --- |"] + [f"| {a} | {b} |" for a, b in rows]
     out.append("")
     us = st["rtl_wall_s"] / st["cycles_evaluated"] * 1e6
+    us_cpu = st["rtl_cpu_s"] / st["cycles_evaluated"] * 1e6
     out.append(
         f"What limits it: Verilator evaluates the whole core (six PWM and six QEP channels, "
         f"the bank's decode and read mux, the snapshot) on every clock: {us:.2f} µs per "
-        f"evaluated clock here, the generated posedge block called directly (the input block "
-        f"only when an input changed: 2.4× Verilator's public eval() in a free-running loop, "
-        f"bit-identical logs tested by tests/rig/test_cosim.py); pass 1 adds "
-        f"{100 * st['pass1_cycles'] / cyc:.0f} % (completed by the PWM's periodicity in "
-        f"{st['pass1_predicted']} of {st['ticks']} periods, docs/cosim.md).  One thread "
-        f"(one core), on a 2-core machine shared with other jobs.")
+        f"evaluated clock of wall time here ({us_cpu:.2f} µs of CPU time), the core's reset "
+        f"tied low (folded out of every register) and the generated posedge block called "
+        f"directly (the input block only when an input changed); bit-identical logs to the "
+        f"reference model (reset pin, public eval()) tested by tests/rig/test_cosim.py; "
+        f"pass 1 adds {100 * st['pass1_cycles'] / cyc:.0f} % (completed by the PWM's "
+        f"periodicity in {st['pass1_predicted']} of {st['ticks']} periods, docs/cosim.md).  "
+        f"One thread (one core), on a 2-core machine shared with other jobs: the wall-time "
+        f"figures carry the machine's load, the CPU-time ones do not.")
     return "\n".join(out)

@@ -62,11 +62,18 @@ def sil_q16(counts):
     return np.floor((counts * k + 2 ** (armconfig.K_SHIFT - 1)) / 2 ** armconfig.K_SHIFT)
 
 
-def test_direct_eval_equals_public_eval(exe, tmp_path):
+def test_direct_eval_equals_public_eval(exe, tmp_path, monkeypatch):
+    """fw-cosim (the core with its reset tied low, Verilator's generated posedge and input
+    blocks called directly) against fw-cosim-ref (the core itself as the top, reset
+    through its pin at power-up, Verilator's public eval() twice per clock): identical
+    logs and cycle counts (docs/cosim.md, Speed)."""
     spec = _hold(30, "cosim-eval")
     a = _run(spec, tmp_path, cosim_env=cosim.env(eval_mode="direct"))
+    ref = cosim.build(reference=True)
+    monkeypatch.setattr(cosim, "build", lambda *a, **k: ref)
     b = hil.run(spec, controller="cosim", workdir=tmp_path / "public", cosim_env=cosim.env(eval_mode="public"))
     assert a.meta["cosim"]["eval"] == "direct" and b.meta["cosim"]["eval"] == "public"
+    assert a.meta["cosim"]["model"] == "rst_tied" and b.meta["cosim"]["model"] == "reset_pin"
     for f in ("q", "counts", "duty", "duty_applied", "enable"):
         np.testing.assert_array_equal(a.log[f], b.log[f], err_msg=f)
     assert a.meta["cosim"]["cycles"] == b.meta["cosim"]["cycles"]
@@ -175,15 +182,41 @@ def test_hung_cpu_through_rtl(exe, tmp_path):
 def test_stuck_encoder_phase_is_not_a_quadrature_error(exe, tmp_path):
     """Encoder 1's phase A stuck from tick 30 while joint 1 is commanded 0.05 rad: x4
     decoding sees only legal B edges, so the count dithers by one and stops following —
-    no QERR, and the firmware does not notice (a found gap, docs/cosim.md)."""
+    no QERR (by design: an illegal transition needs both phases to change in one sample),
+    and the firmware does not notice (a found gap, docs/cosim.md).  The signature is in
+    the register the firmware already reads every tick, QEP0_STATUS: A frozen, B still
+    toggling, DIR alternating and SAME_DIR = 0 (every counted edge reverses)."""
+    from beearm.hw import regmap
+
     spec = RunSpec("cosim-stuck", "fopid", E.HOME_Q, 110,
                    [Command(2, "arm"), Command(10, "traj_joint_move", ((0.05, -0.4, 0.0, -0.9, 0.0, 0.0),))])
-    r = _run(spec, tmp_path, cosim_env=cosim.env(faults="stuck:0@30"))
+    trace = tmp_path / "bus.trace"
+    r = _run(spec, tmp_path, cosim_env=cosim.env(faults="stuck:0@30", trace=trace))
     plant = sil_q16(r.log["counts"])[:, 0] / 65536
     meas = r.log["q_measured"][:, 0]
     assert plant[-1] - plant[30] > 0.03  # the joint moved ~1500 counts ...
     assert np.abs(meas[31:] - meas[30]).max() < 1e-4  # ... the firmware saw a few counts
     assert r.meta["faults"] == []
+    status = f"{regmap.MAP['QEP0_STATUS'].offset:x}"
+    reads, tick = {}, 0  # QEP0_STATUS values read in each tick
+    for ln in trace.read_text().splitlines():
+        f = ln.split()
+        if f[0] == "S":
+            tick = int(f[1])
+        elif f[0] == "R" and f[1] == status:
+            reads.setdefault(tick, []).append(int(f[2], 16))
+    after = [v for k in range(36, 110) for v in reads.get(k, [])]
+    assert len(after) >= 70
+    lsb = {fl.name: fl.lsb for fl in regmap.MAP["QEP0_STATUS"].fields}
+    same_dir, a_bit, b_bit, dir_bit, qerr = (lsb[n] for n in ("SAME_DIR", "A", "B", "DIR", "QERR"))
+
+    def bit(v, pos):
+        return (v >> pos) & 1
+
+    assert all(bit(v, same_dir) == 0 for v in after)  # stuck A: every counted edge reverses
+    assert len({bit(v, dir_bit) for v in after}) == 2
+    assert len({bit(v, a_bit) for v in after}) == 1 and len({bit(v, b_bit) for v in after}) == 2
+    assert not any(bit(v, qerr) for v in after)
 
 
 def hil_fault(r, name) -> bool:

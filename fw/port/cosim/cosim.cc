@@ -62,6 +62,9 @@
  *                              completing it by the PWM's periodicity where that is exact
  *   BEEARM_COSIM_EVAL          public: Verilator's eval() twice per clock instead of the
  *                              direct calls of its generated scheduler (see step()) */
+#include <sys/resource.h>
+#include <time.h>
+
 #include <chrono>
 #include <cstdint>
 #include <cstdio>
@@ -89,6 +92,15 @@ uint64_t bk_cosim_now_ns(void);
  * directly skips the negedge eval and the input block when no input changed. */
 void Vbeearm_core___024root___ico_sequent__TOP__0(Vbeearm_core___024root *vlSelf);
 void Vbeearm_core___024root___nba_sequent__TOP__0(Vbeearm_core___024root *vlSelf);
+#endif
+
+/* Internal signals of the core inside the model (public_flat_rd in cosim.vlt). */
+#ifdef COSIM_RST_TIED
+#define CORE_SIG(name) cosim_top__DOT__core__DOT__##name
+#define COSIM_MODEL "rst_tied"
+#else
+#define CORE_SIG(name) beearm_core__DOT__##name
+#define COSIM_MODEL "reset_pin"
 #endif
 
 namespace {
@@ -167,7 +179,7 @@ struct Sim {
     std::vector<uint32_t> ring_pat; /* pass 1: packed drive pins of the last P samples */
     bool drives_were_on = false;
     int64_t qerr_glitch_cycle = -1, overrun_reads = 0;
-    double wall_s = 0;
+    double wall_s = 0, cpu_s = 0;
     FILE *trace = nullptr;
     std::string stats_path;
     uint32_t trace_tick = 0;
@@ -270,7 +282,7 @@ void settle()
 inline bool step()
 {
     settle();
-    bool tick = S.r->beearm_core__DOT__tick_status_pending_set;
+    bool tick = S.r->CORE_SIG(tick_status_pending_set);
     if (S.fast) {
 #ifndef COSIM_PUBLIC_EVAL_ONLY
         S.r->clk = 1;
@@ -492,20 +504,29 @@ void parse_faults(const char *s)
     }
 }
 
+double process_cpu_s()
+{
+    rusage ru;
+    getrusage(RUSAGE_SELF, &ru);
+    return (double)ru.ru_utime.tv_sec + 1e-6 * (double)ru.ru_utime.tv_usec + (double)ru.ru_stime.tv_sec +
+           1e-6 * (double)ru.ru_stime.tv_usec;
+}
+
 void write_stats()
 {
     if (S.stats_path.empty()) return;
     FILE *f = std::fopen(S.stats_path.c_str(), "w");
     if (!f) return;
     std::fprintf(f,
-                 "{\"backend\": \"cosim\", \"eval\": \"%s\", \"bridge\": %d, \"preset\": %d,\n"
+                 "{\"backend\": \"cosim\", \"model\": \"%s\", \"eval\": \"%s\", \"bridge\": %d, \"preset\": %d,\n"
                  " \"cycles\": %llu, \"cycles_evaluated\": %llu, \"pass1_cycles\": %llu, \"ticks\": %llu,\n"
                  " \"rtl_wall_s\": %.6f, \"reads\": %llu, \"writes\": %llu, \"bus_cycles\": %llu,\n"
                  " \"tick_bus_cycles_max\": %llu, \"slverr\": %llu, \"voltage_mismatch\": %llu,\n"
                  " \"swallowed_writes\": %llu, \"last_pet_cycle\": %llu, \"drives_off_cycle\": %llu,\n"
                  " \"wdog_timeout\": %llu, \"glitch_cycle\": %lld, \"overrun_reads\": %lld,\n"
-                 " \"pass1\": \"%s\", \"pass1_predicted\": %llu, \"deadtime\": %u, \"config_rewrites\": %llu}\n",
-                 S.fast ? "direct" : "public", (int)S.bridge, (int)S.preset, (unsigned long long)S.now,
+                 " \"pass1\": \"%s\", \"pass1_predicted\": %llu, \"deadtime\": %u, \"config_rewrites\": %llu,\n"
+                 " \"rtl_cpu_s\": %.6f, \"process_cpu_s\": %.6f}\n",
+                 COSIM_MODEL, S.fast ? "direct" : "public", (int)S.bridge, (int)S.preset, (unsigned long long)S.now,
                  (unsigned long long)S.evaluated, (unsigned long long)S.pass1_cycles,
                  (unsigned long long)S.ticks, S.wall_s, (unsigned long long)S.reads,
                  (unsigned long long)S.writes, (unsigned long long)S.bus_cycles,
@@ -514,13 +535,26 @@ void write_stats()
                  (unsigned long long)S.last_pet_cycle, (unsigned long long)S.bite_pins_cycle,
                  (unsigned long long)S.wdog_timeout, (long long)S.qerr_glitch_cycle,
                  (long long)S.overrun_reads, S.predict ? "periodic" : "full", (unsigned long long)S.predicted,
-                 S.bridge == BR_LAP ? S.deadtime : 0u, (unsigned long long)S.config_rewrites);
+                 S.bridge == BR_LAP ? S.deadtime : 0u, (unsigned long long)S.config_rewrites, S.cpu_s,
+                 process_cpu_s());
     std::fclose(f);
+}
+
+double cpu_now() /* this thread's CPU time: what the RTL costs on a machine shared with other jobs */
+{
+    timespec ts;
+    clock_gettime(CLOCK_THREAD_CPUTIME_ID, &ts);
+    return (double)ts.tv_sec + 1e-9 * (double)ts.tv_nsec;
 }
 
 struct Clock {
     std::chrono::steady_clock::time_point t0 = std::chrono::steady_clock::now();
-    ~Clock() { S.wall_s += std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count(); }
+    double c0 = cpu_now();
+    ~Clock()
+    {
+        S.wall_s += std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+        S.cpu_s += cpu_now() - c0;
+    }
 };
 
 void build_model()
@@ -561,10 +595,19 @@ void build_model()
     if (const char *tp = std::getenv("BEEARM_COSIM_TRACE")) S.trace = std::fopen(tp, "w");
     std::atexit(write_stats);
 
-    /* power-up: every input low, encoders at count 0, reset for 4 clocks (public eval,
-     * which also runs Verilator's initial/settle code) */
+    /* power-up: every input low, encoders at count 0 (public eval, which also runs
+     * Verilator's initial/settle code: every register takes its declared initial value) */
     std::memset(S.gen, 0, sizeof S.gen);
     S.top->clk = 0;
+#ifdef COSIM_RST_TIED
+    /* reset tied low (cosim_top): the initial values are the reset values (Amaranth's
+     * init), so this is the state the reset below leaves (beearm.rig.cosim.tied_ok;
+     * tests/rig/test_cosim.py compares the two models' runs) */
+    idle_bus();
+    set_encoder_pins();
+    S.top->eval();
+#else
+    /* the reference model: reset through the core's pin for 4 clocks */
     S.top->rst = 1;
     idle_bus();
     set_encoder_pins();
@@ -577,8 +620,10 @@ void build_model()
     }
     S.top->rst = 0;
     S.top->eval();
+#endif
     S.dirty = true;
-    std::fprintf(stderr, "fw-cosim: Verilated beearm_core, %s eval, bridge %s\n", S.fast ? "direct" : "public",
+    std::fprintf(stderr, "fw-cosim: Verilated beearm_core (%s), %s eval, bridge %s\n", COSIM_MODEL,
+                 S.fast ? "direct" : "public",
                  S.bridge == BR_PWM_DIR ? "pwm_dir" : S.bridge == BR_LAP ? "lap" : "in1_in2");
 }
 
