@@ -37,8 +37,13 @@ void bk_ctrl_step(bk_ctrl_state_t *s, const bk_table_t *t, const int32_t target[
             g[BK_GAIN_KI] = p->ki;
             g[BK_GAIN_KD] = p->kd;
         }
-        duty[j] = bk_fopid_step(&s->joint[j], p, target[j], measured[j], ff ? ff->dq_ref[j] : 0,
-                                ff ? ff->u[j] : 0, g);
+        int32_t tj = target[j], mj = measured[j];
+        if (p->d_source == BK_D_SOURCE_VELOCITY) {
+            if (!s->primed) s->origin[j] = measured[j];
+            tj = bk_sub_sat32(tj, s->origin[j]);
+            mj = bk_sub_sat32(mj, s->origin[j]);
+        }
+        duty[j] = bk_fopid_step(&s->joint[j], p, tj, mj, ff ? ff->dq_ref[j] : 0, ff ? ff->u[j] : 0, g);
     }
     s->primed = 1;
 }

@@ -18,7 +18,7 @@
  * metres.  R_0 = I, o_0 = 0; for i = 1..6, θ = q_i + offset_i, (c, s) = (cos θ, sin θ):
  *   x_i = c·x_{i−1} + s·y_{i−1};   y' = c·y_{i−1} − s·x_{i−1}
  *   y_i = cα_i·y' + sα_i·z_{i−1};  z_i = cα_i·z_{i−1} − sα_i·y'
- *   o_i = (o_{i−1} + d_i·z_{i−1}) + a_i·x_i
+ *   o_i = (o_{i−1} + d_i·z_{i−1}) + a_i·x_i   (terms with d_i = 0 or a_i = 0 not formed)
  * (R_i = R_{i−1}·Rz(θ)·Rx(α), columns x, y, z).  With g0 = (0, 0, −G), the triple product
  * (z × r)·g0 = −G·(z_x r_y − z_y r_x) needs only x and y: accumulating from the tip
  *   S = Σ_{i≥j} (m_i·o_i + R_i h_i)_{x,y},  M = Σ_{i≥j} m_i,
@@ -55,6 +55,11 @@ static void frames(const double q[BK_FF_JOINTS], frames_t *f)
         f->o[0][r] = 0.0;
         for (int c = 0; c < 3; c++) f->R[0][c][r] = c == r ? 1.0 : 0.0;
     }
+    /* Unrolled, so each joint's twist is a constant: where cos α or sin α is exactly 0
+     * (every twist of this arm is a multiple of 90°) its product is not formed — the same
+     * value as the general formula but for the sign of a zero.  o's z component is not
+     * needed by the gravity model (g0 is along z) and is left 0. */
+#pragma GCC unroll 8
     for (int i = 0; i < BK_FF_JOINTS; i++) {
         const double th = q[i] + OFFSET[i];
         const double c = cos(th), s = sin(th), ca = COS_A[i], sa = SIN_A[i];
@@ -64,10 +69,24 @@ static void frames(const double q[BK_FF_JOINTS], frames_t *f)
         for (int r = 0; r < 3; r++) {
             const double yp = c * y0[r] - s * x0[r];
             x[r] = c * x0[r] + s * y0[r];
-            y[r] = ca * yp + sa * z0[r];
-            z[r] = ca * z0[r] - sa * yp;
-            f->o[i + 1][r] = (f->o[i][r] + d * z0[r]) + a * x[r];
+            if (ca == 0.0) {
+                y[r] = sa * z0[r];
+                z[r] = -(sa * yp);
+            } else if (sa == 0.0) {
+                y[r] = ca * yp;
+                z[r] = ca * z0[r];
+            } else {
+                y[r] = ca * yp + sa * z0[r];
+                z[r] = ca * z0[r] - sa * yp;
+            }
         }
+        for (int r = 0; r < 2; r++) {
+            double o = f->o[i][r];
+            if (d != 0.0) o += d * z0[r];
+            if (a != 0.0) o += a * x[r];
+            f->o[i + 1][r] = o;
+        }
+        f->o[i + 1][2] = 0.0;
     }
 }
 
@@ -135,7 +154,7 @@ int32_t bk_ff_quantise(double u)
     const double y = u * 65536.0;
     if (!(y == y)) return 0;
     const double a = fabs(y) > (double)BK_FF_U_MAX ? (double)BK_FF_U_MAX : fabs(y);
-    const int32_t r = (int32_t)floor(a + 0.5);
+    const int32_t r = (int32_t)(a + 0.5); /* a + 0.5 ≥ 0: truncation is floor */
     return y < 0.0 ? -r : r;
 }
 

@@ -84,3 +84,30 @@ def test_tuning_episode_duties_equal_fw_host_sil_log(kind, fw_exe, tmp_path):
         bumped[100, 1] += bump
         a, b = getattr(_episode(image, bumped, arm_at), field), getattr(rec, field)
         assert np.array_equal(a[:100], b[:100]) and not np.array_equal(a, b), (bump, field)
+
+
+@pytest.mark.parametrize("kind,d_source", [("fopid", "velocity"), ("pid", "error")])
+def test_tuning_episode_with_feedforward_equals_fw_host(kind, d_source, fw_exe, tmp_path):
+    """The same with a non-zero feedforward (the datasheet set and the MuJoCo links' θ_g,
+    beearm.sim.inertial) and another derivative source: the episode's bk_ff_step of the
+    logged set-point (at rest between the steps: q̇ = q̈ = 0) and fw-host's agree bit for bit."""
+    from beearm.sim import inertial
+
+    p = tables.load_params(tables.TUNED_FILES[kind])
+    for d in [p["defaults"], *p.get("joint", [])]:
+        d.pop("d_on_measurement", None)
+    p["defaults"]["d_source"] = d_source
+    p["feedforward"] = inertial.feedforward_section()
+    t = tables.from_params(p)
+    assert t.has_ff
+    image = tables.encode(t)
+    log = _sil(kind, image, fw_exe, tmp_path)
+    arm_at = int(np.flatnonzero(log["state"] == 1)[0])
+    rec = _episode(image, log["q_target"], arm_at)
+    applied = np.rint(log["duty_applied"] * 32768).astype(np.int64)
+    assert np.array_equal(rec.raw.astype(np.int64), applied)
+    assert np.array_equal(_telemetry_q15(rec.duty), np.rint(log["duty"] * 32768).astype(np.int64))
+    assert np.array_equal(rec.measured.astype(np.int64), np.rint(log["q_measured"] * 65536).astype(np.int64))
+    # the feedforward is in those duties: without it the episode's commands differ
+    plain = tables.encode(tables.from_params({k: v for k, v in p.items() if k != "feedforward"}))
+    assert not np.array_equal(_episode(plain, log["q_target"], arm_at).duty, rec.duty)

@@ -87,7 +87,9 @@ class Ctrl:
         self.state = fopid.FopidState.zeros(JOINTS)
         self.e_prev = np.zeros(JOINTS, np.int64)
         self.gains = np.zeros((JOINTS, 3), np.int64)
+        self.origin = np.zeros(JOINTS, np.int64)
         self.primed = False
+        self._vel = np.array([p.d_source == fopid.D_SOURCE_VELOCITY for p in self.cfg.joints])
 
     def step(self, target, measured, u_ff=None, dq_ref=None) -> np.ndarray:
         """One tick; ``u_ff`` (feedforward duty) and ``dq_ref`` (set-point velocity), six
@@ -103,8 +105,18 @@ class Ctrl:
                 self.gains[j] = self._fz.schedule(cfg.fuzzy[j], e[j:j + 1], de[j:j + 1])[0]
         else:
             self.gains[:] = [[p.kp, p.ki, p.kd] for p in cfg.joints]
+        target, measured = self._shift(target, measured)
         self.primed = True
         return fopid.step(self.state, self.params, target, measured, self.gains, dq_ref, u_ff)
+
+    def _shift(self, target, measured):
+        """d_source VELOCITY joints: relative to the first measurement after reset (ctrl.h)."""
+        if not self._vel.any():
+            return target, measured
+        if not self.primed:
+            self.origin = np.where(self._vel, measured, 0)
+        return (np.where(self._vel, fx.sub_sat32(target, self.origin), target),
+                np.where(self._vel, fx.sub_sat32(measured, self.origin), measured))
 
     def run(self, target, measured, u_ff=None, dq_ref=None) -> np.ndarray:
         """n ticks at once: target/measured (n, 6) → duty (n, 6), identical to n ``step``
@@ -125,6 +137,11 @@ class Ctrl:
             self.e_prev = e[-1].copy()
         else:
             gains = np.broadcast_to(np.array([[p.kp, p.ki, p.kd] for p in cfg.joints]), (n, JOINTS, 3))
+        if self._vel.any() and not self.primed:
+            self.origin = np.where(self._vel, measured[0], 0)
+        if self._vel.any():
+            target = np.where(self._vel, fx.sub_sat32(target, self.origin), target)
+            measured = np.where(self._vel, fx.sub_sat32(measured, self.origin), measured)
         self.primed = True
         duty = np.empty((n, JOINTS), np.int64)
         for k in range(n):

@@ -1,0 +1,43 @@
+"""Closed loop, SIL (fw-host against the MuJoCo plant): the feedforward of issue 13 makes the
+circle markedly better.  The tuned FOPID table as committed (derivative on measurement, no
+feedforward) against the same table with the datasheet feedforward (beearm.sim.inertial)
+and the derivative on q̇_ref − q̇.  Measured when written (docs/control.md "Feedforward"):
+cart RMS 1.29 → 0.061 mm, max 1.98 → 0.37 mm; the thresholds leave a wide margin."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from beearm import tables
+from beearm.rig import experiments as E
+from beearm.rig import hil
+from beearm.rig import metrics as M
+from beearm.sim import inertial
+from conftest import fw_build
+
+
+def _image(kind: str, ff: bool, d_source: str) -> bytes:
+    p = tables.load_params(tables.TUNED_FILES[kind])
+    for d in [p["defaults"], *p.get("joint", [])]:
+        d.pop("d_on_measurement", None)
+    p["defaults"]["d_source"] = d_source
+    if ff:
+        p["feedforward"] = inertial.feedforward_section()
+    return tables.encode(tables.from_params(p))
+
+
+def _circle(kind, image, exe, tmp_path, name):
+    spec = E.circle_spec(kind, table_image=image, name=name)
+    r = hil.run(spec, controller=exe, workdir=tmp_path / name)
+    assert r.meta["table_ok"] and not r.meta["faults"] and r.meta["telemetry_missing"] == 0
+    return M.metrics(r.log, spec.meta), r.log
+
+
+def test_feedforward_improves_the_circle(tmp_path):
+    exe = fw_build("host", "fw-host") / "fw-host"
+    off, _ = _circle("fopid", _image("fopid", False, "measurement"), exe, tmp_path, "off")
+    on, log = _circle("fopid", _image("fopid", True, "velocity"), exe, tmp_path, "on")
+    assert off["cart_rms_mm"] > 0.8  # the baseline is what the feedforward fixes (can fail)
+    assert on["cart_rms_mm"] < 0.25 and on["cart_rms_mm"] < 0.25 * off["cart_rms_mm"], (off, on)
+    assert on["cart_max_mm"] < 0.8 and on["cart_max_mm"] < 0.5 * off["cart_max_mm"], (off, on)
+    assert np.all(np.isfinite(log["duty"])) and np.abs(log["duty"]).max() < 1.0  # not saturated
