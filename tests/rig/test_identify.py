@@ -2,8 +2,9 @@
 
 Without runs (fast): the excitation stays inside the limits and clear of the base; the
 fit recovers a synthetic model exactly (rank, base parameters, min-norm θ_g); the written
-file is the [feedforward] section of the spec, alone or merged, and — with the table
-support of issue #13 — exports to an image that validates; bad input fails clearly.
+file is the [feedforward] section of the spec, alone or merged, and exports (`beearm
+export`) to an image that validates and carries the identified values; the truth and the
+datasheet are those of the feedforward reference models; bad input fails clearly.
 
 On the MuJoCo arm (SIL, fw-host with the tuned PID; the "quick" excitation, ≈ 2 × 125 s of
 plant time), docs/identification.md "Tolerances":
@@ -56,6 +57,23 @@ def test_excitation_inside_limits_and_clear_of_the_base():
             assert 0 < a < b <= spec.ticks and kind in ("static", "sweep")
     # a pose with the forearm folded down through the pedestal is refused
     assert not I.collision_free(dyn, np.array([0.0, 1.9, 0.0, 0.3, 0.0, 0.0]))
+
+
+def test_truth_and_datasheet_agree_with_the_feedforward_reference_models():
+    """The identification's truth (MuJoCo's link_inertial in D-H frames) and datasheet are
+    the ones of issue #13's reference models (beearm.sim.inertial, beearm.arm.gravity),
+    and pinocchio's Y_g is the firmware twin's regressor."""
+    inertial = pytest.importorskip("beearm.sim.inertial")
+    from beearm.arm import gravity as G
+
+    links = I.true_links()
+    assert np.allclose(D.gravity_params(links).ravel(), inertial.true_theta(), atol=1e-12)
+    ds, ref = I.datasheet(), inertial.datasheet_ff()
+    for k in ("ff_tau", "ff_v", "ff_c", "ff_c_vel"):
+        assert np.allclose(ds[k], ref[k], rtol=1e-12), k
+    dyn = D.Dynamics()
+    for q in I.random_poses(10, seed=3):
+        assert np.allclose(dyn.gravity_regressor(q), G.regressor(q), atol=1e-12)
 
 
 def _synthetic(seed=0, n=1500, noise=1e-5):
@@ -136,8 +154,6 @@ def test_merge_replaces_the_section(tmp_path):
 
 
 def test_merged_file_exports_to_an_image_that_validates(tmp_path):
-    if not hasattr(tables, "FF_KEYS"):
-        pytest.skip("table support for [feedforward] (issue #13) not in this tree")
     f = _fit_for_file()
     out = I.write(f, tmp_path / "merged.toml", merge=ROOT / "host/beearm/data/tuned_fopid.toml")
     assert cli_main(["export", str(out), "-o", str(tmp_path / "t.bin")]) == 0

@@ -58,7 +58,7 @@ from beearm.sim import armconfig
 from beearm.sim import model as arm_model
 from beearm.sim import params as plant_params
 
-FF_C_VEL = 0.01  # rad/s: the Coulomb ramp half-width fixed in the fit (the table's default)
+FF_C_VEL = tables.FF_C_VEL_DEFAULT  # rad/s: the Coulomb ramp half-width fixed in the fit (the table's default)
 ARM_TICK = 2
 START_TICK = 300  # first motion: 0.3 s of holding after arming
 RANK_RTOL = 1e-6  # σ_i/σ_max of the column-scaled regressor below this: not identifiable
