@@ -122,3 +122,21 @@ def test_skipped_mujoco_stages_change_nothing():
             assert fast == full, kind
     finally:
         plant.model.opt.disableflags = flags
+
+
+def test_fuzzy_set_check_memo_is_transparent():
+    """beearm.control.fuzzy remembers sets it passed (18 checks per candidate): the same
+    reciprocals as the check itself, and an invalid set still raises every time."""
+    from beearm import fixedpoint as fx
+    from beearm.control import fuzzy
+
+    c, w = tuning.mf_sets(1.2, 0.8)
+    cq, wq = [fx.to_q30(v) for v in c], [fx.to_q30(v) for v in w]
+    fuzzy._VALID.clear()
+    a = fuzzy._validate_sets(cq, wq, "t", "_e")
+    assert fuzzy._validate_sets(cq, wq, "t", "_e") == a == fuzzy._check_sets(cq, wq, "t", "_e")
+    bad = list(wq)
+    bad[3] = bad[3] // 4  # AZ too narrow: no overlap with its neighbours
+    for _ in range(2):
+        with pytest.raises(fuzzy.FuzzyError):
+            fuzzy._validate_sets(cq, bad, "t", "_e")

@@ -129,7 +129,27 @@ def mu_scalar(x: int, c: int, w: int, r: int) -> int:
     return ONE - ((d * r + (1 << (MU_SHIFT - 1))) >> MU_SHIFT)
 
 
+# Sets already found valid → their reciprocal widths.  A table's sets are checked once per
+# joint and again by validate_table/encode (18 times per tuning candidate, the coverage
+# scan ~10 % of an evaluation's CPU); the check is a pure function of (c, w), and only a
+# pass is remembered (a failure raises with its path every time).
+_VALID: dict[tuple, tuple] = {}
+_VALID_MAX = 4096
+
+
 def _validate_sets(c: list[int], w: list[int], path: str, sfx: str) -> list[int]:
+    key = (tuple(c), tuple(w))
+    hit = _VALID.get(key)
+    if hit is not None:
+        return list(hit)
+    r = _check_sets(c, w, path, sfx)
+    if len(_VALID) >= _VALID_MAX:
+        _VALID.clear()
+    _VALID[key] = tuple(r)
+    return r
+
+
+def _check_sets(c: list[int], w: list[int], path: str, sfx: str) -> list[int]:
     if len(c) != N_SETS or len(w) != N_SETS:
         raise FuzzyError("FUZZY_SET_COUNT", path, f"need exactly {N_SETS} centres and widths")
     for i in range(N_SETS):
