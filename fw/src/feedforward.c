@@ -25,7 +25,7 @@
  *   g_j = G·(z_{j−1,x}·(S_y − M·o_{j−1,y}) − z_{j−1,y}·(S_x − M·o_{j−1,x})).
  * The regressor writes the same sums per parameter: Y[j][4i] = G·(z_x·Δo_y − z_y·Δo_x),
  * Δo = o_i − o_{j−1}; Y[j][4i+1+k] = G·(z_x·R_i[1][k] − z_y·R_i[0][k]) for i ≥ j, else 0.
- * Cost: six sin/cos pairs and ~200 flops; skipped entirely by the runtime when the
+ * Cost: six sin/cos pairs (sincos_ff below) and ~200 flops; skipped entirely by the runtime when the
  * table's feedforward is all zero (bk_table_t.ff_on).  Bench: docs/benchmarks.md.
  */
 #include "beearm/feedforward.h"
@@ -42,6 +42,37 @@ static const double A_MM[BK_FF_JOINTS] = BK_DH_A_INIT;
 
 #define Q16_TO (1.0 / 65536.0)
 #define Q24_TO (1.0 / 16777216.0)
+
+/* sin and cos of one angle (the cost of the feedforward is mostly these six pairs: libm's
+ * sin + cos are ~150 Cortex-A9 instructions a pair, this ~60).  Cody-Waite reduction by
+ * π/2 (fdlibm's two-part constant: exact k·PIO2_1 for |k| < 2^20), then fdlibm's kernel
+ * polynomials on |r| ≤ π/4 (k_sin.c S1..S6, k_cos.c C1..C6) in their plain Horner form;
+ * |error| ≤ 2.3·10⁻¹⁶ (tests/control/test_feedforward.py).  |x| ≥ 2^20 rad or NaN: libm.
+ * Twin: beearm.arm.gravity.sincos, the same operations. */
+static void sincos_ff(double x, double *s_out, double *c_out)
+{
+    if (!(fabs(x) < 1048576.0)) {
+        *s_out = sin(x);
+        *c_out = cos(x);
+        return;
+    }
+    const double kf = x * 6.36619772367581382433e-01; /* 2/π */
+    const int32_t k = (int32_t)(kf >= 0.0 ? kf + 0.5 : kf - 0.5);
+    const double r = (x - (double)k * 1.57079632673412561417e+00) - (double)k * 6.07710050650619224932e-11;
+    const double z = r * r;
+    const double s = r + r * z * (-1.66666666666666324348e-01 + z * (8.33333333332248946124e-03 +
+                     z * (-1.98412698298579493134e-04 + z * (2.75573137070700676789e-06 +
+                     z * (-2.50507602534068634195e-08 + z * 1.58969099521155010221e-10)))));
+    const double c = (1.0 - 0.5 * z) + z * z * (4.16666666666666019037e-02 + z * (-1.38888888888741095749e-03 +
+                     z * (2.48015872894767294178e-05 + z * (-2.75573143513906633035e-07 +
+                     z * (2.08757232129817482790e-09 + z * -1.13596475577881948265e-11)))));
+    switch ((uint32_t)k & 3u) {
+    case 0: *s_out = s; *c_out = c; break;
+    case 1: *s_out = c; *c_out = -s; break;
+    case 2: *s_out = -s; *c_out = -c; break;
+    default: *s_out = -c; *c_out = s; break;
+    }
+}
 
 /* Frames 0..6: o[i][3] (m), R[i] as columns x, y, z (R[i][c][r]: component r of column c). */
 typedef struct {
@@ -62,7 +93,9 @@ static void frames(const double q[BK_FF_JOINTS], frames_t *f)
 #pragma GCC unroll 8
     for (int i = 0; i < BK_FF_JOINTS; i++) {
         const double th = q[i] + OFFSET[i];
-        const double c = cos(th), s = sin(th), ca = COS_A[i], sa = SIN_A[i];
+        double c, s;
+        sincos_ff(th, &s, &c);
+        const double ca = COS_A[i], sa = SIN_A[i];
         const double d = D_MM[i] / 1000.0, a = A_MM[i] / 1000.0;
         const double *x0 = f->R[i][0], *y0 = f->R[i][1], *z0 = f->R[i][2];
         double *x = f->R[i + 1][0], *y = f->R[i + 1][1], *z = f->R[i + 1][2];

@@ -165,3 +165,15 @@ def test_old_parameter_files_build_zero_feedforward():
         for f in (T.DEFAULT_FILES[kind], T.TUNED_FILES[kind]):
             t = T.from_params(T.load_params(f))
             assert not t.has_ff and all(jt["controller"]["d_source"] == T.D_SOURCE_MEASUREMENT for jt in t.joints)
+
+
+def test_sincos_kernel_accuracy():
+    """The firmware's sin/cos (twin G.sincos, same operations) against libm: ≤ 2 ulp of 1."""
+    rng = np.random.default_rng(3)
+    xs = np.concatenate([rng.uniform(-7, 7, 100000), rng.uniform(-40000, 40000, 20000),
+                         np.arange(-40, 41) * np.pi / 4, [0.0, -0.0, 1e-300, 2.0 ** 20, np.nan]])
+    sc = np.array([G.sincos(x) for x in xs])
+    ok = np.isfinite(xs)
+    assert np.max(np.abs(sc[ok, 0] - np.sin(xs[ok]))) <= 4.5e-16
+    assert np.max(np.abs(sc[ok, 1] - np.cos(xs[ok]))) <= 4.5e-16
+    assert np.isnan(sc[~ok]).all()

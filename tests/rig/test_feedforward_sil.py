@@ -2,7 +2,7 @@
 circle markedly better.  The tuned FOPID table as committed (derivative on measurement, no
 feedforward) against the same table with the datasheet feedforward (beearm.sim.inertial)
 and the derivative on q̇_ref − q̇.  Measured when written (docs/control.md "Feedforward"):
-cart RMS 1.29 → 0.061 mm, max 1.98 → 0.37 mm; the thresholds leave a wide margin."""
+cart RMS 1.286 → 0.050 mm, max 1.978 → 0.129 mm; the thresholds leave a wide margin."""
 
 from __future__ import annotations
 
@@ -39,5 +39,5 @@ def test_feedforward_improves_the_circle(tmp_path):
     on, log = _circle("fopid", _image("fopid", True, "velocity"), exe, tmp_path, "on")
     assert off["cart_rms_mm"] > 0.8  # the baseline is what the feedforward fixes (can fail)
     assert on["cart_rms_mm"] < 0.25 and on["cart_rms_mm"] < 0.25 * off["cart_rms_mm"], (off, on)
-    assert on["cart_max_mm"] < 0.8 and on["cart_max_mm"] < 0.5 * off["cart_max_mm"], (off, on)
+    assert on["cart_max_mm"] < 0.4 and on["cart_max_mm"] < 0.3 * off["cart_max_mm"], (off, on)
     assert np.all(np.isfinite(log["duty"])) and np.abs(log["duty"]).max() < 1.0  # not saturated

@@ -45,6 +45,27 @@ def _exact_cs(a: float) -> tuple[float, float]:
 _CA, _SA = zip(*(_exact_cs(r.alpha) for r in DH_TABLE))
 
 
+_S = (-1.66666666666666324348e-01, 8.33333333332248946124e-03, -1.98412698298579493134e-04,
+      2.75573137070700676789e-06, -2.50507602534068634195e-08, 1.58969099521155010221e-10)
+_C = (4.16666666666666019037e-02, -1.38888888888741095749e-03, 2.48015872894767294178e-05,
+      -2.75573143513906633035e-07, 2.08757232129817482790e-09, -1.13596475577881948265e-11)
+
+
+def sincos(x: float) -> tuple[float, float]:
+    """(sin x, cos x) as fw/src/feedforward.c sincos_ff computes them: Cody–Waite reduction
+    by π/2, fdlibm's kernel polynomials on |r| ≤ π/4 (|error| ≤ 2.3·10⁻¹⁶); libm beyond 2^20."""
+    x = float(x)
+    if not abs(x) < 1048576.0:
+        return float(np.sin(x)), float(np.cos(x))
+    kf = x * 6.36619772367581382433e-01
+    k = int(kf + 0.5 if kf >= 0.0 else kf - 0.5)
+    r = (x - k * 1.57079632673412561417e+00) - k * 6.07710050650619224932e-11
+    z = r * r
+    s = r + r * z * (_S[0] + z * (_S[1] + z * (_S[2] + z * (_S[3] + z * (_S[4] + z * _S[5])))))
+    c = (1.0 - 0.5 * z) + z * z * (_C[0] + z * (_C[1] + z * (_C[2] + z * (_C[3] + z * (_C[4] + z * _C[5])))))
+    return ((s, c), (c, -s), (-s, -c), (-c, s))[k & 3]
+
+
 def frames(q) -> tuple[np.ndarray, np.ndarray]:
     """D-H frames 0..6 at q (rad): origins o (7, 3) in m and rotations R (7, 3, 3) stored
     as columns (R[i][c] is column c: x, y, z of frame i in base coordinates)."""
@@ -53,7 +74,8 @@ def frames(q) -> tuple[np.ndarray, np.ndarray]:
     R = [[[1.0, 0.0, 0.0], [0.0, 1.0, 0.0], [0.0, 0.0, 1.0]]]
     for i in range(N_JOINTS):
         th = q[i] + _OFFSET[i]
-        c, s, ca, sa = math.cos(th), math.sin(th), _CA[i], _SA[i]
+        s, c = sincos(th)
+        ca, sa = _CA[i], _SA[i]
         d, a = _D_M[i], _A_M[i]
         x0, y0, z0 = R[i]
         x, y, z, oi = [0.0] * 3, [0.0] * 3, [0.0] * 3, [0.0] * 3
