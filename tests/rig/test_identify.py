@@ -303,3 +303,31 @@ def test_cli_writes_the_fit_of_its_logs(sil, tmp_path, capsys):
     assert np.allclose(doc["feedforward"]["gravity"], f.gravity, atol=1e-12)
     assert np.allclose(doc["feedforward"]["ff_c"], f.ff("ff_c"), atol=1e-15)
     assert out.with_suffix(".report.txt").read_text().startswith("$ beearm identify")
+
+
+@pytest.mark.slow
+def test_sil_identified_feedforward_tracks_like_the_model_values(sil, tmp_path):
+    """The identified file in use: merged into the tuned PID, exported, downloaded, the
+    circle (SIL) tracks within 15 % of the model's own feedforward (beearm.sim.inertial:
+    true θ_g, datasheet gains) and clearly better than without feedforward."""
+    inertial = pytest.importorskip("beearm.sim.inertial")
+    from beearm.rig import experiments as E
+    from beearm.rig import hil, metrics
+
+    f, _, _, _ = sil["nominal"]
+    base = ROOT / "host/beearm/data/tuned_pid.toml"
+    ident = I.write(f, tmp_path / "ident.toml", merge=base)
+    sec = inertial.feedforward_section()
+    lst = lambda v: "[" + ", ".join(repr(float(x)) for x in v) + "]"  # noqa: E731
+    text = ("[feedforward]\ngravity = [" + ", ".join(lst(r) for r in sec["gravity"]) + "]\n"
+            + "".join(f"{k} = {lst(sec[k])}\n" for k in ("ff_tau", "ff_v", "ff_c", "ff_c_vel", "ff_a")))
+    model = tmp_path / "model.toml"
+    model.write_text(I.merge_text(base.read_text(), text))
+    rms = {}
+    for name, path in (("none", base), ("identified", ident), ("model", model)):
+        spec = E.circle_spec("pid", table_image=tables.build(path), name=f"circle-{name}")
+        r = hil.run(spec, workdir=tmp_path / name)
+        assert r.meta["table_ok"] and not r.meta["faults"]
+        rms[name] = metrics.circle_metrics(r.log, r.meta)["cart_rms_mm"]
+    assert rms["identified"] <= 1.15 * rms["model"], rms
+    assert rms["identified"] <= 0.8 * rms["none"], rms
