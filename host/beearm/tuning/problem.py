@@ -6,8 +6,9 @@ gene a box coordinate the optimisers search (``space(kind)`` lists them with bou
   lambda, mu        fractional orders λ ∈ [0.5, 1.5], μ ∈ [0.3, 1.2]      (FOPID only)
   log_kp_s, log_ki_s, log_kd_s   log10 of the shoulder (J1-J3) base gains
   log_kp_w, log_ki_w, log_kd_w   log10 of the wrist (J4-J6) base gains
-                    kp ∈ [1, 40] duty/rad, ki ∈ [0.05, 20], kd ∈ [0.005, 2]
-  log_scale_e, log_scale_de      log10 of the fuzzy input scalings, scale_e ∈ [1, 16] 1/rad,
+                    kp ∈ [1, 40] duty/rad, ki ∈ [0.05, 100], kd ∈ [0.0005, 2]
+                    (gains="joint": log_kp_1 … log_kd_6, one set per joint, 12 genes more)
+  log_scale_e, log_scale_de      log10 of the fuzzy input scalings, scale_e ∈ [1, 64] 1/rad,
                     scale_de ∈ [0.1, 4] s/rad                            (fuzzy kinds)
   g_e, rho_e, g_de, rho_de       MF geometry per input (below)           (fuzzy kinds)
   L                 rule count, floor of a gene in [9, 50) → 9..49        (fuzzy kinds)
@@ -67,7 +68,8 @@ here would show up in the demo's metrics.  The start from rest under gravity (no
 integrator state) is part of every case, as it is of the demo's arm-and-hold.
 
 Criterion (``criterion=``, ``beearm tune --criterion``): "mse" (eq. 13 above, the paper's,
-the default; the committed tuned tables use it) or "itae", a settling-aware alternative.
+the default; the committed tuned tables use it), "itae", a settling-aware alternative, or
+"engineer" (below: tracking plus the step specs and effort, normalised by their targets).
 Eq. 13 is dominated by the large errors of the rise, so it pays for a fast rise and hardly
 for the overshoot and slow creep after it (docs/abc.md measures 11–14 % overshoot and
 8–17 mrad left after 0.75 s on the Fig. 10 square wave).  ITAE weights each error by the
@@ -89,6 +91,56 @@ weights run 0.1..0.4 s instead of 0..0.3 s, a flatter ramp.  t_k = (k + 1)·Ts b
 e(k) is read after tick k's plant step.  Summation order (both engines): per tick the
 |e_j| are added joint 0 to 5 left to right, that sum times t_k (computed (k + 1)·Ts
 first) is added to the running sum; the normalisation is done once in Python.
+
+Criterion "engineer": what a controls engineer signs off — tracking on a representative
+path, the step specifications met, and no more effort than needed — each figure divided
+by its target so that 1 means "on target", from the episode's per-tick records (the
+firmware's reading q(k) at the start of tick k, Q16.16, and the duty the bank drove):
+
+  J = tracking + overshoot + settling + final + effort                       (dimensionless)
+    tracking  = RMS_k |J_p(q*_k)·(q*_k − q(k + 1))| / 0.1 mm   circle case from the end of its
+                0.15 s hold (the path itself), the Cartesian error to first order (position
+                Jacobian of the target path, central differences of fk, once per process:
+                within 2 % of the FK difference at 3 mrad, against 10 ms per evaluation for FK)
+    overshoot = 10 · mean_j max(0, OS_j / 2 % − 1)             step case, OS of beearm.tuning.response
+    settling  = 10 · mean_j max(0, min(T_s,j, 0.58 s) / 0.3 s − 1)   2 % band (≥ 1 mrad); a joint
+                not settled by the end of the 0.58 s after the step counts as 0.58 s
+    final     = 10 · mean_j max(0, FE_j / 0.5 mrad − 1)         FE_j = the larger of the step's and the
+                disturbance case's final error (|mean q − target| over the last 50 ms)
+    effort    = mean_{k,j} u_j(k)² / 0.5²                        all cases, u the applied duty (1 = full)
+
+Why this shape and these weights.  The targets are the issue's (circle RMS 0.1 mm,
+overshoot ≤ 2 %, 2 % settling ≤ 0.3 s, final error ≤ 0.5 mrad) and the response figures
+are the report's (``beearm.tuning.response`` is shared with ``beearm.rig.metrics``), so
+what is tuned is what is read.  The specs are constraints, not goals: a hinge max(0, r − 1)
+pays nothing once a spec is met, so the optimiser does not buy 0.5 % less overshoot with
+tracking; their weight 10 makes a spec missed by 10 % of its target cost as much as
+0.1 mm of circle RMS, so specs are met first and tracking is then minimised (the eq. 13
+tables miss them by far: J ≈ 146–213, of which the specs ≈ 75–160).  The mean over the
+joints keeps a spec's scale independent of how many joints miss it.  Tracking is a ratio,
+not a hinge: it is the objective, and 0.1 mm is far below today's 5–9 mm on this fast
+vertical training circle.  Effort is a mean square (additive over cases, like every other
+term, for early termination) with weight 1 at a 0.5 duty RMS: a tie-breaker (0.08–0.12 for
+the committed tables) against chattering or bang-bang solutions, not a trade against the
+specs.  Not included: the steps' rise (the settling spec bounds it), a separate
+disturbance-peak spec (no target was given; its recovery is in the final error).
+
+Early termination (``score_params(..., bound=)``, ``Evaluator(X, bound=)``): every term of
+every criterion is ≥ 0 and additive over the cases, so after each case the value so far is
+a lower bound of the final value; once it reaches the row's bound the remaining cases are
+skipped and that lower bound is returned.  ``beearm.optim`` passes as a row's bound the
+value of the ABC source the move would replace (kept only if strictly better), so the run
+takes the same decisions, bit for bit (tested for both ABCs and two criteria); scouts, the
+first population, GA and ACO_R pass no bound.  The step case goes first: for "engineer" it
+carries the overshoot, settling and most of the final-error terms, so hopeless candidates
+stop after 20 % of the ticks (measured ≈ 1.2–1.4× evaluations/s in a modified-ABC run); for
+eq. 13 a candidate rarely exceeds its source's total before the last case (≈ 1.0–1.1×).
+
+Evaluation cost: the default parameter files are parsed once per process, MuJoCo's
+contact detection and island discovery are off in the tuning plant and its profiling
+timers off during the C episode (work whose result nothing reads: the sums are bit for bit
+the same, tested), and beearm.control.fuzzy remembers sets it passed — together ≈ 15 % less
+CPU per evaluation (docs/abc.md).
 
 Engines: ``mse`` runs each case in one C call (``beearm.sim.episode``, ≈ 10–18 µs per tick with the machine's load);
 ``_episode`` steps the same plant from Python with the conversions written out in Python
