@@ -78,7 +78,7 @@ def test_regressors_are_exact(arm):
         assert np.allclose(dyn.regressor(q, qd, qdd) @ pi, dyn.rnea(q, qd, qdd), atol=1e-12)
         Yg = dyn.gravity_regressor(q)
         assert np.allclose(Yg @ th, dyn.gravity(q), atol=1e-12)
-        # ff_spec: g_j = −Σ_{i≥j} [m_i (z_{j−1} × (o_i − o_{j−1}))·g0 + (z_{j−1} × R_i h_i)·g0]
+        # the feedforward model (docs/control.md): g_j = −Σ_{i≥j} [m_i (z_{j−1} × (o_i − o_{j−1}))·g0 + (z_{j−1} × R_i h_i)·g0]
         T = [np.eye(4)] + dyn.dh_frames(q)
         for j in range(6):
             z, o = T[j][:3, 2], T[j][:3, 3]

@@ -2,7 +2,7 @@
 
 The field's library does the rigid-body side (RNEA, the joint-torque regressor); this
 module only builds its model from ``beearm.arm.dh`` and maps its parameters to the
-feedforward gravity block of issue #13 (``/tmp/ff_spec.md``, docs/identification.md).
+feedforward gravity block of issue #13 (docs/control.md "Feedforward", docs/identification.md).
 
 **The model.**  Joint i (1..6) is revolute about z of D-H frame i−1.  Pinocchio's joint
 frame i is D-H frame i−1 turned by θ_i = q_i + offset_i about that z (the MuJoCo body
@@ -22,7 +22,7 @@ c [m] and inertia about the centre of mass I_c [kg·m²], both in D-H frame i
 frame, π_i = (m, m·c_J, I_xx, I_xy, I_yy, I_xz, I_yz, I_zz) with the inertia about the
 joint-frame origin; the joint-torque regressor is τ = Y(q, q̇, q̈)·π.
 
-**Gravity parameters of the feedforward model** (ff_spec): θ_g,i = (m_i, h_i), h_i = m_i·c_i
+**Gravity parameters of the feedforward model** (docs/control.md): θ_g,i = (m_i, h_i), h_i = m_i·c_i
 in D-H frame i [kg, kg·m], 24 numbers.  They are linear in π (and back):
 
     m·c_J = m·p_C + R_C·h     ⇔    h = R_Cᵀ·(m·c_J − m·p_C)      (C_i = (R_C, p_C))
@@ -126,7 +126,7 @@ def dynamic_params(links: list[LinkInertia]) -> np.ndarray:
 
 
 def gravity_params(links: list[LinkInertia]) -> np.ndarray:
-    """θ_g (6, 4): (m, hx, hy, hz) per link, kg and kg·m in D-H frame i (ff_spec)."""
+    """θ_g (6, 4): (m, hx, hy, hz) per link, kg and kg·m in D-H frame i (the table's gravity block)."""
     return np.stack([lk.gravity_params() for lk in links])
 
 

@@ -28,7 +28,7 @@ mode), against the MuJoCo plant:
    rank decided on the singular values (:data:`RANK_RTOL`), QR with column pivoting names
    the base parameters, and the min-norm θ_g (in physical units) is written.
 4. **File** (:func:`feedforward_toml`, :func:`write`): the ``[feedforward]`` section of
-   /tmp/ff_spec.md (lists of six; ``gravity`` six rows [m, hx, hy, hz]), alone or merged
+   docs/tables.md (lists of six; ``gravity`` six rows [m, hx, hy, hz]), alone or merged
    into a controller parameter file, ready for ``beearm export``.
 
 Units: SI, angles rad, duties fractions of full (±1); θ_g in kg and kg·m (D-H frames).
@@ -52,14 +52,14 @@ from beearm import tables
 from beearm.arm import dynamics
 from beearm.arm import trajectory as traj
 from beearm.arm.dh import DH_TABLE, JOINT_LIMITS_RAD, N_JOINTS
-from beearm.rig import hil
+from beearm.rig import experiments, hil
 from beearm.rig.hil import Command, RunSpec
 from beearm.sim import armconfig
 from beearm.sim import model as arm_model
 from beearm.sim import params as plant_params
 
 FF_C_VEL = tables.FF_C_VEL_DEFAULT  # rad/s: the Coulomb ramp half-width fixed in the fit (the table's default)
-ARM_TICK = 2
+ARM_TICK = experiments.ARM_TICK  # arm at once: an unpowered arm sags
 START_TICK = 300  # first motion: 0.3 s of holding after arming
 RANK_RTOL = 1e-6  # σ_i/σ_max of the column-scaled regressor below this: not identifiable
 DECIMATE = 10  # keep every 10th filtered tick (100 Hz; the filter passes ≈ 30 Hz)
@@ -95,7 +95,7 @@ def _params(plant: plant_params.PlantParams | str | Path | None) -> plant_params
 
 def datasheet(plant=None, *, friction_scale: float = 1.0) -> dict:
     """The feedforward values a user types in from the motor datasheet and the plant file
-    (ff_spec "Physical meaning"), per joint: ff_tau = R/(Kt·G·V_bus) [duty/(N·m)],
+    (docs/control.md "Feedforward"), per joint: ff_tau = R/(Kt·G·V_bus) [duty/(N·m)],
     ff_v = (Ke·G + R·b/(Kt·G))/V_bus [duty·s/rad] with b = B_M·G² + B_gear,
     ff_c = ff_tau·(G·F_M + F_gear) [duty] (friction terms × ``friction_scale``, as the
     plant applies them), ff_c_vel = :data:`FF_C_VEL`, and ff_a = ff_tau·J_M·G² [duty·s²/rad]
@@ -178,7 +178,7 @@ def random_poses(n: int, seed: int = 0, start=None) -> np.ndarray:
         q = rng.uniform(lim[:, 0], lim[:, 1])
         if collision_free(dyn, q):
             pool.append(q)
-    cur = np.asarray(experiments_home() if start is None else start, float)
+    cur = np.asarray(experiments.HOME_Q if start is None else start, float)
     out = []
     pool = list(pool)
     while pool:
@@ -188,7 +188,7 @@ def random_poses(n: int, seed: int = 0, start=None) -> np.ndarray:
                 break
         else:
             k = order[0]  # no free straight path: go through the home pose
-            home = np.asarray(experiments_home(), float)
+            home = np.asarray(experiments.HOME_Q, float)
             if not (_path_free(dyn, cur, home) and _path_free(dyn, home, pool[k])):
                 pool.pop(k)
                 continue
@@ -196,11 +196,6 @@ def random_poses(n: int, seed: int = 0, start=None) -> np.ndarray:
         cur = pool.pop(k)
         out.append(cur)
     return np.array(out)
-
-
-def experiments_home() -> tuple:
-    """The experiments' home pose (beearm.rig.experiments.HOME_Q), rad."""
-    return (0.0, -0.4, 0.0, -0.9, 0.0, 0.0)
 
 
 def move_duration(qa, qb, speed: float) -> float:
@@ -248,7 +243,7 @@ def static_spec(n_poses: int = 24, *, hold_s: float = 1.2, seed: int = 0, move_s
                 friction_scale: float = 1.0, name: str = "identify-static") -> RunSpec:
     """Static poses held ``hold_s`` s each (the last ``hold_s − STATIC_SETTLE_S`` measured),
     reached by moves whose fastest joint peaks at ``move_speed`` rad/s."""
-    q0 = np.asarray(experiments_home(), float)
+    q0 = np.asarray(experiments.HOME_Q, float)
     s = Schedule(q0.copy())
     for q in random_poses(n_poses, seed, q0):
         s.move(q, move_speed, "static", settle_s=STATIC_SETTLE_S, hold_s=hold_s)
@@ -281,7 +276,7 @@ def sweep_spec(speeds=(0.2, 0.5, 1.0), *, span: float = 1.6, joints=range(N_JOIN
                name: str = "identify-sweep") -> RunSpec:
     """Per joint, sweeps lo → hi and hi → lo at each of ``speeds`` (rad/s cruise), the
     others holding the sweep pose; ``span`` (rad) the sweep length before clipping."""
-    q0 = np.asarray(experiments_home(), float)
+    q0 = np.asarray(experiments.HOME_Q, float)
     s = Schedule(q0.copy())
     base = np.asarray(SWEEP_POSE, float)
     for j in joints:
@@ -642,7 +637,7 @@ def _fmt(x: float) -> str:
 
 
 def feedforward_toml(f: Fit, ff_a: bool = True) -> str:
-    """The ``[feedforward]`` section (ff_spec / docs/tables.md): lists of six per joint,
+    """The ``[feedforward]`` section (docs/tables.md): lists of six per joint,
     ``gravity`` six rows [m, hx, hy, hz] (kg, kg·m, D-H frame i)."""
     lst = lambda v: "[" + ", ".join(_fmt(x) for x in v) + "]"  # noqa: E731
     out = ["[feedforward]",
