@@ -140,3 +140,18 @@ def test_fuzzy_set_check_memo_is_transparent():
     for _ in range(2):
         with pytest.raises(fuzzy.FuzzyError):
             fuzzy._validate_sets(cq, bad, "t", "_e")
+
+
+def test_fracop_design_memo_returns_independent_equal_copies():
+    from beearm.control import fracop
+
+    fracop._DESIGNS.clear()
+    a = fracop.design(0.73, 0.001, fracop.INTEGRAL, n_sections=5)
+    b = fracop.design(0.73, 0.001, fracop.INTEGRAL, n_sections=5)
+    assert a == b and a is not b and a.b0 is not b.b0
+    a.b0[0] += 1  # a caller's change does not reach the next one
+    assert fracop.design(0.73, 0.001, fracop.INTEGRAL, n_sections=5) == b
+    fracop._DESIGNS.clear()
+    assert fracop.design(0.73, 0.001, fracop.INTEGRAL, n_sections=5) == b
+    with pytest.raises(ValueError):
+        fracop.design(5.0, 0.001, fracop.INTEGRAL)

@@ -110,6 +110,13 @@ def default_sections(ts: float, wb: float = DEFAULT_WB, wh: float | None = None)
     return max(1, min(MAX_SECTIONS, math.ceil(math.log10(wh / wb) * SECTIONS_PER_DECADE - 1e-9)))
 
 
+# Finished designs by their arguments: a table's six joints share λ and μ, so a tuning
+# candidate asked for the same two designs six times each (≈ 0.11 ms apiece).  Only
+# successful designs are kept; each call gets its own copy (the lists are mutable).
+_DESIGNS: dict[tuple, FracopCoef] = {}
+_DESIGNS_MAX = 4096
+
+
 def design(q: float, ts: float, kind: int, n_sections: int | None = None,
            wb: float = DEFAULT_WB, wh: float | None = None,
            match_band: tuple[float, float] = (1.0, 100.0)) -> FracopCoef:
@@ -118,6 +125,18 @@ def design(q: float, ts: float, kind: int, n_sections: int | None = None,
     ``q`` is the order (μ or λ, > 0); it is first quantised to Q16.16 and the design uses
     that value, so the table's ``order`` field is exactly what was realised.  Raises
     ValueError on bad arguments; asserts every quantised section is stable."""
+    key = (q, ts, kind, n_sections, wb, wh, tuple(match_band))
+    c = _DESIGNS.get(key)
+    if c is None:
+        c = _design(q, ts, kind, n_sections, wb, wh, match_band)
+        if len(_DESIGNS) >= _DESIGNS_MAX:
+            _DESIGNS.clear()
+        _DESIGNS[key] = c
+    return FracopCoef(c.kind, c.order, c.n_sections, c.gain_m, c.gain_shift, list(c.b0), list(c.b1), list(c.a1),
+                      c.ts, c.band)
+
+
+def _design(q, ts, kind, n_sections, wb, wh, match_band) -> FracopCoef:
     if kind not in (INTEGRAL, DERIVATIVE):
         raise ValueError(f"kind must be INTEGRAL (-1) or DERIVATIVE (+1), not {kind!r}")
     if not (ORDER_MIN <= q <= ORDER_MAX):
