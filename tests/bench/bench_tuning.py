@@ -5,9 +5,11 @@ tracking MSE in rad² over the training set, MuJoCo plant closed through the C c
 core).  One evaluation is 3.001 s of simulated time at 1 kHz (three episodes: steps,
 circle, disturbance), each episode one C call (``beearm.sim.episode``).
 
-(1) Evaluation rate: agents drawn uniformly in the box, evaluated in-process (one core)
-    and through ``tuning.Evaluator`` over all cores (one batch per call, as the
-    optimisers call it).  The default ``beearm tune --kind fopid`` (its default budget,
+(1) Evaluation rate: agents drawn uniformly in the box, evaluated in-process (one core;
+    wall and per CPU-second) and through ``tuning.Evaluator`` over all cores (one batch
+    per call, as the optimisers call it); the CPU split between building the candidate's
+    table and the C episodes; modified-ABC runs with early termination on and off (the
+    results must be bit-identical) for eq. 13 and the engineer criterion.  The default ``beearm tune --kind fopid`` (its default budget,
     ``tune_cli.DEFAULT_BUDGET``) is run as a subprocess and its wall time measured.
 (2) Fig. 13: best-so-far fitness after each evaluation, for SEEDS seeds (0..SEEDS-1,
     each run its own generator: the run of seed s is the run `beearm tune --seed s`
@@ -120,23 +122,69 @@ def plot(bands: dict[str, dict[str, np.ndarray]], path: Path, title: str) -> Non
 
 # -- measuring --------------------------------------------------------------------------
 
-def _rate(n1: int = 8, n2: int = 24) -> tuple[float, float]:
+def _rate(n1: int = 10, n2: int = 24) -> tuple[float, float, float]:
+    """(in-process wall evaluations/s, in-process evaluations per CPU-second, all-cores
+    wall evaluations/s): random FOPID agents, criterion mse.  CPU time (thread_time) is
+    what the machine's other jobs disturb least; wall is what a user gets."""
     from beearm.tuning import problem as tuning
     lo, hi = tuning.bounds(KIND)
     rng = np.random.default_rng(12345)
     X = lo + rng.random((n1 + 1, lo.size)) * (hi - lo)
     tuning.mse(KIND, X[0])  # plant model and library load outside the timing
-    t = time.perf_counter()
+    t, c = time.perf_counter(), time.thread_time()
     for x in X[1:]:
         tuning.mse(KIND, x)
-    one = n1 / (time.perf_counter() - t)
+    one, cpu = n1 / (time.perf_counter() - t), n1 / (time.thread_time() - c)
     with tuning.Evaluator(KIND, WORKERS) as ev:
         ev(lo + rng.random((2 * WORKERS, lo.size)) * (hi - lo))  # warm the workers
         X = lo + rng.random((n2, lo.size)) * (hi - lo)
         t = time.perf_counter()
         ev(X)
         allc = n2 / (time.perf_counter() - t)
-    return one, allc
+    return one, cpu, allc
+
+
+def _split_cpu(n: int = 6) -> tuple[float, float]:
+    """CPU ms per evaluation: (building and parsing the candidate's table, the three C
+    episodes), min over n random FOPID agents each."""
+    from beearm import tables as T
+    from beearm.native.ctrl import NativeCtrl
+    from beearm.tuning import problem as tuning
+    lo, hi = tuning.bounds(KIND)
+    rng = np.random.default_rng(5)
+    build, eps = [], []
+    tuning.mse(KIND, lo)
+    for _ in range(n):
+        p = tuning.params(KIND, lo + rng.random(lo.size) * (hi - lo))
+        c = time.thread_time()
+        ctrl = NativeCtrl.from_image(T.encode(T.from_params(p)))
+        build.append(time.thread_time() - c)
+        c = time.thread_time()
+        for case in tuning.training_set():
+            tuning._episode_c(ctrl, case)
+        eps.append(time.thread_time() - c)
+    return 1e3 * min(build), 1e3 * min(eps)
+
+
+def _optimiser_rates(budget: int = 200) -> list[tuple]:
+    """Modified ABC runs (SN = 5, seed 1, all workers) with and without early termination,
+    per criterion: (criterion, wall evaluations/s pruned, unpruned, identical result?)."""
+    from beearm import optim
+    from beearm.tuning import problem as tuning
+    lo, hi = tuning.bounds(KIND)
+    out = []
+    for crit in ("mse", "engineer"):
+        res, rate = {}, {}
+        for prune in (True, False):
+            with tuning.evaluator(KIND, WORKERS, criterion=crit) as ev:
+                ev(np.stack([lo + 0.5 * (hi - lo)] * WORKERS))  # warm the workers
+                t = time.perf_counter()
+                res[prune] = optim.make("mabc", ev, lo, hi, budget=budget, seed=1, sn=5, prune=prune).run()
+                rate[prune] = budget / (time.perf_counter() - t)
+        same = (res[True].f == res[False].f and res[True].x.tobytes() == res[False].x.tobytes()
+                and np.asarray(res[True].history).tobytes() == np.asarray(res[False].history).tobytes())
+        out.append((crit, rate[True], rate[False], same))
+    return out
 
 
 def _default_tune() -> float:
@@ -190,7 +238,10 @@ def run() -> str:
     from beearm.cli.tune import DEFAULT_BUDGET as TUNE_DEFAULT_BUDGET
     from beearm.tuning import problem as tuning
     t_all = time.perf_counter()
-    one, allc = _rate()
+    load0 = os.getloadavg()[0]
+    one, cpu, allc = _rate()
+    build_ms, ep_ms = _split_cpu()
+    opt_rates = _optimiser_rates()
     tune_wall = _default_tune()
     ctx = multiprocessing.get_context("spawn")  # the runs are threads: no fork under threads
     t0 = time.perf_counter()
@@ -232,14 +283,23 @@ def run() -> str:
     ttt_text = (f"\nTime-to-target threshold: {thr:.4g} rad², the median final MSE of the worst optimiser "
                 f"({LABEL[worst]}); evaluations counted one by one (the running minimum in evaluation order).\n\n"
                 f"Figure: `docs/fig13_convergence.png` (median solid, mean dashed, min–max band over the seeds).\n\n")
-    rate = (f"| evaluation rate | measured |\n| --- | ---: |\n"
-            f"| one core (in-process, 8 agents) | {one:.2f} evaluations/s |\n"
-            f"| all cores (`tuning.Evaluator`, {WORKERS} workers, batch of 24) | {allc:.2f} evaluations/s |\n"
-            f"| Fig. 13 runs ({WORKERS} workers, {len(METHODS) * SEEDS} runs as threads) | {total / wall:.2f} "
+    rate = (f"| evaluation rate (FOPID, criterion mse unless named) | measured |\n| --- | ---: |\n"
+            f"| one core, in-process, wall (10 random agents) | {one:.2f} evaluations/s |\n"
+            f"| one core, in-process, per CPU-second (thread time) | {cpu:.2f} evaluations/s "
+            f"(= {2 * cpu:.0f}/s on 2 idle cores) |\n"
+            f"| CPU per evaluation: table built and parsed / three C episodes (min of 6 agents) | "
+            f"{build_ms:.1f} ms / {ep_ms:.1f} ms ({ep_ms * 1e3 / sum(c.ticks for c in tuning.training_set()):.1f} µs per tick) |\n"
+            f"| all cores (`tuning.Evaluator`, {WORKERS} workers, batch of 24), wall | {allc:.2f} evaluations/s |\n"
+            + "".join(f"| modified ABC run (SN 5, 200 evaluations, {WORKERS} workers), {c}: early termination on / off "
+                      f"| {a:.2f} / {b:.2f} evaluations/s (result {'bit-identical' if same else '**DIFFERENT**'}) |\n"
+                      for c, a, b, same in opt_rates)
+            + f"| Fig. 13 runs ({WORKERS} workers, {len(METHODS) * SEEDS} runs as threads) | {total / wall:.2f} "
             f"evaluations/s |\n"
             f"| default `beearm tune --kind fopid` ({TUNE_DEFAULT_BUDGET} evaluations, {WORKERS} workers), "
             f"run and timed | {tune_wall:.0f} s = {tune_wall / 60:.1f} min (target ≤ 10 min) |\n\n"
-            f"The machine is shared with other jobs during the measurement. One evaluation = "
+            f"The machine is shared with other jobs during the measurement (1-min load average "
+            f"{load0:.1f} at the start, {os.getloadavg()[0]:.1f} at the end, on {os.cpu_count()} cores): wall rates "
+            f"are what was left of it; the CPU-second rate is the one to compare across runs. One evaluation = "
             f"{sum(c.ticks for c in tuning.training_set()) / 1000:.3f} s of plant time at 1 kHz "
             f"({', '.join(f'{c.name} {c.ticks / 1000:g} s' for c in tuning.training_set())}).\n")
     body = head + table + ttt_text + rate

@@ -139,8 +139,8 @@ eq. 13 a candidate rarely exceeds its source's total before the last case (≈ 1
 Evaluation cost: the default parameter files are parsed once per process, MuJoCo's
 contact detection and island discovery are off in the tuning plant and its profiling
 timers off during the C episode (work whose result nothing reads: the sums are bit for bit
-the same, tested), and beearm.control.fuzzy remembers sets it passed — together ≈ 15 % less
-CPU per evaluation (docs/abc.md).
+the same, tested), and beearm.control.fuzzy / fracop remember checked sets and finished
+designs — together ≈ 24 % less CPU per evaluation (33 → 25 ms, docs/abc.md).
 
 Engines: ``mse`` runs each case in one C call (``beearm.sim.episode``, ≈ 10–18 µs per tick with the machine's load);
 ``_episode`` steps the same plant from Python with the conversions written out in Python
