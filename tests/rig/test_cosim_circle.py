@@ -18,7 +18,7 @@ RMS_TOL_MM = 0.05
 
 
 @pytest.mark.slow
-@pytest.mark.skipif(os.environ.get("BEEARM_COSIM_CIRCLE") != "1", reason="opt-in: BEEARM_COSIM_CIRCLE=1 (~1 min)")
+@pytest.mark.skipif(os.environ.get("BEEARM_COSIM_CIRCLE") != "1", reason="opt-in: BEEARM_COSIM_CIRCLE=1 (~50 s)")
 def test_cosim_circle_within_tolerance_of_sil(tmp_path):
     r = cosim_compare.circle_vs_sil(tmp_path)
     assert r["table_ok"]
