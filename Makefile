@@ -23,7 +23,7 @@ help:
 	@echo "make fw-host   - build/fw-host, the firmware on Linux (SIL controller)"
 	@echo "make fw-arm    - the FreeRTOS DE1-SoC image (build/fw/none-eabi/beearm-freertos.elf)"
 	@echo "make emu       - the images for the emulated board (QEMU npcm750-evb) -> build/emu/"
-	@echo "make demo      - SIL circle for PID, fuzzy-PID, ABC-fuzzy FOPID vs MuJoCo -> build/report"
+	@echo "make demo      - SIL circle + square wave for PID, fuzzy-PID, ABC-fuzzy FOPID vs MuJoCo -> build/report"
 	@echo "make cosim     - the circle co-simulated: firmware MMIO HAL + Verilated core + MuJoCo -> build/cosim/report"
 
 venv: $(STAMP)
