@@ -155,3 +155,19 @@ def test_fracop_design_memo_returns_independent_equal_copies():
     assert fracop.design(0.73, 0.001, fracop.INTEGRAL, n_sections=5) == b
     with pytest.raises(ValueError):
         fracop.design(5.0, 0.001, fracop.INTEGRAL)
+
+
+def test_checkpoint_resumes_across_the_prune_setting(tmp_path):
+    """Early termination leaves the trajectory alone, so a checkpoint written with it on
+    resumes with it off (and one from before the option existed would too)."""
+    def f(X):
+        return np.sum(np.asarray(X) ** 2, axis=1)
+
+    lo, hi = -np.ones(3), np.ones(3)
+    full = optim.make("mabc", f, lo, hi, budget=200, seed=2, sn=5).run()
+    ck = tmp_path / "c.npz"
+    a = optim.make("mabc", f, lo, hi, budget=200, seed=2, sn=5, prune=True)
+    a.run(callback=lambda p: p.step >= 3, checkpoint=str(ck), checkpoint_every=1)
+    b = optim.make("mabc", f, lo, hi, budget=200, seed=2, sn=5, prune=False)
+    b.load(str(ck))
+    assert b.run().f == full.f

@@ -294,8 +294,11 @@ class Optimizer:
             raise ValueError(f"checkpoint is for {header.get('method')!r}, not {self.name!r}")
         if not (np.array_equal(state["lo"], self.lo) and np.array_equal(state["hi"], self.hi)):
             raise ValueError("checkpoint bounds differ from this problem's bounds")
+        # "prune" (early termination) does not change the trajectory: a checkpoint of either
+        # setting, or of before it existed, resumes under the other
+        mine = {k: v for k, v in json.loads(json.dumps(self.params, default=_json_default)).items() if k != "prune"}
         if (header["seed"] != self.seed or header["runs"] != self.R
-                or header["params"] != json.loads(json.dumps(self.params, default=_json_default))):
+                or {k: v for k, v in header["params"].items() if k != "prune"} != mine):
             raise ValueError("checkpoint seed, run count or parameters differ from this run's")
         # the budget is this run's (a resumed run may be given a larger one)
         self.step_count = int(header["step_count"])
