@@ -226,10 +226,14 @@ def main(argv=None) -> int:
     ap = argparse.ArgumentParser(prog="python -m beearm.rig.cosim",
                                  description="Build the co-simulation executable and print its path.")
     ap.add_argument("--force", action="store_true", help="rebuild even when it is up to date")
+    ap.add_argument("--reference", action="store_true",
+                    help="build fw-cosim-ref (the core as the top, reset through its pin) instead")
     args = ap.parse_args(argv)
     t0 = time.monotonic()
-    exe = build(force=args.force)
-    print(f"{exe}  ({time.monotonic() - t0:.1f} s; {'direct' if direct_eval_ok() else 'public'} eval)")
+    exe = build(force=args.force, reference=args.reference)
+    vobj = VOBJ_REF if args.reference else VOBJ
+    model = "reset pin" if args.reference or not tied_ok(core_verilog()) else "reset tied low"
+    print(f"{exe}  ({time.monotonic() - t0:.1f} s; {model}, {'direct' if direct_eval_ok(vobj) else 'public'} eval)")
     return 0
 
 
