@@ -21,6 +21,8 @@ void bk_ctrl_step(bk_ctrl_state_t *s, const bk_table_t *t, const int32_t target[
             duty[j] = 0;
         return;
     }
+    static const bk_ctrl_ff_t none; /* ff == NULL: no feedforward, q̇_ref = 0 */
+    if (!ff) ff = &none;
     const int scheduled = t->kind == BK_TABLE_KIND_FUZZY_PID || t->kind == BK_TABLE_KIND_FOPID;
     /* ts_ns >= BK_TABLE_TS_NS_MIN > 0 after validation; guard anyway (a zeroed table). */
     const int64_t rate = t->ts_ns ? (int64_t)((1000000000u + t->ts_ns / 2u) / t->ts_ns) : 0;
@@ -43,7 +45,7 @@ void bk_ctrl_step(bk_ctrl_state_t *s, const bk_table_t *t, const int32_t target[
             tj = bk_sub_sat32(tj, s->origin[j]);
             mj = bk_sub_sat32(mj, s->origin[j]);
         }
-        duty[j] = bk_fopid_step(&s->joint[j], p, tj, mj, ff ? ff->dq_ref[j] : 0, ff ? ff->u[j] : 0, g);
+        duty[j] = bk_fopid_step(&s->joint[j], p, tj, mj, ff->dq_ref[j], ff->u[j], g);
     }
     s->primed = 1;
 }

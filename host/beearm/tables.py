@@ -854,7 +854,14 @@ def describe(t: Table) -> str:
              f"μ {c['derivative.order'] / fx.ONE_SIG:.4g}  u [{c['u_min'] / fx.ONE_SIG:g}, {c['u_max'] / fx.ONE_SIG:g}]")
         if "fuzzy" in jt:
             s += f"  rules {bin(jt['fuzzy']['rule_mask']).count('1')}"
+        s += f"  D on {[k for k, v in D_SOURCES.items() if v == c['d_source']][0] if c['d_source'] in D_SOURCES.values() else c['d_source']}"
+        ff = jt.get("feedforward", {})
+        if any(ff.get(k) for k in ("ff_tau", "ff_v", "ff_c", "ff_a")):
+            s += "  ff " + " ".join(f"{k[3:]} {ff[k] / FF_ONE:.4g}" for k in ("ff_tau", "ff_v", "ff_c", "ff_c_vel", "ff_a"))
         L.append(s)
+    if any(t.gravity):
+        L.append("  gravity θ_g (m kg, h kg·m per link): " + ", ".join(
+            "[" + " ".join(f"{v / FF_ONE:.4g}" for v in t.gravity[4 * i: 4 * i + 4]) + "]" for i in range(len(t.gravity) // 4)))
     return "\n".join(L)
 
 

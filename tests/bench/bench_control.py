@@ -184,7 +184,7 @@ def run() -> str:
         f"uses 4 sections per operator, the fewest meeting the accuracy bound, docs/control.md), and "
         f"the FOPID with 6 sections for comparison; '+ feedforward': the same table with the datasheet "
         f"feedforward of the simulated arm (beearm.sim.inertial; gravity, back-EMF/viscous, Coulomb, inertia), "
-        f"the tick then includes the runtime's bk_ff_step of the set-point (double precision, libm sin/cos). "
+        f"the tick then includes the runtime's bk_ff_step of the set-point (double precision on the VFP; sin/cos by fdlibm's kernel polynomials, fw/src/feedforward.c). "
         f"x86-64 build: {cc}, "
         f"`{' '.join(CFLAGS)}`. Target: ≤ {TARGET_INSTR} instructions per six-joint tick (x86-64); "
         f"issue 13: the whole FOPID tick with feedforward ≤ {TARGET_A9_FF} Cortex-A9 instructions.",

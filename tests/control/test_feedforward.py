@@ -177,3 +177,17 @@ def test_sincos_kernel_accuracy():
     assert np.max(np.abs(sc[ok, 0] - np.sin(xs[ok]))) <= 4.5e-16
     assert np.max(np.abs(sc[ok, 1] - np.cos(xs[ok]))) <= 4.5e-16
     assert np.isnan(sc[~ok]).all()
+
+
+def test_identification_regressor_is_the_firmwares():
+    """The shared definition (ff_spec): beearm.arm.dynamics (pinocchio, what `beearm
+    identify` fits) and the firmware's Y_g are the same matrix."""
+    pytest.importorskip("pinocchio")
+    from beearm.arm import dynamics
+
+    d = dynamics.Dynamics()
+    rng = np.random.default_rng(11)
+    for _ in range(30):
+        q = rng.uniform(LIM[:, 0], LIM[:, 1])
+        Yc = nff.regressor(q)[0]
+        assert np.max(np.abs(d.gravity_regressor(q) - Yc)) <= 1e-12 * max(1.0, np.abs(Yc).max())
