@@ -65,6 +65,7 @@ RANK_RTOL = 1e-6  # σ_i/σ_max of the column-scaled regressor below this: not i
 DECIMATE = 10  # keep every 10th filtered tick (100 Hz; the filter passes ≈ 30 Hz)
 SG_WINDOW = 41  # ticks (41 ms) of the Savitzky–Golay filter, cubic
 SG_ORDER = 3
+WEAK_REL = 0.1  # a friction/inertia gain whose standard error exceeds this fraction of it is flagged
 MIN_ROWS = 200  # fewer usable samples than this: refuse to fit
 STATIC_SETTLE_S = 0.5  # s after a move ends before its hold is measured
 SWEEP_SETTLE_S = 0.06  # s after a sweep starts (the controller picks up the ramp) before measuring
@@ -441,7 +442,7 @@ class Fit:
     """The identification's result and its conditioning report."""
 
     theta: np.ndarray  # (42,) min-norm physical parameters (θ_g 24, ff_v, ff_c, ff_a)
-    stderr: np.ndarray  # (42,) standard errors of theta (min-norm projection; NaN: not identifiable)
+    stderr: np.ndarray  # (42,) standard errors of theta (min-norm projection; NaN: not identifiable on its own)
     ff_tau: np.ndarray
     ff_c_vel: np.ndarray
     rank: int
@@ -490,9 +491,15 @@ class Fit:
         for k, v in self.residual_rms_by_kind.items():
             lines.append(f"  {k:6s}: " + " ".join(f"{x:.2e}" for x in v))
         lines.append("friction / back-EMF / inertia (value ± standard error):")
+        weak = []
         for key, unit in (("ff_v", "duty·s/rad"), ("ff_c", "duty"), ("ff_a", "duty·s²/rad")):
             v, e = self.ff(key), self.ff_stderr(key)
             lines.append(f"  {key:5s} [{unit}]: " + "  ".join(f"{a:.5g}±{b:.1g}" for a, b in zip(v, e)))
+            weak += [f"{key}[{j + 1}]" for j in range(N_JOINTS) if not (v[j] > 0 and e[j] < WEAK_REL * v[j])]
+        if weak:
+            lines.append(f"  POORLY DETERMINED (not identifiable alone, ≤ 0, or a standard error over "
+                         f"{100 * WEAK_REL:.0f} %): "
+                         + ", ".join(weak) + " — excite those joints (sweeps) before using them")
         lines.append("gravity base parameters (QR pivot column = the combination: value ± standard error, "
                      "kg / kg·m):")
         for k, (nm, v, e) in enumerate(zip(self.base_cols, self.base_values, self.base_stderr)):
@@ -564,6 +571,10 @@ def fit(s: Samples, ff_tau, ff_c_vel=None, *, weighted: bool = True) -> Fit:
         Pm = np.eye(n_par) - Nn @ np.linalg.pinv(Nn)
         C = Pm @ C @ Pm.T
     stderr = np.sqrt(np.clip(np.diag(C), 0, None))
+    # a parameter the null space touches is not determined on its own (only in combination)
+    alone = np.zeros(n_par, bool)
+    alone[nz] = np.linalg.norm(Vt[r:].T, axis=1) < 1e-6 if r < Vt.shape[0] else True
+    stderr[~alone] = np.nan
     # base parameters: QR with column pivoting picks r independent columns; the others are
     # combinations of them (W_d = W_b·K_d), so β = θ_b + K_d·θ_d is what the data fix
     # (pivoting R gives the choice pivoting Ws would: same Gram matrix)
