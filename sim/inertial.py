@@ -121,3 +121,21 @@ def feedforward_section(params: PlantParams | None = None, q_nom=None, model=Non
     th = true_theta(m)
     sec["gravity"] = [[float(v) for v in th[4 * i: 4 * i + 4]] for i in range(N_JOINTS)]
     return {k: v for k, v in sec.items() if k in terms}
+
+
+def toml_section(sec: dict | None = None) -> str:
+    """The ``[feedforward]`` section as TOML text (append it to a parameter file and
+    ``beearm export`` it: the datasheet feedforward of the simulated arm)."""
+    sec = feedforward_section() if sec is None else sec
+    fmt = lambda v: repr(float(v))  # noqa: E731  shortest round-trip text
+    lines = ["[feedforward]  # beearm.sim.inertial: the MuJoCo links' θ_g and the motor/gearhead data"]
+    for k, v in sec.items():
+        if k == "gravity":
+            lines.append("gravity = [" + ", ".join("[" + ", ".join(fmt(x) for x in row) + "]" for row in v) + "]")
+        else:
+            lines.append(f"{k} = [" + ", ".join(fmt(x) for x in v) + "]")
+    return "\n".join(lines) + "\n"
+
+
+if __name__ == "__main__":  # python -m beearm.sim.inertial >> params.toml
+    print(toml_section(), end="")
