@@ -111,3 +111,59 @@ def test_tuning_episode_with_feedforward_equals_fw_host(kind, d_source, fw_exe, 
     # the feedforward is in those duties: without it the episode's commands differ
     plain = tables.encode(tables.from_params({k: v for k, v in p.items() if k != "feedforward"}))
     assert not np.array_equal(_episode(plain, log["q_target"], arm_at).duty, rec.duty)
+
+
+def test_tuning_episode_with_feedforward_on_a_joint_move_equals_fw_host(fw_exe, tmp_path):
+    """With motion: a `traj_joint_move` runs the firmware's own planner, so q̇_ref, q̈_ref
+    are non-zero and enter the feedforward (back-EMF, Coulomb, inertia) and d_source
+    VELOCITY.  The episode gets the same profile from the same C planner (beearm.native.
+    trajectory, bit-identical), quantised as the runtime does (round half away), and must
+    give fw-host's duties bit for bit."""
+    from beearm.arm.trajectory import SYNC_PHASE
+    from beearm.native.trajectory import CJointPlan
+    from beearm.sim import armconfig, inertial
+
+    kind = "fopid"
+    p = tables.load_params(tables.TUNED_FILES[kind])
+    for d in [p["defaults"], *p.get("joint", [])]:
+        d.pop("d_on_measurement", None)
+    p["defaults"]["d_source"] = "velocity"
+    p["feedforward"] = inertial.feedforward_section()
+    image = tables.encode(tables.from_params(p))
+    goal = Q0 + np.array([0.2, -0.15, 0.2, 0.3, -0.2, 0.3])
+    move_at, ticks = 40, 700
+    spec = RunSpec("ff-move", kind, tuple(Q0), ticks,
+                   [Command(E.ARM_TICK, "arm"), Command(move_at, "traj_joint_move", (tuple(goal),))],
+                   table_image=image)
+    log = hil.run(spec, controller=fw_exe, workdir=tmp_path).log
+    arm_at = int(np.flatnonzero(log["state"] == 1)[0])
+    tgt = log["q_target"]
+    moving = move_at + np.flatnonzero(np.any(tgt[move_at:] != tgt[move_at - 1], axis=1))
+    assert moving.size > 100 and np.array_equal(tgt[-1], np.round(goal * 65536) / 65536)  # arrived
+    lim = armconfig.derive()
+    q16 = lambda x: np.sign(x) * np.floor(np.abs(x) * 65536 + 0.5) / 65536  # noqa: E731  lround
+    q0 = tgt[moving[0] - 1]
+    goal_q16 = np.array([round(x * 65536) for x in goal]) / 65536  # the link's quantisation
+    plan = CJointPlan(q0, goal_q16, lim["vmax"], lim["amax"], 1e-3, SYNC_PHASE)
+    best = None
+    for start in range(moving[0] - 3, moving[0] + 1):  # the tick the move began (t = 0 there)
+        k = np.arange(start, ticks)
+        q, qd, qdd = plan.eval((k - start) * 1e-3)
+        if np.array_equal(q16(q), tgt[start:]):
+            best = (start, qd, qdd)
+    assert best is not None, "the firmware's move not reproduced"
+    start, qd, qdd = best
+    vel, acc = np.zeros_like(tgt), np.zeros_like(tgt)
+    vel[start:], acc[start:] = q16(qd), q16(qdd)
+    assert np.abs(vel).max() > 0.5 and np.abs(acc).max() > 1.0
+    plant = tuning._plant()
+    plant.reset(Q0)
+    plant.data.qfrc_applied[:] = 0.0
+    rec = episode.record(plant, NativeCtrl.from_image(image), tgt, arm_at=arm_at, target_vel=vel, target_acc=acc)
+    applied = np.rint(log["duty_applied"] * 32768).astype(np.int64)
+    assert np.array_equal(_telemetry_q15(rec.duty), np.rint(log["duty"] * 32768).astype(np.int64))
+    assert np.array_equal(rec.raw.astype(np.int64), applied)
+    # the profile's velocity is in those duties (the comparison can fail)
+    plant.reset(Q0)
+    rec0 = episode.record(plant, NativeCtrl.from_image(image), tgt, arm_at=arm_at)
+    assert not np.array_equal(rec0.duty, rec.duty)
