@@ -10,7 +10,8 @@
  * The double part is evaluated once per tick; the result is quantised ONCE to Q16.16 duty
  * (round half away from zero, clamped to ±2.0) and handed to the integer tick
  * (bk_ctrl_step's ff argument), which adds it before the output clamp and the anti-windup.
- * No allocation, no I/O; sin/cos from libm (VFP double on the Cortex-A9). */
+ * No allocation, no I/O; double precision (VFP on the Cortex-A9), sin/cos by fdlibm's kernel
+ * polynomials (fw/src/feedforward.c; libm only beyond 2^20 rad). */
 #ifndef BEEARM_FEEDFORWARD_H
 #define BEEARM_FEEDFORWARD_H
 
