@@ -125,9 +125,9 @@ def test_demo_pipeline_on_a_short_circle(tmp_path, fw_exe):
     from beearm.cli import main
 
     out = tmp_path / "report"
-    assert main(["demo", "--radius", "15", "--period", "1", "--out", str(out)]) == 0
+    assert main(["demo", "--radius", "15", "--period", "1", "--hold", "0.2", "--out", str(out)]) == 0
     index = (out / "index.md").read_text()
-    for f in ("fig11_circle.png", "fig12_xyz_error.png", "gains_joint2.png"):
+    for f in ("fig11_circle.png", "fig12_xyz_error.png", "gains_joint2.png", "fig10_square.png"):
         assert (out / f).stat().st_size > 10_000 and f in index
     assert ("render_circle.png" in index and (out / "render_circle.png").exists()) or "Rendering skipped" in index
     # the demo runs the committed tuned tables, each named with the command that tuned it,
@@ -137,8 +137,13 @@ def test_demo_pipeline_on_a_short_circle(tmp_path, fw_exe):
         assert f"tuned by `beearm tune --kind {kind} " in index
     assert "NOT" not in index
     rows = [ln for ln in index.splitlines() if re.match(r"\| (PID|fuzzy-PID|ABC-fuzzy FOPID) \|", ln)]
-    assert [r.split("|")[1].strip() for r in rows] == ["PID", "fuzzy-PID", "ABC-fuzzy FOPID"]
-    for row in rows:
+    # three tables: the summary (circle RMS/max next to the square wave's figures per
+    # joint), the circle's, the square wave's
+    assert [r.split("|")[1].strip() for r in rows] == ["PID", "fuzzy-PID", "ABC-fuzzy FOPID"] * 3
+    for row in rows[:3]:
+        cells = [c.strip() for c in row.split("|")[2:-2]]
+        assert len(cells) == 4 and all(len(c.split()) == 6 for c in cells[1:]), row  # J1–J6 each
+    for row in rows[3:6]:
         nums = [float(x) for x in re.findall(r"-?\d+\.\d+", row)]
         assert len(nums) >= 14 and all(math.isfinite(x) for x in nums), row
     log, meta = hil.load(out / "circle-fopid.npz")

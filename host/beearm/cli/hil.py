@@ -6,9 +6,9 @@ full tables).
     beearm hil [--experiment circle|square|robustness|all] [--kinds pid,fuzzy_pid,fopid]
                [--controller build/fw-host|cosim | --port /dev/ttyUSB0|socket://HOST:PORT [--baud N]
                 [--plant-port 5600] | --emulate freertos|baremetal|IMAGE.elf]
-               [--tables tuned|default | --table IMAGE.bin] [--radius 40] [--period 4]
+               [--tables tuned|default | --table IMAGE.bin] [--radius 40] [--period 4] [--hold 0.75]
                [--out build/report] [--no-render]
-    beearm demo [--tables tuned|default] [--period 4] [--out build/report]
+    beearm demo [--tables tuned|default] [--period 4] [--hold 0.75] [--out build/report]
 
 Tables: by default every run downloads the committed tuned table of its controller kind
 (``host/beearm/data/tuned_*.toml``, produced by ``beearm tune`` with equal budgets — each file's
@@ -77,7 +77,8 @@ def _run_with(args, experiments, kinds, out, table, circle_kw, emu) -> int:
         if "circle" in experiments:
             groups["circle"] = E.run_all(own(E.circle_suite(kinds, **circle_kw)), out, **run_kw)
         if "square" in experiments:
-            groups["square"] = E.run_all(own(E.square_suite(kinds, table_image=table)), out, **run_kw)
+            groups["square"] = E.run_all(own(E.square_suite(kinds, table_image=table,
+                                                            half_period_s=getattr(args, "hold", 0.75))), out, **run_kw)
         if "robustness" in experiments:
             groups["robustness"] = E.run_all(own(E.robustness_suite(kinds, **circle_kw)), out, **run_kw)
     except (hil.HilError, hilmux.MuxError) as exc:
@@ -174,6 +175,7 @@ def _common(p) -> None:
                         "compiled-in hand-picked tables (host/beearm/data/default_*.toml)")
     p.add_argument("--radius", type=float, default=40.0, help="circle radius, mm")
     p.add_argument("--period", type=float, default=4.0, help="s per turn")
+    p.add_argument("--hold", type=float, default=0.75, help="square wave: s each level is held (Fig. 10: 0.75)")
     p.add_argument("--out", default=str(BUILD / "report"), help="report and logs directory")
     p.add_argument("--no-render", action="store_true", help="skip the MuJoCo rendering")
 
