@@ -87,14 +87,17 @@ def describe_table(image: bytes) -> str:
 
 
 def tune(kind: str = "fopid", *, method: str = "mabc", budget: int = 5000, seed: int = 0,
-         criterion: str = "mse", workers: int | None = None, gains: str = "group") -> tuple[dict, object]:
+         criterion: str = "mse", workers: int | None = None, gains: str = "group",
+         structure: str = "paper") -> tuple[dict, object]:
     """Tune a controller ``kind`` (``pid``, ``fuzzy_pid``, ``fopid``) on the MuJoCo plant.
 
     ``method``: ``mabc`` (the paper's modified ABC), ``abc``, ``ga`` or ``acor``;
     ``budget``: objective evaluations; ``criterion``: ``mse`` (eq. 13, rad²), ``itae``
     (rad) or ``engineer`` (dimensionless: circle tracking in units of 0.1 mm plus the step
     specs' excess and effort); ``gains``: ``group`` (shoulder/wrist share base gains) or
-    ``joint``; ``workers``: processes (default all cores, 1 = in-process).  Every evaluation
+    ``joint``; ``structure``: ``paper`` (D on measurement, no feedforward) or ``feedforward``
+    (D on error and the feedforward identified on the MuJoCo arm in every candidate);
+    ``workers``: processes (default all cores, 1 = in-process).  Every evaluation
     runs the board's own parser and control tick (docs/abc.md).  Returns the parameter
     dict (``beearm.tuning.problem.write_params`` writes it, ``load_table`` builds it) and the
     optimiser's ``Result`` (best value ``.f`` in the criterion's unit, ``.history``)."""
@@ -103,6 +106,6 @@ def tune(kind: str = "fopid", *, method: str = "mabc", budget: int = 5000, seed:
 
     tuning.check_criterion(criterion)
     lo, hi = tuning.bounds(kind, gains)
-    with tuning.evaluator(kind, workers, criterion=criterion, gains=gains) as ev:
+    with tuning.evaluator(kind, workers, criterion=criterion, gains=gains, structure=structure) as ev:
         res = optim.minimize(ev, lo, hi, method=method, budget=budget, seed=seed)
-    return tuning.params(kind, res.x, gains), res
+    return tuning.params(kind, res.x, gains, structure), res

@@ -6,8 +6,8 @@ medians with bootstrap CIs, paired Wilcoxon tests with Holm correction and effec
 the verdict next to the paper's claim.  The production setting — 10 seeds × 4
 optimisers × 3 kinds at 5000 evaluations — is 600,000 evaluations plus 1,200 SIL runs,
 many hours on 2 cores; the defaults here are that setting, and BEEARM_COMPARE_SEEDS,
-BEEARM_COMPARE_BUDGET, BEEARM_COMPARE_METHODS, BEEARM_COMPARE_KINDS, BEEARM_COMPARE_CRITERION
-and BEEARM_COMPARE_WORKERS reduce it (the section says which setting produced it).
+BEEARM_COMPARE_BUDGET, BEEARM_COMPARE_METHODS, BEEARM_COMPARE_KINDS, BEEARM_COMPARE_CRITERION,
+BEEARM_COMPARE_GAINS, BEEARM_COMPARE_STRUCTURE and BEEARM_COMPARE_WORKERS set it (the section says which setting produced it).
 Results are kept in build/compare-bench/runs/ and resumed, so an interrupted bench
 continues.  With a budget below 1000 the populations are scaled down as bench_tuning
 does (ABC SN = 5, GA pop 10, ACO_R k = 10, 5 ants) so each optimiser makes many steps.
@@ -34,15 +34,18 @@ def run() -> str:
     kinds = os.environ.get("BEEARM_COMPARE_KINDS", ",".join(C.KINDS)).split(",")
     criterion = os.environ.get("BEEARM_COMPARE_CRITERION", "mse")
     workers = int(os.environ.get("BEEARM_COMPARE_WORKERS", str(os.cpu_count() or 1)))
+    gains = os.environ.get("BEEARM_COMPARE_GAINS", "group")
+    structure = os.environ.get("BEEARM_COMPARE_STRUCTURE", "paper")
     out = ROOT / "build" / "compare-bench"
     t0 = time.monotonic()
     runs = C.study(out, kinds, methods, range(seeds), budget, criterion, workers,
                    log=lambda s: print(s, file=sys.stderr, flush=True),
-                   optim_params=SMALL if budget < 1000 else None)
+                   optim_params=SMALL if budget < 1000 else None, gains=gains, structure=structure)
     result = C.analyse(runs)
     setting = (f"BEEARM_COMPARE_SEEDS={seeds} BEEARM_COMPARE_BUDGET={budget} "
                f"BEEARM_COMPARE_METHODS={','.join(methods)} BEEARM_COMPARE_KINDS={','.join(kinds)} "
-               f"BEEARM_COMPARE_CRITERION={criterion}")
+               f"BEEARM_COMPARE_CRITERION={criterion} BEEARM_COMPARE_GAINS={gains} "
+               f"BEEARM_COMPARE_STRUCTURE={structure}")
     md = C.report(runs, result, out, f"{setting} make bench BENCH=compare")
     C.write_selected(runs, result, out)
     body = md.read_text().split("\n", 2)[2]  # drop the page title

@@ -239,3 +239,24 @@ def test_evaluators_pass_the_criterion_through():
             distributed.Client(cluster, set_as_default=False) as client:
         with tuning.DaskEvaluator("pid", client, criterion="itae") as ev:
             assert ev(X).tobytes() == want.tobytes()
+
+
+def test_structure_feedforward_puts_the_identified_loop_in_every_candidate(tmp_path):
+    """structure "feedforward": D on the error and FEEDFORWARD_FILE's [feedforward] in the
+    candidate's table (what `beearm tune --structure feedforward` writes loads back the
+    same); "paper" keeps the committed defaults' loop; an unknown structure is refused."""
+    lo, hi = tuning.bounds("fopid")
+    x = (lo + hi) / 2
+    ff = tables.load_params(tuning.FEEDFORWARD_FILE)["feedforward"]
+    p = tuning.params("fopid", x, structure="feedforward")
+    assert p["feedforward"] == ff and p["defaults"]["d_source"] == "error"
+    img = tables.encode(tables.from_params(p))
+    t = tables.parse(img)
+    assert all(j["controller"]["d_source"] == 0 for j in t.joints)
+    paper = tables.parse(tables.encode(tables.from_params(tuning.params("fopid", x))))
+    assert all(j["controller"]["d_source"] == 1 for j in paper.joints)
+    out = tmp_path / "ff.toml"
+    tuning.write_params(out, "fopid", x, "test", structure="feedforward")
+    assert tables.build(out) == img
+    with pytest.raises(ValueError, match="structure"):
+        tuning.params("fopid", x, structure="magic")

@@ -40,6 +40,9 @@ def _compare(args) -> int:
         kinds = _list(args.kinds, C.KINDS, "kinds")
         methods = _list(args.methods, C.METHODS, "methods")
         tuning.check_criterion(args.criterion)
+        tuning.check_structure(args.structure)
+        if args.gains not in tuning.GAIN_LAYOUTS:
+            raise ValueError(f"--gains: one of {', '.join(tuning.GAIN_LAYOUTS)}")
         if args.seeds < 1 or args.budget < 1:
             raise ValueError("--seeds and --budget must be ≥ 1")
     except ValueError as exc:
@@ -51,13 +54,14 @@ def _compare(args) -> int:
         runs = [r for r in runs if r.kind in kinds and r.method in methods]
     else:
         runs = C.study(out, kinds, methods, range(args.seeds), args.budget, args.criterion, args.workers,
-                       log=lambda s: print(s, file=sys.stderr))
+                       log=lambda s: print(s, file=sys.stderr), gains=args.gains, structure=args.structure)
     if not runs:
         print(f"error: no results in {out / 'runs'}", file=sys.stderr)
         return 1
     result = C.analyse(runs)
     command = (f"beearm compare --kinds {','.join(kinds)} --methods {','.join(methods)} --seeds {args.seeds} "
-               f"--budget {args.budget} --criterion {args.criterion} --out {shlex.quote(str(out))}")
+               f"--budget {args.budget} --criterion {args.criterion} --gains {args.gains} "
+               f"--structure {args.structure} --out {shlex.quote(str(out))}")
     md = C.report(runs, result, out, command)
     C.write_selected(runs, result, out)
     print(md.read_text())
@@ -71,6 +75,9 @@ def register(sub) -> None:
     p.add_argument("--seeds", type=int, default=10, help="seeds 0..N-1 per (kind, optimiser)")
     p.add_argument("--budget", type=int, default=5000, help="objective evaluations per tuning run")
     p.add_argument("--criterion", default=tuning.CRITERIA[0], help=f"tuning criterion ({', '.join(tuning.CRITERIA)})")
+    p.add_argument("--gains", default=tuning.GAIN_LAYOUTS[0], help=f"gene layout ({', '.join(tuning.GAIN_LAYOUTS)})")
+    p.add_argument("--structure", default=tuning.STRUCTURES[0],
+                   help=f"loop around the genes ({', '.join(tuning.STRUCTURES)}; beearm.tuning.problem)")
     p.add_argument("--workers", type=int, default=None, help="processes per tuning run (default: all cores)")
     p.add_argument("--out", default="build/compare", help="output folder (results are resumed from OUT/runs)")
     p.add_argument("--analyse-only", action="store_true", help="only redo the statistics on OUT/runs")

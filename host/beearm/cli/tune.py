@@ -37,7 +37,7 @@ from beearm import tables as T
 from beearm.tuning import problem as tuning
 
 DEFAULT_BUDGET = 5000  # ≈ 3.5 min on 2 idle cores at ≈ 25 evaluations/s (docs/benchmarks.md)
-OPTS = ("kind", "method", "criterion", "gains", "seed", "budget", "workers", "scheduler", "out", "log")
+OPTS = ("kind", "method", "criterion", "gains", "structure", "seed", "budget", "workers", "scheduler", "out", "log")
 
 
 def _tune(args) -> int:
@@ -60,14 +60,17 @@ def _tune(args) -> int:
     kind, method = cfg.get("kind", "fopid"), cfg.get("method", "mabc")
     criterion = cfg.get("criterion", tuning.CRITERIA[0])
     gains = cfg.get("gains", tuning.GAIN_LAYOUTS[0])
+    structure = cfg.get("structure", tuning.STRUCTURES[0])
     seed, budget = cfg.get("seed", 0), cfg.get("budget", DEFAULT_BUDGET)
     out = Path(cfg.get("out", f"tuned_{kind}.toml"))
     log = Path(cfg.get("log", out.with_suffix(".log.csv")))
     ev = None
     try:
         tuning.check_criterion(criterion)
+        tuning.check_structure(structure)
         lo, hi = tuning.bounds(kind, gains)
-        ev = tuning.evaluator(kind, cfg.get("workers"), cfg.get("scheduler"), criterion=criterion, gains=gains)
+        ev = tuning.evaluator(kind, cfg.get("workers"), cfg.get("scheduler"), criterion=criterion, gains=gains,
+                              structure=structure)
         opt = optim.make(method, ev, lo, hi, budget=budget, seed=seed, **oparams)
         if args.resume:
             if not args.checkpoint:
@@ -100,9 +103,11 @@ def _tune(args) -> int:
     header = (f"beearm controller parameters: {kind}, tuned by `{cmd}`\n"
               f"method {method}, seed {seed}, budget {budget} evaluations ({res.evaluations} used), "
               f"best training {criterion.upper()} {res.f!r} {unit} (beearm.tuning.problem, {what}; {tuning.describe()})\n"
-              f"criterion {criterion} ({what}, {unit})" + ("" if gains == "group" else f"; gains per {gains}"))
+              f"criterion {criterion} ({what}, {unit})" + ("" if gains == "group" else f"; gains per {gains}")
+              + ("" if structure == "paper" else f"; structure {structure} (D on error, feedforward of "
+                                                 f"{tuning.FEEDFORWARD_FILE.name})"))
     try:
-        tuning.write_params(out, kind, res.x, header, gains)
+        tuning.write_params(out, kind, res.x, header, gains, structure)
         log.write_text("\n".join(rows) + "\n")
     except OSError as exc:
         print(f"error: {exc}", file=sys.stderr)
@@ -119,6 +124,9 @@ def register(sub) -> None:
     p.add_argument("--criterion", help="objective: mse (eq. 13, default), itae (settling-aware) or engineer "
                                        "(tracking + overshoot/settling/final-error specs + effort)")
     p.add_argument("--gains", help="base-gain genes: group (shoulder/wrist shared, default) or joint (per joint)")
+    p.add_argument("--structure", help="the loop around the genes: paper (D on measurement, no feedforward; "
+                                       "default) or feedforward (D on error + the identified feedforward, "
+                                       "host/beearm/data/feedforward_mujoco.toml)")
     p.add_argument("--seed", type=int)
     p.add_argument("--budget", type=int, help=f"objective evaluations (default {DEFAULT_BUDGET})")
     p.add_argument("--workers", type=int, help="evaluation processes (default: all cores)")

@@ -139,6 +139,8 @@ class Run:
     train_f: float
     params: dict
     wall_s: float
+    gains: str = "group"
+    structure: str = "paper"
     validation: dict = field(default_factory=dict)
     test: dict = field(default_factory=dict)
 
@@ -156,16 +158,17 @@ class Run:
 
 
 def tune_and_measure(kind: str, method: str, seed: int, budget: int, criterion: str, workers: int | None,
-                     workdir: Path, val_cases=None, test_cases=None, optim_params: dict | None = None) -> Run:
+                     workdir: Path, val_cases=None, test_cases=None, optim_params: dict | None = None,
+                     gains: str = "group", structure: str = "paper") -> Run:
     """One cell: tune on the training cases, then measure on validation and test (the
     module's sets unless given)."""
     t0 = time.monotonic()
-    lo, hi = tuning.bounds(kind)
-    with tuning.evaluator(kind, workers, criterion=criterion) as ev:
+    lo, hi = tuning.bounds(kind, gains)
+    with tuning.evaluator(kind, workers, criterion=criterion, gains=gains, structure=structure) as ev:
         res = minimize(ev, lo, hi, method=method, budget=budget, seed=seed, **(optim_params or {}).get(method, {}))
-    p = tuning.params(kind, res.x)
+    p = tuning.params(kind, res.x, gains, structure)
     image = tables.encode(tables.from_params(p))
-    run = Run(kind, method, seed, budget, criterion, float(res.f), p, 0.0)
+    run = Run(kind, method, seed, budget, criterion, float(res.f), p, 0.0, gains, structure)
     run.validation = measure(kind, image, val_cases or validation_set(), workdir / run.key / "val")
     run.test = measure(kind, image, test_cases or test_set(), workdir / run.key / "test")
     run.wall_s = time.monotonic() - t0
@@ -207,7 +210,7 @@ def load_run(path: Path) -> Run:
 
 def study(out: Path, kinds=KINDS, methods=METHODS, seeds=range(10), budget: int = 5000, criterion: str = "mse",
           workers: int | None = None, log=print, val_cases=None, test_cases=None,
-          optim_params: dict | None = None) -> list[Run]:
+          optim_params: dict | None = None, gains: str = "group", structure: str = "paper") -> list[Run]:
     """Every (kind, method, seed) cell, resumable: a cell whose result file exists is read,
     not re-run (the production study takes hours).  ``optim_params``: method → its
     parameters (e.g. smaller populations for a small budget); default the optimisers'."""
@@ -219,11 +222,11 @@ def study(out: Path, kinds=KINDS, methods=METHODS, seeds=range(10), budget: int 
                 path = out / "runs" / f"{kind}-{method}-s{seed}.json"
                 if path.exists():
                     r = load_run(path)
-                    if (r.budget, r.criterion) == (budget, criterion):
+                    if (r.budget, r.criterion, r.gains, r.structure) == (budget, criterion, gains, structure):
                         runs.append(r)
                         continue
                 r = tune_and_measure(kind, method, int(seed), budget, criterion, workers, out / "work",
-                                     val_cases, test_cases, optim_params)
+                                     val_cases, test_cases, optim_params, gains, structure)
                 save_run(r, path)
                 log(f"{r.key}: train {r.train_f:.4g}, validation {r.val_score:.3g}, test {r.test_score:.3g} "
                     f"({r.wall_s:.0f} s)")
@@ -330,7 +333,8 @@ def analyse(runs: list[Run]) -> dict:
     return {"cells": cells, "controllers": ctrl, "optimisers": optim, "train_predicts_test": predict,
             "selected": selected, "verdict": verdict(ctrl), "alpha": ALPHA, "paper_claim": PAPER_CLAIM,
             "n_runs": len(runs), "budget": sorted({r.budget for r in runs}),
-            "criterion": sorted({r.criterion for r in runs})}
+            "criterion": sorted({r.criterion for r in runs}), "structure": sorted({r.structure for r in runs}),
+            "gains": sorted({r.gains for r in runs})}
 
 
 def verdict(ctrl: list[dict]) -> list[str]:
@@ -357,7 +361,8 @@ def report(runs: list[Run], result: dict, out: Path, command: str) -> Path:
     out.mkdir(parents=True, exist_ok=True)
     L = ["# Controller comparison", "", f"Command: `{command}`", "",
          f"{result['n_runs']} tuning runs (budget {', '.join(map(str, result['budget']))} evaluations, "
-         f"criterion {', '.join(result['criterion'])}); scores are dimensionless, 1 = on the issue #13 targets "
+         f"criterion {', '.join(result['criterion'])}, structure {', '.join(result.get('structure', ['paper']))}, "
+         f"gains {', '.join(result.get('gains', ['group']))}); scores are dimensionless, 1 = on the issue #13 targets "
          "on average over the set (docs of beearm.rig.compare); lower is better.", "",
          "## Test score: medians with 95 % bootstrap CIs", "",
          "| kind | all optimisers | " + " | ".join(m for m in METHODS if any(m in c for c in result["cells"].values()))
@@ -424,7 +429,8 @@ def write_selected(runs: list[Run], result: dict, out: Path) -> list[Path]:
     for k, sel in result["selected"].items():
         r = next(r for r in runs if r.key == sel["run"])
         header = (f"selected by `beearm compare` on the validation set: {r.key}, budget {r.budget}, criterion "
-                  f"{r.criterion}; validation score {sel['val_score']:.4g}, test score {sel['test_score']:.4g}")
+                  f"{r.criterion}, gains {r.gains}, structure {r.structure}; validation score "
+                  f"{sel['val_score']:.4g}, test score {sel['test_score']:.4g}")
         p = Path(out) / f"selected_{k}.toml"
         p.write_text(tuning.to_toml(r.params, header=header))
         paths.append(p)

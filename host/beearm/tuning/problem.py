@@ -142,6 +142,14 @@ timers off during the C episode (work whose result nothing reads: the sums are b
 the same, tested), and beearm.control.fuzzy / fracop remember checked sets and finished
 designs — together ≈ 24 % less CPU per evaluation (33 → 25 ms, docs/abc.md).
 
+Structure (``structure=``, ``beearm tune --structure``): the loop the genes are tuned
+in.  "paper" (the default) is the paper's: derivative on the measurement, no
+feedforward — the committed defaults' structure.  "feedforward" puts the derivative on
+the error and the feedforward identified on the MuJoCo arm (``FEEDFORWARD_FILE``,
+``beearm identify``; docs/identification.md) into every candidate's table, so the gains
+are tuned for the loop they will run in; the written parameter file carries both.  The
+tuner never sees the model's own feedforward values, only what a lab would identify.
+
 Engines: ``mse`` runs each case in one C call (``beearm.sim.episode``, ≈ 10–18 µs per tick with the machine's load);
 ``_episode`` steps the same plant from Python with the conversions written out in Python
 integers and is the reference (bit-identical sums, tests/tuning/test_tuning_episode.py).
@@ -194,6 +202,14 @@ CIRCLE_HOLD, CIRCLE_SETTLE = 0.15, 0.1  # s holding the start before, the end af
 KI_MAX, KD_MIN, SCALE_E_MAX = 100.0, 0.0005, 64.0
 _GAINS = [("log_kp", 0.0, math.log10(40.0)), ("log_ki", math.log10(0.05), math.log10(KI_MAX)),
           ("log_kd", math.log10(KD_MIN), math.log10(2.0))]
+# The controller's structure around the tuned genes:
+#   paper        the paper's loop as the committed defaults have it: D on the measurement,
+#                no feedforward;
+#   feedforward  D on the error and the feedforward identified on the MuJoCo arm
+#                (FEEDFORWARD_FILE, `beearm identify`; docs/identification.md) in every
+#                candidate's table, so the gains are tuned for the loop they will run in.
+STRUCTURES = ("paper", "feedforward")
+FEEDFORWARD_FILE = T.DATA / "feedforward_mujoco.toml"
 GAIN_LAYOUTS = ("group", "joint")  # group: shoulder J1-J3 / wrist J4-J6 share gains; joint: one set per joint
 
 
@@ -264,8 +280,26 @@ def rule_order() -> list[tuple[int, int]]:
     return sorted(cells, key=lambda c: (max(abs(c[0] - 3), abs(c[1] - 3)), abs(c[0] - 3) + abs(c[1] - 3), c[0] * 7 + c[1]))
 
 
-def params(kind: str, x, gains: str = "group") -> dict:
-    """Agent → parameter file dict (the tables schema's TOML structure)."""
+def check_structure(structure: str) -> str:
+    if structure not in STRUCTURES:
+        raise ValueError(f"structure must be one of {STRUCTURES}, not {structure!r}")
+    return structure
+
+
+def _feedforward_section() -> dict:
+    """The [feedforward] section of FEEDFORWARD_FILE, parsed once per process."""
+    global _FF
+    if _FF is None:
+        _FF = T.load_params(FEEDFORWARD_FILE)["feedforward"]
+    return _FF
+
+
+_FF = None
+
+
+def params(kind: str, x, gains: str = "group", structure: str = "paper") -> dict:
+    """Agent → parameter file dict (the tables schema's TOML structure), for the loop
+    ``structure`` (STRUCTURES)."""
     s = space(kind, gains)
     x = np.asarray(x, dtype=float)
     if x.shape != (len(s),):
@@ -292,12 +326,17 @@ def params(kind: str, x, gains: str = "group") -> dict:
         grp = _group_of(j, gains)
         joints.append({"name": f"J{j + 1}", "kp": round(10 ** v[f"log_kp_{grp}"], 6),
                        "ki": round(10 ** v[f"log_ki_{grp}"], 6), "kd": round(10 ** v[f"log_kd_{grp}"], 6)})
-    return {"kind": kind, "ts": TS, "defaults": d, "joint": joints}
+    out = {"kind": kind, "ts": TS, "defaults": d, "joint": joints}
+    if check_structure(structure) == "feedforward":
+        d.pop("d_on_measurement", None)
+        d["d_source"] = "error"
+        out["feedforward"] = copy.deepcopy(_feedforward_section())
+    return out
 
 
-def decode(kind: str, x, gains: str = "group"):
+def decode(kind: str, x, gains: str = "group", structure: str = "paper"):
     """Agent → validated controller configuration (raises if the construction failed)."""
-    return config_from_table(T.from_params(params(kind, x, gains)))
+    return config_from_table(T.from_params(params(kind, x, gains, structure)))
 
 
 # -- the plant runs -----------------------------------------------------------------------
@@ -506,8 +545,9 @@ def itae(kind: str, x, engine: str = "c") -> float:
     return score_params(params(kind, x), "itae", engine)
 
 
-def objective(kind: str, x, criterion: str = "mse", engine: str = "c", gains: str = "group") -> float:
-    return score_params(params(kind, x, gains), criterion, engine)
+def objective(kind: str, x, criterion: str = "mse", engine: str = "c", gains: str = "group",
+              structure: str = "paper") -> float:
+    return score_params(params(kind, x, gains, structure), criterion, engine)
 
 
 def mse_params(p: dict, engine: str = "c") -> float:
@@ -652,11 +692,12 @@ def _engineer(ctrl, cases, engine: str, bound: float) -> float:
     return engineer_terms(ctrl, engine, bound, cases)["value"]
 
 
-def _rows(kind: str, X: np.ndarray, criterion: str = "mse", bound=None, gains: str = "group") -> list[float]:
+def _rows(kind: str, X: np.ndarray, criterion: str = "mse", bound=None, gains: str = "group",
+          structure: str = "paper") -> list[float]:
     """The criterion of each row of X; ``bound`` (n,) or None: per-row early termination
     bounds (``score_params``)."""
     b = np.full(len(X), math.inf) if bound is None else np.asarray(bound, float)
-    return [score_params(params(kind, x, gains), criterion, bound=float(bi)) for x, bi in zip(X, b)]
+    return [score_params(params(kind, x, gains, structure), criterion, bound=float(bi)) for x, bi in zip(X, b)]
 
 
 class Evaluator(PoolEvaluator):
@@ -665,10 +706,12 @@ class Evaluator(PoolEvaluator):
 
     bounded = True
 
-    def __init__(self, kind: str, workers: int | None = None, criterion: str = "mse", gains: str = "group"):
+    def __init__(self, kind: str, workers: int | None = None, criterion: str = "mse", gains: str = "group",
+                 structure: str = "paper"):
         space(kind, gains)
         self.kind, self.criterion, self.gains = kind, check_criterion(criterion), gains
-        super().__init__(partial(_rows, kind, criterion=criterion, gains=gains), workers)
+        self.structure = check_structure(structure)
+        super().__init__(partial(_rows, kind, criterion=criterion, gains=gains, structure=structure), workers)
 
 
 class DaskEvaluator(evaluators.DaskEvaluator):
@@ -677,22 +720,24 @@ class DaskEvaluator(evaluators.DaskEvaluator):
     bounded = True
 
     def __init__(self, kind: str, scheduler, connect_timeout: float | None = None, criterion: str = "mse",
-                 gains: str = "group"):
+                 gains: str = "group", structure: str = "paper"):
         space(kind, gains)
         self.kind, self.criterion, self.gains = kind, check_criterion(criterion), gains
-        super().__init__(partial(_rows, kind, criterion=criterion, gains=gains), scheduler,
+        self.structure = check_structure(structure)
+        super().__init__(partial(_rows, kind, criterion=criterion, gains=gains, structure=structure), scheduler,
                          connect_timeout=connect_timeout)
 
 
-def evaluator(kind: str, workers: int | None = None, scheduler=None, criterion: str = "mse", gains: str = "group"):
+def evaluator(kind: str, workers: int | None = None, scheduler=None, criterion: str = "mse", gains: str = "group",
+              structure: str = "paper"):
     """The batch objective for ``kind`` under ``criterion`` ("mse": eq. 13, "itae" or
     "engineer") over the gene layout ``gains``: on the scheduler's cluster if given, else local."""
     check_criterion(criterion)
     if scheduler is not None:
         if workers is not None:
             raise ValueError("workers and scheduler exclude each other (the cluster's workers evaluate)")
-        return DaskEvaluator(kind, scheduler, criterion=criterion, gains=gains)
-    return Evaluator(kind, workers, criterion, gains)
+        return DaskEvaluator(kind, scheduler, criterion=criterion, gains=gains, structure=structure)
+    return Evaluator(kind, workers, criterion, gains, structure)
 
 
 # -- parameter file output -----------------------------------------------------------------
@@ -720,11 +765,14 @@ def to_toml(p: dict, header: str = "") -> str:
         out += ["", "[defaults.fuzzy]"] + [f"{k} = {_toml_value(v)}" for k, v in d["fuzzy"].items()]
     for j in p["joint"]:
         out += ["", "[[joint]]"] + [f"{k} = {_toml_value(v)}" for k, v in j.items()]
+    if "feedforward" in p:  # the loop's feedforward (structure "feedforward": FEEDFORWARD_FILE's)
+        out += ["", "[feedforward]"] + [f"{k} = {_toml_value(v)}" for k, v in p["feedforward"].items()]
     return "\n".join(out) + "\n"
 
 
-def write_params(path: str | Path, kind: str, x, header: str = "", gains: str = "group") -> None:
-    p = params(kind, x, gains)
+def write_params(path: str | Path, kind: str, x, header: str = "", gains: str = "group",
+                 structure: str = "paper") -> None:
+    p = params(kind, x, gains, structure)
     text = to_toml(p, header)
     T.from_params(T.tomllib.loads(text))  # what is written must load
     Path(path).write_text(text)
