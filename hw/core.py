@@ -180,6 +180,7 @@ def connect_qep(m: Module, bank: RegisterBank, ch: int, q: QEPChannel, timebase)
         qs.ro("QERR").eq(q.error), qs.ro("INDEX").eq(q.index_seen),
         qs.ro("A").eq(q.a_f), qs.ro("B").eq(q.b_f), qs.ro("Z").eq(q.z_f),
         qs.ro("DIR").eq(q.dir), qs.ro("SAME_DIR").eq(q.same_dir),
+        qs.ro("INDEX_DIR").eq(q.index_dir),
     ]
 
 

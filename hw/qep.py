@@ -50,7 +50,11 @@ Index (rising edge of filtered Z = ``index_event``, a 1-cycle strobe): sets the 
 ``index_seen`` (cleared by ``index_clear``); with ``latch_on_index`` the count *before*
 this cycle's update is copied to ``index_count``; with ``clear_on_index`` the count
 becomes 0 (a concurrent A/B edge is absorbed: the index defines position 0).  Both act
-on every index while enabled.  Successive index events are at least 2·(L+1)·S clocks
+on every index while enabled.  With the latch, ``index_dir`` takes the direction of the
+edge counted in the same cycle (1 = down), or of the last counted edge when none is: an
+index edge that coincides with an A/B edge (Z gated by the same filter as A/B, as in the
+co-simulation) latches index − 1 moving up and index + 1 moving down, so
+index = ``index_count`` + (``index_dir`` ? −1 : +1) in both directions.  Successive index events are at least 2·(L+1)·S clocks
 apart (the filtered Z must go low and high again, each level lasting L+1 samples).
 
 One-shot (homing): with ``oneshot`` set, an index event that acts (latch and/or clear
@@ -122,6 +126,7 @@ class QEPChannel(wiring.Component):
             "index_event": Out(1),
             "index_disarm": Out(1),
             "index_count": Out(signed(COUNT_BITS)),
+            "index_dir": Out(1),
             "edge_time": Out(32),
             "edge_period": Out(32, init=2**32 - 1),
             "dir": Out(1),
@@ -201,7 +206,11 @@ class QEPChannel(wiring.Component):
             m.d.sync += self.count.eq(Mux(down, self.count - 1, self.count + 1))
 
         with m.If(self.index_event & self.latch_on_index):
-            m.d.sync += self.index_count.eq(self.count)
+            m.d.sync += [
+                self.index_count.eq(self.count),
+                # the direction of the edge counted in the index's cycle (else the last one's)
+                self.index_dir.eq(Mux(step, down, self.dir)),
+            ]
 
         # -- sticky flags (a new event wins over its clear) ------------------------------
         with m.If(both):

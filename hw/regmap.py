@@ -54,7 +54,7 @@ DATA_BITS = schema.REGISTER_BITS  # the AXI4-Lite data width = the register widt
 
 ID_MAGIC = 0x4245_4541  # ASCII "BEEA" read as a big-endian word
 VERSION_MAJOR = 1
-VERSION_MINOR = 1  # 1: QEPn_INDEX_CTRL.ONESHOT
+VERSION_MINOR = 2  # 1: QEPn_INDEX_CTRL.ONESHOT; 2: QEPn_STATUS.INDEX_DIR
 CLK_HZ = 50_000_000
 
 WDOG_PET_MAGIC = 0x5EED_F00D
@@ -231,6 +231,9 @@ def _qep_regs() -> tuple[Register, ...]:
           F("DIR", 7, 1, "RO", 0, "direction of the last counted edge (1 = down)"),
           F("SAME_DIR", 8, 1, "RO", 0, "the last two counted edges had the same direction "
             "(only then is EDGE_PERIOD a speed)"),
+          F("INDEX_DIR", 9, 1, "RO", 0, "direction at the last latched index (INDEX_CTRL.LATCH): "
+            "of the edge counted with it, else of the last counted edge; 1 = down "
+            "(INDEX_COUNT = index + 1), 0 = up (INDEX_COUNT = index - 1)"),
           external=True, volatile=True),
         R("INDEX_CTRL", 0x08, "What an index pulse (rising edge of filtered Z) does. With "
           "ONESHOT, the first index that acts (LATCH and/or CLEAR set) clears LATCH, CLEAR "

@@ -60,8 +60,12 @@ static void index_events(unsigned ch, int32_t p, int32_t c)
         uint32_t acts = ctl & (BEEARM_QEP_INDEX_CTRL_LATCH_MASK | BEEARM_QEP_INDEX_CTRL_CLEAR_MASK);
         if (!acts) break;
         /* latched: the count before the edge into the index state */
-        if (ctl & BEEARM_QEP_INDEX_CTRL_LATCH_MASK)
+        if (ctl & BEEARM_QEP_INDEX_CTRL_LATCH_MASK) {
             R(BEEARM_QEP_INDEX_COUNT(ch)) = (uint32_t)((int32_t)(x - step / m) + count_off[ch]);
+            /* and the crossing's direction (STATUS.INDEX_DIR, 1 = down) */
+            if (up) R(BEEARM_QEP_STATUS(ch)) &= ~BEEARM_QEP_STATUS_INDEX_DIR_MASK;
+            else R(BEEARM_QEP_STATUS(ch)) |= BEEARM_QEP_STATUS_INDEX_DIR_MASK;
+        }
         if (ctl & BEEARM_QEP_INDEX_CTRL_CLEAR_MASK) count_off[ch] = (int32_t)-x;
         if (ctl & BEEARM_QEP_INDEX_CTRL_ONESHOT_MASK) {
             R(BEEARM_QEP_INDEX_CTRL(ch)) = 0;
@@ -69,6 +73,22 @@ static void index_events(unsigned ch, int32_t p, int32_t c)
         }
         if ((up ? c - x : x - c) > 4 * m) break; /* a runaway count: the last few do not matter */
     }
+}
+
+/* STATUS.DIR / SAME_DIR from two successive senses (monotone motion within a tick): a
+ * move of 2 counts or more ends with two edges the same way; a single count keeps
+ * SAME_DIR only if it goes the way the last edge went; no move leaves both (the RTL's
+ * flags change on counted edges only).  The stuck-phase detector (supervisor.h) reads
+ * SAME_DIR, so SIL runs see it as the RTL would for the plant's motion. */
+static void dir_flags(unsigned ch, int32_t p, int32_t c)
+{
+    if (p == c) return;
+    uint32_t st = R(BEEARM_QEP_STATUS(ch));
+    uint32_t down = c < p ? BEEARM_QEP_STATUS_DIR_MASK : 0u;
+    int64_t d = (int64_t)c - p;
+    int same = d >= 2 || d <= -2 || (st & BEEARM_QEP_STATUS_DIR_MASK) == down;
+    st &= ~(BEEARM_QEP_STATUS_DIR_MASK | BEEARM_QEP_STATUS_SAME_DIR_MASK);
+    R(BEEARM_QEP_STATUS(ch)) = st | down | (same ? BEEARM_QEP_STATUS_SAME_DIR_MASK : 0u);
 }
 
 static int armed(void)
@@ -178,7 +198,10 @@ int bk_hal_sil_sense(uint32_t tick, uint64_t sim_time_ns, const int32_t counts[B
     if (!(R(BEEARM_TICK_CONTROL_OFFSET) & BEEARM_TICK_CONTROL_ENABLE_MASK)) return 0;
     if (flags & BK_SENSE_FLAG_RESTARTED) have_prev = 0;
     for (unsigned ch = 0; ch < BK_SIL_CHANNELS; ch++) {
-        if (have_prev) index_events(ch, prev_count[ch], counts[ch]);
+        if (have_prev) {
+            index_events(ch, prev_count[ch], counts[ch]);
+            dir_flags(ch, prev_count[ch], counts[ch]);
+        }
         prev_count[ch] = counts[ch];
         R(BEEARM_QEP_COUNT(ch)) = (uint32_t)(counts[ch] + count_off[ch]);
         R(BEEARM_QEP_SNAP_COUNT(ch)) = (uint32_t)(counts[ch] + count_off[ch]);

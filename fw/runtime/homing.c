@@ -17,10 +17,11 @@ int32_t bk_home_offset(int32_t index_pos, int32_t estimate, int32_t m_counts)
 }
 
 void bk_home_start(bk_home_t *h, const int32_t raw_now[BK_ARM_JOINTS], const int32_t boot_q[BK_ARM_JOINTS],
-                   const int32_t q_target[BK_ARM_JOINTS])
+                   const int32_t q_target[BK_ARM_JOINTS], uint8_t down_mask)
 {
     memset(h, 0, sizeof *h);
     h->active = 1;
+    h->down = (uint8_t)(down_mask & ((1u << BK_ARM_JOINTS) - 1u));
     for (unsigned j = 0; j < BK_ARM_JOINTS; j++) {
         double c = (double)boot_q[j] / 65536.0 * counts_per_rev[j] / (2.0 * 3.14159265358979323846);
         h->estimate[j] = (int32_t)lround(c) - raw_now[j];
@@ -38,8 +39,10 @@ uint8_t bk_home_poll(bk_home_t *h)
     for (unsigned j = 0; j < BK_ARM_JOINTS; j++) {
         if (h->done & (1u << j)) continue;
         if (bk_hal_read(BEEARM_QEP_INDEX_CTRL(j)) & BEEARM_QEP_INDEX_CTRL_ONESHOT_MASK) continue;
-        /* upward sweep: latched with the count before the edge into the index state */
-        h->index_pos[j] = (int32_t)bk_hal_read(BEEARM_QEP_INDEX_COUNT(j)) + 1;
+        /* latched with the count before the edge into the index state: index − 1 moving
+         * up, index + 1 moving down; STATUS.INDEX_DIR says which (1 = down) */
+        int down = (bk_hal_read(BEEARM_QEP_STATUS(j)) & BEEARM_QEP_STATUS_INDEX_DIR_MASK) != 0;
+        h->index_pos[j] = (int32_t)bk_hal_read(BEEARM_QEP_INDEX_COUNT(j)) + (down ? -1 : 1);
         h->offset[j] = bk_home_offset(h->index_pos[j], h->estimate[j], motor_counts[j]);
         h->done = (uint8_t)(h->done | (1u << j));
         now = (uint8_t)(now | (1u << j));
@@ -59,5 +62,6 @@ int32_t bk_home_target(const bk_home_t *h, unsigned j)
 {
     double frac = h->ticks >= BK_HOME_SWEEP_TICKS ? 1.0 : (double)h->ticks / BK_HOME_SWEEP_TICKS;
     double rev_rad = 2.0 * 3.14159265358979323846 * motor_counts[j] / counts_per_rev[j];
-    return h->q_start[j] + (int32_t)lround(frac * BK_HOME_SWEEP_REV_X4 / 4.0 * rev_rad * 65536.0);
+    double sweep = frac * BK_HOME_SWEEP_REV_X4 / 4.0 * rev_rad * 65536.0;
+    return h->q_start[j] + (int32_t)lround((h->down & (1u << j)) ? -sweep : sweep);
 }

@@ -311,7 +311,7 @@ void bk_rt_tick(bk_rt_t *rt, uint64_t t_sched_ns)
         traj_cancel(rt);
         bk_ctrl_reset(&rt->ctrl);
         if (rt->cfg.home_boot_q && !rt->homed && !rt->home.active)
-            bk_home_start(&rt->home, rt->snap.counts, rt->cfg.home_boot_q, rt->q_target);
+            bk_home_start(&rt->home, rt->snap.counts, rt->cfg.home_boot_q, rt->q_target, rt->cfg.home_down_mask);
     }
     if (rt->home.active && rt->sup.state == BK_STATE_ARMED)
         for (unsigned j = 0; j < BK_ARM_JOINTS; j++)

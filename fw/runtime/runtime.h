@@ -56,6 +56,7 @@ typedef struct {
      * then homes every joint on its one-shot index (homing.h).  NULL: counts are already
      * absolute (SIL plant, an encoder preset). */
     const int32_t *home_boot_q;
+    uint8_t home_down_mask; /* joints whose homing sweep goes downward (bit j) */
 } bk_rt_config_t;
 
 enum { BK_TRAJ_NONE = 0, BK_TRAJ_MOVE = 1, BK_TRAJ_PATH = 2 };

@@ -307,6 +307,6 @@ def test_map_declares_the_hardware_clear():
         regmap.Register("R", 0x0, "not volatile", (regmap.Field("X", 0, 1, "RW", hw_clear=True),))
     fields = {f["name"]: f["hw_clear"] for f in CTRL.to_dict()["fields"]}
     assert fields == {"LATCH": True, "CLEAR": True, "ONESHOT": True}
-    assert CTRL.volatile and (regmap.VERSION_MAJOR, regmap.VERSION_MINOR) == (1, 1)
+    assert CTRL.volatile and (regmap.VERSION_MAJOR, regmap.VERSION_MINOR) == (1, 2)
     assert not any(f.hw_clear for r in RM.registers if r is not CTRL and r.base_name != "INDEX_CTRL"
                    for f in r.fields)

@@ -278,6 +278,48 @@ def test_homing_on_the_one_shot_index(exe, tmp_path, controller):
     np.testing.assert_array_equal(qm[270:], want[270:])
 
 
+# Near HOME_Q, every joint 0.4 motor revolutions (800 of the 2000 counts) above an index,
+# so none powers up on one (HOME_Q's zeros sit on one); CPR from sim/data/plant.toml
+_CPR = (312000, 462000, 312000, 312000, 200000, 200000)
+_OFF_INDEX_Q = tuple((round(q * cpr / (2 * np.pi) / 2000) * 2000 + 800) * 2 * np.pi / cpr
+                     for q, cpr in zip(E.HOME_Q, _CPR))
+
+
+@pytest.mark.parametrize("controller", ["cosim", None], ids=["cosim", "sil"])
+def test_homing_crossing_downward(exe, tmp_path, controller):
+    """Homing with every joint's sweep downward (``--home-down 0x3F``) from a pose off the
+    indexes: every joint meets its index moving down, INDEX_COUNT = index + 1 and
+    QEPn_STATUS.INDEX_DIR = 1, and every joint reads the plant's absolute counts exactly
+    afterwards (the old "+ 1" was 2 counts off for a downward crossing; the upward case is
+    test_homing_on_the_one_shot_index).  Co-simulated: the RTL's bit, read from the bus
+    trace; SIL: the SIL HAL's index model, offsets then exactly 0."""
+    from beearm.hw import regmap
+
+    spec = RunSpec("cosim-home-down", "fopid", _OFF_INDEX_Q, 300, [Command(2, "arm")])
+    args = ["--home", ",".join(map(str, _OFF_INDEX_Q)), "--home-down", "0x3F"]
+    trace = tmp_path / "bus.trace"
+    kw = {"cosim_env": cosim.env(preset=False, trace=trace)} if controller else {}
+    r = _run(spec, tmp_path, controller=controller, fw_args=args, **kw)
+    assert r.meta["faults"] == []
+    assert np.all(r.log["state"][3:] == 1)
+    np.testing.assert_array_equal(np.round(r.log["q_measured"] * 65536)[270:],
+                                  sil_q16(r.log["counts"])[270:])
+    if not controller:
+        return
+    # the INDEX_DIR each joint's homing read (the STATUS read just before its INDEX_COUNT)
+    st = {regmap.MAP[f"QEP{j}_STATUS"].offset: j for j in range(6)}
+    ic = {regmap.MAP[f"QEP{j}_INDEX_COUNT"].offset: j for j in range(6)}
+    bit = regmap.MAP["QEP0_STATUS"].field("INDEX_DIR").lsb
+    last, down = {}, {}
+    for ln in trace.read_text().splitlines():
+        f = ln.split()
+        if f[0] == "R" and int(f[1], 16) in st:
+            last[st[int(f[1], 16)]] = (int(f[2], 16) >> bit) & 1
+        elif f[0] == "R" and int(f[1], 16) in ic:
+            down[ic[int(f[1], 16)]] = last[ic[int(f[1], 16)]]
+    assert down == {j: 1 for j in range(6)}, down
+
+
 def test_sil_index_model_unit(exe):
     """The SIL HAL's index model on its own (fw/port/cosim/test_sil_index.c): downward
     crossings, several indexes per tick, CLEAR, ONESHOT alone, negative counts, restarts."""

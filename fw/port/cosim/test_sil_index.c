@@ -49,6 +49,7 @@ int main(void)
     CHECK_EQ_INT(rd(BEEARM_QEP_INDEX_CTRL(0)), 0);
     CHECK(rd(BEEARM_QEP_STATUS(0)) & BEEARM_QEP_STATUS_INDEX_MASK);
     CHECK_EQ_INT(rd(BEEARM_QEP_SNAP_COUNT(0)), m + 5);
+    CHECK_EQ_INT(rd(BEEARM_QEP_STATUS(0)) & BEEARM_QEP_STATUS_INDEX_DIR_MASK, 0); /* up */
     sense(2 * m + 5, 0); /* one-shot: the next index does not act */
     CHECK_EQ_INT(rd(BEEARM_QEP_INDEX_COUNT(0)), m - 1);
 
@@ -56,7 +57,28 @@ int main(void)
     start(m + 10, L);
     sense(m - 5, 0);
     CHECK_EQ_INT(rd(BEEARM_QEP_INDEX_COUNT(0)), m + 1);
+    CHECK(rd(BEEARM_QEP_STATUS(0)) & BEEARM_QEP_STATUS_INDEX_DIR_MASK); /* down, as the RTL's */
+    CHECK_EQ_INT(rd(BEEARM_QEP_INDEX_COUNT(0)) - 1, m);               /* homing.c's rule */
     CHECK_EQ_INT(rd(BEEARM_QEP_INDEX_CTRL(0)), L); /* no ONESHOT: stays armed */
+    sense(m + 5, 0); /* back up across it: up again, latched m - 1 */
+    CHECK_EQ_INT(rd(BEEARM_QEP_INDEX_COUNT(0)), m - 1);
+    CHECK_EQ_INT(rd(BEEARM_QEP_STATUS(0)) & BEEARM_QEP_STATUS_INDEX_DIR_MASK, 0);
+
+    /* DIR / SAME_DIR from successive counts (the stuck-phase detector reads SAME_DIR) */
+    const uint32_t D = BEEARM_QEP_STATUS_DIR_MASK, S = BEEARM_QEP_STATUS_SAME_DIR_MASK;
+    start(100, 0);
+    sense(105, 0); /* several counts up: the last two edges went up */
+    CHECK_EQ_INT(rd(BEEARM_QEP_STATUS(0)) & (D | S), S);
+    sense(104, 0); /* one down: reversed */
+    CHECK_EQ_INT(rd(BEEARM_QEP_STATUS(0)) & (D | S), D);
+    sense(104, 0); /* no edge: flags kept */
+    CHECK_EQ_INT(rd(BEEARM_QEP_STATUS(0)) & (D | S), D);
+    sense(103, 0); /* one more down: same direction */
+    CHECK_EQ_INT(rd(BEEARM_QEP_STATUS(0)) & (D | S), D | S);
+    sense(104, 0); /* a dithering count: every edge reverses */
+    CHECK_EQ_INT(rd(BEEARM_QEP_STATUS(0)) & (D | S), 0);
+    sense(103, 0);
+    CHECK_EQ_INT(rd(BEEARM_QEP_STATUS(0)) & (D | S), D);
 
     /* several indexes in one tick without ONESHOT: every one acts, the last one stays */
     start(m - 10, L);

@@ -435,7 +435,7 @@ static void usage(int code)
             "usage: fw-host --plant tcp://127.0.0.1:PORT|shared [--listen PORT] [--serial PATH|pty] [--paced]\n"
             "               [--tick-us US] [--kind fopid|fuzzy-pid|pid] [--telemetry-every N]\n"
             "               [--port-file FILE] [--pty-file FILE] [--lockstep-timeout-ms MS]\n"
-            "               [--exit-with-plant] [--home Q1,...,Q6]\n");
+            "               [--exit-with-plant] [--home Q1,...,Q6] [--home-down MASK]\n");
     if (!code)
         printf("\nThe firmware runtime on Linux: the software-in-the-loop controller (docs/runtime.md).\n"
                "  --plant URL            tcp://HOST:PORT of the plant server, or 'shared' (the plant\n"
@@ -452,6 +452,7 @@ static void usage(int code)
                "  --exit-with-plant      a closed plant link ends the run (else LINK_LOSS)\n"
                "  --home Q1,...,Q6       incremental encoders: the power-up pose (rad); the first\n"
                "                         arming homes every joint on its index (homing.h)\n"
+               "  --home-down MASK       joints (bit j) whose homing sweep goes downward (default 0)\n"
                "  -h, --help             this text\n"
                "Exit status: 0 clean stop (SIGINT/SIGTERM, plant gone with --exit-with-plant),\n"
                "2 bad arguments or start-up failure.\n");
@@ -465,6 +466,7 @@ int main(int argc, char **argv)
     uint32_t kind = BK_TABLE_KIND_FOPID, telemetry_every = 10;
     static int32_t home_q[BK_ARM_JOINTS];
     int home = 0;
+    uint8_t home_down = 0;
     for (int i = 1; i < argc; i++) {
         const char *a = argv[i];
         const char *v = i + 1 < argc ? argv[i + 1] : NULL;
@@ -487,6 +489,7 @@ int main(int argc, char **argv)
             }
             home = 1;
         }
+        else if (!strcmp(a, "--home-down") && v) home_down = (uint8_t)strtoul(argv[++i], NULL, 0);
         else if (!strcmp(a, "--tick-us") && v) opt_tick_us = (uint32_t)atoi(argv[++i]);
         else if (!strcmp(a, "--telemetry-every") && v) telemetry_every = (uint32_t)atoi(argv[++i]);
         else if (!strcmp(a, "--lockstep-timeout-ms") && v) opt_lockstep_timeout_ms = (uint32_t)atoi(argv[++i]);
@@ -515,7 +518,7 @@ int main(int argc, char **argv)
     bk_hal_sil_reset();
     bk_rt_config_t cfg = {.tick_ns = opt_tick_us * 1000u, .boot_kind = kind,
                           .telemetry_every = telemetry_every, .host_tx = host_tx, .host_ctx = NULL,
-                          .home_boot_q = home ? home_q : NULL};
+                          .home_boot_q = home ? home_q : NULL, .home_down_mask = home_down};
     int rc = bk_rt_init(&rt, &cfg);
     if (rc) {
         fprintf(stderr, "fw-host: runtime init failed (%d): %s\n", rc,

@@ -291,6 +291,59 @@ async def index_disarm_strobe(dut):
 
 
 @cocotb.test()
+async def index_direction(dut):
+    """An index gated like the co-simulated encoder's (Z high while the position is on the
+    index, so its edge coincides with the A/B edge entering it) crossed moving up and
+    moving down, at random sub-clock phases and for two filters: INDEX_COUNT is the count
+    before the edge (index - 1 up, index + 1 down), ``index_dir`` the crossing's direction,
+    so index = index_count + (index_dir ? -1 : +1) both ways.  A pulse with no coincident
+    edge takes the last counted edge's direction."""
+    start_clock(dut.clk)
+    Timebase(dut)
+    for div, length in ((0, 0), (1, 1)):
+        await setup(dut, div, length)
+        dut.latch_on_index.value = 1
+        index = 8
+        enc = Encoder(dut, 0)
+        te = min_edge_interval(div, length) * PS
+
+        def put():
+            enc.apply()
+            dut.z.value = int(enc.pos == index)
+
+        for start, d in ((0, 1), (16, -1), (3, 1), (13, -1)):
+            # jump to start (pins and a load; Z stays low: start is off the index)
+            dut.z.value = 0
+            enc.pos = start
+            put()
+            await settle(dut, div, length)
+            await strobe(dut, dut.load, enc.pos)
+            await strobe(dut, dut.error_clear)
+            await Timer(random.randint(1, PS - 1), "ps")
+            await settle(dut, div, length)
+            assert count(dut) == enc.pos
+            while enc.pos != index + 2 * d:
+                enc.pos += d
+                put()
+                await Timer(te + random.randint(0, PS), "ps")
+            await settle(dut, div, length)
+            assert count(dut) == enc.pos and int(dut.index_seen.value) == 1
+            latched, down = s32(int(dut.index_count.value)), int(dut.index_dir.value)
+            assert (latched, down) == (index - d, int(d < 0)), (div, length, start, d, latched, down)
+            assert latched + (-1 if down else 1) == index
+            await strobe(dut, dut.index_clear)
+        # a pulse with no coincident edge: the last counted edge's direction (down here)
+        enc.pos -= 1
+        put()
+        await settle(dut, div, length)
+        dut.z.value = 1
+        await settle(dut, div, length)
+        dut.z.value = 0
+        await settle(dut, div, length)
+        assert s32(int(dut.index_count.value)) == enc.pos and int(dut.index_dir.value) == 1
+
+
+@cocotb.test()
 async def wraps_at_2_pow_31(dut):
     """Preload near ±2^31 with the load port and count across: two's complement wrap."""
     start_clock(dut.clk)

@@ -10,7 +10,7 @@ from beearm.hw.qep import QEPChannel
 
 TOP = "beearm_qep"
 TESTS = {"counts_at_max_edge_rate", "glitches", "illegal_transitions", "index_latch_and_clear",
-         "index_disarm_strobe",
+         "index_disarm_strobe", "index_direction",
          "wraps_at_2_pow_31", "edge_timestamps", "primed_after_reset"}
 
 

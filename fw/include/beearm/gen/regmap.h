@@ -11,7 +11,7 @@
 
 #define BEEARM_ID_MAGIC 0x42454541u
 #define BEEARM_VERSION_MAJOR 0x00000001u
-#define BEEARM_VERSION_MINOR 0x00000001u
+#define BEEARM_VERSION_MINOR 0x00000002u
 #define BEEARM_CLK_HZ 0x02FAF080u
 #define BEEARM_WDOG_PET_MAGIC 0x5EEDF00Du
 #define BEEARM_TICK_PERIOD_MIN 0x000001F4u
@@ -49,7 +49,7 @@
 
 /* VERSION: RO. Register-map version: major changes break software. */
 #define BEEARM_VERSION_OFFSET 0x00000004u
-#define BEEARM_VERSION_RESET 0x00010001u
+#define BEEARM_VERSION_RESET 0x00010002u
 #define BEEARM_VERSION_MINOR_SHIFT 0u
 #define BEEARM_VERSION_MINOR_MASK 0x0000FFFFu
 #define BEEARM_VERSION_MAJOR_SHIFT 16u
@@ -235,6 +235,8 @@
 #define BEEARM_QEP_STATUS_DIR_MASK 0x00000080u
 #define BEEARM_QEP_STATUS_SAME_DIR_SHIFT 8u
 #define BEEARM_QEP_STATUS_SAME_DIR_MASK 0x00000100u
+#define BEEARM_QEP_STATUS_INDEX_DIR_SHIFT 9u
+#define BEEARM_QEP_STATUS_INDEX_DIR_MASK 0x00000200u
 
 /* QEP_INDEX_CTRL: RW. What an index pulse (rising edge of filtered Z) does. With ONESHOT, the first index that acts (LATCH and/or CLEAR set) clears LATCH, CLEAR and ONESHOT in hardware at that same clock edge, so exactly one index acts however many follow (homing). The acting index uses the enables as they were before that edge; a bus write to INDEX_CTRL at the same edge wins (its strobed bytes are written). Completion: ONESHOT reads 0 (and STATUS.INDEX is set). */
 #define BEEARM_QEP_INDEX_CTRL_RESET 0x00000000u
