@@ -131,10 +131,11 @@ a lower bound of the final value; once it reaches the row's bound the remaining 
 skipped and that lower bound is returned.  ``beearm.optim`` passes as a row's bound the
 value of the ABC source the move would replace (kept only if strictly better), so the run
 takes the same decisions, bit for bit (tested for both ABCs and two criteria); scouts, the
-first population, GA and ACO_R pass no bound.  The step case goes first: for "engineer" it
-carries the overshoot, settling and most of the final-error terms, so hopeless candidates
-stop after 20 % of the ticks (measured ≈ 1.2–1.4× evaluations/s in a modified-ABC run); for
-eq. 13 a candidate rarely exceeds its source's total before the last case (≈ 1.0–1.1×).
+first population, GA and ACO_R pass no bound.  The gain is modest: measured as plant ticks
+simulated in modified-ABC runs (FOPID, SN 5 / 10, 200 / 1000 evaluations; PID, SN 5), 5–13 %
+fewer (1.06–1.15×) for both eq. 13 and "engineer" — a move is a small change of its source,
+and its partial value after the step case rarely exceeds the source's *total*; putting the
+circle first for "engineer" did not help (1.03× against 1.05×).
 
 Evaluation cost: the default parameter files are parsed once per process, MuJoCo's
 contact detection and island discovery are off in the tuning plant and its profiling
