@@ -137,5 +137,18 @@ def toml_section(sec: dict | None = None) -> str:
     return "\n".join(lines) + "\n"
 
 
+def main(argv: list[str] | None = None) -> int:
+    import argparse
+
+    ap = argparse.ArgumentParser(prog="python -m beearm.sim.inertial", description=(
+        "Print the simulated arm's datasheet [feedforward] section (the MuJoCo links' θ_g and "
+        "the motor/gearhead gains) as TOML: append it to a parameter file and `beearm export` it."))
+    ap.add_argument("--terms", default="gravity,ff_tau,ff_v,ff_c,ff_c_vel,ff_a",
+                    help="comma list of the keys to write (leave one out to switch that term off)")
+    args = ap.parse_args(argv)
+    print(toml_section(feedforward_section(terms=tuple(args.terms.split(",")))), end="")
+    return 0
+
+
 if __name__ == "__main__":  # python -m beearm.sim.inertial >> params.toml
-    print(toml_section(), end="")
+    raise SystemExit(main())
