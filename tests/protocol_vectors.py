@@ -164,7 +164,7 @@ def _body_vectors() -> list[dict]:
     b[4] = 3  # state
     case("telemetry", bytes(b), "OUT_OF_RANGE")
     b = bytearray(tel)
-    b[5] = 8  # fault
+    b[5] = len(S.ENUMS["fault"].values)  # fault: the first code past the catalogue
     case("telemetry", bytes(b), "OUT_OF_RANGE")
     hello = bytearray(P.hello(P.ROLE.FIRMWARE).body())
     case("hello", bytes(hello), "NONE")

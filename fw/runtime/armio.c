@@ -53,10 +53,13 @@ void bk_io_read_snapshot(bk_io_snapshot_t *s)
 {
     uint32_t seq0 = bk_hal_read(BEEARM_SNAP_SEQ_OFFSET);
     s->qerr_mask = 0;
+    s->same_dir_mask = 0;
     for (unsigned j = 0; j < BK_ARM_JOINTS; j++) {
         s->counts[j] = (int32_t)(bk_hal_read(BEEARM_QEP_SNAP_COUNT(j)) + (uint32_t)count_offset[j]);
         s->q[j] = bk_io_counts_to_q16(s->counts[j], j);
-        if (bk_hal_read(BEEARM_QEP_STATUS(j)) & BEEARM_QEP_STATUS_QERR_MASK) s->qerr_mask = (uint8_t)(s->qerr_mask | (1u << j));
+        uint32_t st = bk_hal_read(BEEARM_QEP_STATUS(j));
+        if (st & BEEARM_QEP_STATUS_QERR_MASK) s->qerr_mask = (uint8_t)(s->qerr_mask | (1u << j));
+        if (st & BEEARM_QEP_STATUS_SAME_DIR_MASK) s->same_dir_mask = (uint8_t)(s->same_dir_mask | (1u << j));
     }
     uint32_t seq1 = bk_hal_read(BEEARM_SNAP_SEQ_OFFSET);
     s->tick_seq = seq1;

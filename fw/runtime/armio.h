@@ -24,6 +24,7 @@ typedef struct {
     int32_t counts[BK_ARM_JOINTS];
     int32_t q[BK_ARM_JOINTS];     /* rad Q16.16 */
     uint8_t qerr_mask;            /* sticky quadrature errors (bit j) */
+    uint8_t same_dir_mask;        /* QEPn_STATUS.SAME_DIR (bit j): last two edges one way */
     uint8_t coherent;             /* SNAP_SEQ equal before and after reading the counts */
 } bk_io_snapshot_t;
 

@@ -291,6 +291,9 @@ void bk_rt_tick(bk_rt_t *rt, uint64_t t_sched_ns)
     in.watchdog_configured = rt->wdog_cycles != 0 && bk_hal_read(BEEARM_WDOG_TIMEOUT_OFFSET) == rt->wdog_cycles;
     in.watchdog_bitten = (uint8_t)bk_io_bitten();
     in.qerr_mask = rt->snap.qerr_mask;
+    memcpy(in.enc_count, rt->snap.counts, sizeof in.enc_count); /* stuck-phase detector */
+    in.same_dir_mask = rt->snap.same_dir_mask;
+    memcpy(in.duty_prev, rt->duty, sizeof in.duty_prev); /* still last tick's duties */
     memcpy(in.q_target, rt->q_target, sizeof in.q_target);
     memcpy(in.q_measured, rt->snap.q, sizeof in.q_measured);
 

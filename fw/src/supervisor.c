@@ -87,6 +87,52 @@ static int in_limits(const bk_sup_t *s, const int32_t *q, int *joint)
     return 1;
 }
 
+static unsigned popcount32(uint32_t v)
+{
+    unsigned n = 0;
+    for (; v; v &= v - 1u)
+        n++;
+    return n;
+}
+
+/* Stuck-phase detector bookkeeping, once per fresh snapshot (supervisor.h, ENCODER):
+ * a joint's window grows while the drive pushes (|duty| >= BK_SUP_ENC_DUTY) and no two
+ * successive edges went the same way (SAME_DIR 0); a count leaving the window's
+ * one-count range starts a new window there. */
+static void enc_track(bk_sup_t *s, const bk_sup_inputs_t *in)
+{
+    for (int j = 0; j < BK_SUP_JOINTS; j++) {
+        int32_t c = in->enc_count[j];
+        uint32_t changed = s->enc_have && c != s->enc_last[j];
+        s->enc_changed[j] = (s->enc_changed[j] << 1) | changed;
+        s->enc_last[j] = c;
+        int64_t d = in->duty_prev[j];
+        int push = (d < 0 ? -d : d) >= BK_SUP_ENC_DUTY && !(in->same_dir_mask & (1u << j));
+        int32_t lo = c < s->enc_lo[j] ? c : s->enc_lo[j];
+        int32_t hi = c > s->enc_hi[j] ? c : s->enc_hi[j];
+        if (!push) {
+            s->enc_run[j] = 0;
+        } else if (s->enc_run[j] == 0 || (int64_t)hi - lo > 1) {
+            s->enc_run[j] = 1; /* a new window from here; its changes count from here */
+            s->enc_lo[j] = s->enc_hi[j] = c;
+            s->enc_changed[j] = 0;
+        } else {
+            s->enc_lo[j] = lo;
+            s->enc_hi[j] = hi;
+            if (s->enc_run[j] < UINT8_MAX)
+                s->enc_run[j]++;
+        }
+    }
+    s->enc_have = 1;
+}
+
+static int enc_stuck(const bk_sup_t *s, int j)
+{
+    uint32_t window = BK_SUP_ENC_TICKS >= 32u ? UINT32_MAX : (1u << BK_SUP_ENC_TICKS) - 1u;
+    return s->enc_run[j] >= BK_SUP_ENC_TICKS &&
+           popcount32(s->enc_changed[j] & window) >= BK_SUP_ENC_CHANGES;
+}
+
 /* The sensor-side checks, in the documented order; returns 1 if one latched. */
 static int check_faults(bk_sup_t *s, const bk_sup_inputs_t *in)
 {
@@ -111,6 +157,9 @@ static int check_faults(bk_sup_t *s, const bk_sup_inputs_t *in)
             return bk_sup_raise(s, BK_FAULT_FOLLOWING_ERROR, (uint8_t)j, detail);
         }
     }
+    for (j = 0; j < BK_SUP_JOINTS; j++)
+        if (enc_stuck(s, j))
+            return bk_sup_raise(s, BK_FAULT_ENCODER, (uint8_t)j, in->duty_prev[j]);
     return 0;
 }
 
@@ -125,6 +174,7 @@ void bk_sup_tick_begin(bk_sup_t *s, const bk_sup_inputs_t *in, bk_sup_out_t *out
     if (in->plant_fresh) {
         s->ticks_since_plant = 0;
         s->plant_seen = 1;
+        enc_track(s, in);
     } else if (s->ticks_since_plant < UINT32_MAX) {
         s->ticks_since_plant++;
     }

@@ -417,6 +417,91 @@ static void test_protocol_records(void)
     CHECK_EQ_INT(bk_msg_validate(BK_MSG_TELEMETRY, body, n, NULL), BK_NAK_NONE);
 }
 
+/* Stuck-phase detector (ENCODER): one tick of joint 2 with count c, duty u, SAME_DIR sd;
+ * the other joints at rest with zero duty.  Returns tick_begin's fault_now. */
+static int enc_tick(bk_sup_t *s, uint32_t k, int32_t c, int32_t u, int sd)
+{
+    bk_sup_inputs_t in = healthy(k);
+    in.enc_count[2] = c;
+    in.duty_prev[2] = u;
+    in.same_dir_mask = (uint8_t)(sd ? 1u << 2 : 0u);
+    bk_sup_out_t out;
+    tick(s, &in, 1000, &out);
+    return out.fault_now;
+}
+
+static void test_encoder_stuck_phase(void)
+{
+    const int32_t U = BK_SUP_ENC_DUTY;
+    const uint32_t N = BK_SUP_ENC_TICKS;
+    bk_sup_t s;
+    uint32_t k;
+
+    /* a stuck phase: the count alternates 100/101, SAME_DIR 0, the drive pushes: latched
+     * on the N-th tick of the window, duties off, joint and duty reported */
+    armed(&s);
+    for (k = 1; k < N; k++)
+        CHECK_EQ_INT(enc_tick(&s, k, 100 + (int32_t)(k / 3 % 2), U, 0), 0);
+    CHECK_EQ_INT(enc_tick(&s, k, 100, -U - 5, 0), 1);
+    CHECK_EQ_INT(s.state, BK_STATE_FAULT);
+    CHECK_EQ_INT(s.fault.code, BK_FAULT_ENCODER);
+    CHECK_EQ_INT(s.fault.joint, 2);
+    CHECK_EQ_INT(s.fault.detail, -U - 5);
+    CHECK_EQ_INT(s.fault.tick, N);
+    bk_sup_out_t out;
+    bk_sup_inputs_t in = healthy(k + 1);
+    bk_sup_tick_begin(&s, &in, &out);
+    CHECK_EQ_INT(out.drive, 0);
+    CHECK_EQ_INT(bk_sup_tick_end(&s, 1000), 0); /* latched: no pet, the watchdog bites */
+
+    /* negative duty counts the same; the first tick after arming has no previous count */
+    armed(&s);
+    for (k = 1; k <= N; k++)
+        CHECK_EQ_INT(enc_tick(&s, k, -7 - (int32_t)(k % 2), -U, 0), k == N);
+
+    /* not a fault: ... the duty one below the threshold for one tick of the window */
+    armed(&s);
+    for (k = 1; k <= 2 * N; k++)
+        CHECK_EQ_INT(enc_tick(&s, k, 100 + (int32_t)(k % 2), k == N - 2 ? U - 1 : U, 0), k == 2 * N - 2);
+    /* ... SAME_DIR read 1 once (two edges the same way: both phases work) */
+    armed(&s);
+    for (k = 1; k < N + N / 2; k++)
+        CHECK_EQ_INT(enc_tick(&s, k, 100 + (int32_t)(k % 2), U, k == N / 2), 0);
+    /* ... a count that moves on by 2 every N/2 ticks (slow motion, dithering on the way):
+     * each move starts a new window there */
+    armed(&s);
+    for (k = 1; k < 4 * N; k++)
+        CHECK_EQ_INT(enc_tick(&s, k, 100 + 2 * (int32_t)(k / (N / 2)) + (int32_t)(k % 2), U, 0), 0);
+    /* ... a joint at rest with a large (holding) duty: no edge at all, stale SAME_DIR 0
+     * (a dead encoder or a stalled motor look the same: not this detector's, see docs) */
+    armed(&s);
+    for (k = 1; k < 4 * N; k++)
+        CHECK_EQ_INT(enc_tick(&s, k, 100, 65536, 0), 0);
+    /* ... and one change only (a single edge, then rest) */
+    CHECK_EQ_INT(enc_tick(&s, k++, 101, 65536, 0), 0);
+    for (uint32_t i = 0; i < 2 * N; i++)
+        CHECK_EQ_INT(enc_tick(&s, k++, 101, 65536, 0), 0);
+    /* ... a second change within the window: now the alternation is seen */
+    armed(&s);
+    for (k = 1; k < N; k++)
+        CHECK_EQ_INT(enc_tick(&s, k, k == 5 ? 101 : 100, U, 0), 0);
+    CHECK_EQ_INT(enc_tick(&s, k, 100, U, 0), 1); /* changes at k = 5 and 6 */
+    /* ... stale snapshots do not count as ticks of the window */
+    armed(&s);
+    for (k = 1; k < 5 * N; k++) {
+        bk_sup_inputs_t st = healthy(k);
+        st.enc_count[2] = 100 + (int32_t)(k / 4 % 2);
+        st.duty_prev[2] = U;
+        st.plant_fresh = (uint8_t)(k % 4 == 0);
+        bk_sup_out_t o;
+        tick(&s, &st, 1000, &o);
+        if (s.state == BK_STATE_FAULT) break;
+    }
+    CHECK_EQ_INT(s.state, BK_STATE_FAULT);
+    CHECK_EQ_INT(s.fault.code, BK_FAULT_ENCODER); /* N fresh ticks: 4 N ticks (3 silent < 5) */
+    CHECK_EQ_INT(s.fault.tick, 4 * N);
+}
+
 int main(void)
 {
     test_init_and_config();
@@ -428,5 +513,6 @@ int main(void)
     test_sticky_clear_rearm();
     test_watchdog_and_metrics();
     test_protocol_records();
+    test_encoder_stuck_phase();
     return check_summary();
 }

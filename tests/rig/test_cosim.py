@@ -179,24 +179,29 @@ def test_hung_cpu_through_rtl(exe, tmp_path):
     assert np.all(r.log["duty_applied"][43:] == 0) and np.all(r.log["enable"][43:] == 0)
 
 
-def test_stuck_encoder_phase_is_not_a_quadrature_error(exe, tmp_path):
+def test_stuck_encoder_phase_latches_encoder_fault(exe, tmp_path):
     """Encoder 1's phase A stuck from tick 30 while joint 1 is commanded 0.05 rad: x4
     decoding sees only legal B edges, so the count dithers by one and stops following —
-    no QERR (by design: an illegal transition needs both phases to change in one sample),
-    and the firmware does not notice (a found gap, docs/cosim.md).  The signature is in
-    the register the firmware already reads every tick, QEP0_STATUS: A frozen, B still
-    toggling, DIR alternating and SAME_DIR = 0 (every counted edge reverses)."""
+    no QERR (by design: an illegal transition needs both phases to change in one sample).
+    The signature is in the register the firmware reads every tick, QEP0_STATUS: A frozen,
+    B still toggling, DIR alternating and SAME_DIR = 0 (every counted edge reverses); the
+    supervisor's stuck-phase detector (docs/supervisor.md) latches ENCODER on joint 0
+    exactly BK_SUP_ENC_TICKS = 20 ticks after the first tick whose previous duty reached
+    BK_SUP_ENC_DUTY = 0.125 of full scale, and the duties are 0 from that tick."""
     from beearm.hw import regmap
 
     spec = RunSpec("cosim-stuck", "fopid", E.HOME_Q, 110,
                    [Command(2, "arm"), Command(10, "traj_joint_move", ((0.05, -0.4, 0.0, -0.9, 0.0, 0.0),))])
     trace = tmp_path / "bus.trace"
     r = _run(spec, tmp_path, cosim_env=cosim.env(faults="stuck:0@30", trace=trace))
-    plant = sil_q16(r.log["counts"])[:, 0] / 65536
     meas = r.log["q_measured"][:, 0]
-    assert plant[-1] - plant[30] > 0.03  # the joint moved ~1500 counts ...
-    assert np.abs(meas[31:] - meas[30]).max() < 1e-4  # ... the firmware saw a few counts
-    assert r.meta["faults"] == []
+    assert r.meta["faults"] == [8] and hil_fault(r, "ENCODER")
+    k = int(np.argmax(r.log["state"] == 2))
+    pushing = int(np.argmax(np.abs(r.log["duty"][30:, 0]) >= 0.125)) + 30  # duty written
+    assert k == pushing + 20, (k, pushing)  # counted from the next tick on: 20 ticks
+    assert np.abs(meas[31:k] - meas[30]).max() < 1e-4  # the firmware saw a count or two
+    assert np.all(r.log["duty"][k:] == 0)
+    assert np.all(r.log["duty_applied"][k + 2:] == 0) and np.all(r.log["enable"][k + 2:] == 0)
     status = f"{regmap.MAP['QEP0_STATUS'].offset:x}"
     reads, tick = {}, 0  # QEP0_STATUS values read in each tick
     for ln in trace.read_text().splitlines():
@@ -205,8 +210,8 @@ def test_stuck_encoder_phase_is_not_a_quadrature_error(exe, tmp_path):
             tick = int(f[1])
         elif f[0] == "R" and f[1] == status:
             reads.setdefault(tick, []).append(int(f[2], 16))
-    after = [v for k in range(36, 110) for v in reads.get(k, [])]
-    assert len(after) >= 70
+    after = [v for t in range(36, k) for v in reads.get(t, [])]
+    assert len(after) >= k - 40
     lsb = {fl.name: fl.lsb for fl in regmap.MAP["QEP0_STATUS"].fields}
     same_dir, a_bit, b_bit, dir_bit, qerr = (lsb[n] for n in ("SAME_DIR", "A", "B", "DIR", "QERR"))
 

@@ -24,6 +24,11 @@
  *   DEADLINE_MISS   more than max_consecutive_misses consecutive missed deadlines: a
  *                   tick whose execution exceeded deadline_ns, or that started more
  *                   than one period late (a skipped tick)
+ *   ENCODER         a joint's encoder does not follow the drive (stuck phase): for
+ *                   BK_SUP_ENC_TICKS consecutive fresh snapshots |duty_prev[j]| >=
+ *                   BK_SUP_ENC_DUTY, SAME_DIR read 0, the count within one value of
+ *                   the window's first, and the count changed in >= BK_SUP_ENC_CHANGES
+ *                   of those ticks (edges seen, all reversing); docs/supervisor.md
  *   INVALID_COMMAND raised by the command handler through bk_sup_raise
  * Angles are rad in Q16.16 (the protocol's unit), times ns, all integer arithmetic.
  *
@@ -54,6 +59,14 @@
 #define BK_SUP_NEED_IN_LIMITS BK_NOT_READY_IN_LIMITS
 #define BK_SUP_NEED_CONFIG BK_NOT_READY_CONFIG /* bk_sup_init rejected the configuration */
 
+/* Stuck-phase detector (ENCODER fault; why these values: docs/supervisor.md).  With one
+ * phase stuck, x4 decoding sees only the other phase's edges, each a legal step that
+ * reverses the last: the count alternates between two values, QEPn_STATUS.SAME_DIR
+ * stays 0 and no QERR is ever raised, while the motor runs away. */
+#define BK_SUP_ENC_TICKS 20u    /* window: consecutive ticks (<= 32) */
+#define BK_SUP_ENC_DUTY 8192    /* |duty| threshold, Q16.16 of full scale (0.125) */
+#define BK_SUP_ENC_CHANGES 2u   /* ticks of the window whose count changed, at least */
+
 typedef struct {
     uint32_t period_ns;              /* nominal tick period */
     uint32_t deadline_ns;            /* execution budget per tick (<= period_ns) */
@@ -79,6 +92,12 @@ typedef struct {
     uint8_t qerr_mask;       /* bit j: quadrature error on joint j (sticky in the FPGA) */
     int32_t q_target[BK_SUP_JOINTS];   /* rad Q16.16 */
     int32_t q_measured[BK_SUP_JOINTS]; /* rad Q16.16 */
+    /* stuck-phase detector (ENCODER): */
+    int32_t enc_count[BK_SUP_JOINTS];  /* this snapshot's counts (any offset) */
+    uint8_t same_dir_mask;             /* bit j: QEPn_STATUS.SAME_DIR read this tick */
+    int32_t duty_prev[BK_SUP_JOINTS];  /* duties written last tick, applied over the
+                                        * period this snapshot closes (Q16.16, ±1.0 =
+                                        * full scale) */
 } bk_sup_inputs_t;
 
 typedef struct {
@@ -103,7 +122,8 @@ typedef struct {
     int32_t detail; /* per code: FOLLOWING_ERROR target − measured, JOINT_LIMIT measured
                      * angle (rad Q16.16); DEADLINE_MISS the tick's exec time (ns);
                      * LINK_LOSS ticks of silence, > 0 plant, < 0 host;
-                     * QUADRATURE the error mask; others 0 or the raiser's value */
+                     * QUADRATURE the error mask; ENCODER the duty (Q16.16);
+                     * others 0 or the raiser's value */
 } bk_sup_fault_t;
 
 typedef struct {
@@ -120,6 +140,11 @@ typedef struct {
     uint8_t plant_seen;
     uint16_t consecutive_misses;
     uint32_t ticks_since_plant, ticks_since_host;
+    /* stuck-phase detector, per joint: window length, count range, change history */
+    uint8_t enc_run[BK_SUP_JOINTS];
+    uint8_t enc_have;                    /* enc_last holds a snapshot */
+    int32_t enc_lo[BK_SUP_JOINTS], enc_hi[BK_SUP_JOINTS], enc_last[BK_SUP_JOINTS];
+    uint32_t enc_changed[BK_SUP_JOINTS]; /* bit k: the count changed k fresh ticks ago */
     bk_sup_inputs_t last;  /* inputs of the latest tick (arming preconditions) */
     /* metrics */
     uint64_t exec_sum_ns;

@@ -165,6 +165,8 @@ ENUMS: dict[str, Enum] = {
                 ("JOINT_LIMIT", 5, "measured joint angle outside its limits"),
                 ("LINK_LOSS", 6, "plant/host link silent for too long"),
                 ("INVALID_COMMAND", 7, "command that would be unsafe to act on"),
+                ("ENCODER", 8, "encoder not following the drive: only reversing edges "
+                 "within one count while the duty pushes (a stuck phase, docs/supervisor.md)"),
             ),
         ),
         Enum(

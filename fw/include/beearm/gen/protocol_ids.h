@@ -94,7 +94,8 @@ static inline int64_t bk_get_sle(const uint8_t *p, unsigned n)
 #define BK_FAULT_JOINT_LIMIT 5u  /* measured joint angle outside its limits */
 #define BK_FAULT_LINK_LOSS 6u  /* plant/host link silent for too long */
 #define BK_FAULT_INVALID_COMMAND 7u  /* command that would be unsafe to act on */
-#define BK_FAULT_COUNT 8u
+#define BK_FAULT_ENCODER 8u  /* encoder not following the drive: only reversing edges within one count while the duty pushes (a stuck phase, docs/supervisor.md) */
+#define BK_FAULT_COUNT 9u
 #define BK_FAULT_LIST(X) \
     X(NONE, 0u, "no fault") \
     X(DEADLINE_MISS, 1u, "control loop missed its deadline") \
@@ -104,6 +105,7 @@ static inline int64_t bk_get_sle(const uint8_t *p, unsigned n)
     X(JOINT_LIMIT, 5u, "measured joint angle outside its limits") \
     X(LINK_LOSS, 6u, "plant/host link silent for too long") \
     X(INVALID_COMMAND, 7u, "command that would be unsafe to act on") \
+    X(ENCODER, 8u, "encoder not following the drive: only reversing edges within one count while the duty pushes (a stuck phase, docs/supervisor.md)") \
 
 /* Supervisor states. */
 #define BK_STATE_DISARMED 0u  /* PWM zero, commands and table downloads accepted */
@@ -311,11 +313,11 @@ static inline int64_t bk_get_sle(const uint8_t *p, unsigned n)
     X(0x30u, 10u, BK_KIND_U16, 1u, 0LL, 0LL) \
     X(0x32u, 0u, BK_KIND_U32, 1u, 1LL, 4294967295LL) \
     X(0x40u, 4u, BK_KIND_U8, 1u, 0LL, 2LL) \
-    X(0x40u, 5u, BK_KIND_U8, 1u, 0LL, 7LL) \
+    X(0x40u, 5u, BK_KIND_U8, 1u, 0LL, 8LL) \
     X(0x40u, 6u, BK_KIND_U8, 1u, 0LL, 15LL) \
     X(0x40u, 7u, BK_KIND_U8, 1u, 0LL, 0LL) \
     X(0x40u, 56u, BK_KIND_I16, 6u, -32767LL, 32767LL) \
-    X(0x41u, 0u, BK_KIND_U8, 1u, 1LL, 7LL) \
+    X(0x41u, 0u, BK_KIND_U8, 1u, 1LL, 8LL) \
     X(0x41u, 2u, BK_KIND_U16, 1u, 0LL, 0LL) \
     X(0x50u, 36u, BK_KIND_U8, 1u, 0LL, 63LL) \
     X(0x50u, 37u, BK_KIND_U8, 1u, 0LL, 1LL) \
