@@ -24,8 +24,8 @@ def _runs(scores: dict[str, np.ndarray], methods=("mabc", "ga")) -> list[C.Run]:
         for mi, m in enumerate(methods):
             for s, v in enumerate(arr[mi]):
                 r = C.Run(kind, m, s, 10, "mse", float(v), {}, 0.0)
-                r.test = {"c": {"score": float(v)}}
-                r.validation = {"c": {"score": float(v) * 1.1}}
+                r.test = {"c": {"cart_rms_mm": float(v) * C.CIRCLE_RMS_MM}}
+                r.validation = {"c": {"cart_rms_mm": float(v) * 1.1 * C.CIRCLE_RMS_MM}}
                 out.append(r)
     return out
 
@@ -71,7 +71,11 @@ def test_a_faulted_run_ranks_last_without_breaking_the_statistics():
     a = rng.lognormal(0, 0.3, (2, 10))
     b = a * 2
     b[0, 3] = math.inf
-    res = C.analyse(_runs({"pid": b, "fopid": a}))
+    runs = _runs({"pid": b, "fopid": a})
+    for r in runs:
+        if r.test["c"]["cart_rms_mm"] == math.inf:
+            r.test["c"] = {"fault": True, "cart_rms_mm": 1.0}
+    res = C.analyse(runs)
     assert res["controllers"][0]["r_rb"] < 0 and res["controllers"][0]["p_holm"] < 0.01
     assert math.isfinite(res["cells"]["pid"]["all"]["median"])
     assert C.case_score({"fault": True, "cart_rms_mm": 0.01}) == math.inf
@@ -80,6 +84,9 @@ def test_a_faulted_run_ranks_last_without_breaking_the_statistics():
 def test_case_scores_are_the_targets_ratios():
     assert C.case_score({"cart_rms_mm": 0.2}) == pytest.approx(2.0)
     assert C.case_score({"overshoot_pct": 2.0, "settling_s": 0.3, "final_err_rad": 0.5e-3}) == pytest.approx(1.0)
+    never = C.case_score({"overshoot_pct": 2.0, "settling_s": math.inf, "final_err_rad": 0.5e-3})
+    late = C.case_score({"overshoot_pct": 2.0, "settling_s": 0.7, "final_err_rad": 0.5e-3})
+    assert math.isfinite(never) and never > late > 1.0  # not settling is penalised, finitely
 
 
 def test_the_sets_share_no_case_and_every_circle_is_reachable():

@@ -18,8 +18,10 @@ own IK stream and table download; metrics from ``beearm.rig.metrics``):
 Score of one run on a set (dimensionless, lower is better; 1 = "on target" on average):
 the mean over the set's cases of the case's normalised error — a circle: Cartesian RMS
 / 0.1 mm; a square wave: the mean of overshoot / 2 %, 2 % settling time / 0.3 s and final
-error / 0.5 mrad (each the worst joint) — the targets of issue #13.  A run that faults or
-leaves the band forever (settling = ∞) scores ∞; ranks handle that without special cases.
+error / 0.5 mrad (each the worst joint) — the targets of issue #13; a joint that does not
+settle within its hold counts as settling in SETTLING_CAP_S = 1 s (longer than any hold),
+so "never settles" is a large but finite penalty that still orders tables.  A run that
+faults scores ∞; ranks handle that without special cases.
 
 Statistics (scipy.stats and statsmodels, nothing hand-rolled):
   * per (kind, optimiser): median test score and its 95 % bootstrap CI (BCa, 10 000
@@ -63,6 +65,7 @@ PAPER_CLAIM = "ABC-fuzzy FOPID tracks better than fuzzy-PID, which tracks better
 # targets (issue #13) that normalise each metric
 CIRCLE_RMS_MM = 0.1
 OVERSHOOT_PCT, SETTLING_S, FINAL_ERR_RAD = 2.0, 0.3, 0.5e-3
+SETTLING_CAP_S = 1.0  # a joint not settled within its hold counts as this (longer than any hold)
 
 Q_VAL = (0.3, -0.5, 0.1, -1.0, 0.2, -0.2)  # rad: validation start pose
 Q_TEST = (-0.3, -0.3, -0.1, -1.1, -0.2, 0.3)  # rad: a test start pose
@@ -106,7 +109,7 @@ def case_score(m: dict) -> float:
         return math.inf
     if "cart_rms_mm" in m:
         return m["cart_rms_mm"] / CIRCLE_RMS_MM
-    return (m["overshoot_pct"] / OVERSHOOT_PCT + m["settling_s"] / SETTLING_S
+    return (m["overshoot_pct"] / OVERSHOOT_PCT + min(m["settling_s"], SETTLING_CAP_S) / SETTLING_S
             + m["final_err_rad"] / FINAL_ERR_RAD) / 3.0
 
 
@@ -126,7 +129,9 @@ def measure(kind: str, image: bytes, cases, workdir: Path) -> dict[str, dict]:
 
 
 def set_score(per_case: dict[str, dict]) -> float:
-    return float(np.mean([m["score"] for m in per_case.values()]))
+    """Mean case score, recomputed from the stored metrics (so a saved study is re-scored
+    by the current definition)."""
+    return float(np.mean([case_score(m) for m in per_case.values()]))
 
 
 @dataclass
