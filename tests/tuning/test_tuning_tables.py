@@ -18,20 +18,22 @@ from beearm.tuning import problem as tuning
 DATA = ROOT / "host" / "beearm" / "data"
 HEADER = re.compile(r"^# beearm controller parameters: (\w+), tuned by `(beearm tune [^`]*)`\n"
                     r"# method (\w+), seed (\d+), budget (\d+) evaluations \((\d+) used\), "
-                    r"best training MSE (\S+) rad² \(beearm\.tuning\.problem, eq\. 13; (training set: [^)]*)\)\n")
+                    r"best training (\w+) (\S+) (\S+) \(beearm\.tuning\.problem, [^;]*; (training set: [^)]*)\)\n"
+                    r"# criterion (\w+) [^\n]*\n")
 
 
 def _header(kind: str) -> dict:
     text = (DATA / f"tuned_{kind}.toml").read_text()
     m = HEADER.match(text)
     assert m, f"tuned_{kind}.toml: header not in the `beearm tune` format"
-    k, cmd, method, seed, budget, used, mse, ts = m.groups()
+    k, cmd, method, seed, budget, used, crit_upper, value, unit, ts, crit = m.groups()
+    assert crit_upper == crit.upper() and crit in tuning.CRITERIA and unit == tuning.UNITS[crit]
     return {"kind": k, "cmd": cmd, "method": method, "seed": int(seed), "budget": int(budget),
-            "used": int(used), "mse": float(mse), "training_set": ts}
+            "used": int(used), "criterion": crit, "value": float(value), "unit": unit, "training_set": ts}
 
 
 @pytest.mark.parametrize("kind", tuning.KINDS)
-def test_tuned_file_loads_validates_and_reproduces_its_mse(kind):
+def test_tuned_file_loads_validates_and_reproduces_its_value(kind):
     path = DATA / f"tuned_{kind}.toml"
     p = tables.load_params(path)
     assert p["kind"] == kind
@@ -41,26 +43,28 @@ def test_tuned_file_loads_validates_and_reproduces_its_mse(kind):
     assert f"--kind {kind}" in h["cmd"] and f"tuned_{kind}.toml" in h["cmd"]
     assert str(ROOT) not in h["cmd"] and " /" not in h["cmd"]  # relative: re-runnable from the root
     assert h["training_set"] == tuning.describe()
-    # exact: the header keeps repr(MSE).  Fails when the plant, the C core or the training
-    # set changed since tuning: re-run the command in the header (docs/abc.md) for all kinds.
-    assert tuning.mse_params(p) == h["mse"], f"tuned_{kind}.toml is stale: re-run `{h['cmd']}`"
+    # exact: the header keeps repr(value) of the criterion it was tuned with.  Fails when the
+    # plant, the C core, the criterion or the training set changed since tuning: re-run the
+    # command in the header (docs/abc.md) for all kinds.
+    assert tuning.score_params(p, h["criterion"]) == h["value"], f"tuned_{kind}.toml is stale: re-run `{h['cmd']}`"
 
 
 def test_all_kinds_tuned_alike():
+    """Equal budgets and one criterion for every kind (the optimiser and seed may differ: the
+    committed tables are the cells `beearm compare` selected on its validation set)."""
     hs = [_header(k) for k in tuning.KINDS]
-    assert len({(h["method"], h["seed"], h["budget"]) for h in hs}) == 1, hs
-    assert hs[0]["method"] == "mabc"
+    assert len({(h["budget"], h["criterion"]) for h in hs}) == 1, hs
 
 
 @pytest.mark.parametrize("kind", tuning.KINDS)
 def test_convergence_log_matches_the_file(kind):
     h = _header(kind)
     rows = (DATA / f"tuned_{kind}.log.csv").read_text().splitlines()
-    assert rows[0] == "step,evaluations,best_mse_rad2,elapsed_s"
+    assert rows[0] == f"step,evaluations,best_{h['criterion']}_{h['unit'].replace('²', '2')},elapsed_s"
     a = np.array([[float(v) for v in r.split(",")] for r in rows[1:]])
     assert np.all(np.diff(a[:, 1]) > 0) and a[-1, 1] == h["budget"]
     assert np.all(np.diff(a[:, 2]) <= 0)  # best-so-far never gets worse
-    assert a[-1, 2] == h["mse"]
+    assert a[-1, 2] == h["value"]
 
 
 def test_tuned_tables_are_not_the_compiled_in_defaults():
