@@ -8,7 +8,7 @@ PY     := $(VENV)/bin/python
 STAMP  := $(VENV)/.installed-dev
 BENCH_STAMP := $(VENV)/.installed-bench
 
-.PHONY: all venv test sim bench generate fw fw-cross fw-arm emu quartus demo clean distclean help
+.PHONY: all venv test sim bench generate format fw fw-cross fw-arm emu quartus demo clean distclean help
 
 all: test
 
@@ -17,6 +17,7 @@ help:
 	@echo "make sim       - RTL suite (cocotb) on Verilator and Icarus; prints which simulators ran"
 	@echo "make bench     - benchmarks -> docs/benchmarks.md (BENCH=name for one section)"
 	@echo "make generate  - regenerate committed files derived from one source of truth"
+	@echo "make format    - clang-format 14 the firmware's C (tests/fw/test_format.py checks it)"
 	@echo "make quartus   - DE1-SoC Quartus project + Platform Designer component -> build/quartus"
 	@echo "make fw        - build the firmware core for this machine (build/fw/host)"
 	@echo "make fw-cross  - cross-build the core for the HPS (armhf) and bare metal (none-eabi)"
@@ -53,6 +54,11 @@ bench: $(BENCH_STAMP)
 
 generate: $(STAMP)
 	$(PY) -m beearm.codegen --write
+
+# The firmware's C style (.clang-format); generated files are left to their generators.
+CLANG_FORMAT ?= $(shell command -v clang-format-14 || command -v clang-format)
+format:
+	git ls-files 'fw/*.c' 'fw/*.h' 'fw/*.cc' 'sim/cplant/*.c' | grep -Ev '(^|/)gen/|^fw/tests/(kinematics_table3|trajectory_vectors)\.h$$' | xargs $(CLANG_FORMAT) --style=file -i
 
 # DE1-SoC project (qpf/qsf/sdc, top level, core + _hw.tcl, README); Quartus not needed.
 quartus: $(STAMP)
