@@ -30,6 +30,17 @@ def test_no_machine_specific_paths_in_tracked_files():
     assert not bad, f"files naming the checkout path {ROOT}: {bad}"
 
 
+def test_no_scratch_paths_in_tracked_files():
+    """Nothing tracked points into a machine's scratch space (the system temp folder): a
+    reader elsewhere cannot open it, and a command writing there is not re-runnable as
+    documented."""
+    import re
+
+    pat = re.compile(rb"(?<![\w.])/" + b"tmp/")  # spelled apart so this file does not match
+    bad = [rel for rel in _tracked() if (ROOT / rel).is_file() and pat.search((ROOT / rel).read_bytes())]
+    assert not bad, f"files naming /tmp/ paths: {bad}"
+
+
 def test_ci_runs_exactly_the_readme_test_command():
     readme = (ROOT / "README.md").read_text()
     ci = (ROOT / ".ci" / "run").read_text()

@@ -14,7 +14,7 @@
  * feedforward's inputs are integers, any caller that hands the same Q16.16 set-point gets
  * the same duties: the tuning episode (sim/cplant/episode.c) reproduces fw-host exactly.
  *
- * Gravity model (the shared definition, /tmp/ff_spec.md; docs/control.md): D-H frames i,
+ * Gravity model (docs/control.md "Feedforward"): D-H frames i,
  * metres.  R_0 = I, o_0 = 0; for i = 1..6, θ = q_i + offset_i, (c, s) = (cos θ, sin θ):
  *   x_i = c·x_{i−1} + s·y_{i−1};   y' = c·y_{i−1} − s·x_{i−1}
  *   y_i = cα_i·y' + sα_i·z_{i−1};  z_i = cα_i·z_{i−1} − sα_i·y'

@@ -210,7 +210,7 @@ FUZZY = Block("fuzzy", (
 ), "bk_fuzzy_params_t")
 
 
-# Feedforward (docs/control.md "Feedforward"; /tmp/ff_spec.md): every value Q8.24 (±128,
+# Feedforward (docs/control.md "Feedforward"): every value Q8.24 (±128,
 # LSB 6·10⁻⁸), converted exactly to double by the firmware's feedforward (fw/src/feedforward.c).
 FF_FRAC = 24
 FF_ONE = 1 << FF_FRAC

@@ -2,7 +2,7 @@
 
 Reference (numpy) twin of ``fw/src/feedforward.c`` (same formulas, same order; held to
 ≤ 1e-12 relative by tests/control/test_feedforward.py) and the model ``beearm identify``
-fits.  Definitions (/tmp/ff_spec.md, docs/control.md "Feedforward"):
+fits.  Definitions (docs/control.md "Feedforward"):
 
 * link i (1..6) is the body that moves with joint i; its frame is D-H frame i,
   T_i = A_1 ⋯ A_i of :mod:`beearm.arm.dh`, positions in METRES;
