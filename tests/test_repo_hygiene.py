@@ -38,7 +38,7 @@ def test_no_scratch_paths_in_tracked_files():
 
     pat = re.compile(rb"(?<![\w.])/" + b"tmp/")  # spelled apart so this file does not match
     bad = [rel for rel in _tracked() if (ROOT / rel).is_file() and pat.search((ROOT / rel).read_bytes())]
-    assert not bad, f"files naming /tmp/ paths: {bad}"
+    assert not bad, f"files naming temp-folder paths: {bad}"
 
 
 def test_ci_runs_exactly_the_readme_test_command():
