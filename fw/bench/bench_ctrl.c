@@ -63,7 +63,9 @@ int main(int argc, char **argv)
         return 2;
     }
     /* Precomputed inputs (the generator is not part of the measured cost). */
-    enum { NIN = 4096 };
+    enum {
+        NIN = 4096
+    };
     static int32_t tgt[NIN][BK_CTRL_JOINTS], meas[NIN][BK_CTRL_JOINTS];
     static int32_t vel[NIN][BK_CTRL_JOINTS], acc[NIN][BK_CTRL_JOINTS];
     uint32_t lcg = 12345u;
@@ -71,11 +73,11 @@ int main(int argc, char **argv)
         for (int j = 0; j < BK_CTRL_JOINTS; j++) {
             lcg = lcg * 1664525u + 1013904223u;
             int32_t phase = (int32_t)((k * (j + 3)) % 2048) - 1024; /* triangle, ±1024 */
-            int32_t t = (phase < 0 ? -phase : phase) * 32;           /* 0..0.5 rad */
+            int32_t t = (phase < 0 ? -phase : phase) * 32; /* 0..0.5 rad */
             tgt[k][j] = t;
             meas[k][j] = t - 300 + (int32_t)(lcg >> 22); /* error -5..+11 mrad */
             vel[k][j] = (phase < 0 ? -1 : 1) * 32 * (j + 3) * 1000; /* the slope, Q16.16 rad/s */
-            acc[k][j] = (int32_t)(lcg >> 16) - 32768;                                       /* ±0.5 rad/s² */
+            acc[k][j] = (int32_t)(lcg >> 16) - 32768; /* ±0.5 rad/s² */
         }
     double per[64];
     int32_t duty[BK_CTRL_JOINTS];
@@ -87,15 +89,17 @@ int main(int argc, char **argv)
         double t0 = now_ns();
         for (long k = 0; k < ticks; k++) {
             const long i = k % NIN;
-            for (int j = 0; j < BK_CTRL_JOINTS; j++) ff.dq_ref[j] = vel[i][j];
-            if (table.ff_on) bk_ff_step(table.ff, table.gravity, tgt[i], vel[i], acc[i], ff.u);
+            for (int j = 0; j < BK_CTRL_JOINTS; j++)
+                ff.dq_ref[j] = vel[i][j];
+            if (table.ff_on)
+                bk_ff_step(table.ff, table.gravity, tgt[i], vel[i], acc[i], ff.u);
             bk_ctrl_step(&st, &table, tgt[i], meas[i], &ff, duty);
             sink += duty[k % BK_CTRL_JOINTS];
         }
         per[r] = (now_ns() - t0) / (double)ticks;
     }
     qsort(per, (size_t)repeats, sizeof per[0], cmp_double);
-    printf("kind=%u ticks=%ld ns_per_tick=%.1f min=%.1f sink=%lld\n", kind, ticks,
-           per[repeats / 2], per[0], (long long)sink);
+    printf("kind=%u ticks=%ld ns_per_tick=%.1f min=%.1f sink=%lld\n", kind, ticks, per[repeats / 2],
+           per[0], (long long)sink);
     return 0;
 }

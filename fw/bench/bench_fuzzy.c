@@ -21,7 +21,8 @@ int main(int argc, char **argv)
         return 2;
     size_t len;
     const uint8_t *img = bk_table_default_image((uint32_t)atoi(argv[1]), &len);
-    if (!img || bk_table_parse(img, len, &table, NULL) != BK_TABLE_OK || table.kind == BK_TABLE_KIND_PID)
+    if (!img || bk_table_parse(img, len, &table, NULL) != BK_TABLE_OK ||
+        table.kind == BK_TABLE_KIND_PID)
         return 2;
     long n = atol(argv[2]);
     struct timespec t0, t1;
@@ -38,6 +39,8 @@ int main(int argc, char **argv)
     }
     clock_gettime(CLOCK_MONOTONIC, &t1);
     if (argc > 3)
-        printf("%.1f\n", ((double)(t1.tv_sec - t0.tv_sec) * 1e9 + (double)(t1.tv_nsec - t0.tv_nsec)) / (double)n);
+        printf("%.1f\n",
+               ((double)(t1.tv_sec - t0.tv_sec) * 1e9 + (double)(t1.tv_nsec - t0.tv_nsec)) /
+                   (double)n);
     return 0;
 }

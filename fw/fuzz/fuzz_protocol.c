@@ -49,7 +49,8 @@ static void check_frame(const bk_frame_t *f, const bk_decoder_t *d)
         abort();
     /* The generated struct unpack/pack pair is lossless on every delivered body. */
     int64_t vals[BK_PROTO_MAX_BODY + 64];
-    int nv = bk_msg_values_unpack(f->type, f->body, f->body_len, vals, sizeof vals / sizeof vals[0]);
+    int nv =
+        bk_msg_values_unpack(f->type, f->body, f->body_len, vals, sizeof vals / sizeof vals[0]);
     if (nv < 0)
         abort();
     uint8_t repacked[BK_PROTO_MAX_BODY];

@@ -56,7 +56,8 @@ static void check_state(const bk_sup_t *s, int cfg_ok)
 static int preconditions_held(const bk_sup_t *s)
 {
     const bk_sup_inputs_t *in = &s->last;
-    if (!in->tables_valid || !in->watchdog_configured || in->watchdog_bitten || (in->qerr_mask & 0x3Fu))
+    if (!in->tables_valid || !in->watchdog_configured || in->watchdog_bitten ||
+        (in->qerr_mask & 0x3Fu))
         return 0;
     if (!s->plant_seen || s->ticks_since_plant > s->cfg.link_timeout_ticks)
         return 0;
@@ -92,62 +93,59 @@ int LLVMFuzzerTestOneInput(const uint8_t *data, size_t size)
     while (r.n) {
         uint8_t op = take(&r);
         switch (op & 7u) {
-        case 0:
-        case 1: { /* full tick with fuzzed inputs */
-            uint8_t f = take(&r);
-            now += c.period_ns;
-            in.t_sched_ns = now;
-            in.t_start_ns = now + (uint64_t)take(&r) * 10000u;
-            in.plant_fresh = f & 1u;
-            in.host_fresh = (f >> 1) & 1u;
-            in.tables_valid = (f >> 2) & 1u;
-            in.watchdog_configured = (f >> 3) & 1u;
-            in.watchdog_bitten = (f & 0xF0u) == 0xF0u;
-            in.qerr_mask = (f & 0xE0u) == 0xC0u ? take(&r) : 0;
-            int j = take(&r) % BK_SUP_JOINTS;
-            in.q_target[j] += (int8_t)take(&r) * 512;
-            in.q_measured[j] += (int8_t)take(&r) * 512;
-            bk_sup_out_t out;
-            bk_sup_tick_begin(&s, &in, &out);
-            if (out.drive && s.state != BK_STATE_ARMED)
-                abort();
-            int pet = bk_sup_tick_end(&s, take32(&r) % 3000000u);
-            if (pet && s.state == BK_STATE_FAULT)
-                abort();
-            break;
-        }
-        case 2: {
-            uint8_t before = s.state, missing = 0;
-            uint8_t nak = bk_sup_arm(&s, &missing);
-            if (before == BK_STATE_FAULT && nak != BK_NAK_FAULT_ACTIVE)
-                abort();
-            if (before == BK_STATE_DISARMED && nak == BK_NAK_NONE && (!preconditions_held(&s) || !cfg_ok))
-                abort();
-            if (nak == BK_NAK_NOT_READY && missing == 0)
-                abort();
-            break;
-        }
-        case 3:
-            bk_sup_disarm(&s);
-            if (s.state == BK_STATE_ARMED)
-                abort();
-            break;
-        case 4:
-            bk_sup_clear_fault(&s);
-            if (s.state == BK_STATE_FAULT)
-                abort();
-            latched = BK_FAULT_NONE;
-            break;
-        case 5:
-            bk_sup_raise(&s, take(&r), take(&r), (int32_t)take32(&r));
-            break;
-        case 6: /* unpaired end */
-            if (!s.in_tick && bk_sup_tick_end(&s, take32(&r)) != 0)
-                abort();
-            break;
-        default:
-            bk_sup_metrics_reset(&s);
-            break;
+            case 0:
+            case 1: { /* full tick with fuzzed inputs */
+                uint8_t f = take(&r);
+                now += c.period_ns;
+                in.t_sched_ns = now;
+                in.t_start_ns = now + (uint64_t)take(&r) * 10000u;
+                in.plant_fresh = f & 1u;
+                in.host_fresh = (f >> 1) & 1u;
+                in.tables_valid = (f >> 2) & 1u;
+                in.watchdog_configured = (f >> 3) & 1u;
+                in.watchdog_bitten = (f & 0xF0u) == 0xF0u;
+                in.qerr_mask = (f & 0xE0u) == 0xC0u ? take(&r) : 0;
+                int j = take(&r) % BK_SUP_JOINTS;
+                in.q_target[j] += (int8_t)take(&r) * 512;
+                in.q_measured[j] += (int8_t)take(&r) * 512;
+                bk_sup_out_t out;
+                bk_sup_tick_begin(&s, &in, &out);
+                if (out.drive && s.state != BK_STATE_ARMED)
+                    abort();
+                int pet = bk_sup_tick_end(&s, take32(&r) % 3000000u);
+                if (pet && s.state == BK_STATE_FAULT)
+                    abort();
+                break;
+            }
+            case 2: {
+                uint8_t before = s.state, missing = 0;
+                uint8_t nak = bk_sup_arm(&s, &missing);
+                if (before == BK_STATE_FAULT && nak != BK_NAK_FAULT_ACTIVE)
+                    abort();
+                if (before == BK_STATE_DISARMED && nak == BK_NAK_NONE &&
+                    (!preconditions_held(&s) || !cfg_ok))
+                    abort();
+                if (nak == BK_NAK_NOT_READY && missing == 0)
+                    abort();
+                break;
+            }
+            case 3:
+                bk_sup_disarm(&s);
+                if (s.state == BK_STATE_ARMED)
+                    abort();
+                break;
+            case 4:
+                bk_sup_clear_fault(&s);
+                if (s.state == BK_STATE_FAULT)
+                    abort();
+                latched = BK_FAULT_NONE;
+                break;
+            case 5: bk_sup_raise(&s, take(&r), take(&r), (int32_t)take32(&r)); break;
+            case 6: /* unpaired end */
+                if (!s.in_tick && bk_sup_tick_end(&s, take32(&r)) != 0)
+                    abort();
+                break;
+            default: bk_sup_metrics_reset(&s); break;
         }
         check_state(&s, cfg_ok);
         if (latched != BK_FAULT_NONE && s.fault.code != latched)

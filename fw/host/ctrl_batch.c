@@ -9,16 +9,16 @@ int bk_batch_prim(int32_t op, const int64_t *a, const int64_t *b, int64_t *out, 
     for (size_t i = 0; i < n; i++) {
         const int64_t x = a[i], y = b[i];
         switch (op) {
-        case BK_PRIM_ROUND_SHR64: out[i] = bk_round_shr64(x, (unsigned)y); break;
-        case BK_PRIM_SHR_FLOOR64: out[i] = bk_shr_floor64(x, (unsigned)y); break;
-        case BK_PRIM_SAT32: out[i] = bk_sat32(x); break;
-        case BK_PRIM_MUL_Q16: out[i] = bk_mul_q16((int32_t)x, (int32_t)y); break;
-        case BK_PRIM_MUL_Q30: out[i] = bk_mul_q30((int32_t)x, (int32_t)y); break;
-        case BK_PRIM_ADD_SAT32: out[i] = bk_add_sat32((int32_t)x, (int32_t)y); break;
-        case BK_PRIM_SUB_SAT32: out[i] = bk_sub_sat32((int32_t)x, (int32_t)y); break;
-        case BK_PRIM_NEG_SAT32: out[i] = bk_neg_sat32((int32_t)x); break;
-        case BK_PRIM_SHL_SAT32: out[i] = bk_shl_sat32((int32_t)x, (unsigned)y); break;
-        default: out[i] = bk_div_round_s64(x, y); break;
+            case BK_PRIM_ROUND_SHR64: out[i] = bk_round_shr64(x, (unsigned)y); break;
+            case BK_PRIM_SHR_FLOOR64: out[i] = bk_shr_floor64(x, (unsigned)y); break;
+            case BK_PRIM_SAT32: out[i] = bk_sat32(x); break;
+            case BK_PRIM_MUL_Q16: out[i] = bk_mul_q16((int32_t)x, (int32_t)y); break;
+            case BK_PRIM_MUL_Q30: out[i] = bk_mul_q30((int32_t)x, (int32_t)y); break;
+            case BK_PRIM_ADD_SAT32: out[i] = bk_add_sat32((int32_t)x, (int32_t)y); break;
+            case BK_PRIM_SUB_SAT32: out[i] = bk_sub_sat32((int32_t)x, (int32_t)y); break;
+            case BK_PRIM_NEG_SAT32: out[i] = bk_neg_sat32((int32_t)x); break;
+            case BK_PRIM_SHL_SAT32: out[i] = bk_shl_sat32((int32_t)x, (unsigned)y); break;
+            default: out[i] = bk_div_round_s64(x, y); break;
         }
     }
     return 0;
@@ -41,11 +41,24 @@ void bk_batch_fopid(const bk_fopid_params_t *params, bk_fopid_state_t *state, si
     for (size_t c = 0; c < n_ctrl; c++)
         for (size_t t = 0; t < n_steps; t++) {
             const size_t k = c * n_steps + t;
-            u[k] = bk_fopid_step(&state[c], &params[c], target[k], measured[k], 0, 0, &gains[3 * k]);
+            u[k] =
+                bk_fopid_step(&state[c], &params[c], target[k], measured[k], 0, 0, &gains[3 * k]);
         }
 }
 
-size_t bk_sizeof_fracop_coef(void) { return sizeof(bk_fracop_coef_t); }
-size_t bk_sizeof_fracop_state(void) { return sizeof(bk_fracop_state_t); }
-size_t bk_sizeof_fopid_params(void) { return sizeof(bk_fopid_params_t); }
-size_t bk_sizeof_fopid_state(void) { return sizeof(bk_fopid_state_t); }
+size_t bk_sizeof_fracop_coef(void)
+{
+    return sizeof(bk_fracop_coef_t);
+}
+size_t bk_sizeof_fracop_state(void)
+{
+    return sizeof(bk_fracop_state_t);
+}
+size_t bk_sizeof_fopid_params(void)
+{
+    return sizeof(bk_fopid_params_t);
+}
+size_t bk_sizeof_fopid_state(void)
+{
+    return sizeof(bk_fopid_state_t);
+}

@@ -14,8 +14,7 @@ int bk_host_circle_init(bk_path *path, const double centre[3], double radius, in
                         int rotate, const double R[9], double ts);
 void bk_host_joint_info(const bk_traj_joint *plan, double *T, double *ts, int64_t *n_periods);
 void bk_host_path_info(const bk_path *path, double *T, double *ts, int64_t *n_periods);
-void bk_host_path_ik_error(const bk_path_ik *s, int64_t *err_index, int *err_joint,
-                           int *ik_status);
+void bk_host_path_ik_error(const bk_path_ik *s, int64_t *err_index, int *err_joint, int *ik_status);
 
 /* 0: bk_traj_joint, 1: bk_path, 2: bk_path_ik; 0 for anything else */
 size_t bk_host_traj_sizeof(int which)

@@ -14,18 +14,18 @@
 
 enum {
     BK_IO_OK = 0,
-    BK_IO_E_ID = -1,      /* ID register is not the beearm magic: no bank / wrong bitstream */
+    BK_IO_E_ID = -1, /* ID register is not the beearm magic: no bank / wrong bitstream */
     BK_IO_E_VERSION = -2, /* register-map major version differs from the header's */
-    BK_IO_E_CAPS = -3,    /* fewer PWM/QEP channels than joints, or no tick/watchdog */
+    BK_IO_E_CAPS = -3, /* fewer PWM/QEP channels than joints, or no tick/watchdog */
 };
 
 typedef struct {
-    uint32_t tick_seq;            /* SNAP_SEQ of this snapshot */
+    uint32_t tick_seq; /* SNAP_SEQ of this snapshot */
     int32_t counts[BK_ARM_JOINTS];
-    int32_t q[BK_ARM_JOINTS];     /* rad Q16.16 */
-    uint8_t qerr_mask;            /* sticky quadrature errors (bit j) */
-    uint8_t same_dir_mask;        /* QEPn_STATUS.SAME_DIR (bit j): last two edges one way */
-    uint8_t coherent;             /* SNAP_SEQ equal before and after reading the counts */
+    int32_t q[BK_ARM_JOINTS]; /* rad Q16.16 */
+    uint8_t qerr_mask; /* sticky quadrature errors (bit j) */
+    uint8_t same_dir_mask; /* QEPn_STATUS.SAME_DIR (bit j): last two edges one way */
+    uint8_t coherent; /* SNAP_SEQ equal before and after reading the counts */
 } bk_io_snapshot_t;
 
 int bk_io_probe(void);
@@ -39,7 +39,7 @@ int bk_io_tick_ack(void);
 int bk_io_tick_pending(void);
 /* All six duties change together (PWM_HOLD around the writes). */
 void bk_io_write_duties(const int32_t u_q16[BK_ARM_JOINTS]);
-void bk_io_drives(int on);      /* CONTROL.ARM and every channel's ENABLE */
+void bk_io_drives(int on); /* CONTROL.ARM and every channel's ENABLE */
 void bk_io_pet(void);
 int bk_io_bitten(void);
 /* The documented re-arm rule after a bite: W1C BITTEN (drives stay off until

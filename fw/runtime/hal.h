@@ -33,11 +33,23 @@ void bk_hal_write(uint32_t offset, uint32_t value);
 uint32_t bk_cosim_bus_read(uintptr_t addr);
 void bk_cosim_bus_write(uintptr_t addr, uint32_t value);
 
-static inline uint32_t bk_mmio_read32(const volatile uint32_t *p) { return bk_cosim_bus_read((uintptr_t)p); }
-static inline void bk_mmio_write32(volatile uint32_t *p, uint32_t v) { bk_cosim_bus_write((uintptr_t)p, v); }
+static inline uint32_t bk_mmio_read32(const volatile uint32_t *p)
+{
+    return bk_cosim_bus_read((uintptr_t)p);
+}
+static inline void bk_mmio_write32(volatile uint32_t *p, uint32_t v)
+{
+    bk_cosim_bus_write((uintptr_t)p, v);
+}
 #else
-static inline uint32_t bk_mmio_read32(const volatile uint32_t *p) { return *p; }
-static inline void bk_mmio_write32(volatile uint32_t *p, uint32_t v) { *p = v; }
+static inline uint32_t bk_mmio_read32(const volatile uint32_t *p)
+{
+    return *p;
+}
+static inline void bk_mmio_write32(volatile uint32_t *p, uint32_t v)
+{
+    *p = v;
+}
 #endif
 
 #endif

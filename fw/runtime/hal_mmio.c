@@ -17,17 +17,20 @@ static volatile uint32_t *bank = (volatile uint32_t *)(uintptr_t)BEEARM_REG_BASE
 
 void bk_hal_mmio_map(volatile void *base)
 {
-    if (base) bank = (volatile uint32_t *)base;
+    if (base)
+        bank = (volatile uint32_t *)base;
 }
 
 uint32_t bk_hal_read(uint32_t offset)
 {
-    if (offset >= BEEARM_REG_SPAN || (offset & 3u)) return 0;
+    if (offset >= BEEARM_REG_SPAN || (offset & 3u))
+        return 0;
     return bk_mmio_read32(&bank[offset / 4u]);
 }
 
 void bk_hal_write(uint32_t offset, uint32_t value)
 {
-    if (offset >= BEEARM_REG_SPAN || (offset & 3u)) return;
+    if (offset >= BEEARM_REG_SPAN || (offset & 3u))
+        return;
     bk_mmio_write32(&bank[offset / 4u], value);
 }

@@ -42,36 +42,46 @@ void bk_hal_sil_reset(void)
     have_prev = 0;
 }
 
-static int64_t floor_div(int64_t a, int64_t n) { return a >= 0 ? a / n : -((-a + n - 1) / n); }
+static int64_t floor_div(int64_t a, int64_t n)
+{
+    return a >= 0 ? a / n : -((-a + n - 1) / n);
+}
 
 /* The indexes entered moving from count p to c (plant counts): act per INDEX_CTRL. */
 static void index_events(unsigned ch, int32_t p, int32_t c)
 {
-    if (p == c) return;
+    if (p == c)
+        return;
     int64_t m = motor_counts[ch];
     int up = c > p;
     /* first multiple of m entered: up, in (p, c]; down, in [c, p) */
     int64_t first = up ? (floor_div(p, m) + 1) * m : (floor_div((int64_t)p - 1, m)) * m;
-    if (up ? first > c : first < c) return;
+    if (up ? first > c : first < c)
+        return;
     int64_t step = up ? m : -m;
     R(BEEARM_QEP_STATUS(ch)) |= BEEARM_QEP_STATUS_INDEX_MASK;
     for (int64_t x = first; up ? x <= c : x >= c; x += step) {
         uint32_t ctl = R(BEEARM_QEP_INDEX_CTRL(ch));
         uint32_t acts = ctl & (BEEARM_QEP_INDEX_CTRL_LATCH_MASK | BEEARM_QEP_INDEX_CTRL_CLEAR_MASK);
-        if (!acts) break;
+        if (!acts)
+            break;
         /* latched: the count before the edge into the index state */
         if (ctl & BEEARM_QEP_INDEX_CTRL_LATCH_MASK) {
             R(BEEARM_QEP_INDEX_COUNT(ch)) = (uint32_t)((int32_t)(x - step / m) + count_off[ch]);
             /* and the crossing's direction (STATUS.INDEX_DIR, 1 = down) */
-            if (up) R(BEEARM_QEP_STATUS(ch)) &= ~BEEARM_QEP_STATUS_INDEX_DIR_MASK;
-            else R(BEEARM_QEP_STATUS(ch)) |= BEEARM_QEP_STATUS_INDEX_DIR_MASK;
+            if (up)
+                R(BEEARM_QEP_STATUS(ch)) &= ~BEEARM_QEP_STATUS_INDEX_DIR_MASK;
+            else
+                R(BEEARM_QEP_STATUS(ch)) |= BEEARM_QEP_STATUS_INDEX_DIR_MASK;
         }
-        if (ctl & BEEARM_QEP_INDEX_CTRL_CLEAR_MASK) count_off[ch] = (int32_t)-x;
+        if (ctl & BEEARM_QEP_INDEX_CTRL_CLEAR_MASK)
+            count_off[ch] = (int32_t)-x;
         if (ctl & BEEARM_QEP_INDEX_CTRL_ONESHOT_MASK) {
             R(BEEARM_QEP_INDEX_CTRL(ch)) = 0;
             break;
         }
-        if ((up ? c - x : x - c) > 4 * m) break; /* a runaway count: the last few do not matter */
+        if ((up ? c - x : x - c) > 4 * m)
+            break; /* a runaway count: the last few do not matter */
     }
 }
 
@@ -82,7 +92,8 @@ static void index_events(unsigned ch, int32_t p, int32_t c)
  * SAME_DIR, so SIL runs see it as the RTL would for the plant's motion. */
 static void dir_flags(unsigned ch, int32_t p, int32_t c)
 {
-    if (p == c) return;
+    if (p == c)
+        return;
     uint32_t st = R(BEEARM_QEP_STATUS(ch));
     uint32_t down = c < p ? BEEARM_QEP_STATUS_DIR_MASK : 0u;
     int64_t d = (int64_t)c - p;
@@ -99,7 +110,8 @@ static int armed(void)
 
 static void watchdog_advance(void)
 {
-    if (!(R(BEEARM_CONTROL_OFFSET) & BEEARM_CONTROL_ARM_MASK)) return;
+    if (!(R(BEEARM_CONTROL_OFFSET) & BEEARM_CONTROL_ARM_MASK))
+        return;
     if (now_cycles - last_pet_cycles > R(BEEARM_WDOG_TIMEOUT_OFFSET)) {
         R(BEEARM_WDOG_STATUS_OFFSET) |= BEEARM_WDOG_STATUS_BITTEN_MASK;
         R(BEEARM_CONTROL_OFFSET) &= ~BEEARM_CONTROL_ARM_MASK;
@@ -108,63 +120,68 @@ static void watchdog_advance(void)
 
 uint32_t bk_hal_read(uint32_t off)
 {
-    if (off >= BEEARM_REG_SPAN || (off & 3u)) return 0;
+    if (off >= BEEARM_REG_SPAN || (off & 3u))
+        return 0;
     switch (off) {
-    case BEEARM_STATUS_OFFSET:
-        return (armed() ? BEEARM_STATUS_ARMED_MASK : 0u) |
-               ((R(BEEARM_TICK_STATUS_OFFSET) & BEEARM_TICK_STATUS_PENDING_MASK) ? BEEARM_STATUS_TICK_PENDING_MASK : 0u) |
-               ((R(BEEARM_WDOG_STATUS_OFFSET) & BEEARM_WDOG_STATUS_BITTEN_MASK) ? BEEARM_STATUS_BITTEN_MASK : 0u);
-    case BEEARM_TIMEBASE_OFFSET:
-        return (uint32_t)now_cycles;
-    case BEEARM_WDOG_COUNT_OFFSET:
-        return armed() ? (uint32_t)(now_cycles - last_pet_cycles) : 0u;
-    case BEEARM_WDOG_STATUS_OFFSET:
-        /* RUNNING (RO): the watchdog counts while armed, as the RTL's; found missing by
+        case BEEARM_STATUS_OFFSET:
+            return (armed() ? BEEARM_STATUS_ARMED_MASK : 0u) |
+                   ((R(BEEARM_TICK_STATUS_OFFSET) & BEEARM_TICK_STATUS_PENDING_MASK)
+                        ? BEEARM_STATUS_TICK_PENDING_MASK
+                        : 0u) |
+                   ((R(BEEARM_WDOG_STATUS_OFFSET) & BEEARM_WDOG_STATUS_BITTEN_MASK)
+                        ? BEEARM_STATUS_BITTEN_MASK
+                        : 0u);
+        case BEEARM_TIMEBASE_OFFSET: return (uint32_t)now_cycles;
+        case BEEARM_WDOG_COUNT_OFFSET:
+            return armed() ? (uint32_t)(now_cycles - last_pet_cycles) : 0u;
+        case BEEARM_WDOG_STATUS_OFFSET:
+            /* RUNNING (RO): the watchdog counts while armed, as the RTL's; found missing by
          * the co-simulation's differential test (docs/cosim.md) */
-        return R(off) | (armed() ? BEEARM_WDOG_STATUS_RUNNING_MASK : 0u);
-    case BEEARM_WDOG_PET_OFFSET:
-        return 0; /* write-only */
-    default:
-        return R(off);
+            return R(off) | (armed() ? BEEARM_WDOG_STATUS_RUNNING_MASK : 0u);
+        case BEEARM_WDOG_PET_OFFSET: return 0; /* write-only */
+        default: return R(off);
     }
 }
 
 void bk_hal_write(uint32_t off, uint32_t v)
 {
-    if (off >= BEEARM_REG_SPAN || (off & 3u)) return;
+    if (off >= BEEARM_REG_SPAN || (off & 3u))
+        return;
     switch (off) {
-    case BEEARM_ID_OFFSET:
-    case BEEARM_VERSION_OFFSET:
-    case BEEARM_CAPABILITY_OFFSET:
-    case BEEARM_CLK_HZ_OFFSET:
-    case BEEARM_STATUS_OFFSET:
-    case BEEARM_TIMEBASE_OFFSET:
-    case BEEARM_TICK_COUNT_OFFSET:
-    case BEEARM_SNAP_TIMEBASE_OFFSET:
-    case BEEARM_SNAP_SEQ_OFFSET:
-    case BEEARM_WDOG_COUNT_OFFSET:
-        return; /* RO */
-    case BEEARM_CONTROL_OFFSET:
-        if ((v & BEEARM_CONTROL_ARM_MASK) && (R(BEEARM_WDOG_STATUS_OFFSET) & BEEARM_WDOG_STATUS_BITTEN_MASK))
-            v &= ~BEEARM_CONTROL_ARM_MASK; /* refused while bitten */
-        if ((v & BEEARM_CONTROL_ARM_MASK) && !(R(off) & BEEARM_CONTROL_ARM_MASK))
-            last_pet_cycles = now_cycles; /* arming starts the watchdog */
-        R(off) = v & BEEARM_CONTROL_ARM_MASK;
-        return;
-    case BEEARM_TICK_STATUS_OFFSET:
-    case BEEARM_WDOG_STATUS_OFFSET:
-        R(off) &= ~v; /* W1C */
-        return;
-    case BEEARM_WDOG_PET_OFFSET:
-        if (v == BEEARM_WDOG_PET_MAGIC) last_pet_cycles = now_cycles;
-        else R(BEEARM_WDOG_STATUS_OFFSET) |= BEEARM_WDOG_STATUS_BAD_PET_MASK;
-        return;
-    default:
-        break;
+        case BEEARM_ID_OFFSET:
+        case BEEARM_VERSION_OFFSET:
+        case BEEARM_CAPABILITY_OFFSET:
+        case BEEARM_CLK_HZ_OFFSET:
+        case BEEARM_STATUS_OFFSET:
+        case BEEARM_TIMEBASE_OFFSET:
+        case BEEARM_TICK_COUNT_OFFSET:
+        case BEEARM_SNAP_TIMEBASE_OFFSET:
+        case BEEARM_SNAP_SEQ_OFFSET:
+        case BEEARM_WDOG_COUNT_OFFSET: return; /* RO */
+        case BEEARM_CONTROL_OFFSET:
+            if ((v & BEEARM_CONTROL_ARM_MASK) &&
+                (R(BEEARM_WDOG_STATUS_OFFSET) & BEEARM_WDOG_STATUS_BITTEN_MASK))
+                v &= ~BEEARM_CONTROL_ARM_MASK; /* refused while bitten */
+            if ((v & BEEARM_CONTROL_ARM_MASK) && !(R(off) & BEEARM_CONTROL_ARM_MASK))
+                last_pet_cycles = now_cycles; /* arming starts the watchdog */
+            R(off) = v & BEEARM_CONTROL_ARM_MASK;
+            return;
+        case BEEARM_TICK_STATUS_OFFSET:
+        case BEEARM_WDOG_STATUS_OFFSET:
+            R(off) &= ~v; /* W1C */
+            return;
+        case BEEARM_WDOG_PET_OFFSET:
+            if (v == BEEARM_WDOG_PET_MAGIC)
+                last_pet_cycles = now_cycles;
+            else
+                R(BEEARM_WDOG_STATUS_OFFSET) |= BEEARM_WDOG_STATUS_BAD_PET_MASK;
+            return;
+        default: break;
     }
     if (off >= BEEARM_QEP_BASE && off < BEEARM_QEP_BASE + BK_SIL_CHANNELS * BEEARM_QEP_STRIDE) {
         uint32_t reg = (off - BEEARM_QEP_BASE) % BEEARM_QEP_STRIDE;
-        if (reg == BEEARM_QEP_STATUS(0) - BEEARM_QEP_BASE) R(off) &= ~(v & (BEEARM_QEP_STATUS_QERR_MASK | BEEARM_QEP_STATUS_INDEX_MASK));
+        if (reg == BEEARM_QEP_STATUS(0) - BEEARM_QEP_BASE)
+            R(off) &= ~(v & (BEEARM_QEP_STATUS_QERR_MASK | BEEARM_QEP_STATUS_INDEX_MASK));
         /* stored like the bank's fields: undefined bits read back 0; the index acts at the
          * next sense that crosses one (index_events) */
         else if (reg == BEEARM_QEP_INDEX_CTRL(0) - BEEARM_QEP_BASE)
@@ -192,11 +209,14 @@ int bk_hal_sil_sense(uint32_t tick, uint64_t sim_time_ns, const int32_t counts[B
      * flag is not a session the plant announced: the interval then reads as overdue and
      * an armed watchdog bites (drives off).  The FPGA's own timebase never goes back, so
      * the gateware has no such case. */
-    if (flags & BK_SENSE_FLAG_RESTARTED) last_pet_cycles = t;
+    if (flags & BK_SENSE_FLAG_RESTARTED)
+        last_pet_cycles = t;
     now_cycles = t;
     watchdog_advance();
-    if (!(R(BEEARM_TICK_CONTROL_OFFSET) & BEEARM_TICK_CONTROL_ENABLE_MASK)) return 0;
-    if (flags & BK_SENSE_FLAG_RESTARTED) have_prev = 0;
+    if (!(R(BEEARM_TICK_CONTROL_OFFSET) & BEEARM_TICK_CONTROL_ENABLE_MASK))
+        return 0;
+    if (flags & BK_SENSE_FLAG_RESTARTED)
+        have_prev = 0;
     for (unsigned ch = 0; ch < BK_SIL_CHANNELS; ch++) {
         if (have_prev) {
             index_events(ch, prev_count[ch], counts[ch]);
@@ -205,7 +225,8 @@ int bk_hal_sil_sense(uint32_t tick, uint64_t sim_time_ns, const int32_t counts[B
         prev_count[ch] = counts[ch];
         R(BEEARM_QEP_COUNT(ch)) = (uint32_t)(counts[ch] + count_off[ch]);
         R(BEEARM_QEP_SNAP_COUNT(ch)) = (uint32_t)(counts[ch] + count_off[ch]);
-        if (qerr_mask & (1u << ch)) R(BEEARM_QEP_STATUS(ch)) |= BEEARM_QEP_STATUS_QERR_MASK;
+        if (qerr_mask & (1u << ch))
+            R(BEEARM_QEP_STATUS(ch)) |= BEEARM_QEP_STATUS_QERR_MASK;
     }
     if (R(BEEARM_TICK_STATUS_OFFSET) & BEEARM_TICK_STATUS_PENDING_MASK)
         R(BEEARM_TICK_STATUS_OFFSET) |= BEEARM_TICK_STATUS_OVERRUN_MASK;
@@ -231,10 +252,13 @@ void bk_hal_sil_actuation(int16_t duty_q15[BK_SIL_CHANNELS], uint8_t *enable_mas
         int32_t p = (int32_t)active_period[ch];
         int on = armed() && (R(BEEARM_PWM_CONFIG(ch)) & BEEARM_PWM_CONFIG_ENABLE_MASK) && p >= 2;
         int64_t q15 = on ? ((int64_t)d * 32767) / p : 0;
-        if (q15 > 32767) q15 = 32767;
-        if (q15 < -32767) q15 = -32767;
+        if (q15 > 32767)
+            q15 = 32767;
+        if (q15 < -32767)
+            q15 = -32767;
         duty_q15[ch] = (int16_t)q15;
-        if (on) en = (uint8_t)(en | (1u << ch));
+        if (on)
+            en = (uint8_t)(en | (1u << ch));
     }
     *enable_mask = en;
 }

@@ -14,26 +14,31 @@ void bk_hil_link_init(bk_hil_link_t *l, bk_rt_t *rt, int shared, bk_rt_tx_fn tx,
     bk_line_demux_init(&l->line);
 }
 
-static void plant_send(bk_hil_link_t *l, uint8_t type, uint8_t flags, uint16_t seq, const uint8_t *body,
-                       size_t len)
+static void plant_send(bk_hil_link_t *l, uint8_t type, uint8_t flags, uint16_t seq,
+                       const uint8_t *body, size_t len)
 {
     uint8_t wire[BK_PROTO_MAX_WIRE];
     size_t n = bk_frame_encode(type, flags, seq, body, len, wire, sizeof wire);
-    if (n) l->tx(l->tx_ctx, wire, n);
+    if (n)
+        l->tx(l->tx_ctx, wire, n);
 }
 
 static void send_hello(bk_hil_link_t *l, uint8_t flags, uint16_t seq)
 {
-    bk_msg_hello_t h = {.proto_version = BK_PROTO_VERSION, .role = BK_ROLE_FIRMWARE,
-                        .sw_version = BK_FW_VERSION, .capabilities = BK_CAP_HIL,
-                        .tick_hz = 1000000000u / l->rt->cfg.tick_ns, .max_body = BK_PROTO_MAX_BODY};
+    bk_msg_hello_t h = {.proto_version = BK_PROTO_VERSION,
+                        .role = BK_ROLE_FIRMWARE,
+                        .sw_version = BK_FW_VERSION,
+                        .capabilities = BK_CAP_HIL,
+                        .tick_hz = 1000000000u / l->rt->cfg.tick_ns,
+                        .max_body = BK_PROTO_MAX_BODY};
     uint8_t body[BK_MSG_HELLO_MAX_LEN];
     plant_send(l, BK_MSG_HELLO, flags, seq, body, bk_msg_hello_pack(&h, body));
 }
 
 void bk_hil_link_hello(bk_hil_link_t *l)
 {
-    if (!l->shared) send_hello(l, 0, 0);
+    if (!l->shared)
+        send_hello(l, 0, 0);
 }
 
 /* One plant frame; returns 1 for an accepted sense (a tick edge). */
@@ -79,13 +84,18 @@ size_t bk_hil_link_bytes(bk_hil_link_t *l, const uint8_t *data, size_t n, int *s
         used += bk_line_demux_feed(&l->line, data + used, n - used, &f, &side);
         if (l->line.dropped != before) {
             bk_osal_mutex_lock(&l->rt->lock);
-            if (l->shared) l->rt->host_dropped++;
-            else l->rt->plant_dropped = l->line.dropped;
+            if (l->shared)
+                l->rt->host_dropped++;
+            else
+                l->rt->plant_dropped = l->line.dropped;
             bk_osal_mutex_unlock(&l->rt->lock);
         }
-        if (side == BK_LINE_NONE) continue;
-        if (l->shared && side == BK_LINE_HOST) bk_rt_host_frame(l->rt, &f);
-        else *sensed = plant_frame(l, &f);
+        if (side == BK_LINE_NONE)
+            continue;
+        if (l->shared && side == BK_LINE_HOST)
+            bk_rt_host_frame(l->rt, &f);
+        else
+            *sensed = plant_frame(l, &f);
     }
     return used;
 }
@@ -96,7 +106,8 @@ void bk_hil_link_actuate(bk_hil_link_t *l, int zero)
     memset(&a, 0, sizeof a);
     bk_osal_mutex_lock(&l->rt->lock);
     a.tick = l->sense_tick;
-    if (!zero) bk_hal_sil_actuation(a.duty, &a.enable);
+    if (!zero)
+        bk_hal_sil_actuation(a.duty, &a.enable);
     bk_osal_mutex_unlock(&l->rt->lock);
     uint8_t body[BK_MSG_HIL_ACTUATE_MAX_LEN];
     plant_send(l, BK_MSG_HIL_ACTUATE, 0, (uint16_t)a.tick, body, bk_msg_hil_actuate_pack(&a, body));

@@ -36,10 +36,10 @@ typedef struct {
     bk_rt_tx_fn tx; /* plant-bound frames */
     void *tx_ctx;
     bk_line_demux_t line;
-    uint32_t sense_tick;   /* tick of the latest accepted sense */
+    uint32_t sense_tick; /* tick of the latest accepted sense */
     uint8_t have_sense;
-    uint32_t senses;       /* accepted senses */
-    uint32_t ignored;      /* plant frames not acted on (invalid sense body, replies, others) */
+    uint32_t senses; /* accepted senses */
+    uint32_t ignored; /* plant frames not acted on (invalid sense body, replies, others) */
 } bk_hil_link_t;
 
 void bk_hil_link_init(bk_hil_link_t *l, bk_rt_t *rt, int shared, bk_rt_tx_fn tx, void *tx_ctx);

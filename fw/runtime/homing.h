@@ -27,19 +27,19 @@
 
 #include "beearm/gen/arm_config.h"
 
-#define BK_HOME_SWEEP_TICKS 300u  /* ticks for the 1.25-revolution sweep */
-#define BK_HOME_SWEEP_REV_X4 5    /* sweep length in quarter motor revolutions */
+#define BK_HOME_SWEEP_TICKS 300u /* ticks for the 1.25-revolution sweep */
+#define BK_HOME_SWEEP_REV_X4 5 /* sweep length in quarter motor revolutions */
 
 typedef struct {
-    uint8_t active;                   /* sweep in progress */
-    uint8_t done;                     /* joints referenced (bit j) */
-    uint8_t failed;                   /* joints that met no index in the sweep */
-    uint8_t down;                     /* joints that sweep downward (bit j) */
-    uint32_t ticks;                   /* since the start */
-    int32_t estimate[BK_ARM_JOINTS];  /* boot estimate: absolute ≈ raw + estimate */
-    int32_t offset[BK_ARM_JOINTS];    /* absolute = raw + offset (done joints) */
+    uint8_t active; /* sweep in progress */
+    uint8_t done; /* joints referenced (bit j) */
+    uint8_t failed; /* joints that met no index in the sweep */
+    uint8_t down; /* joints that sweep downward (bit j) */
+    uint32_t ticks; /* since the start */
+    int32_t estimate[BK_ARM_JOINTS]; /* boot estimate: absolute ≈ raw + estimate */
+    int32_t offset[BK_ARM_JOINTS]; /* absolute = raw + offset (done joints) */
     int32_t index_pos[BK_ARM_JOINTS]; /* raw count of the index that acted */
-    int32_t q_start[BK_ARM_JOINTS];   /* Q16.16 target at the start */
+    int32_t q_start[BK_ARM_JOINTS]; /* Q16.16 target at the start */
 } bk_home_t;
 
 /* The offset that makes the index at raw count `index_pos` an exact multiple of M, the
@@ -48,8 +48,9 @@ int32_t bk_home_offset(int32_t index_pos, int32_t estimate, int32_t motor_counts
 /* Arm the one-shot index on every joint; raw_now: the current raw counts, boot_q: the
  * pose the arm is believed to be in now (rad Q16.16), q_target: the current targets,
  * down_mask: joints that sweep downward (bit j; e.g. a joint parked near its upper limit). */
-void bk_home_start(bk_home_t *h, const int32_t raw_now[BK_ARM_JOINTS], const int32_t boot_q[BK_ARM_JOINTS],
-                   const int32_t q_target[BK_ARM_JOINTS], uint8_t down_mask);
+void bk_home_start(bk_home_t *h, const int32_t raw_now[BK_ARM_JOINTS],
+                   const int32_t boot_q[BK_ARM_JOINTS], const int32_t q_target[BK_ARM_JOINTS],
+                   uint8_t down_mask);
 /* Once per tick while active: returns the joints referenced at this call. */
 uint8_t bk_home_poll(bk_home_t *h);
 /* The sweep set-point of an unreferenced joint j at the current tick (rad Q16.16). */

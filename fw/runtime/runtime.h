@@ -47,10 +47,10 @@
 typedef void (*bk_rt_tx_fn)(void *ctx, const uint8_t *wire, size_t len);
 
 typedef struct {
-    uint32_t tick_ns;      /* control period */
-    uint32_t boot_kind;    /* compiled-in default table to start with (BK_TABLE_KIND_*) */
+    uint32_t tick_ns; /* control period */
+    uint32_t boot_kind; /* compiled-in default table to start with (BK_TABLE_KIND_*) */
     uint32_t telemetry_every;
-    bk_rt_tx_fn host_tx;   /* never blocks */
+    bk_rt_tx_fn host_tx; /* never blocks */
     void *host_ctx;
     /* Incremental encoders: the pose the arm powers up in (rad Q16.16); the first arming
      * then homes every joint on its one-shot index (homing.h).  NULL: counts are already
@@ -59,20 +59,24 @@ typedef struct {
     uint8_t home_down_mask; /* joints whose homing sweep goes downward (bit j) */
 } bk_rt_config_t;
 
-enum { BK_TRAJ_NONE = 0, BK_TRAJ_MOVE = 1, BK_TRAJ_PATH = 2 };
+enum {
+    BK_TRAJ_NONE = 0,
+    BK_TRAJ_MOVE = 1,
+    BK_TRAJ_PATH = 2
+};
 
 typedef struct {
-    int kind;            /* BK_TRAJ_* */
-    bk_traj_joint move;  /* MOVE, and the approach of a PATH */
+    int kind; /* BK_TRAJ_* */
+    bk_traj_joint move; /* MOVE, and the approach of a PATH */
     bk_path path;
-    bk_path_ik stream;   /* points into path */
-    int64_t started;     /* tick the current segment began */
-    int phase;           /* PATH: 0 approach move, 1 on the path */
+    bk_path_ik stream; /* points into path */
+    int64_t started; /* tick the current segment began */
+    int phase; /* PATH: 0 approach move, 1 on the path */
     double seed[BK_ARM_JOINTS]; /* PATH: joints at the path's start */
 } bk_rt_traj_t;
 
 typedef struct {
-    bk_osal_mutex_t lock;     /* control tick vs command handling */
+    bk_osal_mutex_t lock; /* control tick vs command handling */
     bk_osal_mutex_t cmd_lock; /* serialises command handlers of several links */
     bk_rt_config_t cfg;
     int32_t params_rw[BK_PARAM_ID_LIMIT]; /* RW parameter values by id (fw_params.h) */
@@ -80,11 +84,11 @@ typedef struct {
     bk_sup_t sup;
     bk_ctrl_state_t ctrl;
     bk_table_t tables[2];
-    int active;                /* index of the running table */
+    int active; /* index of the running table */
     uint8_t swap_pending;
     uint32_t active_crc, active_len;
     uint32_t staged_crc, staged_len;
-    uint32_t swaps;            /* tables swapped in since boot (parameter TABLE_SWAPS) */
+    uint32_t swaps; /* tables swapped in since boot (parameter TABLE_SWAPS) */
 
     /* table download (link side) */
     uint8_t dl_buf[BK_TABLE_IMAGE_SIZE_MAX];
@@ -95,23 +99,23 @@ typedef struct {
     int traj_active;
     uint8_t traj_pending;
 
-    bk_home_t home;            /* homing (cfg.home_boot_q) */
+    bk_home_t home; /* homing (cfg.home_boot_q) */
     uint8_t homed;
     bk_io_snapshot_t snap;
     uint32_t last_seq;
     uint8_t have_snapshot;
     int32_t q_target[BK_ARM_JOINTS];
-    int32_t qd_target[BK_ARM_JOINTS];  /* the profile's velocity (Q16.16 rad/s), 0 at rest */
+    int32_t qd_target[BK_ARM_JOINTS]; /* the profile's velocity (Q16.16 rad/s), 0 at rest */
     int32_t qdd_target[BK_ARM_JOINTS]; /* and acceleration (Q16.16 rad/s²) */
-    bk_ctrl_ff_t ff;                   /* the tick's feedforward input (feedforward.h) */
+    bk_ctrl_ff_t ff; /* the tick's feedforward input (feedforward.h) */
     int32_t duty[BK_ARM_JOINTS];
     uint8_t drives_on;
-    uint32_t wdog_cycles;      /* watchdog timeout written to the FPGA (read back each tick) */
+    uint32_t wdog_cycles; /* watchdog timeout written to the FPGA (read back each tick) */
     uint8_t host_fresh;
     uint32_t tick;
     uint32_t overruns;
-    uint32_t host_dropped;     /* malformed host frames, all links (bk_rt_host_bytes) */
-    uint32_t plant_dropped;    /* malformed plant frames (reported by the SIL port) */
+    uint32_t host_dropped; /* malformed host frames, all links (bk_rt_host_bytes) */
+    uint32_t plant_dropped; /* malformed plant frames (reported by the SIL port) */
     uint16_t tx_seq;
 } bk_rt_t;
 

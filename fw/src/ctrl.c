@@ -22,7 +22,8 @@ void bk_ctrl_step(bk_ctrl_state_t *s, const bk_table_t *t, const int32_t target[
         return;
     }
     static const bk_ctrl_ff_t none; /* ff == NULL: no feedforward, q̇_ref = 0 */
-    if (!ff) ff = &none;
+    if (!ff)
+        ff = &none;
     const int scheduled = t->kind == BK_TABLE_KIND_FUZZY_PID || t->kind == BK_TABLE_KIND_FOPID;
     /* ts_ns >= BK_TABLE_TS_NS_MIN > 0 after validation; guard anyway (a zeroed table). */
     const int64_t rate = t->ts_ns ? (int64_t)((1000000000u + t->ts_ns / 2u) / t->ts_ns) : 0;
@@ -41,7 +42,8 @@ void bk_ctrl_step(bk_ctrl_state_t *s, const bk_table_t *t, const int32_t target[
         }
         int32_t tj = target[j], mj = measured[j];
         if (p->d_source == BK_D_SOURCE_VELOCITY) {
-            if (!s->primed) s->origin[j] = measured[j];
+            if (!s->primed)
+                s->origin[j] = measured[j];
             tj = bk_sub_sat32(tj, s->origin[j]);
             mj = bk_sub_sat32(mj, s->origin[j]);
         }

@@ -58,19 +58,42 @@ static void sincos_ff(double x, double *s_out, double *c_out)
     }
     const double kf = x * 6.36619772367581382433e-01; /* 2/π */
     const int32_t k = (int32_t)(kf >= 0.0 ? kf + 0.5 : kf - 0.5);
-    const double r = (x - (double)k * 1.57079632673412561417e+00) - (double)k * 6.07710050650619224932e-11;
+    const double r =
+        (x - (double)k * 1.57079632673412561417e+00) - (double)k * 6.07710050650619224932e-11;
     const double z = r * r;
-    const double s = r + r * z * (-1.66666666666666324348e-01 + z * (8.33333333332248946124e-03 +
-                     z * (-1.98412698298579493134e-04 + z * (2.75573137070700676789e-06 +
-                     z * (-2.50507602534068634195e-08 + z * 1.58969099521155010221e-10)))));
-    const double c = (1.0 - 0.5 * z) + z * z * (4.16666666666666019037e-02 + z * (-1.38888888888741095749e-03 +
-                     z * (2.48015872894767294178e-05 + z * (-2.75573143513906633035e-07 +
-                     z * (2.08757232129817482790e-09 + z * -1.13596475577881948265e-11)))));
+    const double s =
+        r +
+        r * z *
+            (-1.66666666666666324348e-01 +
+             z * (8.33333333332248946124e-03 +
+                  z * (-1.98412698298579493134e-04 +
+                       z * (2.75573137070700676789e-06 +
+                            z * (-2.50507602534068634195e-08 + z * 1.58969099521155010221e-10)))));
+    const double c =
+        (1.0 - 0.5 * z) +
+        z * z *
+            (4.16666666666666019037e-02 +
+             z * (-1.38888888888741095749e-03 +
+                  z * (2.48015872894767294178e-05 +
+                       z * (-2.75573143513906633035e-07 +
+                            z * (2.08757232129817482790e-09 + z * -1.13596475577881948265e-11)))));
     switch ((uint32_t)k & 3u) {
-    case 0: *s_out = s; *c_out = c; break;
-    case 1: *s_out = c; *c_out = -s; break;
-    case 2: *s_out = -s; *c_out = -c; break;
-    default: *s_out = -c; *c_out = s; break;
+        case 0:
+            *s_out = s;
+            *c_out = c;
+            break;
+        case 1:
+            *s_out = c;
+            *c_out = -s;
+            break;
+        case 2:
+            *s_out = -s;
+            *c_out = -c;
+            break;
+        default:
+            *s_out = -c;
+            *c_out = s;
+            break;
     }
 }
 
@@ -84,7 +107,8 @@ static void frames(const double q[BK_FF_JOINTS], frames_t *f)
 {
     for (int r = 0; r < 3; r++) {
         f->o[0][r] = 0.0;
-        for (int c = 0; c < 3; c++) f->R[0][c][r] = c == r ? 1.0 : 0.0;
+        for (int c = 0; c < 3; c++)
+            f->R[0][c][r] = c == r ? 1.0 : 0.0;
     }
     /* Unrolled, so each joint's twist is a constant: where cos α or sin α is exactly 0
      * (every twist of this arm is a multiple of 90°) its product is not formed — the same
@@ -115,8 +139,10 @@ static void frames(const double q[BK_FF_JOINTS], frames_t *f)
         }
         for (int r = 0; r < 2; r++) {
             double o = f->o[i][r];
-            if (d != 0.0) o += d * z0[r];
-            if (a != 0.0) o += a * x[r];
+            if (d != 0.0)
+                o += d * z0[r];
+            if (a != 0.0)
+                o += a * x[r];
             f->o[i + 1][r] = o;
         }
         f->o[i + 1][2] = 0.0;
@@ -154,7 +180,7 @@ void bk_ff_gravity(const double theta[BK_FF_THETA], const double q[BK_FF_JOINTS]
     for (int j = BK_FF_JOINTS - 1; j >= 0; j--) {
         const double *th = &theta[4 * j];
         const double *oi = f.o[j + 1];
-        const double (*Ri)[3] = f.R[j + 1];
+        const double(*Ri)[3] = f.R[j + 1];
         /* link j+1's first moment about the base origin, x and y: m·o + R·h */
         sx += ((th[0] * oi[0] + th[1] * Ri[0][0]) + th[2] * Ri[1][0]) + th[3] * Ri[2][0];
         sy += ((th[0] * oi[1] + th[1] * Ri[0][1]) + th[2] * Ri[1][1]) + th[3] * Ri[2][1];
@@ -170,7 +196,8 @@ void bk_ff_duty(const bk_ff_joint_t ff[BK_FF_JOINTS], const int32_t gravity[BK_F
                 const double qdd[BK_FF_JOINTS], double u[BK_FF_JOINTS])
 {
     double theta[BK_FF_THETA], g[BK_FF_JOINTS];
-    for (int k = 0; k < BK_FF_THETA; k++) theta[k] = (double)gravity[k] * Q24_TO;
+    for (int k = 0; k < BK_FF_THETA; k++)
+        theta[k] = (double)gravity[k] * Q24_TO;
     bk_ff_gravity(theta, q, g);
     for (int j = 0; j < BK_FF_JOINTS; j++) {
         const bk_ff_joint_t *p = &ff[j];
@@ -185,7 +212,8 @@ void bk_ff_duty(const bk_ff_joint_t ff[BK_FF_JOINTS], const int32_t gravity[BK_F
 int32_t bk_ff_quantise(double u)
 {
     const double y = u * 65536.0;
-    if (!(y == y)) return 0;
+    if (!(y == y))
+        return 0;
     const double a = fabs(y) > (double)BK_FF_U_MAX ? (double)BK_FF_U_MAX : fabs(y);
     const int32_t r = (int32_t)(a + 0.5); /* a + 0.5 ≥ 0: truncation is floor */
     return y < 0.0 ? -r : r;
@@ -202,5 +230,6 @@ void bk_ff_step(const bk_ff_joint_t ff[BK_FF_JOINTS], const int32_t gravity[BK_F
         qddf[j] = (double)qdd[j] * Q16_TO;
     }
     bk_ff_duty(ff, gravity, qf, qdf, qddf, u);
-    for (int j = 0; j < BK_FF_JOINTS; j++) u_out[j] = bk_ff_quantise(u[j]);
+    for (int j = 0; j < BK_FF_JOINTS; j++)
+        u_out[j] = bk_ff_quantise(u[j]);
 }

@@ -65,5 +65,5 @@ void bk_fracop_reset(bk_fracop_state_t *s)
 int32_t bk_fracop_step(bk_fracop_state_t *s, const bk_fracop_coef_t *c, int32_t x, int32_t block)
 {
     return c->kind == BK_FRACOP_DERIVATIVE ? bk_frac_derivative(s, c, x)
-                                          : bk_frac_integral(s, c, x, block);
+                                           : bk_frac_integral(s, c, x, block);
 }

@@ -83,7 +83,7 @@ int32_t bk_fuzzy_normalise(int32_t v, int32_t scale)
  * scheduler (hi[6] > 1 ≥ x by the coverage rule) and ensured by check_sets before it asks
  * about untrusted sets (otherwise j would be 7, one past the arrays). */
 static inline int active(int32_t x, const int32_t *c, const int32_t *w, const int64_t *hi,
-                  const uint64_t *r, int32_t mu[2])
+                         const uint64_t *r, int32_t mu[2])
 {
     int j = hi[3] <= x ? 4 : 0;
     if (hi[j + 1] <= x)
@@ -95,8 +95,7 @@ static inline int active(int32_t x, const int32_t *c, const int32_t *w, const in
     return j;
 }
 
-static bk_table_status_t check_sets(const int32_t *c, const int32_t *w, uint64_t *r,
-                                     int64_t *hi)
+static bk_table_status_t check_sets(const int32_t *c, const int32_t *w, uint64_t *r, int64_t *hi)
 {
     for (int i = 0; i < BK_FUZZY_SETS; i++) {
         if (c[i] < -ONE || c[i] > ONE)
@@ -198,15 +197,16 @@ bk_table_status_t bk_fuzzy_init(bk_fuzzy_t *f, const bk_fuzzy_params_t *p)
  * inputs (μ = 2^30 needs d·R < 2^31, R ≥ 2^32: d = 0); the two active sets of an input
  * have distinct centres, so at most one of the four α is 2^30 and
  * den ≤ 2^30 + 3·(2^30 − 1) = 2^32 − 3: the sum fits uint32. */
-#define CANDIDATE(a, b)                                                                   \
-    do {                                                                                  \
-        uint32_t al_ = (uint32_t)(((uint64_t)(uint32_t)me[a] * (uint32_t)md[b] + (UINT64_C(1) << 29)) >> 30); \
-        if (al_ != 0 && ((win >> ((a) * BK_FUZZY_SETS + (b))) & 1u)) {                   \
-            alpha[n] = al_;                                                               \
-            cell[n] = k0 + (a) * BK_FUZZY_SETS + (b);                                     \
-            den += al_; /* ≤ 2^32 − 3 in all */                                           \
-            n++;                                                                          \
-        }                                                                                 \
+#define CANDIDATE(a, b)                                                                            \
+    do {                                                                                           \
+        uint32_t al_ =                                                                             \
+            (uint32_t)(((uint64_t)(uint32_t)me[a] * (uint32_t)md[b] + (UINT64_C(1) << 29)) >> 30); \
+        if (al_ != 0 && ((win >> ((a)*BK_FUZZY_SETS + (b))) & 1u)) {                               \
+            alpha[n] = al_;                                                                        \
+            cell[n] = k0 + (a)*BK_FUZZY_SETS + (b);                                                \
+            den += al_; /* ≤ 2^32 − 3 in all */                                                \
+            n++;                                                                                   \
+        }                                                                                          \
     } while (0)
 
 void bk_fuzzy_schedule(const bk_fuzzy_t *f, int32_t e, int32_t de, int32_t out[3])
@@ -247,8 +247,8 @@ void bk_fuzzy_schedule(const bk_fuzzy_t *f, int32_t e, int32_t de, int32_t out[3
     out[2] = (int32_t)((acc2 + (UINT64_C(1) << 29)) >> 30);
 }
 
-void bk_fuzzy_schedule_batch(const bk_fuzzy_t *f, const int32_t *e, const int32_t *de,
-                              int32_t *out, size_t n)
+void bk_fuzzy_schedule_batch(const bk_fuzzy_t *f, const int32_t *e, const int32_t *de, int32_t *out,
+                             size_t n)
 {
     for (size_t i = 0; i < n; i++)
         bk_fuzzy_schedule(f, e[i], de[i], out + 3 * i);

@@ -43,9 +43,15 @@ static int finite6(const double v[6])
     return 1;
 }
 
-static double wrap(double x) { return remainder(x, TWO_PI); }
+static double wrap(double x)
+{
+    return remainder(x, TWO_PI);
+}
 
-static double clampd(double x, double lo, double hi) { return x < lo ? lo : x > hi ? hi : x; }
+static double clampd(double x, double lo, double hi)
+{
+    return x < lo ? lo : x > hi ? hi : x;
+}
 
 int bk_fk(const double q[6], double T[16])
 {
@@ -63,7 +69,8 @@ int bk_fk(const double q[6], double T[16])
         double P[4][4];
         for (int r = 0; r < 4; r++)
             for (int c = 0; c < 4; c++)
-                P[r][c] = M[r][0] * A[0][c] + M[r][1] * A[1][c] + M[r][2] * A[2][c] + M[r][3] * A[3][c];
+                P[r][c] =
+                    M[r][0] * A[0][c] + M[r][1] * A[1][c] + M[r][2] * A[2][c] + M[r][3] * A[3][c];
         for (int r = 0; r < 4; r++)
             for (int c = 0; c < 4; c++)
                 M[r][c] = P[r][c];
@@ -364,7 +371,8 @@ static int shoulder_solutions(const double R[3][3], const double t456[3], const 
         double t3 = cb >= 0.0 ? sum13 - t1 : t1 - dif13;
         if (half > BK_IK_BAND_MIN_RAD) {
             double q1, q3;
-            if (split_sum(wrap(total_q), sign, seed[0], seed[2], wrap(t1 - o1), half, &q1, &q3) == 0) {
+            if (split_sum(wrap(total_q), sign, seed[0], seed[2], wrap(t1 - o1), half, &q1, &q3) ==
+                0) {
                 t1 = q1 + o1;
                 t3 = q3 + o3;
             }
@@ -467,7 +475,8 @@ int bk_ik(const double T[16], const double *seed, double sols[][6], int max_sols
             double trial[6];
             for (int i = 0; i < 6; i++)
                 trial[i] = s[i];
-            trial[free_joint] = q_min[free_joint] + (q_max[free_joint] - q_min[free_joint]) * ((double)k + 0.5) / BK_IK_FREE_GRID;
+            trial[free_joint] = q_min[free_joint] + (q_max[free_joint] - q_min[free_joint]) *
+                                                        ((double)k + 0.5) / BK_IK_FREE_GRID;
             int fr;
             nw = wrist_solutions(u, trial, seeded, wrist, &fr);
             if (nw > 0)
@@ -510,15 +519,10 @@ int bk_ik_nearest_batch(int n, const double *T, const double *seed, double *q_ou
 const char *bk_strerror(int code)
 {
     switch (code) {
-    case BK_OK:
-        return "ok";
-    case BK_E_UNREACHABLE:
-        return "pose unreachable";
-    case BK_E_LIMITS:
-        return "pose reachable only outside the joint limits";
-    case BK_E_BADARG:
-        return "bad argument (NULL, non-finite, or not a rigid transform)";
-    default:
-        return "unknown status";
+        case BK_OK: return "ok";
+        case BK_E_UNREACHABLE: return "pose unreachable";
+        case BK_E_LIMITS: return "pose reachable only outside the joint limits";
+        case BK_E_BADARG: return "bad argument (NULL, non-finite, or not a rigid transform)";
+        default: return "unknown status";
     }
 }

@@ -36,8 +36,7 @@ int bk_msg_lengths(uint8_t type, size_t *min_len, size_t *max_len)
         return 1;
         BK_MSG_LIST(BK_LEN_CASE)
 #undef BK_LEN_CASE
-    default:
-        return 0;
+        default: return 0;
     }
 }
 
@@ -148,23 +147,26 @@ size_t bk_frame_encode(uint8_t type, uint8_t flags, uint16_t seq, const uint8_t 
 static int64_t read_kind(const uint8_t *p, unsigned kind)
 {
     switch (kind) {
-    case BK_KIND_U8: return (int64_t)bk_get_le(p, 1);
-    case BK_KIND_I8: return bk_get_sle(p, 1);
-    case BK_KIND_U16: return (int64_t)bk_get_le(p, 2);
-    case BK_KIND_I16: return bk_get_sle(p, 2);
-    case BK_KIND_U32: return (int64_t)bk_get_le(p, 4);
-    case BK_KIND_I32: return bk_get_sle(p, 4);
-    default: return 0; /* 64-bit fields carry no ranges (generator skips them) */
+        case BK_KIND_U8: return (int64_t)bk_get_le(p, 1);
+        case BK_KIND_I8: return bk_get_sle(p, 1);
+        case BK_KIND_U16: return (int64_t)bk_get_le(p, 2);
+        case BK_KIND_I16: return bk_get_sle(p, 2);
+        case BK_KIND_U32: return (int64_t)bk_get_le(p, 4);
+        case BK_KIND_I32: return bk_get_sle(p, 4);
+        default: return 0; /* 64-bit fields carry no ranges (generator skips them) */
     }
 }
 
 static unsigned kind_size(unsigned kind)
 {
     switch (kind) {
-    case BK_KIND_U8: case BK_KIND_I8: return 1;
-    case BK_KIND_U16: case BK_KIND_I16: return 2;
-    case BK_KIND_U32: case BK_KIND_I32: return 4;
-    default: return 8;
+        case BK_KIND_U8:
+        case BK_KIND_I8: return 1;
+        case BK_KIND_U16:
+        case BK_KIND_I16: return 2;
+        case BK_KIND_U32:
+        case BK_KIND_I32: return 4;
+        default: return 8;
     }
 }
 
@@ -214,14 +216,14 @@ uint8_t bk_msg_validate(uint8_t type, const uint8_t *body, size_t len, uint32_t 
 const char *bk_rx_text(bk_rx_t verdict)
 {
     switch (verdict) {
-    case BK_RX_NONE: return "none";
-    case BK_RX_FRAME: return "ok";
-    case BK_RX_OVERSIZE: return "oversize";
-    case BK_RX_BAD_COBS: return "bad_cobs";
-    case BK_RX_RUNT: return "runt";
-    case BK_RX_BAD_CRC: return "bad_crc";
-    case BK_RX_UNKNOWN_TYPE: return "unknown_type";
-    case BK_RX_BAD_LENGTH: return "bad_length";
+        case BK_RX_NONE: return "none";
+        case BK_RX_FRAME: return "ok";
+        case BK_RX_OVERSIZE: return "oversize";
+        case BK_RX_BAD_COBS: return "bad_cobs";
+        case BK_RX_RUNT: return "runt";
+        case BK_RX_BAD_CRC: return "bad_crc";
+        case BK_RX_UNKNOWN_TYPE: return "unknown_type";
+        case BK_RX_BAD_LENGTH: return "bad_length";
     }
     return "unknown";
 }
@@ -232,7 +234,7 @@ const char *bk_nak_text(uint8_t reason)
 #define BK_TEXT_CASE(name, v, words) \
     case v: return words;
         BK_NAK_LIST(BK_TEXT_CASE)
-    default: return "unknown";
+        default: return "unknown";
     }
 }
 
@@ -241,15 +243,15 @@ const char *bk_fault_text(uint8_t code)
     switch (code) {
         BK_FAULT_LIST(BK_TEXT_CASE)
 #undef BK_TEXT_CASE
-    default: return "unknown";
+        default: return "unknown";
     }
 }
 
 /* --------------------------------------------------------------------- batch */
 
-size_t bk_proto_decode_all(const uint8_t *stream, size_t n, uint8_t *verdicts,
-                           size_t max_verdicts, uint8_t *frames, size_t frames_cap,
-                           size_t *frames_len, uint32_t counters[1 + BK_RX_DROP_COUNT])
+size_t bk_proto_decode_all(const uint8_t *stream, size_t n, uint8_t *verdicts, size_t max_verdicts,
+                           uint8_t *frames, size_t frames_cap, size_t *frames_len,
+                           uint32_t counters[1 + BK_RX_DROP_COUNT])
 {
     bk_decoder_t d;
     bk_decoder_init(&d);

@@ -101,8 +101,8 @@ static void put_U64(uint8_t *dst, const void *src, size_t count)
 /* The struct members must have exactly the schema's sizes. */
 #define SZ_I32 4
 #define SZ_U64 8
-#define ASSERT_FIELD(S, member, off, count, T)                                           \
-    _Static_assert(sizeof(((S *)0)->member) == (count) * SZ_##T, "schema/struct: " #member);
+#define ASSERT_FIELD(S, member, off, count, T) \
+    _Static_assert(sizeof(((S *)0)->member) == (count)*SZ_##T, "schema/struct: " #member);
 #define ASSERT_CTRL(m, o, c, T) ASSERT_FIELD(bk_fopid_params_t, m, o, c, T)
 #define ASSERT_LIM(m, o, c, T) ASSERT_FIELD(bk_joint_limits_t, m, o, c, T)
 #define ASSERT_FUZ(m, o, c, T) ASSERT_FIELD(bk_fuzzy_params_t, m, o, c, T)
@@ -117,14 +117,38 @@ BK_TABLE_FUZZY_FIELDS(ASSERT_FUZ)
 #define GET(m, o, c, T) get_##T(rec + (o), &dst->m, (c));
 #define PUT(m, o, c, T) put_##T(rec + (o), &src->m, (c));
 
-static void get_ctrl(const uint8_t *rec, bk_fopid_params_t *dst) { BK_TABLE_CONTROLLER_FIELDS(GET) }
-static void get_lim(const uint8_t *rec, bk_joint_limits_t *dst) { BK_TABLE_LIMITS_FIELDS(GET) }
-static void get_fuz(const uint8_t *rec, bk_fuzzy_params_t *dst) { BK_TABLE_FUZZY_FIELDS(GET) }
-static void get_ff(const uint8_t *rec, bk_ff_joint_t *dst) { BK_TABLE_FEEDFORWARD_FIELDS(GET) }
-static void put_ff(uint8_t *rec, const bk_ff_joint_t *src) { BK_TABLE_FEEDFORWARD_FIELDS(PUT) }
-static void put_ctrl(uint8_t *rec, const bk_fopid_params_t *src) { BK_TABLE_CONTROLLER_FIELDS(PUT) }
-static void put_lim(uint8_t *rec, const bk_joint_limits_t *src) { BK_TABLE_LIMITS_FIELDS(PUT) }
-static void put_fuz(uint8_t *rec, const bk_fuzzy_params_t *src) { BK_TABLE_FUZZY_FIELDS(PUT) }
+static void get_ctrl(const uint8_t *rec, bk_fopid_params_t *dst)
+{
+    BK_TABLE_CONTROLLER_FIELDS(GET)
+}
+static void get_lim(const uint8_t *rec, bk_joint_limits_t *dst)
+{
+    BK_TABLE_LIMITS_FIELDS(GET)
+}
+static void get_fuz(const uint8_t *rec, bk_fuzzy_params_t *dst)
+{
+    BK_TABLE_FUZZY_FIELDS(GET)
+}
+static void get_ff(const uint8_t *rec, bk_ff_joint_t *dst)
+{
+    BK_TABLE_FEEDFORWARD_FIELDS(GET)
+}
+static void put_ff(uint8_t *rec, const bk_ff_joint_t *src)
+{
+    BK_TABLE_FEEDFORWARD_FIELDS(PUT)
+}
+static void put_ctrl(uint8_t *rec, const bk_fopid_params_t *src)
+{
+    BK_TABLE_CONTROLLER_FIELDS(PUT)
+}
+static void put_lim(uint8_t *rec, const bk_joint_limits_t *src)
+{
+    BK_TABLE_LIMITS_FIELDS(PUT)
+}
+static void put_fuz(uint8_t *rec, const bk_fuzzy_params_t *src)
+{
+    BK_TABLE_FUZZY_FIELDS(PUT)
+}
 
 static int is_fuzzy_kind(uint32_t kind)
 {
@@ -134,48 +158,35 @@ static int is_fuzzy_kind(uint32_t kind)
 static size_t joint_size(uint32_t kind)
 {
     switch (kind) {
-    case BK_TABLE_KIND_PID:
-        return BK_TABLE_JOINT_SIZE_PID;
-    case BK_TABLE_KIND_FUZZY_PID:
-        return BK_TABLE_JOINT_SIZE_FUZZY_PID;
-    case BK_TABLE_KIND_FOPID:
-        return BK_TABLE_JOINT_SIZE_FOPID;
-    default:
-        return 0;
+        case BK_TABLE_KIND_PID: return BK_TABLE_JOINT_SIZE_PID;
+        case BK_TABLE_KIND_FUZZY_PID: return BK_TABLE_JOINT_SIZE_FUZZY_PID;
+        case BK_TABLE_KIND_FOPID: return BK_TABLE_JOINT_SIZE_FOPID;
+        default: return 0;
     }
 }
 
 size_t bk_table_image_size(uint32_t kind)
 {
     size_t js = joint_size(kind);
-    return js ? BK_TABLE_HEADER_SIZE + BK_TABLE_JOINTS * js + BK_TABLE_GRAVITY_SIZE + BK_TABLE_CRC_SIZE : 0;
+    return js ? BK_TABLE_HEADER_SIZE + BK_TABLE_JOINTS * js + BK_TABLE_GRAVITY_SIZE +
+                    BK_TABLE_CRC_SIZE
+              : 0;
 }
 
 static bk_table_status_t map_fopid(bk_fopid_status_t st)
 {
     switch (st) {
-    case BK_FOPID_OK:
-        return BK_TABLE_OK;
-    case BK_FOPID_E_KIND:
-        return BK_TABLE_E_FRAC_KIND;
-    case BK_FOPID_E_ORDER:
-        return BK_TABLE_E_FRAC_ORDER;
-    case BK_FOPID_E_SECTIONS:
-        return BK_TABLE_E_FRAC_SECTIONS;
-    case BK_FOPID_E_COEF:
-        return BK_TABLE_E_FRAC_COEF;
-    case BK_FOPID_E_UNSTABLE:
-        return BK_TABLE_E_FRAC_UNSTABLE;
-    case BK_FOPID_E_GAIN:
-        return BK_TABLE_E_FRAC_GAIN;
-    case BK_FOPID_E_ALPHA:
-        return BK_TABLE_E_D_ALPHA;
-    case BK_FOPID_E_FLAG:
-        return BK_TABLE_E_D_SOURCE;
-    case BK_FOPID_E_LIMITS:
-        return BK_TABLE_E_OUTPUT_LIMITS;
-    case BK_FOPID_E_FIXED_GAIN:
-        return BK_TABLE_E_GAIN_RANGE;
+        case BK_FOPID_OK: return BK_TABLE_OK;
+        case BK_FOPID_E_KIND: return BK_TABLE_E_FRAC_KIND;
+        case BK_FOPID_E_ORDER: return BK_TABLE_E_FRAC_ORDER;
+        case BK_FOPID_E_SECTIONS: return BK_TABLE_E_FRAC_SECTIONS;
+        case BK_FOPID_E_COEF: return BK_TABLE_E_FRAC_COEF;
+        case BK_FOPID_E_UNSTABLE: return BK_TABLE_E_FRAC_UNSTABLE;
+        case BK_FOPID_E_GAIN: return BK_TABLE_E_FRAC_GAIN;
+        case BK_FOPID_E_ALPHA: return BK_TABLE_E_D_ALPHA;
+        case BK_FOPID_E_FLAG: return BK_TABLE_E_D_SOURCE;
+        case BK_FOPID_E_LIMITS: return BK_TABLE_E_OUTPUT_LIMITS;
+        case BK_FOPID_E_FIXED_GAIN: return BK_TABLE_E_GAIN_RANGE;
     }
     return BK_TABLE_E_FRAC_KIND; /* unreachable for a valid enum value */
 }
@@ -214,7 +225,8 @@ static bk_table_status_t parse_joint(const uint8_t *rec, uint32_t kind, bk_table
     if (is_fuzzy_kind(kind)) {
         bk_fuzzy_params_t fp;
         memset(&fp, 0, sizeof fp);
-        get_fuz(rec + BK_TABLE_CONTROLLER_SIZE + BK_TABLE_LIMITS_SIZE + BK_TABLE_FEEDFORWARD_SIZE, &fp);
+        get_fuz(rec + BK_TABLE_CONTROLLER_SIZE + BK_TABLE_LIMITS_SIZE + BK_TABLE_FEEDFORWARD_SIZE,
+                &fp);
         fp.fallback[BK_GAIN_KP] = c->kp;
         fp.fallback[BK_GAIN_KI] = c->ki;
         fp.fallback[BK_GAIN_KD] = c->kd;
@@ -270,7 +282,8 @@ static bk_table_status_t parse(const uint8_t *buf, size_t len, bk_table_t *out, 
     for (int k = 0; k < BK_TABLE_GRAVITY_COUNT; k++) {
         if (out->gravity[k] < -BK_TABLE_GRAVITY_MAX || out->gravity[k] > BK_TABLE_GRAVITY_MAX)
             return BK_TABLE_E_GRAVITY_RANGE;
-        if (out->gravity[k]) out->ff_on = 1;
+        if (out->gravity[k])
+            out->ff_on = 1;
     }
     return BK_TABLE_OK;
 }
@@ -308,10 +321,12 @@ size_t bk_table_encode(const bk_table_t *t, uint8_t *buf, size_t cap)
         put_lim(rec + BK_TABLE_CONTROLLER_SIZE, &t->limits[j]);
         put_ff(rec + BK_TABLE_CONTROLLER_SIZE + BK_TABLE_LIMITS_SIZE, &t->ff[j]);
         if (is_fuzzy_kind(t->kind))
-            put_fuz(rec + BK_TABLE_CONTROLLER_SIZE + BK_TABLE_LIMITS_SIZE + BK_TABLE_FEEDFORWARD_SIZE,
+            put_fuz(rec + BK_TABLE_CONTROLLER_SIZE + BK_TABLE_LIMITS_SIZE +
+                        BK_TABLE_FEEDFORWARD_SIZE,
                     &t->fuzzy[j].p);
     }
-    put_I32(buf + BK_TABLE_HEADER_SIZE + (size_t)BK_TABLE_JOINTS * js, t->gravity, BK_TABLE_GRAVITY_COUNT);
+    put_I32(buf + BK_TABLE_HEADER_SIZE + (size_t)BK_TABLE_JOINTS * js, t->gravity,
+            BK_TABLE_GRAVITY_COUNT);
     wr_u32(buf + n - BK_TABLE_CRC_SIZE, bk_crc32(0u, buf, n - BK_TABLE_CRC_SIZE));
     return n;
 }
@@ -319,18 +334,14 @@ size_t bk_table_encode(const bk_table_t *t, uint8_t *buf, size_t cap)
 const uint8_t *bk_table_default_image(uint32_t kind, size_t *len)
 {
     switch (kind) {
-    case BK_TABLE_KIND_PID:
-        *len = sizeof bk_default_table_pid;
-        return bk_default_table_pid;
-    case BK_TABLE_KIND_FUZZY_PID:
-        *len = sizeof bk_default_table_fuzzy_pid;
-        return bk_default_table_fuzzy_pid;
-    case BK_TABLE_KIND_FOPID:
-        *len = sizeof bk_default_table_fopid;
-        return bk_default_table_fopid;
-    default:
-        *len = 0;
-        return NULL;
+        case BK_TABLE_KIND_PID: *len = sizeof bk_default_table_pid; return bk_default_table_pid;
+        case BK_TABLE_KIND_FUZZY_PID:
+            *len = sizeof bk_default_table_fuzzy_pid;
+            return bk_default_table_fuzzy_pid;
+        case BK_TABLE_KIND_FOPID:
+            *len = sizeof bk_default_table_fopid;
+            return bk_default_table_fopid;
+        default: *len = 0; return NULL;
     }
 }
 
@@ -346,8 +357,7 @@ void bk_table_sweep_flips(const uint8_t *img, size_t len, uint8_t *scratch, bk_t
     }
 }
 
-void bk_table_sweep_truncations(const uint8_t *img, size_t len, bk_table_t *work,
-                                uint8_t *status)
+void bk_table_sweep_truncations(const uint8_t *img, size_t len, bk_table_t *work, uint8_t *status)
 {
     for (size_t n = 0; n < len; n++)
         status[n] = (uint8_t)bk_table_parse(img, n, work, NULL);

@@ -13,38 +13,37 @@
 
 static unsigned check_passed_, check_failed_;
 
-#define CHECK(cond)                                                                 \
-    do {                                                                            \
-        if (cond) {                                                                 \
-            check_passed_++;                                                        \
-        } else {                                                                    \
-            check_failed_++;                                                        \
-            printf("FAIL %s:%d: %s\n", __FILE__, __LINE__, #cond);                  \
-        }                                                                           \
+#define CHECK(cond)                                                \
+    do {                                                           \
+        if (cond) {                                                \
+            check_passed_++;                                       \
+        } else {                                                   \
+            check_failed_++;                                       \
+            printf("FAIL %s:%d: %s\n", __FILE__, __LINE__, #cond); \
+        }                                                          \
     } while (0)
 
-#define CHECK_EQ_INT(a, b)                                                          \
-    do {                                                                            \
-        long long a_ = (long long)(a), b_ = (long long)(b);                         \
-        if (a_ == b_) {                                                             \
-            check_passed_++;                                                        \
-        } else {                                                                    \
-            check_failed_++;                                                        \
-            printf("FAIL %s:%d: %s == %s (%lld != %lld)\n", __FILE__, __LINE__, #a, \
-                   #b, a_, b_);                                                     \
-        }                                                                           \
+#define CHECK_EQ_INT(a, b)                                                                       \
+    do {                                                                                         \
+        long long a_ = (long long)(a), b_ = (long long)(b);                                      \
+        if (a_ == b_) {                                                                          \
+            check_passed_++;                                                                     \
+        } else {                                                                                 \
+            check_failed_++;                                                                     \
+            printf("FAIL %s:%d: %s == %s (%lld != %lld)\n", __FILE__, __LINE__, #a, #b, a_, b_); \
+        }                                                                                        \
     } while (0)
 
-#define CHECK_NEAR(a, b, tol)                                                       \
-    do {                                                                            \
-        double a_ = (double)(a), b_ = (double)(b);                                  \
-        if (fabs(a_ - b_) <= (double)(tol)) {                                       \
-            check_passed_++;                                                        \
-        } else {                                                                    \
-            check_failed_++;                                                        \
-            printf("FAIL %s:%d: |%s - %s| = %.3g > %.3g\n", __FILE__, __LINE__, #a, \
-                   #b, fabs(a_ - b_), (double)(tol));                               \
-        }                                                                           \
+#define CHECK_NEAR(a, b, tol)                                                           \
+    do {                                                                                \
+        double a_ = (double)(a), b_ = (double)(b);                                      \
+        if (fabs(a_ - b_) <= (double)(tol)) {                                           \
+            check_passed_++;                                                            \
+        } else {                                                                        \
+            check_failed_++;                                                            \
+            printf("FAIL %s:%d: |%s - %s| = %.3g > %.3g\n", __FILE__, __LINE__, #a, #b, \
+                   fabs(a_ - b_), (double)(tol));                                       \
+        }                                                                               \
     } while (0)
 
 static inline int check_summary(void)

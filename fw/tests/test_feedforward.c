@@ -31,7 +31,8 @@ static void test_gravity_is_the_potential_gradient(void)
     th[4 * 5] = 1.7; /* link 6: 1.7 kg at the origin of frame 6 */
     for (int n = 0; n < 50; n++) {
         double q[6], g[6];
-        for (int j = 0; j < 6; j++) q[j] = rnd(-2.0, 2.0);
+        for (int j = 0; j < 6; j++)
+            q[j] = rnd(-2.0, 2.0);
         bk_ff_gravity(th, q, g);
         for (int j = 0; j < 6; j++) {
             const double h = 1e-6;
@@ -51,15 +52,19 @@ static void test_regressor_times_theta(void)
 {
     for (int n = 0; n < 50; n++) {
         double q[6], th[BK_FF_THETA], g[6], Y[6 * BK_FF_THETA];
-        for (int j = 0; j < 6; j++) q[j] = rnd(-3.0, 3.0);
-        for (int k = 0; k < BK_FF_THETA; k++) th[k] = rnd(-2.0, 2.0);
+        for (int j = 0; j < 6; j++)
+            q[j] = rnd(-3.0, 3.0);
+        for (int k = 0; k < BK_FF_THETA; k++)
+            th[k] = rnd(-2.0, 2.0);
         bk_ff_gravity(th, q, g);
         bk_ff_regressor(q, Y);
         for (int j = 0; j < 6; j++) {
             double s = 0.0;
-            for (int k = 0; k < BK_FF_THETA; k++) s += Y[j * BK_FF_THETA + k] * th[k];
+            for (int k = 0; k < BK_FF_THETA; k++)
+                s += Y[j * BK_FF_THETA + k] * th[k];
             CHECK_NEAR(s, g[j], 1e-12);
-            for (int k = 0; k < 4 * j; k++) CHECK(Y[j * BK_FF_THETA + k] == 0.0); /* links before j */
+            for (int k = 0; k < 4 * j; k++)
+                CHECK(Y[j * BK_FF_THETA + k] == 0.0); /* links before j */
         }
     }
 }
@@ -90,19 +95,24 @@ static void test_terms(void)
         ff[j].ff_c_vel = (int32_t)(0.02 * one);
         ff[j].ff_a = (int32_t)(0.001 * one);
     }
-    int32_t q[6] = {0}, qd[6] = {65536, -65536, 655, -655, 0, 65536 / 4}, qdd[6] = {0, 0, 0, 0, 65536 * 10, 0};
+    int32_t q[6] = {0}, qd[6] = {65536, -65536, 655, -655, 0, 65536 / 4},
+            qdd[6] = {0, 0, 0, 0, 65536 * 10, 0};
     int32_t u[6];
     bk_ff_step(ff, grav, q, qd, qdd, u);
     /* no gravity parameters: u = ff_v q̇ + ff_c sat(q̇/ff_c_vel) + ff_a q̈, in Q16.16 */
     CHECK_EQ_INT(u[0], (int32_t)lround((0.125 + 0.01) * 65536));
     CHECK_EQ_INT(u[1], -(int32_t)lround((0.125 + 0.01) * 65536));
     const double v2 = 655.0 / 65536.0; /* inside the ramp: 0.01·(v/0.02) */
-    CHECK_EQ_INT(u[2], (int32_t)lround((0.125 * v2 + 0.01 * v2 / ((double)(int32_t)(0.02 * one) / one)) * 65536));
+    CHECK_EQ_INT(
+        u[2],
+        (int32_t)lround((0.125 * v2 + 0.01 * v2 / ((double)(int32_t)(0.02 * one) / one)) * 65536));
     CHECK_EQ_INT(u[3], -u[2]);
-    CHECK_EQ_INT(u[4], (int32_t)lround(0.001 * 10.0 * 65536.0 * ((double)(int32_t)(0.001 * one) / one) / 0.001));
+    CHECK_EQ_INT(u[4], (int32_t)lround(0.001 * 10.0 * 65536.0 *
+                                       ((double)(int32_t)(0.001 * one) / one) / 0.001));
     /* all zero: no feedforward at any set-point */
     memset(ff, 0, sizeof ff);
-    for (int j = 0; j < 6; j++) ff[j].ff_c_vel = 1 << 14;
+    for (int j = 0; j < 6; j++)
+        ff[j].ff_c_vel = 1 << 14;
     grav[3] = 0;
     for (int n = 0; n < 20; n++) {
         for (int j = 0; j < 6; j++) {
@@ -110,7 +120,8 @@ static void test_terms(void)
             qd[j] = (int32_t)rnd(-200000, 200000);
         }
         bk_ff_step(ff, grav, q, qd, qdd, u);
-        for (int j = 0; j < 6; j++) CHECK_EQ_INT(u[j], 0);
+        for (int j = 0; j < 6; j++)
+            CHECK_EQ_INT(u[j], 0);
     }
     /* a zeroed block (ff_c_vel = 0, never in a parsed table) gives no Coulomb NaN */
     memset(ff, 0, sizeof ff);

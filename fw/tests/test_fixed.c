@@ -9,7 +9,7 @@
 
 static void test_round_shift(void)
 {
-    CHECK_EQ_INT(bk_round_shr64(5, 1), 3);   /* 2.5 -> 3: half up */
+    CHECK_EQ_INT(bk_round_shr64(5, 1), 3); /* 2.5 -> 3: half up */
     CHECK_EQ_INT(bk_round_shr64(-5, 1), -2); /* -2.5 -> -2: half up, not away from zero */
     CHECK_EQ_INT(bk_round_shr64(-6, 2), -1); /* -1.5 -> -1 */
     CHECK_EQ_INT(bk_round_shr64(-7, 2), -2); /* -1.75 -> -2 */
@@ -50,7 +50,7 @@ static void test_saturation(void)
 
 static void test_division(void)
 {
-    CHECK_EQ_INT(bk_div_round_s64(7, 2), 4);   /* 3.5 -> 4 */
+    CHECK_EQ_INT(bk_div_round_s64(7, 2), 4); /* 3.5 -> 4 */
     CHECK_EQ_INT(bk_div_round_s64(-7, 2), -3); /* -3.5 -> -3 */
     CHECK_EQ_INT(bk_div_round_s64(-8, 3), -3); /* -2.67 -> -3 */
     CHECK_EQ_INT(bk_div_round_s64((int64_t)1 << 61, 1), (int64_t)1 << 61);

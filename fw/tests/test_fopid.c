@@ -19,30 +19,35 @@ static int32_t rnd_i32(void)
 {
     uint32_t u = rnd();
     switch (u & 7u) {
-    case 0: return INT32_MIN;
-    case 1: return INT32_MAX;
-    default: return (int32_t)(rnd() ^ (u << 16)); /* conversion of uint32: defined in gcc */
+        case 0: return INT32_MIN;
+        case 1: return INT32_MAX;
+        default: return (int32_t)(rnd() ^ (u << 16)); /* conversion of uint32: defined in gcc */
     }
 }
 
 /* Integer-order operators at Ts = 1 ms (the constants host/fracop.py:design produces). */
 static bk_fracop_coef_t tustin_1ms(void)
 {
-    return (bk_fracop_coef_t){.kind = BK_FRACOP_INTEGRAL, .order = BK_ONE_SIG,
-                              .gain_m = 1099511628, .gain_shift = 25};
+    return (bk_fracop_coef_t){
+        .kind = BK_FRACOP_INTEGRAL, .order = BK_ONE_SIG, .gain_m = 1099511628, .gain_shift = 25};
 }
 static bk_fracop_coef_t bdf2_1ms(void)
 {
-    return (bk_fracop_coef_t){.kind = BK_FRACOP_DERIVATIVE, .order = BK_ONE_SIG,
-                              .gain_m = 2097152000, .gain_shift = 30};
+    return (bk_fracop_coef_t){
+        .kind = BK_FRACOP_DERIVATIVE, .order = BK_ONE_SIG, .gain_m = 2097152000, .gain_shift = 30};
 }
 
 static bk_fopid_params_t pid_params(void)
 {
-    bk_fopid_params_t p = {.integral = tustin_1ms(), .derivative = bdf2_1ms(),
-                           .kp = 2 * BK_ONE_SIG, .ki = BK_ONE_SIG, .kd = BK_ONE_SIG / 10,
-                           .d_alpha = BK_ONE_COEF, .d_source = 0,
-                           .u_min = -BK_DUTY_FULL, .u_max = BK_DUTY_FULL};
+    bk_fopid_params_t p = {.integral = tustin_1ms(),
+                           .derivative = bdf2_1ms(),
+                           .kp = 2 * BK_ONE_SIG,
+                           .ki = BK_ONE_SIG,
+                           .kd = BK_ONE_SIG / 10,
+                           .d_alpha = BK_ONE_COEF,
+                           .d_source = 0,
+                           .u_min = -BK_DUTY_FULL,
+                           .u_max = BK_DUTY_FULL};
     return p;
 }
 
@@ -99,7 +104,8 @@ static void test_gain_changes_leave_states(void)
         int32_t g_sched[3] = {(int32_t)(rnd() % 1024u), (int32_t)(rnd() % 1024u),
                               (int32_t)(rnd() % 8u)};
         /* |e| <= 0.25 rad, |de/dt| <= 250 rad/s: Kd D stays far from the output limit. */
-        int32_t target = (int32_t)(rnd() % 16384u) - 8192, measured = (int32_t)(rnd() % 16384u) - 8192;
+        int32_t target = (int32_t)(rnd() % 16384u) - 8192,
+                measured = (int32_t)(rnd() % 16384u) - 8192;
         (void)bk_fopid_step(&a, &p, target, measured, 0, 0, g_fixed);
         (void)bk_fopid_step(&b, &p, target, measured, 0, 0, g_sched);
         CHECK_EQ_INT(a.sat, 0);
@@ -114,36 +120,51 @@ static void test_validation(void)
 {
     bk_fopid_params_t p = pid_params(), q;
     CHECK_EQ_INT(bk_fopid_validate(&p), BK_FOPID_OK);
-    q = p; q.integral.kind = BK_FRACOP_DERIVATIVE;
+    q = p;
+    q.integral.kind = BK_FRACOP_DERIVATIVE;
     CHECK_EQ_INT(bk_fopid_validate(&q), BK_FOPID_E_KIND);
-    q = p; q.integral.order = 3 * BK_ONE_SIG;
+    q = p;
+    q.integral.order = 3 * BK_ONE_SIG;
     CHECK_EQ_INT(bk_fopid_validate(&q), BK_FOPID_E_ORDER);
-    q = p; q.integral.order = BK_ONE_SIG / 2; /* fractional order with zero sections */
+    q = p;
+    q.integral.order = BK_ONE_SIG / 2; /* fractional order with zero sections */
     CHECK_EQ_INT(bk_fopid_validate(&q), BK_FOPID_E_ORDER);
-    q = p; q.derivative.n_sections = BK_FRAC_MAX_SECTIONS + 1;
+    q = p;
+    q.derivative.n_sections = BK_FRAC_MAX_SECTIONS + 1;
     CHECK_EQ_INT(bk_fopid_validate(&q), BK_FOPID_E_SECTIONS);
-    q = p; q.derivative.b0[3] = 1; /* unused slot not zero */
+    q = p;
+    q.derivative.b0[3] = 1; /* unused slot not zero */
     CHECK_EQ_INT(bk_fopid_validate(&q), BK_FOPID_E_COEF);
-    q = p; q.derivative.order = BK_ONE_SIG / 2; q.derivative.n_sections = 1;
-    q.derivative.b0[0] = BK_ONE_COEF; q.derivative.a1[0] = -BK_ONE_COEF; /* pole at z = 1 */
+    q = p;
+    q.derivative.order = BK_ONE_SIG / 2;
+    q.derivative.n_sections = 1;
+    q.derivative.b0[0] = BK_ONE_COEF;
+    q.derivative.a1[0] = -BK_ONE_COEF; /* pole at z = 1 */
     CHECK_EQ_INT(bk_fopid_validate(&q), BK_FOPID_E_UNSTABLE);
     q.derivative.a1[0] = -BK_ONE_COEF + 1;
     CHECK_EQ_INT(bk_fopid_validate(&q), BK_FOPID_OK);
     q.derivative.b1[0] = BK_ONE_COEF + 1;
     CHECK_EQ_INT(bk_fopid_validate(&q), BK_FOPID_E_COEF);
-    q = p; q.integral.gain_shift = 63;
+    q = p;
+    q.integral.gain_shift = 63;
     CHECK_EQ_INT(bk_fopid_validate(&q), BK_FOPID_E_GAIN);
-    q = p; q.integral.gain_m = 0;
+    q = p;
+    q.integral.gain_m = 0;
     CHECK_EQ_INT(bk_fopid_validate(&q), BK_FOPID_E_GAIN);
-    q = p; q.ki = -1;
+    q = p;
+    q.ki = -1;
     CHECK_EQ_INT(bk_fopid_validate(&q), BK_FOPID_E_FIXED_GAIN);
-    q = p; q.d_alpha = 0;
+    q = p;
+    q.d_alpha = 0;
     CHECK_EQ_INT(bk_fopid_validate(&q), BK_FOPID_E_ALPHA);
-    q = p; q.d_source = 3;
+    q = p;
+    q.d_source = 3;
     CHECK_EQ_INT(bk_fopid_validate(&q), BK_FOPID_E_FLAG);
-    q = p; q.u_min = q.u_max;
+    q = p;
+    q.u_min = q.u_max;
     CHECK_EQ_INT(bk_fopid_validate(&q), BK_FOPID_E_LIMITS);
-    q = p; q.u_max = BK_DUTY_FULL + 1;
+    q = p;
+    q.u_max = BK_DUTY_FULL + 1;
     CHECK_EQ_INT(bk_fopid_validate(&q), BK_FOPID_E_LIMITS);
 }
 

@@ -146,13 +146,34 @@ static bk_table_status_t init_with(void (*mutate)(bk_fuzzy_params_t *))
     return st;
 }
 
-static void m_none(bk_fuzzy_params_t *p) { (void)p; }
-static void m_scale(bk_fuzzy_params_t *p) { p->scale_de = 0; }
-static void m_centre(bk_fuzzy_params_t *p) { p->c_e[6] = ONE + 1; }
-static void m_width_lo(bk_fuzzy_params_t *p) { p->w_de[2] = (ONE >> 6) - 1; }
-static void m_width_hi(bk_fuzzy_params_t *p) { p->w_e[3] = ONE + 1; }
-static void m_order(bk_fuzzy_params_t *p) { p->c_e[3] = p->c_e[2]; }
-static void m_edges(bk_fuzzy_params_t *p) { p->w_e[3] = p->w_e[2] + ONE / 3; } /* AZ swallows NS */
+static void m_none(bk_fuzzy_params_t *p)
+{
+    (void)p;
+}
+static void m_scale(bk_fuzzy_params_t *p)
+{
+    p->scale_de = 0;
+}
+static void m_centre(bk_fuzzy_params_t *p)
+{
+    p->c_e[6] = ONE + 1;
+}
+static void m_width_lo(bk_fuzzy_params_t *p)
+{
+    p->w_de[2] = (ONE >> 6) - 1;
+}
+static void m_width_hi(bk_fuzzy_params_t *p)
+{
+    p->w_e[3] = ONE + 1;
+}
+static void m_order(bk_fuzzy_params_t *p)
+{
+    p->c_e[3] = p->c_e[2];
+}
+static void m_edges(bk_fuzzy_params_t *p)
+{
+    p->w_e[3] = p->w_e[2] + ONE / 3;
+} /* AZ swallows NS */
 static void m_gap(bk_fuzzy_params_t *p)
 {
     p->w_de[2] = ONE / 6;
@@ -176,11 +197,29 @@ static void m_coverage_top(bk_fuzzy_params_t *p)
     p->c_e[6] = ONE - ONE / 8;
     p->w_e[6] = ONE / 8;
 }
-static void m_empty(bk_fuzzy_params_t *p) { p->rule_mask = 0; p->rule_k[24][0] = 0; p->rule_k[24][1] = 0; p->rule_k[24][2] = 0; }
-static void m_mask(bk_fuzzy_params_t *p) { p->rule_mask |= UINT64_C(1) << 49; }
-static void m_unused(bk_fuzzy_params_t *p) { p->rule_k[0][1] = 5; }
-static void m_gain(bk_fuzzy_params_t *p) { p->rule_k[24][2] = -1; }
-static void m_fallback(bk_fuzzy_params_t *p) { p->fallback[1] = -7; }
+static void m_empty(bk_fuzzy_params_t *p)
+{
+    p->rule_mask = 0;
+    p->rule_k[24][0] = 0;
+    p->rule_k[24][1] = 0;
+    p->rule_k[24][2] = 0;
+}
+static void m_mask(bk_fuzzy_params_t *p)
+{
+    p->rule_mask |= UINT64_C(1) << 49;
+}
+static void m_unused(bk_fuzzy_params_t *p)
+{
+    p->rule_k[0][1] = 5;
+}
+static void m_gain(bk_fuzzy_params_t *p)
+{
+    p->rule_k[24][2] = -1;
+}
+static void m_fallback(bk_fuzzy_params_t *p)
+{
+    p->fallback[1] = -7;
+}
 
 static void test_validation_reasons(void)
 {

@@ -41,7 +41,8 @@ static void catalogue(void)
     for (int t = 0; t < 256; t++) {
         size_t lo, hi;
         known[t] = (uint8_t)bk_msg_lengths((uint8_t)t, &lo, &hi);
-        if (known[t]) known_types[nknown++] = (uint8_t)t;
+        if (known[t])
+            known_types[nknown++] = (uint8_t)t;
     }
 }
 
@@ -52,17 +53,22 @@ static size_t make_stream(void)
     for (int i = 0; i < NFR; i++) {
         sent_t *s = &sent[i];
         uint32_t pick = rnd() % 3u;
-        s->type = pick == 0 ? ((rnd() & 1u) ? BK_MSG_HIL_SENSE : BK_MSG_HIL_ACTUATE) : known_types[rnd() % (uint32_t)nknown];
+        s->type = pick == 0 ? ((rnd() & 1u) ? BK_MSG_HIL_SENSE : BK_MSG_HIL_ACTUATE)
+                            : known_types[rnd() % (uint32_t)nknown];
         size_t lo, hi;
         bk_msg_lengths(s->type, &lo, &hi);
-        if (hi > 200) hi = 200; /* keep the stream short; long bodies are test_protocol's */
-        if (lo > hi) lo = hi;
+        if (hi > 200)
+            hi = 200; /* keep the stream short; long bodies are test_protocol's */
+        if (lo > hi)
+            lo = hi;
         s->len = (uint16_t)(lo + rnd() % (uint32_t)(hi - lo + 1));
-        for (unsigned k = 0; k < s->len; k++) s->body[k] = (rnd() & 3u) ? (uint8_t)rnd() : 0; /* zeros too */
+        for (unsigned k = 0; k < s->len; k++)
+            s->body[k] = (rnd() & 3u) ? (uint8_t)rnd() : 0; /* zeros too */
         s->flags = (uint8_t)(rnd() & 3u);
         s->seq = (uint16_t)i;
         s->start = off;
-        size_t n = bk_frame_encode(s->type, s->flags, s->seq, s->body, s->len, stream + off, STREAM_CAP - off);
+        size_t n = bk_frame_encode(s->type, s->flags, s->seq, s->body, s->len, stream + off,
+                                   STREAM_CAP - off);
         CHECK(n > 0);
         off += n;
         s->end = off;
@@ -85,25 +91,29 @@ static void feed_all(bk_line_demux_t *d, const uint8_t *data, size_t n, seen_t *
     size_t off = 0;
     while (off < n) {
         size_t chunk = 1 + rnd() % 300u;
-        if (chunk > n - off) chunk = n - off;
+        if (chunk > n - off)
+            chunk = n - off;
         size_t used = 0;
         while (used < chunk) {
             bk_frame_t f;
             bk_line_side_t side;
             used += bk_line_demux_feed(d, data + off + used, chunk - used, &f, &side);
-            if (side == BK_LINE_NONE) continue;
+            if (side == BK_LINE_NONE)
+                continue;
             seen->delivered++;
             int i = f.seq;
-            if (i >= NFR || sent[i].type != f.type || sent[i].flags != f.flags || sent[i].len != f.body_len ||
-                memcmp(sent[i].body, f.body, f.body_len) != 0) {
+            if (i >= NFR || sent[i].type != f.type || sent[i].flags != f.flags ||
+                sent[i].len != f.body_len || memcmp(sent[i].body, f.body, f.body_len) != 0) {
                 seen->alien++;
                 continue;
             }
             seen->got[i]++;
-            if (i <= seen->last_seq) seen->order_ok = 0;
+            if (i <= seen->last_seq)
+                seen->order_ok = 0;
             seen->last_seq = i;
             int plant = f.type == BK_MSG_HIL_SENSE || f.type == BK_MSG_HIL_ACTUATE;
-            if (side != (plant ? BK_LINE_PLANT : BK_LINE_HOST)) seen->side_ok = 0;
+            if (side != (plant ? BK_LINE_PLANT : BK_LINE_HOST))
+                seen->side_ok = 0;
         }
         off += chunk;
     }
@@ -113,8 +123,10 @@ static void test_route(void)
 {
     /* the plant owns exactly its two HIL messages; every other catalogue type is the host's */
     for (int t = 0; t < 256; t++) {
-        if (!known[t]) continue;
-        bk_line_side_t want = (t == BK_MSG_HIL_SENSE || t == BK_MSG_HIL_ACTUATE) ? BK_LINE_PLANT : BK_LINE_HOST;
+        if (!known[t])
+            continue;
+        bk_line_side_t want =
+            (t == BK_MSG_HIL_SENSE || t == BK_MSG_HIL_ACTUATE) ? BK_LINE_PLANT : BK_LINE_HOST;
         CHECK_EQ_INT(bk_line_route((uint8_t)t), want);
     }
     CHECK_EQ_INT(bk_line_route(BK_MSG_HELLO), BK_LINE_HOST);
@@ -132,7 +144,8 @@ static void test_clean_interleavings(void)
         feed_all(&d, stream, n, &seen);
         int all_once = 1, plants = 0;
         for (int i = 0; i < NFR; i++) {
-            if (seen.got[i] != 1) all_once = 0;
+            if (seen.got[i] != 1)
+                all_once = 0;
             plants += sent[i].type == BK_MSG_HIL_SENSE || sent[i].type == BK_MSG_HIL_ACTUATE;
         }
         CHECK(all_once);
@@ -166,10 +179,13 @@ static void test_bit_flips(void)
              * delimiter merges the two frames into one bad one) */
             size_t lo = sent[i].start ? sent[i].start - 1 : 0;
             int hit = 0;
-            for (int k = 0; k < nflips; k++) hit |= flips[k] >= lo && flips[k] < sent[i].end;
-            if (!hit && seen.got[i] != 1) lost_clean++;
+            for (int k = 0; k < nflips; k++)
+                hit |= flips[k] >= lo && flips[k] < sent[i].end;
+            if (!hit && seen.got[i] != 1)
+                lost_clean++;
             int own = 0;
-            for (int k = 0; k < nflips; k++) own |= flips[k] >= sent[i].start && flips[k] < sent[i].end;
+            for (int k = 0; k < nflips; k++)
+                own |= flips[k] >= sent[i].start && flips[k] < sent[i].end;
             touched += own;
         }
         aliens += seen.alien;
@@ -177,14 +193,19 @@ static void test_bit_flips(void)
         side &= seen.side_ok;
         /* every frame a flip landed in is gone and a drop was counted for it (a flip that
          * makes a 0x00 may split one frame into two drops: at least one per frame) */
-        if (d.dropped < (uint32_t)(touched > 0) || d.frames[0] + d.frames[1] != seen.delivered) uncounted++;
+        if (d.dropped < (uint32_t)(touched > 0) || d.frames[0] + d.frames[1] != seen.delivered)
+            uncounted++;
         uint32_t by_reason = 0;
-        for (int r = 0; r < BK_RX_DROP_COUNT; r++) by_reason += d.dec.dropped[r];
-        if (by_reason != d.dropped) uncounted++;
+        for (int r = 0; r < BK_RX_DROP_COUNT; r++)
+            by_reason += d.dec.dropped[r];
+        if (by_reason != d.dropped)
+            uncounted++;
         for (int i = 0; i < NFR; i++) {
             int own = 0;
-            for (int k = 0; k < nflips; k++) own |= flips[k] >= sent[i].start && flips[k] < sent[i].end - 1;
-            if (own && seen.got[i]) aliens++; /* a corrupted body must never be delivered */
+            for (int k = 0; k < nflips; k++)
+                own |= flips[k] >= sent[i].start && flips[k] < sent[i].end - 1;
+            if (own && seen.got[i])
+                aliens++; /* a corrupted body must never be delivered */
         }
     }
     CHECK_EQ_INT(lost_clean, 0);
@@ -202,7 +223,8 @@ static void test_garbage_between_frames(void)
     for (int i = 0; i < NFR; i++) {
         if (rnd() % 4u == 0) {
             size_t len = 1 + rnd() % 40u;
-            for (size_t k = 0; k < len; k++) mixed[m++] = (uint8_t)(1u + rnd() % 255u);
+            for (size_t k = 0; k < len; k++)
+                mixed[m++] = (uint8_t)(1u + rnd() % 255u);
             mixed[m++] = 0;
             bursts++;
         }
@@ -215,7 +237,8 @@ static void test_garbage_between_frames(void)
     seen_t seen;
     feed_all(&d, mixed, m, &seen);
     int all_once = 1;
-    for (int i = 0; i < NFR; i++) all_once &= seen.got[i] == 1;
+    for (int i = 0; i < NFR; i++)
+        all_once &= seen.got[i] == 1;
     CHECK(all_once && seen.order_ok && seen.side_ok && !seen.alien);
     CHECK_EQ_INT(d.dropped, bursts);
 }

@@ -182,8 +182,8 @@ static void test_singular(void)
             int n;
             double near = round_trip(q, q, &n);
             /* only one singularity at a time is "exact"; skip doubly singular draws */
-            int other = (fam != 0 && fabs(sin(q[3])) < 1e-2) || (fam != 1 && fabs(cos(q[1])) < 1e-2) ||
-                        (fam < 2 && fabs(cos(q[4])) < 1e-2);
+            int other = (fam != 0 && fabs(sin(q[3])) < 1e-2) ||
+                        (fam != 1 && fabs(cos(q[1])) < 1e-2) || (fam < 2 && fabs(cos(q[4])) < 1e-2);
             if (n <= 0)
                 fails++;
             else if (!other && near > 1e-7)

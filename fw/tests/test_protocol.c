@@ -31,7 +31,12 @@ static void test_crc(void)
 
 static void test_cobs_examples(void)
 {
-    struct { uint8_t raw[8]; size_t n; uint8_t enc[9]; size_t m; } ex[] = {
+    struct {
+        uint8_t raw[8];
+        size_t n;
+        uint8_t enc[9];
+        size_t m;
+    } ex[] = {
         {{0x00}, 1, {0x01, 0x01}, 2},
         {{0x00, 0x00}, 2, {0x01, 0x01, 0x01}, 3},
         {{0x00, 0x11, 0x00}, 3, {0x01, 0x02, 0x11, 0x01}, 4},
@@ -97,7 +102,8 @@ static void test_encoder(void)
     CHECK_EQ_INT(bk_frame_encode(0xEE, 0, 0, body, 0, out, sizeof out), 0);
     CHECK_EQ_INT(bk_frame_encode(BK_MSG_PING, 0, 0, body, 11, out, sizeof out), 0);
     CHECK_EQ_INT(bk_frame_encode(BK_MSG_TABLE_CHUNK, 0, 0, body, 4, out, sizeof out), 0);
-    CHECK_EQ_INT(bk_frame_encode(BK_MSG_TABLE_CHUNK, 0, 0, body, BK_PROTO_MAX_BODY + 1, out, sizeof out), 0);
+    CHECK_EQ_INT(
+        bk_frame_encode(BK_MSG_TABLE_CHUNK, 0, 0, body, BK_PROTO_MAX_BODY + 1, out, sizeof out), 0);
     /* The largest frame takes exactly BK_PROTO_MAX_WIRE bytes and fits that cap only. */
     for (size_t i = 0; i < BK_PROTO_MAX_BODY; i++)
         body[i] = (uint8_t)(i + 1);
@@ -109,7 +115,8 @@ static void test_encoder(void)
     CHECK_EQ_INT(out[BK_PROTO_MAX_WIRE], 0xA5);
     memset(out, 0xA5, sizeof out);
     CHECK_EQ_INT(bk_frame_encode(BK_MSG_TABLE_CHUNK, 0, 0, body, BK_PROTO_MAX_BODY, out,
-                                 BK_PROTO_MAX_WIRE - 1), 0);
+                                 BK_PROTO_MAX_WIRE - 1),
+                 0);
     CHECK_EQ_INT(out[BK_PROTO_MAX_WIRE - 1], 0xA5);
     CHECK_EQ_INT(bk_frame_encode(BK_MSG_ARM, 0, 0, NULL, 0, out, 1), 0);
 }
@@ -242,7 +249,8 @@ static void test_pack_validate(void)
     CHECK_EQ_INT(c2.data_len, 3);
     CHECK_EQ_INT(c2.data[2], 3);
 
-    bk_msg_hil_sense_t s = {.tick = 5, .sim_time_ns = 1, .counts = {-1, INT32_MIN, INT32_MAX, 0, 2, 3}};
+    bk_msg_hil_sense_t s = {
+        .tick = 5, .sim_time_ns = 1, .counts = {-1, INT32_MIN, INT32_MAX, 0, 2, 3}};
     n = bk_msg_hil_sense_pack(&s, body);
     bk_msg_hil_sense_t s2;
     bk_msg_hil_sense_unpack(&s2, body, n);

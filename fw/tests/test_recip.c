@@ -101,8 +101,12 @@ static void test_edges(void)
     }
     /* the range ends: 1, the largest den the scheduler can reach (2^32 − 3), 4·2^30 − 4,
      * 2^32 − 1; and the normalised-d boundaries of the seed table at every shift */
-    const uint32_t ends[] = {1u, 2u, 3u, 0xFFFFFFFDu, 0xFFFFFFFCu, 0xFFFFFFFEu, 0xFFFFFFFFu,
-                             (1u << 30) + 1u, 3u << 30, (3u << 30) - 1u, 0xC0000001u};
+    const uint32_t ends[] = {1u,          2u,
+                             3u,          0xFFFFFFFDu,
+                             0xFFFFFFFCu, 0xFFFFFFFEu,
+                             0xFFFFFFFFu, (1u << 30) + 1u,
+                             3u << 30,    (3u << 30) - 1u,
+                             0xC0000001u};
     for (size_t i = 0; i < sizeof ends / sizeof ends[0]; i++)
         one_q(ends[i]);
     for (int s = 0; s < 32; s++)
@@ -138,14 +142,14 @@ static void test_exhaustive(uint32_t part, uint32_t nparts)
     n_word = bad_word = 0;
     for (uint64_t d = (UINT64_C(1) << 31) + part; d <= UINT32_MAX; d += nparts)
         one_word((uint32_t)d);
-    printf("recip_word exhaustive part %u/%u: %llu d compared, %llu mismatches\n", part,
-           nparts, n_word, bad_word);
+    printf("recip_word exhaustive part %u/%u: %llu d compared, %llu mismatches\n", part, nparts,
+           n_word, bad_word);
     CHECK_EQ_INT(bad_word, 0);
     n_q = bad_q = 0;
     for (uint64_t den = part ? part : nparts; den <= UINT32_MAX; den += nparts)
         one_q((uint32_t)den);
-    printf("recip62 exhaustive part %u/%u: %llu den compared, %llu mismatches\n", part,
-           nparts, n_q, bad_q);
+    printf("recip62 exhaustive part %u/%u: %llu den compared, %llu mismatches\n", part, nparts, n_q,
+           bad_q);
     CHECK_EQ_INT(bad_q, 0);
 }
 

@@ -8,7 +8,7 @@
 #include "check.h"
 
 #define PERIOD 1000000u /* 1 kHz */
-#define Q(x) ((int32_t)((x) * 65536.0))
+#define Q(x) ((int32_t)((x)*65536.0))
 
 static bk_sup_config_t cfg(void)
 {
@@ -100,20 +100,23 @@ static void test_arm_preconditions(void)
     CHECK_EQ_INT(bk_sup_arm(&s, &missing), BK_NAK_NOT_READY);
     CHECK(missing & BK_SUP_NEED_PLANT);
 
-    struct { int field; uint8_t need; } cases[] = {
-        {0, BK_SUP_NEED_TABLES}, {1, BK_SUP_NEED_WATCHDOG}, {2, BK_SUP_NEED_WATCHDOG},
+    struct {
+        int field;
+        uint8_t need;
+    } cases[] = {
+        {0, BK_SUP_NEED_TABLES},   {1, BK_SUP_NEED_WATCHDOG},  {2, BK_SUP_NEED_WATCHDOG},
         {3, BK_SUP_NEED_ENCODERS}, {4, BK_SUP_NEED_IN_LIMITS}, {5, BK_SUP_NEED_IN_LIMITS},
     };
     for (size_t i = 0; i < sizeof cases / sizeof cases[0]; i++) {
         bk_sup_init(&s, &c);
         bk_sup_inputs_t in = healthy(0);
         switch (cases[i].field) {
-        case 0: in.tables_valid = 0; break;
-        case 1: in.watchdog_configured = 0; break;
-        case 2: in.watchdog_bitten = 1; break;
-        case 3: in.qerr_mask = 0x04; break;
-        case 4: in.q_measured[3] = Q(3.5); break;
-        default: in.q_measured[0] = Q(-3.01); break;
+            case 0: in.tables_valid = 0; break;
+            case 1: in.watchdog_configured = 0; break;
+            case 2: in.watchdog_bitten = 1; break;
+            case 3: in.qerr_mask = 0x04; break;
+            case 4: in.q_measured[3] = Q(3.5); break;
+            default: in.q_measured[0] = Q(-3.01); break;
         }
         tick(&s, &in, 1000, NULL);
         CHECK_EQ_INT(s.state, BK_STATE_DISARMED); /* conditions never fault while disarmed */
@@ -462,7 +465,8 @@ static void test_encoder_stuck_phase(void)
     /* not a fault: ... the duty one below the threshold for one tick of the window */
     armed(&s);
     for (k = 1; k <= 2 * N; k++)
-        CHECK_EQ_INT(enc_tick(&s, k, 100 + (int32_t)(k % 2), k == N - 2 ? U - 1 : U, 0), k == 2 * N - 2);
+        CHECK_EQ_INT(enc_tick(&s, k, 100 + (int32_t)(k % 2), k == N - 2 ? U - 1 : U, 0),
+                     k == 2 * N - 2);
     /* ... SAME_DIR read 1 once (two edges the same way: both phases work) */
     armed(&s);
     for (k = 1; k < N + N / 2; k++)
@@ -495,7 +499,8 @@ static void test_encoder_stuck_phase(void)
         st.plant_fresh = (uint8_t)(k % 4 == 0);
         bk_sup_out_t o;
         tick(&s, &st, 1000, &o);
-        if (s.state == BK_STATE_FAULT) break;
+        if (s.state == BK_STATE_FAULT)
+            break;
     }
     CHECK_EQ_INT(s.state, BK_STATE_FAULT);
     CHECK_EQ_INT(s.fault.code, BK_FAULT_ENCODER); /* N fresh ticks: 4 N ticks (3 silent < 5) */

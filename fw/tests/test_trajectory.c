@@ -74,13 +74,18 @@ static void check_plan(const bk_traj_joint *p, const double q0[6], const double 
         double t = k * dt;
         bk_traj_joint_eval(p, t, q, qd, qdd);
         for (int i = 0; i < 6; i++) {
-            if (fabs(qd[i]) > v[i] * (1 + 1e-12)) bad_v++;
-            if (fabs(qdd[i]) > a[i] * (1 + 1e-12)) bad_a++;
+            if (fabs(qd[i]) > v[i] * (1 + 1e-12))
+                bad_v++;
+            if (fabs(qdd[i]) > a[i] * (1 + 1e-12))
+                bad_a++;
             /* position moves at most v*dt, velocity changes at most a*dt per step */
-            if (fabs(q[i] - qprev[i]) > v[i] * dt * (1 + 1e-9) + 1e-12) bad_cont++;
-            if (fabs(qd[i] - qdprev[i]) > a[i] * dt * (1 + 1e-9) + 1e-12) bad_cont++;
+            if (fabs(q[i] - qprev[i]) > v[i] * dt * (1 + 1e-9) + 1e-12)
+                bad_cont++;
+            if (fabs(qd[i] - qdprev[i]) > a[i] * dt * (1 + 1e-9) + 1e-12)
+                bad_cont++;
             double lo = fmin(q0[i], q1[i]) - 1e-12, hi = fmax(q0[i], q1[i]) + 1e-12;
-            if (q[i] < lo || q[i] > hi) bad_range++; /* monotone: never overshoots */
+            if (q[i] < lo || q[i] > hi)
+                bad_range++; /* monotone: never overshoots */
             qprev[i] = q[i];
             qdprev[i] = qd[i];
         }
@@ -114,15 +119,18 @@ static void test_random_moves(void)
             Tmin = fmax(Tmin, Ti);
         }
         CHECK(p.T >= Tmin * (1 - 1e-12));
-        if (sync == BK_TRAJ_SYNC_TIME) CHECK(p.T <= Tmin + ts + 1e-12);
-        if (ts > 0.0) CHECK_NEAR(p.T, (double)p.n_periods * ts, 1e-9);
+        if (sync == BK_TRAJ_SYNC_TIME)
+            CHECK(p.T <= Tmin + ts + 1e-12);
+        if (ts > 0.0)
+            CHECK_NEAR(p.T, (double)p.n_periods * ts, 1e-9);
         if (sync == BK_TRAJ_SYNC_PHASE) {
             /* straight line in joint space: every axis at the same fraction of its move */
             double q[6];
             bk_traj_joint_eval(&p, 0.37 * p.T, q, NULL, NULL);
             int i0 = -1;
             for (int i = 0; i < 6; i++)
-                if (fabs(q1[i] - q0[i]) > 1e-3) i0 = i;
+                if (fabs(q1[i] - q0[i]) > 1e-3)
+                    i0 = i;
             if (i0 >= 0) {
                 double f = (q[i0] - q0[i0]) / (q1[i0] - q0[i0]);
                 for (int i = 0; i < 6; i++)
@@ -141,10 +149,12 @@ static void test_zero_and_tiny(void)
     CHECK(p.T == 0.0);
     CHECK_EQ_INT(p.n_periods, 0);
     bk_traj_joint_eval(&p, 0.0, q, qd, qdd);
-    for (int i = 0; i < 6; i++) CHECK(q[i] == q0[i] && qd[i] == 0.0 && qdd[i] == 0.0);
+    for (int i = 0; i < 6; i++)
+        CHECK(q[i] == q0[i] && qd[i] == 0.0 && qdd[i] == 0.0);
     CHECK_EQ_INT(bk_traj_joint_plan(&p, q0, q0, v, a, 0.0, BK_TRAJ_SYNC_PHASE), BK_TRAJ_OK);
     bk_traj_joint_eval(&p, 0.5, q, qd, qdd);
-    for (int i = 0; i < 6; i++) CHECK(q[i] == q0[i] && !isnan(qd[i]) && !isnan(qdd[i]));
+    for (int i = 0; i < 6; i++)
+        CHECK(q[i] == q0[i] && !isnan(qd[i]) && !isnan(qdd[i]));
     /* tiny moves, down to subnormal distances */
     const double tiny[] = {1e-9, 1e-15, 1e-300, 4.9e-324};
     for (unsigned k = 0; k < sizeof tiny / sizeof tiny[0]; k++)
@@ -183,7 +193,8 @@ static void test_bad_input(void)
             CHECK_EQ_INT(bk_traj_joint_plan(&p, q0, q1, vb, ab, 1e-3, 0), BK_TRAJ_ELIMIT);
             CHECK_EQ_INT(p.n_periods, -1);
             bk_traj_joint_eval(&p, 0.5, q, qd, NULL); /* the failed plan holds q0 */
-            for (int i = 0; i < 6; i++) CHECK(q[i] == q0[i] && qd[i] == 0.0);
+            for (int i = 0; i < 6; i++)
+                CHECK(q[i] == q0[i] && qd[i] == 0.0);
         }
     }
     double qn[6];
@@ -192,7 +203,8 @@ static void test_bad_input(void)
     CHECK_EQ_INT(bk_traj_joint_plan(&p, q0, qn, v, a, 1e-3, 0), BK_TRAJ_EPOS);
     CHECK_EQ_INT(bk_traj_joint_plan(&p, qn, q1, v, a, 1e-3, 0), BK_TRAJ_EPOS);
     bk_traj_joint_eval(&p, 0.5, q, NULL, NULL);
-    for (int i = 0; i < 6; i++) CHECK(q[i] == 0.0); /* no finite q0: holds at 0 */
+    for (int i = 0; i < 6; i++)
+        CHECK(q[i] == 0.0); /* no finite q0: holds at 0 */
     double big0[6] = {-1e308, 0, 0, 0, 0, 0}, big1[6] = {1e308, 0, 0, 0, 0, 0};
     CHECK_EQ_INT(bk_traj_joint_plan(&p, big0, big1, v, a, 1e-3, 0), BK_TRAJ_EPOS);
     double far1[6] = {1e7, 0, 0, 0, 0, 0};
@@ -207,22 +219,29 @@ static void test_bad_input(void)
     /* NaN time: at the start */
     CHECK_EQ_INT(bk_traj_joint_plan(&p, q0, q1, v, a, 1e-3, 0), BK_TRAJ_OK);
     bk_traj_joint_eval(&p, NAN, q, qd, NULL);
-    for (int i = 0; i < 6; i++) CHECK(q[i] == q0[i] && qd[i] == 0.0);
+    for (int i = 0; i < 6; i++)
+        CHECK(q[i] == q0[i] && qd[i] == 0.0);
 }
 
 static const double I3[9] = {1, 0, 0, 0, 1, 0, 0, 0, 1};
 
-static double norm3(const double x[3]) { return sqrt(x[0] * x[0] + x[1] * x[1] + x[2] * x[2]); }
+static double norm3(const double x[3])
+{
+    return sqrt(x[0] * x[0] + x[1] * x[1] + x[2] * x[2]);
+}
 
 static void check_rot(const double T[16], double tol, int *bad)
 {
     for (int i = 0; i < 3; i++)
         for (int j = 0; j < 3; j++) {
             double s = 0;
-            for (int k = 0; k < 3; k++) s += T[k * 4 + i] * T[k * 4 + j];
-            if (fabs(s - (i == j)) > tol) (*bad)++;
+            for (int k = 0; k < 3; k++)
+                s += T[k * 4 + i] * T[k * 4 + j];
+            if (fabs(s - (i == j)) > tol)
+                (*bad)++;
         }
-    if (T[12] != 0.0 || T[13] != 0.0 || T[14] != 0.0 || T[15] != 1.0) (*bad)++;
+    if (T[12] != 0.0 || T[13] != 0.0 || T[14] != 0.0 || T[15] != 1.0)
+        (*bad)++;
 }
 
 static void test_circle(void)
@@ -238,7 +257,10 @@ static void test_circle(void)
         }
         c.by_axes = n % 2;
         c.radius = urand(5, 150);
-        if (n % 3) c.period = urand(0.5, 5); else c.speed = urand(10, 300);
+        if (n % 3)
+            c.period = urand(0.5, 5);
+        else
+            c.speed = urand(10, 300);
         c.accel = urand(50, 2000);
         c.turns = urand(-2, 2);
         c.phase = urand(-3.2, 3.2);
@@ -253,10 +275,11 @@ static void test_circle(void)
         CHECK(dur > 0 && isfinite(dur));
         for (int m = 0; m <= 200; m++) {
             CHECK_EQ_INT(bk_path_eval(&path, dur * m / 200.0, T), BK_TRAJ_OK);
-            for (int i = 0; i < 3; i++) d[i] = T[i * 4 + 3] - c.centre[i];
-            bad = fmax(bad, fabs(norm3(d) - c.radius));                  /* on the sphere */
+            for (int i = 0; i < 3; i++)
+                d[i] = T[i * 4 + 3] - c.centre[i];
+            bad = fmax(bad, fabs(norm3(d) - c.radius)); /* on the sphere */
             bad = fmax(bad, fabs(d[0] * path.normal[0] + d[1] * path.normal[1] +
-                                 d[2] * path.normal[2]));                   /* in the plane */
+                                 d[2] * path.normal[2])); /* in the plane */
             check_rot(T, 1e-12, &badrot);
         }
         CHECK(bad < 1e-9);
@@ -269,11 +292,13 @@ static void test_circle(void)
         bk_path_eval(&path, 0.0, T0);
         double ph = c.phase;
         for (int i = 0; i < 3; i++)
-            CHECK_NEAR(T0[i * 4 + 3], c.centre[i] + c.radius * (cos(ph) * path.u[i] + sin(ph) * path.v[i]), 1e-9);
+            CHECK_NEAR(T0[i * 4 + 3],
+                       c.centre[i] + c.radius * (cos(ph) * path.u[i] + sin(ph) * path.v[i]), 1e-9);
         bk_path_eval(&path, dur, T);
         ph = c.phase + BK_TRAJ_TWO_PI * c.turns;
         for (int i = 0; i < 3; i++)
-            CHECK_NEAR(T[i * 4 + 3], c.centre[i] + c.radius * (cos(ph) * path.u[i] + sin(ph) * path.v[i]), 1e-9);
+            CHECK_NEAR(T[i * 4 + 3],
+                       c.centre[i] + c.radius * (cos(ph) * path.u[i] + sin(ph) * path.v[i]), 1e-9);
         double Te[16], h = 1e-4;
         bk_path_eval(&path, h, Te);
         for (int i = 0; i < 3; i++) /* from rest: displacement ~ a h^2 / 2 */
@@ -282,7 +307,8 @@ static void test_circle(void)
         CHECK(path.prof.vc[0] <= path.omega * (1 + 1e-12));
         if (!c.rotate)
             for (int i = 0; i < 3; i++)
-                for (int j = 0; j < 3; j++) CHECK(T[i * 4 + j] == I3[i * 3 + j]);
+                for (int j = 0; j < 3; j++)
+                    CHECK(T[i * 4 + j] == I3[i * 3 + j]);
     }
 }
 
@@ -296,9 +322,11 @@ static void test_line(void)
     double dur = bk_path_duration(&path);
     CHECK(dur >= L / 200.0 + 200.0 / 800.0 - 1e-12 && dur < L / 200.0 + 0.25 + 1e-3 + 1e-12);
     bk_path_eval(&path, dur, T);
-    for (int i = 0; i < 3; i++) CHECK(T[i * 4 + 3] == p1[i]);
+    for (int i = 0; i < 3; i++)
+        CHECK(T[i * 4 + 3] == p1[i]);
     bk_path_eval(&path, 0.0, T);
-    for (int i = 0; i < 3; i++) CHECK(T[i * 4 + 3] == p0[i]);
+    for (int i = 0; i < 3; i++)
+        CHECK(T[i * 4 + 3] == p0[i]);
     double worst = 0, dir[3] = {p1[0] - p0[0], p1[1] - p0[1], p1[2] - p0[2]};
     for (int m = 0; m <= 100; m++) {
         bk_path_eval(&path, dur * m / 100, T);
@@ -313,7 +341,8 @@ static void test_line(void)
     CHECK_EQ_INT(bk_path_line_init(&path, p0, p0, I3, 200.0, 800.0, 1e-3), BK_TRAJ_OK);
     CHECK(bk_path_duration(&path) == 0.0);
     CHECK_EQ_INT(bk_path_eval(&path, 0.3, T), BK_TRAJ_OK);
-    for (int i = 0; i < 3; i++) CHECK(T[i * 4 + 3] == p0[i]);
+    for (int i = 0; i < 3; i++)
+        CHECK(T[i * 4 + 3] == p0[i]);
 }
 
 static void test_path_errors(void)
@@ -342,20 +371,47 @@ static void test_path_errors(void)
     memcpy(good.R, I3, sizeof good.R);
     good.ts = 1e-3;
     CHECK_EQ_INT(bk_path_circle_init(&path, &good), BK_TRAJ_OK);
-    c = good; c.radius = 0;           CHECK_EQ_INT(bk_path_circle_init(&path, &c), BK_TRAJ_EGEOM);
-    c = good; c.radius = NAN;         CHECK_EQ_INT(bk_path_circle_init(&path, &c), BK_TRAJ_EGEOM);
-    c = good; c.normal[2] = 0;        CHECK_EQ_INT(bk_path_circle_init(&path, &c), BK_TRAJ_EGEOM);
-    c = good; c.by_axes = 1; c.axis_u[0] = 1; c.axis_v[0] = -2; /* parallel */
+    c = good;
+    c.radius = 0;
     CHECK_EQ_INT(bk_path_circle_init(&path, &c), BK_TRAJ_EGEOM);
-    c = good; c.speed = 10;           CHECK_EQ_INT(bk_path_circle_init(&path, &c), BK_TRAJ_ELIMIT);
-    c = good; c.period = 0;           CHECK_EQ_INT(bk_path_circle_init(&path, &c), BK_TRAJ_ELIMIT);
-    c = good; c.period = -1;          CHECK_EQ_INT(bk_path_circle_init(&path, &c), BK_TRAJ_ELIMIT);
-    c = good; c.accel = 0;            CHECK_EQ_INT(bk_path_circle_init(&path, &c), BK_TRAJ_ELIMIT);
-    c = good; c.turns = INFINITY;     CHECK_EQ_INT(bk_path_circle_init(&path, &c), BK_TRAJ_EGEOM);
-    c = good; c.R[1] = 0.1;           CHECK_EQ_INT(bk_path_circle_init(&path, &c), BK_TRAJ_EGEOM);
-    c = good; c.ts = 1e-5;            CHECK_EQ_INT(bk_path_circle_init(&path, &c), BK_TRAJ_ETS);
-    c = good; c.centre[0] = NAN;      CHECK_EQ_INT(bk_path_circle_init(&path, &c), BK_TRAJ_EPOS);
-    c = good; c.turns = 1e6;          CHECK_EQ_INT(bk_path_circle_init(&path, &c), BK_TRAJ_ERANGE);
+    c = good;
+    c.radius = NAN;
+    CHECK_EQ_INT(bk_path_circle_init(&path, &c), BK_TRAJ_EGEOM);
+    c = good;
+    c.normal[2] = 0;
+    CHECK_EQ_INT(bk_path_circle_init(&path, &c), BK_TRAJ_EGEOM);
+    c = good;
+    c.by_axes = 1;
+    c.axis_u[0] = 1;
+    c.axis_v[0] = -2; /* parallel */
+    CHECK_EQ_INT(bk_path_circle_init(&path, &c), BK_TRAJ_EGEOM);
+    c = good;
+    c.speed = 10;
+    CHECK_EQ_INT(bk_path_circle_init(&path, &c), BK_TRAJ_ELIMIT);
+    c = good;
+    c.period = 0;
+    CHECK_EQ_INT(bk_path_circle_init(&path, &c), BK_TRAJ_ELIMIT);
+    c = good;
+    c.period = -1;
+    CHECK_EQ_INT(bk_path_circle_init(&path, &c), BK_TRAJ_ELIMIT);
+    c = good;
+    c.accel = 0;
+    CHECK_EQ_INT(bk_path_circle_init(&path, &c), BK_TRAJ_ELIMIT);
+    c = good;
+    c.turns = INFINITY;
+    CHECK_EQ_INT(bk_path_circle_init(&path, &c), BK_TRAJ_EGEOM);
+    c = good;
+    c.R[1] = 0.1;
+    CHECK_EQ_INT(bk_path_circle_init(&path, &c), BK_TRAJ_EGEOM);
+    c = good;
+    c.ts = 1e-5;
+    CHECK_EQ_INT(bk_path_circle_init(&path, &c), BK_TRAJ_ETS);
+    c = good;
+    c.centre[0] = NAN;
+    CHECK_EQ_INT(bk_path_circle_init(&path, &c), BK_TRAJ_EPOS);
+    c = good;
+    c.turns = 1e6;
+    CHECK_EQ_INT(bk_path_circle_init(&path, &c), BK_TRAJ_ERANGE);
     CHECK_EQ_INT(bk_path_circle_init(&path, NULL), BK_TRAJ_ENULL);
     CHECK_EQ_INT(bk_path_eval(&path, 0.0, T), BK_TRAJ_EGEOM);
 }
@@ -365,7 +421,8 @@ static void circle_at_pattern7(bk_path *path, double q_start[6], double radius, 
 {
     static const double deg[6] = {15, 20, 25, 30, 35, 45};
     double T[16];
-    for (int i = 0; i < 6; i++) q_start[i] = deg[i] * (BK_TRAJ_TWO_PI / 360.0);
+    for (int i = 0; i < 6; i++)
+        q_start[i] = deg[i] * (BK_TRAJ_TWO_PI / 360.0);
     bk_fk(q_start, T);
     bk_circle_spec c;
     memset(&c, 0, sizeof c);
@@ -378,7 +435,8 @@ static void circle_at_pattern7(bk_path *path, double q_start[6], double radius, 
     c.accel = 400.0;
     c.turns = 1.0;
     for (int i = 0; i < 3; i++)
-        for (int j = 0; j < 3; j++) c.R[i * 3 + j] = T[i * 4 + j];
+        for (int j = 0; j < 3; j++)
+            c.R[i * 3 + j] = T[i * 4 + j];
     c.ts = 1e-3;
     CHECK_EQ_INT(bk_path_circle_init(path, &c), BK_TRAJ_OK);
 }
@@ -398,17 +456,21 @@ static void test_stream_circle(void)
     double pos_err = 0, rot_err = 0, jump = 0;
     int rc, bad_t = 0;
     while ((rc = bk_path_ik_next(&s, &t, q, qd, qdd)) == 1) {
-        if (t != (double)k * 1e-3) bad_t++;
+        if (t != (double)k * 1e-3)
+            bad_t++;
         bk_fk(q, Tq);
         bk_path_eval(&path, t, Tp);
         for (int r = 0; r < 3; r++) {
             pos_err = fmax(pos_err, fabs(Tq[r * 4 + 3] - Tp[r * 4 + 3]));
-            for (int c = 0; c < 3; c++) rot_err = fmax(rot_err, fabs(Tq[r * 4 + c] - Tp[r * 4 + c]));
+            for (int c = 0; c < 3; c++)
+                rot_err = fmax(rot_err, fabs(Tq[r * 4 + c] - Tp[r * 4 + c]));
         }
         if (k == 0)
-            for (int i = 0; i < 6; i++) CHECK_NEAR(q[i], seed[i], 1e-9); /* started at the pose */
+            for (int i = 0; i < 6; i++)
+                CHECK_NEAR(q[i], seed[i], 1e-9); /* started at the pose */
         else
-            for (int i = 0; i < 6; i++) jump = fmax(jump, fabs(q[i] - qprev[i]));
+            for (int i = 0; i < 6; i++)
+                jump = fmax(jump, fabs(q[i] - qprev[i]));
         memcpy(qprev, q, sizeof qprev);
         k++;
     }
@@ -425,28 +487,35 @@ static void test_stream_circle(void)
     CHECK_EQ_INT(idx, -1);
 
     /* limits too tight: the first offending sample is reported, the error is sticky */
-    for (int i = 0; i < 6; i++) v[i] = 0.3;
+    for (int i = 0; i < 6; i++)
+        v[i] = 0.3;
     int rc2 = bk_path_ik_check(&path, seed, v, a, 0.0, &idx, &joint);
     CHECK_EQ_INT(rc2, BK_TRAJ_EVEL);
     CHECK(idx > 0 && joint >= 0 && joint < 6);
     CHECK_EQ_INT(bk_path_ik_init(&s, &path, seed, v, a, 0.0), BK_TRAJ_OK);
     int64_t emitted = 0;
-    while ((rc = bk_path_ik_next(&s, &t, q, NULL, NULL)) == 1) emitted++;
+    while ((rc = bk_path_ik_next(&s, &t, q, NULL, NULL)) == 1)
+        emitted++;
     CHECK_EQ_INT(rc, BK_TRAJ_EVEL);
     CHECK_EQ_INT(s.err_index, idx);
     CHECK(emitted == idx - 1); /* sample idx-1 needs idx for its look-ahead: held back */
     CHECK_EQ_INT(bk_path_ik_next(&s, &t, q, NULL, NULL), BK_TRAJ_EVEL);
-    for (int i = 0; i < 6; i++) v[i] = 3.0;
-    for (int i = 0; i < 6; i++) a[i] = 1.0;
+    for (int i = 0; i < 6; i++)
+        v[i] = 3.0;
+    for (int i = 0; i < 6; i++)
+        a[i] = 1.0;
     CHECK_EQ_INT(bk_path_ik_check(&path, seed, v, a, 0.0, &idx, &joint), BK_TRAJ_EACC);
     CHECK(idx >= 0);
-    for (int i = 0; i < 6; i++) a[i] = 30.0;
+    for (int i = 0; i < 6; i++)
+        a[i] = 30.0;
     /* a step within v_max * ts is never a jump, however small jump_max is */
     CHECK_EQ_INT(bk_path_ik_check(&path, seed, v, a, 1e-6, &idx, &joint), BK_TRAJ_OK);
-    for (int i = 0; i < 6; i++) v[i] = 0.3; /* too fast and beyond jump_max: a jump */
+    for (int i = 0; i < 6; i++)
+        v[i] = 0.3; /* too fast and beyond jump_max: a jump */
     CHECK_EQ_INT(bk_path_ik_check(&path, seed, v, a, 1e-4, &idx, &joint), BK_TRAJ_EJUMP);
     CHECK(idx > 0);
-    for (int i = 0; i < 6; i++) v[i] = 3.0;
+    for (int i = 0; i < 6; i++)
+        v[i] = 3.0;
 
     /* unreachable: a circle far outside the workspace fails at sample 0 */
     bk_circle_spec c;
@@ -489,7 +558,8 @@ static void test_python_vectors(void)
         bk_traj_joint p;
         CHECK_EQ_INT(bk_traj_joint_plan(&p, m->q0, m->q1, m->v, m->a, m->ts, m->sync), BK_TRAJ_OK);
         worst = fmax(worst, fabs(p.T - m->T));
-        if (p.n_periods != m->n_periods) bad_n++;
+        if (p.n_periods != m->n_periods)
+            bad_n++;
         for (int k = 0; k < 6; k++) {
             bk_traj_joint_eval(&p, m->t[k], q, qd, qdd);
             for (int i = 0; i < 6; i++) {
@@ -506,7 +576,8 @@ static void test_python_vectors(void)
         CHECK_EQ_INT(bk_path_circle_init(&path, &c->spec), BK_TRAJ_OK);
         for (int k = 0; k < 5; k++) {
             CHECK_EQ_INT(bk_path_eval(&path, c->t[k], T), BK_TRAJ_OK);
-            for (int i = 0; i < 16; i++) worst = fmax(worst, fabs(T[i] - c->T[k][i]));
+            for (int i = 0; i < 16; i++)
+                worst = fmax(worst, fabs(T[i] - c->T[k][i]));
         }
     }
     CHECK_EQ_INT(bad_n, 0);

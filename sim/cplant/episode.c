@@ -77,17 +77,24 @@
 
 int bk_episode_abi(void);
 int bk_episode(const mjModel *m, mjData *d, int substeps, double vbus, const double cpr[NJ],
-               bk_ctrl_state_t *s, const bk_table_t *t, size_t n, size_t arm_at, const double *target,
-               const double *target_vel, const double *target_acc, const double *torque,
-               const int32_t counts0[NJ], uint32_t ts_ns, double ts, double *se_out, double *ita_out,
-               int32_t *duty_out, int16_t *raw_out, int32_t *meas_out);
+               bk_ctrl_state_t *s, const bk_table_t *t, size_t n, size_t arm_at,
+               const double *target, const double *target_vel, const double *target_acc,
+               const double *torque, const int32_t counts0[NJ], uint32_t ts_ns, double ts,
+               double *se_out, double *ita_out, int32_t *duty_out, int16_t *raw_out,
+               int32_t *meas_out);
 
 /* A version the binding checks, so a stale library is never called with a new layout
  * (2: the ts argument and the ITAE accumulator; 3: the board's path — armio over the SIL
  * bank — arm_at, ts_ns and the per-tick records). */
-int bk_episode_abi(void) { return 4; } /* 4: target_vel/target_acc and the feedforward */
+int bk_episode_abi(void)
+{
+    return 4;
+} /* 4: target_vel/target_acc and the feedforward */
 
-static mjtNum no_time(void) { return 0; }
+static mjtNum no_time(void)
+{
+    return 0;
+}
 
 static int32_t counter_of(double x)
 {
@@ -106,16 +113,18 @@ static int32_t q16_of(double x)
 }
 
 int bk_episode(const mjModel *m, mjData *d, int substeps, double vbus, const double cpr[NJ],
-               bk_ctrl_state_t *s, const bk_table_t *t, size_t n, size_t arm_at, const double *target,
-               const double *target_vel, const double *target_acc, const double *torque,
-               const int32_t counts0[NJ], uint32_t ts_ns, double ts, double *se_out, double *ita_out,
-               int32_t *duty_out, int16_t *raw_out, int32_t *meas_out)
+               bk_ctrl_state_t *s, const bk_table_t *t, size_t n, size_t arm_at,
+               const double *target, const double *target_vel, const double *target_acc,
+               const double *torque, const int32_t counts0[NJ], uint32_t ts_ns, double ts,
+               double *se_out, double *ita_out, int32_t *duty_out, int16_t *raw_out,
+               int32_t *meas_out)
 {
-    if (!m || !d || !s || !t || !target || !counts0 || !se_out || substeps < 1 || m->nu != NJ || m->nv < NJ ||
-        !(ts > 0.0 && ts < 1.0) || ts_ns == 0)
+    if (!m || !d || !s || !t || !target || !counts0 || !se_out || substeps < 1 || m->nu != NJ ||
+        m->nv < NJ || !(ts > 0.0 && ts < 1.0) || ts_ns == 0)
         return -1;
     bk_hal_sil_reset();
-    if (bk_io_probe() != BK_IO_OK) return -2;
+    if (bk_io_probe() != BK_IO_OK)
+        return -2;
     uint32_t tick_cycles = (uint32_t)((uint64_t)ts_ns * BEEARM_CLK_HZ / 1000000000u);
     bk_io_configure(tick_cycles, tick_cycles * WDOG_TICKS, BEEARM_PWM_PERIOD_RESET);
     int drives_on = 0;
@@ -126,19 +135,22 @@ int bk_episode(const mjModel *m, mjData *d, int substeps, double vbus, const dou
     memset(&ff, 0, sizeof ff);
     int16_t raw[NJ];
     uint8_t en = 0;
-    for (int j = 0; j < NJ; j++) counts[j] = counts0[j];
+    for (int j = 0; j < NJ; j++)
+        counts[j] = counts0[j];
     double se = 0.0, ita = 0.0;
     mjfTime timer = mjcb_time;
     mjcb_time = no_time;
     for (size_t k = 0; k < n; k++) {
         const double *tgt = &target[k * NJ];
-        bk_hal_sil_sense((uint32_t)k, (uint64_t)k * ts_ns, counts, 0, k == 0 ? BK_SENSE_FLAG_RESTARTED : 0);
+        bk_hal_sil_sense((uint32_t)k, (uint64_t)k * ts_ns, counts, 0,
+                         k == 0 ? BK_SENSE_FLAG_RESTARTED : 0);
         if (bk_io_tick_pending()) {
             (void)bk_io_tick_ack();
             bk_io_read_snapshot(&snap);
         }
         if (k >= arm_at) {
-            if (k == arm_at) bk_ctrl_reset(s);
+            if (k == arm_at)
+                bk_ctrl_reset(s);
             for (int j = 0; j < NJ; j++) {
                 tq[j] = q16_of(tgt[j]);
                 tqd[j] = target_vel ? q16_of(target_vel[k * NJ + (size_t)j]) : 0;
@@ -146,9 +158,11 @@ int bk_episode(const mjModel *m, mjData *d, int substeps, double vbus, const dou
             }
             /* as runtime.c: the set-point's velocity, and the feedforward when the table has one */
             memcpy(ff.dq_ref, tqd, sizeof ff.dq_ref);
-            if (t->ff_on) bk_ff_step(t->ff, t->gravity, tq, tqd, tqdd, ff.u);
+            if (t->ff_on)
+                bk_ff_step(t->ff, t->gravity, tq, tqd, tqdd, ff.u);
             bk_ctrl_step(s, t, tq, snap.q, &ff, duty);
-            if (!drives_on) bk_io_drives(1);
+            if (!drives_on)
+                bk_io_drives(1);
             drives_on = 1;
         } else {
             memset(duty, 0, sizeof duty);
@@ -156,17 +170,22 @@ int bk_episode(const mjModel *m, mjData *d, int substeps, double vbus, const dou
         bk_io_write_duties(duty);
         bk_io_pet();
         bk_hal_sil_actuation(raw, &en);
-        if (duty_out) memcpy(&duty_out[k * NJ], duty, sizeof duty);
-        if (raw_out) memcpy(&raw_out[k * NJ], raw, sizeof raw);
-        if (meas_out) memcpy(&meas_out[k * NJ], snap.q, sizeof snap.q);
+        if (duty_out)
+            memcpy(&duty_out[k * NJ], duty, sizeof duty);
+        if (raw_out)
+            memcpy(&raw_out[k * NJ], raw, sizeof raw);
+        if (meas_out)
+            memcpy(&meas_out[k * NJ], snap.q, sizeof snap.q);
         if (torque)
-            for (int j = 0; j < NJ; j++) d->qfrc_applied[j] = torque[k * NJ + (size_t)j];
+            for (int j = 0; j < NJ; j++)
+                d->qfrc_applied[j] = torque[k * NJ + (size_t)j];
         for (int j = 0; j < NJ; j++) {
             double u = (double)raw[j] * (1.0 / 32768.0);
             double mask = (en >> j) & 1u ? 1.0 : 0.0;
             d->ctrl[j] = u * mask * vbus;
         }
-        for (int i = 0; i < substeps; i++) mj_step(m, d);
+        for (int i = 0; i < substeps; i++)
+            mj_step(m, d);
         double sk = 0.0, ak = 0.0;
         for (int j = 0; j < NJ; j++) {
             counts[j] = counter_of(d->qpos[j] * cpr[j]);
@@ -180,6 +199,7 @@ int bk_episode(const mjModel *m, mjData *d, int substeps, double vbus, const dou
     mjcb_time = timer;
     bk_io_drives(0);
     *se_out = se;
-    if (ita_out) *ita_out = ita;
+    if (ita_out)
+        *ita_out = ita;
     return 0;
 }

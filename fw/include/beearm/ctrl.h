@@ -42,8 +42,8 @@ typedef struct {
     bk_fopid_state_t joint[BK_CTRL_JOINTS];
     int32_t e_prev[BK_CTRL_JOINTS];
     int32_t gains[BK_CTRL_JOINTS][3]; /* gains applied at the last tick (telemetry) */
-    int32_t origin[BK_CTRL_JOINTS];   /* d_source VELOCITY: measured at the first tick */
-    int32_t primed;                   /* 0 until the first tick after reset */
+    int32_t origin[BK_CTRL_JOINTS]; /* d_source VELOCITY: measured at the first tick */
+    int32_t primed; /* 0 until the first tick after reset */
     int32_t spare;
 } bk_ctrl_state_t;
 

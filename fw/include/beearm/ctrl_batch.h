@@ -16,15 +16,15 @@
 /* Primitive selectors for bk_batch_prim (out[i] = op(a[i], b[i])). */
 enum {
     BK_PRIM_ROUND_SHR64 = 0, /* bk_round_shr64(a, (unsigned)b) */
-    BK_PRIM_SHR_FLOOR64,     /* bk_shr_floor64(a, (unsigned)b) */
-    BK_PRIM_SAT32,           /* bk_sat32(a) */
-    BK_PRIM_MUL_Q16,         /* bk_mul_q16((int32)a, (int32)b) */
-    BK_PRIM_MUL_Q30,         /* bk_mul_q30((int32)a, (int32)b) */
-    BK_PRIM_ADD_SAT32,       /* bk_add_sat32 */
-    BK_PRIM_SUB_SAT32,       /* bk_sub_sat32 */
-    BK_PRIM_NEG_SAT32,       /* bk_neg_sat32(a) */
-    BK_PRIM_SHL_SAT32,       /* bk_shl_sat32((int32)a, (unsigned)b) */
-    BK_PRIM_DIV_ROUND_S64,   /* bk_div_round_s64(a, b) */
+    BK_PRIM_SHR_FLOOR64, /* bk_shr_floor64(a, (unsigned)b) */
+    BK_PRIM_SAT32, /* bk_sat32(a) */
+    BK_PRIM_MUL_Q16, /* bk_mul_q16((int32)a, (int32)b) */
+    BK_PRIM_MUL_Q30, /* bk_mul_q30((int32)a, (int32)b) */
+    BK_PRIM_ADD_SAT32, /* bk_add_sat32 */
+    BK_PRIM_SUB_SAT32, /* bk_sub_sat32 */
+    BK_PRIM_NEG_SAT32, /* bk_neg_sat32(a) */
+    BK_PRIM_SHL_SAT32, /* bk_shl_sat32((int32)a, (unsigned)b) */
+    BK_PRIM_DIV_ROUND_S64, /* bk_div_round_s64(a, b) */
     BK_PRIM_COUNT
 };
 

@@ -19,16 +19,16 @@
 
 #define BK_FF_JOINTS 6
 #define BK_FF_THETA (4 * BK_FF_JOINTS) /* θ_g: [m, hx, hy, hz] per link */
-#define BK_FF_G 9.81                    /* m/s², |g0| */
-#define BK_FF_U_MAX 131072              /* |u_ff| ≤ 2.0 duty (Q16.16) after quantisation */
+#define BK_FF_G 9.81 /* m/s², |g0| */
+#define BK_FF_U_MAX 131072 /* |u_ff| ≤ 2.0 duty (Q16.16) after quantisation */
 
 /* One joint's feedforward parameters: the table's feedforward block, Q8.24 (x·2^-24). */
 typedef struct {
-    int32_t ff_tau;   /* duty per N·m at the joint */
-    int32_t ff_v;     /* duty·s/rad */
-    int32_t ff_c;     /* duty */
+    int32_t ff_tau; /* duty per N·m at the joint */
+    int32_t ff_v; /* duty·s/rad */
+    int32_t ff_c; /* duty */
     int32_t ff_c_vel; /* rad/s, > 0 */
-    int32_t ff_a;     /* duty·s²/rad */
+    int32_t ff_a; /* duty·s²/rad */
 } bk_ff_joint_t;
 
 /* Gravity regressor at q (rad): Y row-major 6 × 24, g = Y·θ_g (N·m). */

@@ -45,12 +45,12 @@
 #define BK_FRAC_MAX_SECTIONS 8
 #define BK_FRAC_SHIFT_MIN 1
 #define BK_FRAC_SHIFT_MAX 62
-#define BK_ORDER_MIN 3277   /* 0.05 in Q16.16 (rounded up) */
+#define BK_ORDER_MIN 3277 /* 0.05 in Q16.16 (rounded up) */
 #define BK_ORDER_MAX 127795 /* 1.95 in Q16.16 (rounded down) */
 
 /* Operator kinds (bk_fracop_coef_t.kind). */
-#define BK_FRACOP_INTEGRAL (-1)  /* D^-lambda */
-#define BK_FRACOP_DERIVATIVE 1   /* D^mu */
+#define BK_FRACOP_INTEGRAL (-1) /* D^-lambda */
+#define BK_FRACOP_DERIVATIVE 1 /* D^mu */
 
 /* Derivative source (bk_fopid_params_t.d_source, table version 2):
  *   ERROR        D = LP(D^mu e), e = target - measured
@@ -70,25 +70,25 @@
 /* Validation result (0 = valid); the table parser maps these to its reason codes. */
 typedef enum {
     BK_FOPID_OK = 0,
-    BK_FOPID_E_KIND,       /* fracop kind not INTEGRAL/DERIVATIVE, or in the wrong slot */
-    BK_FOPID_E_ORDER,      /* order outside [BK_ORDER_MIN, BK_ORDER_MAX], or n_sections == 0
+    BK_FOPID_E_KIND, /* fracop kind not INTEGRAL/DERIVATIVE, or in the wrong slot */
+    BK_FOPID_E_ORDER, /* order outside [BK_ORDER_MIN, BK_ORDER_MAX], or n_sections == 0
                               with order != 1.0 / n_sections > 0 with order == 1.0 */
-    BK_FOPID_E_SECTIONS,   /* n_sections outside 0..BK_FRAC_MAX_SECTIONS */
-    BK_FOPID_E_COEF,       /* |b0| or |b1| > 1.0, or an unused slot not zero */
-    BK_FOPID_E_UNSTABLE,   /* |a1| >= 1.0: a section pole on/outside the unit circle */
-    BK_FOPID_E_GAIN,       /* gain_m <= 0, or gain_shift outside [SHIFT_MIN, SHIFT_MAX] */
-    BK_FOPID_E_ALPHA,      /* d_alpha outside (0, 1.0] */
-    BK_FOPID_E_FLAG,       /* d_source not 0/1/2 */
-    BK_FOPID_E_LIMITS,     /* not -1.0 <= u_min < u_max <= 1.0 */
-    BK_FOPID_E_FIXED_GAIN  /* a fixed gain kp/ki/kd negative */
+    BK_FOPID_E_SECTIONS, /* n_sections outside 0..BK_FRAC_MAX_SECTIONS */
+    BK_FOPID_E_COEF, /* |b0| or |b1| > 1.0, or an unused slot not zero */
+    BK_FOPID_E_UNSTABLE, /* |a1| >= 1.0: a section pole on/outside the unit circle */
+    BK_FOPID_E_GAIN, /* gain_m <= 0, or gain_shift outside [SHIFT_MIN, SHIFT_MAX] */
+    BK_FOPID_E_ALPHA, /* d_alpha outside (0, 1.0] */
+    BK_FOPID_E_FLAG, /* d_source not 0/1/2 */
+    BK_FOPID_E_LIMITS, /* not -1.0 <= u_min < u_max <= 1.0 */
+    BK_FOPID_E_FIXED_GAIN /* a fixed gain kp/ki/kd negative */
 } bk_fopid_status_t;
 
 /* Coefficients of one operator (computed and quantised on the host). */
 typedef struct {
-    int32_t kind;       /* BK_FRACOP_INTEGRAL or BK_FRACOP_DERIVATIVE */
-    int32_t order;      /* lambda or mu, Q16.16 in [BK_ORDER_MIN, BK_ORDER_MAX] */
+    int32_t kind; /* BK_FRACOP_INTEGRAL or BK_FRACOP_DERIVATIVE */
+    int32_t order; /* lambda or mu, Q16.16 in [BK_ORDER_MIN, BK_ORDER_MAX] */
     int32_t n_sections; /* 0..BK_FRAC_MAX_SECTIONS (0 <=> order == 1.0) */
-    int32_t gain_m;     /* output gain mantissa, 1..INT32_MAX */
+    int32_t gain_m; /* output gain mantissa, 1..INT32_MAX */
     int32_t gain_shift; /* output gain = gain_m * 2^-gain_shift (see fracop.c) */
     int32_t b0[BK_FRAC_MAX_SECTIONS]; /* Q2.30, |b0| <= 1.0 */
     int32_t b1[BK_FRAC_MAX_SECTIONS]; /* Q2.30, |b1| <= 1.0 */
@@ -98,26 +98,26 @@ typedef struct {
 /* State of one operator (zero = at rest). */
 typedef struct {
     int32_t z[BK_FRAC_MAX_SECTIONS + 1]; /* z[0] input, z[i] section i output, at k-1 (Q8.24) */
-    int32_t r[BK_FRAC_MAX_SECTIONS];     /* error-feedback residues, |r| <= 2^29 */
-    int32_t v2;                          /* last section output at k-2 (derivative) */
+    int32_t r[BK_FRAC_MAX_SECTIONS]; /* error-feedback residues, |r| <= 2^29 */
+    int32_t v2; /* last section output at k-2 (derivative) */
     int32_t spare;
-    int64_t acc;                         /* integral: Q23.40 running integral */
+    int64_t acc; /* integral: Q23.40 running integral */
 } bk_fracop_state_t;
 
 /* One joint's controller parameters (the table's per-joint payload). */
 typedef struct {
-    bk_fracop_coef_t integral;   /* kind BK_FRACOP_INTEGRAL */
+    bk_fracop_coef_t integral; /* kind BK_FRACOP_INTEGRAL */
     bk_fracop_coef_t derivative; /* kind BK_FRACOP_DERIVATIVE */
-    int32_t kp, ki, kd;          /* fixed gains, Q16.16, >= 0 (PID; fuzzy fallback) */
-    int32_t d_alpha;             /* derivative low-pass, Q2.30 in (0, 2^30] */
-    int32_t d_source;            /* BK_D_SOURCE_*: what D^mu acts on (see below) */
-    int32_t u_min, u_max;        /* Q16.16, -65536 <= u_min < u_max <= 65536 */
+    int32_t kp, ki, kd; /* fixed gains, Q16.16, >= 0 (PID; fuzzy fallback) */
+    int32_t d_alpha; /* derivative low-pass, Q2.30 in (0, 2^30] */
+    int32_t d_source; /* BK_D_SOURCE_*: what D^mu acts on (see below) */
+    int32_t u_min, u_max; /* Q16.16, -65536 <= u_min < u_max <= 65536 */
 } bk_fopid_params_t;
 
 typedef struct {
     bk_fracop_state_t integral, derivative;
     int64_t d_filt; /* derivative low-pass state, Q16.46 */
-    int32_t sat;    /* -1 / 0 / +1: did the last output clamp low / no / high */
+    int32_t sat; /* -1 / 0 / +1: did the last output clamp low / no / high */
     int32_t d_prev; /* last low-pass output = round(d_filt / 2^30), Q16.16 */
 } bk_fopid_state_t;
 

@@ -13,8 +13,7 @@
 
 /* The cascade H_f: returns this sample's output v (Q8.24) and the previous one in *v1. */
 static inline int32_t bk_frac_sections(bk_fracop_state_t *restrict s,
-                                       const bk_fracop_coef_t *restrict c, int32_t x,
-                                       int32_t *v1)
+                                       const bk_fracop_coef_t *restrict c, int32_t x, int32_t *v1)
 {
     const int32_t n = c->n_sections;
     int32_t v = bk_shl_sat32(x, BK_SEC_FRAC - BK_SIG_FRAC);
@@ -22,8 +21,8 @@ static inline int32_t bk_frac_sections(bk_fracop_state_t *restrict s,
     for (int32_t i = 0; i < n; i++) {
         const int32_t y1 = s->z[i + 1];
         /* t = acc + 2^29, |acc| < 3 * 2^61 + 2^29: no overflow; y = round(acc / 2^30) */
-        const int64_t t = (int64_t)c->b0[i] * v + (int64_t)c->b1[i] * x1 -
-                          (int64_t)c->a1[i] * y1 + s->r[i] + BK_FRAC_HALF;
+        const int64_t t = (int64_t)c->b0[i] * v + (int64_t)c->b1[i] * x1 - (int64_t)c->a1[i] * y1 +
+                          s->r[i] + BK_FRAC_HALF;
         const int64_t y = bk_shr_floor64(t, BK_COEF_FRAC);
         const int32_t ys = bk_sat32(y);
         /* residue acc - y 2^30 = (t mod 2^30) - 2^29 in [-2^29, 2^29); dropped when the
@@ -51,8 +50,7 @@ static inline int32_t bk_frac_derivative(bk_fracop_state_t *restrict s,
 }
 
 static inline int32_t bk_frac_integral(bk_fracop_state_t *restrict s,
-                                       const bk_fracop_coef_t *restrict c, int32_t x,
-                                       int32_t block)
+                                       const bk_fracop_coef_t *restrict c, int32_t x, int32_t block)
 {
     int32_t v1;
     const int32_t v = bk_frac_sections(s, c, x, &v1);

@@ -21,18 +21,22 @@
 #define BK_FUZZY_CELLS (BK_FUZZY_SETS * BK_FUZZY_SETS)
 #define BK_FUZZY_ONE ((int32_t)1 << 30) /* 1.0 normalised, Q2.30 */
 
-enum { BK_FUZZY_KP = 0, BK_FUZZY_KI = 1, BK_FUZZY_KD = 2 };
+enum {
+    BK_FUZZY_KP = 0,
+    BK_FUZZY_KI = 1,
+    BK_FUZZY_KD = 2
+};
 
 /* The parameters as carried by the table image (see docs/tables.md). */
 typedef struct {
-    int32_t scale_e, scale_de;             /* Q16.16, 1/rad and s/rad, > 0 */
-    int32_t c_e[BK_FUZZY_SETS];           /* Q2.30 centres of e's sets NL..PL */
-    int32_t w_e[BK_FUZZY_SETS];           /* Q2.30 half-widths */
+    int32_t scale_e, scale_de; /* Q16.16, 1/rad and s/rad, > 0 */
+    int32_t c_e[BK_FUZZY_SETS]; /* Q2.30 centres of e's sets NL..PL */
+    int32_t w_e[BK_FUZZY_SETS]; /* Q2.30 half-widths */
     int32_t c_de[BK_FUZZY_SETS];
     int32_t w_de[BK_FUZZY_SETS];
-    uint64_t rule_mask;                    /* bit 7*i_e + i_de set: that cell holds a rule */
-    int32_t rule_k[BK_FUZZY_CELLS][3];    /* consequents (gain format), zero when absent */
-    int32_t fallback[3];                   /* gains when no rule fires */
+    uint64_t rule_mask; /* bit 7*i_e + i_de set: that cell holds a rule */
+    int32_t rule_k[BK_FUZZY_CELLS][3]; /* consequents (gain format), zero when absent */
+    int32_t fallback[3]; /* gains when no rule fires */
 } bk_fuzzy_params_t;
 
 /* Validated scheduler: parameters plus derived constants (reciprocal widths 2^62 / w_i,
@@ -53,8 +57,8 @@ bk_table_status_t bk_fuzzy_init(bk_fuzzy_t *f, const bk_fuzzy_params_t *p);
 void bk_fuzzy_schedule(const bk_fuzzy_t *f, int32_t e, int32_t de, int32_t out[3]);
 
 /* Batch form for host tools and tests: out has 3*n entries. */
-void bk_fuzzy_schedule_batch(const bk_fuzzy_t *f, const int32_t *e, const int32_t *de,
-                              int32_t *out, size_t n);
+void bk_fuzzy_schedule_batch(const bk_fuzzy_t *f, const int32_t *e, const int32_t *de, int32_t *out,
+                             size_t n);
 
 /* Normalised input sat(v·k) in Q2.30 (exposed for tests). */
 int32_t bk_fuzzy_normalise(int32_t v, int32_t scale);

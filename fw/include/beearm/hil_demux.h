@@ -33,7 +33,7 @@ bk_line_side_t bk_line_route(uint8_t type);
 typedef struct {
     bk_decoder_t dec;
     uint32_t frames[2]; /* valid frames routed to the host / the plant */
-    uint32_t dropped;   /* malformed frames, all reasons (per reason: dec.dropped) */
+    uint32_t dropped; /* malformed frames, all reasons (per reason: dec.dropped) */
 } bk_line_demux_t;
 
 void bk_line_demux_init(bk_line_demux_t *d);

@@ -52,8 +52,7 @@ int bk_ik_nearest(const double T[16], const double seed[6], double q_out[6]);
 /* n independent bk_ik_nearest calls (T: n*16, seed and q_out: n*6, status: n codes);
  * returns the number of failed poses, or BK_E_BADARG (n < 0, NULL array; nothing
  * written).  For batch use from the host (ctypes, benchmarks). */
-int bk_ik_nearest_batch(int n, const double *T, const double *seed, double *q_out,
-                        int *status);
+int bk_ik_nearest_batch(int n, const double *T, const double *seed, double *q_out, int *status);
 
 /* 1 if every q_i is within its limits (+ BK_LIMIT_TOL_RAD) and finite, else 0. */
 int bk_within_limits(const double q[6]);

@@ -32,9 +32,9 @@
 enum bk_osal_status {
     BK_OSAL_OK = 0,
     BK_OSAL_ETIMEOUT = -1, /* nothing arrived before the timeout */
-    BK_OSAL_EFULL = -2,    /* queue full (the item was not enqueued) */
-    BK_OSAL_EARG = -3,     /* bad argument (NULL, zero size, stack too small) */
-    BK_OSAL_ESYS = -4,     /* the OS refused (out of OS resources, permission) */
+    BK_OSAL_EFULL = -2, /* queue full (the item was not enqueued) */
+    BK_OSAL_EARG = -3, /* bad argument (NULL, zero size, stack too small) */
+    BK_OSAL_ESYS = -4, /* the OS refused (out of OS resources, permission) */
 };
 
 /* Symbolic priorities, highest first.  Rate-monotonic: the 1–10 kHz control loop
@@ -77,7 +77,7 @@ int bk_osal_queue_recv(bk_osal_queue_t *q, void *item, uint64_t timeout_ns);
  * the plant link / pacing timer (POSIX); the control task waits on it.  The count lets
  * the waiter detect ticks it missed (deadline overrun) instead of silently merging them. */
 int bk_osal_event_init(bk_osal_event_t *e);
-void bk_osal_event_signal(bk_osal_event_t *e);          /* task context */
+void bk_osal_event_signal(bk_osal_event_t *e); /* task context */
 void bk_osal_event_signal_from_isr(bk_osal_event_t *e); /* interrupt context */
 /* Wait for at least one signal; returns the number of signals consumed (≥ 1), or
  * BK_OSAL_ETIMEOUT. */

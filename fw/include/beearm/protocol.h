@@ -23,14 +23,14 @@
 #include "beearm/gen/protocol_ids.h"
 
 typedef enum {
-    BK_RX_NONE = 0,     /* byte absorbed, no frame ended (or idle 0x00) */
-    BK_RX_FRAME,        /* valid frame in *out */
-    BK_RX_OVERSIZE,     /* dropped: more than BK_PROTO_MAX_RAW decoded bytes */
-    BK_RX_BAD_COBS,     /* dropped: delimiter inside a COBS block */
-    BK_RX_RUNT,         /* dropped: shorter than header + CRC */
-    BK_RX_BAD_CRC,      /* dropped: CRC-16 mismatch */
+    BK_RX_NONE = 0, /* byte absorbed, no frame ended (or idle 0x00) */
+    BK_RX_FRAME, /* valid frame in *out */
+    BK_RX_OVERSIZE, /* dropped: more than BK_PROTO_MAX_RAW decoded bytes */
+    BK_RX_BAD_COBS, /* dropped: delimiter inside a COBS block */
+    BK_RX_RUNT, /* dropped: shorter than header + CRC */
+    BK_RX_BAD_CRC, /* dropped: CRC-16 mismatch */
     BK_RX_UNKNOWN_TYPE, /* dropped: type not in the catalogue */
-    BK_RX_BAD_LENGTH,   /* dropped: body length not allowed for the type */
+    BK_RX_BAD_LENGTH, /* dropped: body length not allowed for the type */
 } bk_rx_t;
 
 #define BK_RX_DROP_FIRST BK_RX_OVERSIZE
@@ -46,13 +46,13 @@ typedef struct {
 
 typedef struct {
     uint8_t buf[BK_PROTO_MAX_RAW];
-    uint16_t len;       /* decoded bytes in buf */
-    uint8_t remaining;  /* data bytes left in the current COBS block */
-    uint8_t code;       /* current block's code byte (0xFF: no implied zero) */
-    uint8_t started;    /* a non-zero byte arrived since the last delimiter */
-    uint8_t overflow;   /* frame exceeded buf: skip to the delimiter */
-    uint32_t frames;                       /* valid frames delivered */
-    uint32_t dropped[BK_RX_DROP_COUNT];    /* by reason, index = verdict - FIRST */
+    uint16_t len; /* decoded bytes in buf */
+    uint8_t remaining; /* data bytes left in the current COBS block */
+    uint8_t code; /* current block's code byte (0xFF: no implied zero) */
+    uint8_t started; /* a non-zero byte arrived since the last delimiter */
+    uint8_t overflow; /* frame exceeded buf: skip to the delimiter */
+    uint32_t frames; /* valid frames delivered */
+    uint32_t dropped[BK_RX_DROP_COUNT]; /* by reason, index = verdict - FIRST */
 } bk_decoder_t;
 
 void bk_decoder_init(bk_decoder_t *d);
@@ -90,9 +90,9 @@ const char *bk_fault_text(uint8_t code);
  * frame to frames[] as type, flags, seq(le16), body_len(le16), body (up to frames_cap
  * bytes; *frames_len gets the bytes used); counters[0] = frames, counters[1..6] = the
  * drops in bk_rx_t order.  Returns the number of verdicts (may exceed max_verdicts). */
-size_t bk_proto_decode_all(const uint8_t *stream, size_t n, uint8_t *verdicts,
-                           size_t max_verdicts, uint8_t *frames, size_t frames_cap,
-                           size_t *frames_len, uint32_t counters[1 + BK_RX_DROP_COUNT]);
+size_t bk_proto_decode_all(const uint8_t *stream, size_t n, uint8_t *verdicts, size_t max_verdicts,
+                           uint8_t *frames, size_t frames_cap, size_t *frames_len,
+                           uint32_t counters[1 + BK_RX_DROP_COUNT]);
 
 /* Flat int64 views of bodies via the generated structs (fw/include/beearm/gen/protocol_values.c):
  * returns the number of values / the body length, or -1. */

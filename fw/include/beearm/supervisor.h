@@ -63,61 +63,61 @@
  * phase stuck, x4 decoding sees only the other phase's edges, each a legal step that
  * reverses the last: the count alternates between two values, QEPn_STATUS.SAME_DIR
  * stays 0 and no QERR is ever raised, while the motor runs away. */
-#define BK_SUP_ENC_TICKS 20u    /* window: consecutive ticks (<= 32) */
-#define BK_SUP_ENC_DUTY 8192    /* |duty| threshold, Q16.16 of full scale (0.125) */
-#define BK_SUP_ENC_CHANGES 2u   /* ticks of the window whose count changed, at least */
+#define BK_SUP_ENC_TICKS 20u /* window: consecutive ticks (<= 32) */
+#define BK_SUP_ENC_DUTY 8192 /* |duty| threshold, Q16.16 of full scale (0.125) */
+#define BK_SUP_ENC_CHANGES 2u /* ticks of the window whose count changed, at least */
 
 typedef struct {
-    uint32_t period_ns;              /* nominal tick period */
-    uint32_t deadline_ns;            /* execution budget per tick (<= period_ns) */
+    uint32_t period_ns; /* nominal tick period */
+    uint32_t deadline_ns; /* execution budget per tick (<= period_ns) */
     uint16_t max_consecutive_misses; /* misses tolerated in a row (0: first miss faults) */
-    uint32_t link_timeout_ticks;     /* plant/encoder silence before LINK_LOSS (>= 1) */
-    uint32_t host_timeout_ticks;     /* host silence before LINK_LOSS (0: not checked) */
+    uint32_t link_timeout_ticks; /* plant/encoder silence before LINK_LOSS (>= 1) */
+    uint32_t host_timeout_ticks; /* host silence before LINK_LOSS (0: not checked) */
     int32_t following_error_max[BK_SUP_JOINTS]; /* rad Q16.16, > 0 */
-    int32_t q_min[BK_SUP_JOINTS];               /* rad Q16.16 */
-    int32_t q_max[BK_SUP_JOINTS];               /* rad Q16.16, >= q_min */
+    int32_t q_min[BK_SUP_JOINTS]; /* rad Q16.16 */
+    int32_t q_max[BK_SUP_JOINTS]; /* rad Q16.16, >= q_min */
 } bk_sup_config_t;
 
 typedef struct {
-    uint64_t t_sched_ns;   /* when this tick should have started (monotonic) */
-    uint64_t t_start_ns;   /* when it did start */
-    uint32_t tick;         /* this tick's number: the FPGA tick count of its encoder
+    uint64_t t_sched_ns; /* when this tick should have started (monotonic) */
+    uint64_t t_start_ns; /* when it did start */
+    uint32_t tick; /* this tick's number: the FPGA tick count of its encoder
                             * snapshot (SIL/HIL: the plant's hil_sense tick), the one
                             * counter that telemetry and latched faults both report */
-    uint8_t plant_fresh;   /* a new encoder snapshot / hil_sense arrived for this tick */
-    uint8_t host_fresh;    /* a valid host frame arrived since the last tick */
-    uint8_t tables_valid;  /* active tables passed validation */
+    uint8_t plant_fresh; /* a new encoder snapshot / hil_sense arrived for this tick */
+    uint8_t host_fresh; /* a valid host frame arrived since the last tick */
+    uint8_t tables_valid; /* active tables passed validation */
     uint8_t watchdog_configured;
     uint8_t watchdog_bitten; /* FPGA watchdog status: expired */
-    uint8_t qerr_mask;       /* bit j: quadrature error on joint j (sticky in the FPGA) */
-    int32_t q_target[BK_SUP_JOINTS];   /* rad Q16.16 */
+    uint8_t qerr_mask; /* bit j: quadrature error on joint j (sticky in the FPGA) */
+    int32_t q_target[BK_SUP_JOINTS]; /* rad Q16.16 */
     int32_t q_measured[BK_SUP_JOINTS]; /* rad Q16.16 */
     /* stuck-phase detector (ENCODER): */
-    int32_t enc_count[BK_SUP_JOINTS];  /* this snapshot's counts (any offset) */
-    uint8_t same_dir_mask;             /* bit j: QEPn_STATUS.SAME_DIR read this tick */
-    int32_t duty_prev[BK_SUP_JOINTS];  /* duties written last tick, applied over the
+    int32_t enc_count[BK_SUP_JOINTS]; /* this snapshot's counts (any offset) */
+    uint8_t same_dir_mask; /* bit j: QEPn_STATUS.SAME_DIR read this tick */
+    int32_t duty_prev[BK_SUP_JOINTS]; /* duties written last tick, applied over the
                                         * period this snapshot closes (Q16.16, ±1.0 =
                                         * full scale) */
 } bk_sup_inputs_t;
 
 typedef struct {
-    uint8_t drive;          /* 1: controller duties may be written; 0: write zeros */
-    uint8_t just_armed;     /* first tick after arming: reset controller state */
-    uint8_t fault_now;      /* a fault latched during this call (send the FAULT message) */
+    uint8_t drive; /* 1: controller duties may be written; 0: write zeros */
+    uint8_t just_armed; /* first tick after arming: reset controller state */
+    uint8_t fault_now; /* a fault latched during this call (send the FAULT message) */
     uint8_t watchdog_rearm; /* HAL must clear/re-arm the FPGA watchdog (after clear) */
 } bk_sup_out_t;
 
 typedef struct {
     uint32_t exec_min_ns, exec_mean_ns, exec_max_ns; /* since reset; 0 before any tick */
-    uint32_t jitter_max_ns;                          /* max |t_start − t_sched| */
-    uint32_t deadline_misses;                        /* total since reset */
-    uint32_t ticks;                                  /* completed ticks since reset */
+    uint32_t jitter_max_ns; /* max |t_start − t_sched| */
+    uint32_t deadline_misses; /* total since reset */
+    uint32_t ticks; /* completed ticks since reset */
 } bk_sup_metrics_t;
 
 typedef struct {
-    uint8_t code;   /* BK_FAULT_* (NONE when no fault) */
-    uint8_t joint;  /* 0..5, 255: not joint-specific */
-    uint32_t tick;  /* number of the tick in which it latched (or, raised between
+    uint8_t code; /* BK_FAULT_* (NONE when no fault) */
+    uint8_t joint; /* 0..5, 255: not joint-specific */
+    uint32_t tick; /* number of the tick in which it latched (or, raised between
                      * ticks, of the latest tick): bk_sup_inputs_t.tick */
     int32_t detail; /* per code: FOLLOWING_ERROR target − measured, JOINT_LIMIT measured
                      * angle (rad Q16.16); DEADLINE_MISS the tick's exec time (ns);
@@ -129,23 +129,23 @@ typedef struct {
 typedef struct {
     bk_sup_config_t cfg;
     uint8_t cfg_ok;
-    uint8_t state;         /* BK_STATE_* */
-    bk_sup_fault_t fault;  /* latched fault (code NONE unless state FAULT) */
+    uint8_t state; /* BK_STATE_* */
+    bk_sup_fault_t fault; /* latched fault (code NONE unless state FAULT) */
     bk_sup_fault_t last_cleared;
-    uint32_t tick;         /* number of the latest tick begun (bk_sup_inputs_t.tick) */
-    uint8_t in_tick;       /* between tick_begin and tick_end */
-    uint8_t tick_late;     /* this tick started more than a period late */
-    uint8_t arm_pending;   /* armed since the last tick_begin */
+    uint32_t tick; /* number of the latest tick begun (bk_sup_inputs_t.tick) */
+    uint8_t in_tick; /* between tick_begin and tick_end */
+    uint8_t tick_late; /* this tick started more than a period late */
+    uint8_t arm_pending; /* armed since the last tick_begin */
     uint8_t rearm_pending; /* watchdog re-arm to report */
     uint8_t plant_seen;
     uint16_t consecutive_misses;
     uint32_t ticks_since_plant, ticks_since_host;
     /* stuck-phase detector, per joint: window length, count range, change history */
     uint8_t enc_run[BK_SUP_JOINTS];
-    uint8_t enc_have;                    /* enc_last holds a snapshot */
+    uint8_t enc_have; /* enc_last holds a snapshot */
     int32_t enc_lo[BK_SUP_JOINTS], enc_hi[BK_SUP_JOINTS], enc_last[BK_SUP_JOINTS];
     uint32_t enc_changed[BK_SUP_JOINTS]; /* bit k: the count changed k fresh ticks ago */
-    bk_sup_inputs_t last;  /* inputs of the latest tick (arming preconditions) */
+    bk_sup_inputs_t last; /* inputs of the latest tick (arming preconditions) */
     /* metrics */
     uint64_t exec_sum_ns;
     uint32_t exec_min_ns, exec_max_ns, jitter_max_ns, misses, metric_ticks;

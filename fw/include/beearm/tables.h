@@ -23,16 +23,16 @@
 /* Per-joint supervisor limits (Q16.16 rad, rad/s). */
 typedef struct {
     int32_t pos_min, pos_max; /* soft position limits, pos_min < pos_max */
-    int32_t vel_max;          /* > 0 */
-    int32_t err_max;          /* following-error limit, > 0 */
+    int32_t vel_max; /* > 0 */
+    int32_t err_max; /* following-error limit, > 0 */
 } bk_joint_limits_t;
 
 typedef struct {
-    uint32_t kind;  /* BK_TABLE_KIND_* */
+    uint32_t kind; /* BK_TABLE_KIND_* */
     uint32_t ts_ns; /* sample period the operators were designed for */
     bk_fopid_params_t ctrl[BK_TABLE_JOINTS];
     bk_joint_limits_t limits[BK_TABLE_JOINTS];
-    bk_ff_joint_t ff[BK_TABLE_JOINTS];        /* feedforward blocks (Q8.24) */
+    bk_ff_joint_t ff[BK_TABLE_JOINTS]; /* feedforward blocks (Q8.24) */
     int32_t gravity[BK_TABLE_GRAVITY_COUNT]; /* θ_g (Q8.24), the table-level gravity block */
     int32_t ff_on; /* set by the parser: some ff_tau/ff_v/ff_c/ff_a or θ_g is non-zero */
     int32_t spare;
@@ -61,8 +61,7 @@ const uint8_t *bk_table_default_image(uint32_t kind, size_t *len);
  * img[0..n), n = 0..len-1.  work is a caller-provided staging table. */
 void bk_table_sweep_flips(const uint8_t *img, size_t len, uint8_t *scratch, bk_table_t *work,
                           uint8_t *status);
-void bk_table_sweep_truncations(const uint8_t *img, size_t len, bk_table_t *work,
-                                uint8_t *status);
+void bk_table_sweep_truncations(const uint8_t *img, size_t len, bk_table_t *work, uint8_t *status);
 
 /* Joint j's validated scheduler in a parsed table (NULL if j is out of range or the
  * table's kind has none). */

@@ -47,14 +47,14 @@ typedef struct {
     int n;
     int sync;
     double q0[BK_TRAJ_AXES], q1[BK_TRAJ_AXES];
-    double sgn[BK_TRAJ_AXES];  /* +1 / -1 direction */
+    double sgn[BK_TRAJ_AXES]; /* +1 / -1 direction */
     double dist[BK_TRAJ_AXES]; /* |q1 - q0| */
-    double acc[BK_TRAJ_AXES];  /* acceleration used (<= a_max) */
-    double vc[BK_TRAJ_AXES];   /* cruise velocity (<= v_max) */
-    double ta[BK_TRAJ_AXES];   /* ramp time (<= T/2) */
-    double T;                  /* duration, s */
-    double ts;                 /* sample period, s (0: continuous) */
-    int64_t n_periods;         /* T / ts when ts > 0 */
+    double acc[BK_TRAJ_AXES]; /* acceleration used (<= a_max) */
+    double vc[BK_TRAJ_AXES]; /* cruise velocity (<= v_max) */
+    double ta[BK_TRAJ_AXES]; /* ramp time (<= T/2) */
+    double T; /* duration, s */
+    double ts; /* sample period, s (0: continuous) */
+    int64_t n_periods; /* T / ts when ts > 0 */
 } bk_traj_joint;
 
 /* Plan q0 -> q1 under per-joint v_max, a_max.  sync: BK_TRAJ_SYNC_TIME or _PHASE. */
@@ -64,15 +64,18 @@ int bk_traj_joint_plan(bk_traj_joint *plan, const double q0[BK_TRAJ_AXES],
 
 /* Position, velocity, acceleration of every axis at time t (s); qd/qdd may be NULL.
  * A NaN t is treated as t <= 0 (q0). */
-void bk_traj_joint_eval(const bk_traj_joint *plan, double t, double *q, double *qd,
-                        double *qdd);
+void bk_traj_joint_eval(const bk_traj_joint *plan, double t, double *q, double *qd, double *qdd);
 
-enum { BK_PATH_NONE = 0, BK_PATH_LINE = 1, BK_PATH_CIRCLE = 2 };
+enum {
+    BK_PATH_NONE = 0,
+    BK_PATH_LINE = 1,
+    BK_PATH_CIRCLE = 2
+};
 
 typedef struct {
     int kind;
     bk_traj_joint prof; /* n = 1: s(t) in mm (line) or rad (circle) */
-    double R[9];        /* orientation at s = 0, row-major */
+    double R[9]; /* orientation at s = 0, row-major */
     /* line */
     double p0[3], p1[3], length;
     /* circle */
@@ -83,28 +86,31 @@ typedef struct {
 
 typedef struct {
     double centre[3]; /* mm */
-    double radius;    /* mm, > 0 */
-    int by_axes;      /* 0: plane from normal[]; 1: from axis_u[], axis_v[] */
+    double radius; /* mm, > 0 */
+    int by_axes; /* 0: plane from normal[]; 1: from axis_u[], axis_v[] */
     double normal[3];
     double axis_u[3], axis_v[3]; /* need not be unit or orthogonal, not parallel */
-    double period;               /* s per turn at cruise, or 0 to use speed */
-    double speed;                /* mm/s at cruise when period is 0 */
-    double accel;                /* mm/s^2, tangential ramp */
-    double turns;                /* revolutions; negative: v -> u direction */
-    double phase;                /* rad, start angle from u towards v */
-    int rotate;                  /* 0: constant orientation R; 1: R turned about n by s */
-    double R[9];                 /* orientation, row-major rotation matrix */
-    double ts;                   /* s: sample period (0: continuous) */
+    double period; /* s per turn at cruise, or 0 to use speed */
+    double speed; /* mm/s at cruise when period is 0 */
+    double accel; /* mm/s^2, tangential ramp */
+    double turns; /* revolutions; negative: v -> u direction */
+    double phase; /* rad, start angle from u towards v */
+    int rotate; /* 0: constant orientation R; 1: R turned about n by s */
+    double R[9]; /* orientation, row-major rotation matrix */
+    double ts; /* s: sample period (0: continuous) */
 } bk_circle_spec;
 
-int bk_path_line_init(bk_path *path, const double p0[3], const double p1[3],
-                      const double R[9], double speed, double accel, double ts);
+int bk_path_line_init(bk_path *path, const double p0[3], const double p1[3], const double R[9],
+                      double speed, double accel, double ts);
 int bk_path_circle_init(bk_path *path, const bk_circle_spec *spec);
 
 /* Pose at time t (s) into T_out (row-major 4x4).  BK_TRAJ_ENULL / EGEOM if uninitialised. */
 int bk_path_eval(const bk_path *path, double t, double T_out[16]);
 
-static inline double bk_path_duration(const bk_path *path) { return path->prof.T; }
+static inline double bk_path_duration(const bk_path *path)
+{
+    return path->prof.T;
+}
 
 /* Streaming Cartesian -> joint converter for a control loop: one bk_ik_nearest per call.
  * Samples k = 0 .. n_samples-1 at t = k * ts (ts = the path's, which must be > 0). */
@@ -112,13 +118,13 @@ typedef struct {
     const bk_path *path;
     double vmax[BK_TRAJ_AXES], amax[BK_TRAJ_AXES], jump_max, ts;
     int64_t n_samples; /* n_periods + 1 */
-    int64_t next;      /* index of the next sample to emit */
-    int64_t solved;    /* samples solved so far (next + 1 while streaming) */
+    int64_t next; /* index of the next sample to emit */
+    int64_t solved; /* samples solved so far (next + 1 while streaming) */
     double q[3][BK_TRAJ_AXES]; /* q[next-1], q[next], q[next+1] */
-    int status;        /* 0 while healthy, then the sticky error (BK_TRAJ_E*) */
+    int status; /* 0 while healthy, then the sticky error (BK_TRAJ_E*) */
     int64_t err_index; /* first failing sample (-1 if none) */
-    int err_joint;     /* 0-based joint of a jump / limit error (-1 if none) */
-    int ik_status;     /* bk_ik_nearest's code of an BK_TRAJ_EIK failure */
+    int err_joint; /* 0-based joint of a jump / limit error (-1 if none) */
+    int ik_status; /* bk_ik_nearest's code of an BK_TRAJ_EIK failure */
 } bk_path_ik;
 
 /* Start converting path (seeded with seed, e.g. the measured joints); jump_max 0 means

@@ -103,16 +103,27 @@ void Vbeearm_core___024root___nba_sequent__TOP__0(Vbeearm_core___024root *vlSelf
 #define COSIM_MODEL "reset_pin"
 #endif
 
-namespace {
+namespace
+{
 
 constexpr int NJ = BK_SIL_CHANNELS;
 constexpr uint64_t NS_PER_CYCLE = 1000000000ull / BEEARM_CLK_HZ;
 constexpr uint64_t COSIM_EDGE_MARGIN = 32; /* last encoder edge at least this before the tick */
-constexpr uint64_t COSIM_PRESET_GAP = 16;  /* clocks between the preset's phase steps */
+constexpr uint64_t COSIM_PRESET_GAP = 16; /* clocks between the preset's phase steps */
 
-enum Bridge { BR_PWM_DIR = 0, BR_LAP = 1, BR_IN1_IN2 = 2 };
+enum Bridge {
+    BR_PWM_DIR = 0,
+    BR_LAP = 1,
+    BR_IN1_IN2 = 2
+};
 constexpr uint32_t PAT_NONE = 0xffffffffu; /* no pin sample in the current run */
-enum FaultKind { F_NOPET, F_HANG, F_LATE, F_GLITCH, F_STUCK };
+enum FaultKind {
+    F_NOPET,
+    F_HANG,
+    F_LATE,
+    F_GLITCH,
+    F_STUCK
+};
 struct Fault {
     FaultKind kind;
     int joint;
@@ -131,19 +142,19 @@ struct Sim {
     Vbeearm_core *top = nullptr;
     Vbeearm_core___024root *r = nullptr;
     bool fast = true, dirty = true;
-    uint64_t now = 0;          /* posedges since the model was built */
+    uint64_t now = 0; /* posedges since the model was built */
     Bridge bridge = BR_PWM_DIR;
-    uint32_t deadtime = 25;    /* lap: PWMn_CONFIG.DEADTIME the bridge substitutes */
+    uint32_t deadtime = 25; /* lap: PWMn_CONFIG.DEADTIME the bridge substitutes */
     uint64_t config_rewrites = 0;
     bool preset = true;
     int64_t motor_counts[NJ];
     /* encoder generator */
-    int64_t gen[NJ];           /* absolute count the pins show */
-    int64_t from[NJ], to[NJ];  /* pass 2: count(k) -> count(k+1) */
+    int64_t gen[NJ]; /* absolute count the pins show */
+    int64_t from[NJ], to[NJ]; /* pass 2: count(k) -> count(k+1) */
     uint64_t span_t0 = 0, span_len = 0;
     bool moving = false;
     uint64_t enc_due = UINT64_MAX; /* pass 2: S.now of the next encoder step of any joint */
-    uint64_t enc_next[NJ];         /* per joint: span time t of its next step */
+    uint64_t enc_next[NJ]; /* per joint: span time t of its next step */
     /* drive pins, run-length accumulated (sample_pins): the packed pattern of the last
      * sample and how many samples since it began that are not yet in `acc` */
     uint32_t pat = PAT_NONE;
@@ -160,7 +171,7 @@ struct Sim {
     int64_t saved_gen[NJ];
     /* session */
     bool started = false;
-    uint32_t plant_tick = 0;   /* plant tick of the current period */
+    uint32_t plant_tick = 0; /* plant tick of the current period */
     uint64_t last_sim_ns = 0;
     std::vector<Fault> faults;
     bool hang = false, nopet = false, late = false;
@@ -172,7 +183,7 @@ struct Sim {
     /* pass 1 by periodicity (see bk_hal_sil_actuation) */
     bool predict = true;
     uint64_t last_edge = 0, period_len = 0, last_arm_cycle = 0, predicted = 0;
-    unsigned unsure = 2;         /* periods that must be simulated in full (start, TICK writes) */
+    unsigned unsure = 2; /* periods that must be simulated in full (start, TICK writes) */
     uint32_t pwm_period[NJ], pwm_hold = 0;
     uint32_t pwm_deadtime[NJ] = {}; /* PWMn_CONFIG.DEADTIME as last written (LAP's on-delay) */
     bool pwm_period_dirty = false;
@@ -187,7 +198,10 @@ struct Sim {
 
 Sim S;
 
-int64_t mod(int64_t a, int64_t n) { return ((a % n) + n) % n; }
+int64_t mod(int64_t a, int64_t n)
+{
+    return ((a % n) + n) % n;
+}
 
 /* x4 Gray code: count 0,1,2,3 -> AB 00, 10, 11, 01 (A leading B counts up). */
 void set_encoder_pins()
@@ -196,7 +210,8 @@ void set_encoder_pins()
     for (int j = 0; j < NJ; j++) {
         int64_t p = mod(S.gen[j], 4);
         uint8_t aj = (p == 1 || p == 2), bj = (p == 2 || p == 3);
-        if (S.stuck_mask & (1u << j)) aj = (S.stuck_a >> j) & 1u;
+        if (S.stuck_mask & (1u << j))
+            aj = (S.stuck_a >> j) & 1u;
         a |= (uint8_t)(aj << j);
         b |= (uint8_t)(bj << j);
         z |= (uint8_t)((mod(S.gen[j], S.motor_counts[j]) == 0) << j);
@@ -213,8 +228,10 @@ void set_encoder_pins()
  * brake, coast and dead-time freewheeling are all 0 V here, docs/cosim.md). */
 inline int level(unsigned a, unsigned b, unsigned en)
 {
-    if (!en) return 0;
-    if (S.bridge == BR_PWM_DIR) return a ? (b ? -1 : 1) : 0;
+    if (!en)
+        return 0;
+    if (S.bridge == BR_PWM_DIR)
+        return a ? (b ? -1 : 1) : 0;
     return (a && !b) ? 1 : (!a && b) ? -1 : 0;
 }
 
@@ -222,7 +239,10 @@ inline int level(unsigned a, unsigned b, unsigned en)
  * period: sample_pins() compares the packed pins with the last sample's and only counts
  * the run; the run is added to `acc` (its pattern's level × its length) when the pins
  * change or `acc` is needed (flush_pins).  Exactly the per-sample sums. */
-inline uint32_t pins_now() { return (uint32_t)S.r->drv_a | (uint32_t)S.r->drv_b << 8 | (uint32_t)S.r->drv_en << 16; }
+inline uint32_t pins_now()
+{
+    return (uint32_t)S.r->drv_a | (uint32_t)S.r->drv_b << 8 | (uint32_t)S.r->drv_en << 16;
+}
 
 void flush_pins()
 {
@@ -230,7 +250,8 @@ void flush_pins()
         unsigned a = S.pat & 0xffu, b = (S.pat >> 8) & 0xffu, en = S.pat >> 16;
         int64_t n = (int64_t)S.run;
         for (int j = 0; j < NJ; j++) {
-            if (!((en >> j) & 1u)) continue;
+            if (!((en >> j) & 1u))
+                continue;
             S.acc.level[j] += n * level((a >> j) & 1u, (b >> j) & 1u, 1);
             S.acc.en_cycles[j] += (uint64_t)n;
         }
@@ -261,7 +282,8 @@ void pins_changed(uint32_t p)
 inline void sample_pins()
 {
     uint32_t p = pins_now();
-    if (p != S.pat) pins_changed(p);
+    if (p != S.pat)
+        pins_changed(p);
     S.run++;
 }
 
@@ -269,7 +291,8 @@ void settle()
 {
     if (S.fast) {
 #ifndef COSIM_PUBLIC_EVAL_ONLY
-        if (S.dirty) Vbeearm_core___024root___ico_sequent__TOP__0(S.r);
+        if (S.dirty)
+            Vbeearm_core___024root___ico_sequent__TOP__0(S.r);
 #endif
     } else {
         S.top->clk = 0;
@@ -312,20 +335,25 @@ uint64_t enc_done(uint64_t t, uint64_t n)
 /* The first span time after t at which done() exceeds `done` (UINT64_MAX: never). */
 uint64_t enc_next_change(uint64_t t, uint64_t done, uint64_t n)
 {
-    if (done >= n) return UINT64_MAX;
-    uint64_t c = ((2 * done + 1) * S.span_len + 2 * n - 1) / (2 * n); /* ceil((2·done+1)·len / 2n) */
-    if (c > S.span_len) c = S.span_len;
+    if (done >= n)
+        return UINT64_MAX;
+    uint64_t c =
+        ((2 * done + 1) * S.span_len + 2 * n - 1) / (2 * n); /* ceil((2·done+1)·len / 2n) */
+    if (c > S.span_len)
+        c = S.span_len;
     return c > t ? c : t + 1;
 }
 
 void advance_encoders()
 {
-    if (!S.moving || S.now < S.enc_due) return;
+    if (!S.moving || S.now < S.enc_due)
+        return;
     uint64_t t = S.now - S.span_t0, due = UINT64_MAX;
     bool any = false;
     for (int j = 0; j < NJ; j++) {
         int64_t d = S.to[j] - S.from[j];
-        if (d == 0) continue;
+        if (d == 0)
+            continue;
         uint64_t n = (uint64_t)(d < 0 ? -d : d);
         if (S.enc_next[j] <= t) {
             uint64_t done = enc_done(t, n);
@@ -336,16 +364,19 @@ void advance_encoders()
             }
             S.enc_next[j] = enc_next_change(t, done, n);
         }
-        if (S.enc_next[j] < due) due = S.enc_next[j];
+        if (S.enc_next[j] < due)
+            due = S.enc_next[j];
     }
     S.enc_due = due == UINT64_MAX ? UINT64_MAX : S.span_t0 + due;
-    if (any) set_encoder_pins();
+    if (any)
+        set_encoder_pins();
 }
 
 /* Start of a pass-2 span: every joint's generator is due at once. */
 void start_encoders()
 {
-    for (int j = 0; j < NJ; j++) S.enc_next[j] = 0;
+    for (int j = 0; j < NJ; j++)
+        S.enc_next[j] = 0;
     S.enc_due = S.span_t0;
     S.moving = true;
 }
@@ -356,8 +387,10 @@ void start_encoders()
 bool run_to_tick(bool encoders, uint64_t limit)
 {
     for (uint64_t i = 0; i < limit; i++) {
-        if (encoders) advance_encoders();
-        if (step()) return true;
+        if (encoders)
+            advance_encoders();
+        if (step())
+            return true;
         sample_pins();
     }
     return false;
@@ -432,7 +465,8 @@ uint32_t axi_read(uint32_t off)
             S.dirty = true;
         }
         if (r_hs) {
-            if (resp) S.slverr++;
+            if (resp)
+                S.slverr++;
             return v;
         }
     }
@@ -454,11 +488,15 @@ void axi_write(uint32_t off, uint32_t v)
         bool b_hs = S.r->s_axi_bvalid && S.r->s_axi_bready;
         unsigned resp = S.r->s_axi_bresp;
         Hs h = bus_clock();
-        if (h.aw) S.r->s_axi_awvalid = 0;
-        if (h.w) S.r->s_axi_wvalid = 0;
-        if (h.aw || h.w) S.dirty = true;
+        if (h.aw)
+            S.r->s_axi_awvalid = 0;
+        if (h.w)
+            S.r->s_axi_wvalid = 0;
+        if (h.aw || h.w)
+            S.dirty = true;
         if (b_hs) {
-            if (resp) S.slverr++;
+            if (resp)
+                S.slverr++;
             return;
         }
     }
@@ -476,10 +514,12 @@ void parse_faults(const char *s)
         size_t e = all.find(',', pos);
         std::string f = all.substr(pos, e == std::string::npos ? std::string::npos : e - pos);
         pos = e == std::string::npos ? all.size() : e + 1;
-        if (f.empty()) continue;
+        if (f.empty())
+            continue;
         Fault x{F_NOPET, -1, 0, false};
         size_t at = f.find('@');
-        if (at == std::string::npos) goto bad;
+        if (at == std::string::npos)
+            goto bad;
         x.tick = (uint32_t)std::strtoul(f.c_str() + at + 1, nullptr, 10);
         {
             std::string name = f.substr(0, at);
@@ -487,14 +527,21 @@ void parse_faults(const char *s)
             if (colon != std::string::npos) {
                 x.joint = std::atoi(name.c_str() + colon + 1);
                 name = name.substr(0, colon);
-                if (x.joint < 0 || x.joint >= NJ) goto bad;
+                if (x.joint < 0 || x.joint >= NJ)
+                    goto bad;
             }
-            if (name == "nopet") x.kind = F_NOPET;
-            else if (name == "hang") x.kind = F_HANG;
-            else if (name == "late") x.kind = F_LATE;
-            else if (name == "glitch" && x.joint >= 0) x.kind = F_GLITCH;
-            else if (name == "stuck" && x.joint >= 0) x.kind = F_STUCK;
-            else goto bad;
+            if (name == "nopet")
+                x.kind = F_NOPET;
+            else if (name == "hang")
+                x.kind = F_HANG;
+            else if (name == "late")
+                x.kind = F_LATE;
+            else if (name == "glitch" && x.joint >= 0)
+                x.kind = F_GLITCH;
+            else if (name == "stuck" && x.joint >= 0)
+                x.kind = F_STUCK;
+            else
+                goto bad;
         }
         S.faults.push_back(x);
         continue;
@@ -508,39 +555,45 @@ double process_cpu_s()
 {
     rusage ru;
     getrusage(RUSAGE_SELF, &ru);
-    return (double)ru.ru_utime.tv_sec + 1e-6 * (double)ru.ru_utime.tv_usec + (double)ru.ru_stime.tv_sec +
-           1e-6 * (double)ru.ru_stime.tv_usec;
+    return (double)ru.ru_utime.tv_sec + 1e-6 * (double)ru.ru_utime.tv_usec +
+           (double)ru.ru_stime.tv_sec + 1e-6 * (double)ru.ru_stime.tv_usec;
 }
 
 void write_stats()
 {
-    if (S.stats_path.empty()) return;
+    if (S.stats_path.empty())
+        return;
     FILE *f = std::fopen(S.stats_path.c_str(), "w");
-    if (!f) return;
-    std::fprintf(f,
-                 "{\"backend\": \"cosim\", \"model\": \"%s\", \"eval\": \"%s\", \"bridge\": %d, \"preset\": %d,\n"
-                 " \"cycles\": %llu, \"cycles_evaluated\": %llu, \"pass1_cycles\": %llu, \"ticks\": %llu,\n"
-                 " \"rtl_wall_s\": %.6f, \"reads\": %llu, \"writes\": %llu, \"bus_cycles\": %llu,\n"
-                 " \"tick_bus_cycles_max\": %llu, \"slverr\": %llu, \"voltage_mismatch\": %llu,\n"
-                 " \"swallowed_writes\": %llu, \"last_pet_cycle\": %llu, \"drives_off_cycle\": %llu,\n"
-                 " \"wdog_timeout\": %llu, \"glitch_cycle\": %lld, \"overrun_reads\": %lld,\n"
-                 " \"pass1\": \"%s\", \"pass1_predicted\": %llu, \"deadtime\": %u, \"config_rewrites\": %llu,\n"
-                 " \"rtl_cpu_s\": %.6f, \"process_cpu_s\": %.6f}\n",
-                 COSIM_MODEL, S.fast ? "direct" : "public", (int)S.bridge, (int)S.preset, (unsigned long long)S.now,
-                 (unsigned long long)S.evaluated, (unsigned long long)S.pass1_cycles,
-                 (unsigned long long)S.ticks, S.wall_s, (unsigned long long)S.reads,
-                 (unsigned long long)S.writes, (unsigned long long)S.bus_cycles,
-                 (unsigned long long)S.tick_bus_max, (unsigned long long)S.slverr,
-                 (unsigned long long)S.mismatches, (unsigned long long)S.swallowed,
-                 (unsigned long long)S.last_pet_cycle, (unsigned long long)S.bite_pins_cycle,
-                 (unsigned long long)S.wdog_timeout, (long long)S.qerr_glitch_cycle,
-                 (long long)S.overrun_reads, S.predict ? "periodic" : "full", (unsigned long long)S.predicted,
-                 S.bridge == BR_LAP ? S.deadtime : 0u, (unsigned long long)S.config_rewrites, S.cpu_s,
-                 process_cpu_s());
+    if (!f)
+        return;
+    std::fprintf(
+        f,
+        "{\"backend\": \"cosim\", \"model\": \"%s\", \"eval\": \"%s\", \"bridge\": %d, \"preset\": "
+        "%d,\n"
+        " \"cycles\": %llu, \"cycles_evaluated\": %llu, \"pass1_cycles\": %llu, \"ticks\": %llu,\n"
+        " \"rtl_wall_s\": %.6f, \"reads\": %llu, \"writes\": %llu, \"bus_cycles\": %llu,\n"
+        " \"tick_bus_cycles_max\": %llu, \"slverr\": %llu, \"voltage_mismatch\": %llu,\n"
+        " \"swallowed_writes\": %llu, \"last_pet_cycle\": %llu, \"drives_off_cycle\": %llu,\n"
+        " \"wdog_timeout\": %llu, \"glitch_cycle\": %lld, \"overrun_reads\": %lld,\n"
+        " \"pass1\": \"%s\", \"pass1_predicted\": %llu, \"deadtime\": %u, \"config_rewrites\": "
+        "%llu,\n"
+        " \"rtl_cpu_s\": %.6f, \"process_cpu_s\": %.6f}\n",
+        COSIM_MODEL, S.fast ? "direct" : "public", (int)S.bridge, (int)S.preset,
+        (unsigned long long)S.now, (unsigned long long)S.evaluated,
+        (unsigned long long)S.pass1_cycles, (unsigned long long)S.ticks, S.wall_s,
+        (unsigned long long)S.reads, (unsigned long long)S.writes, (unsigned long long)S.bus_cycles,
+        (unsigned long long)S.tick_bus_max, (unsigned long long)S.slverr,
+        (unsigned long long)S.mismatches, (unsigned long long)S.swallowed,
+        (unsigned long long)S.last_pet_cycle, (unsigned long long)S.bite_pins_cycle,
+        (unsigned long long)S.wdog_timeout, (long long)S.qerr_glitch_cycle,
+        (long long)S.overrun_reads, S.predict ? "periodic" : "full",
+        (unsigned long long)S.predicted, S.bridge == BR_LAP ? S.deadtime : 0u,
+        (unsigned long long)S.config_rewrites, S.cpu_s, process_cpu_s());
     std::fclose(f);
 }
 
-double cpu_now() /* this thread's CPU time: what the RTL costs on a machine shared with other jobs */
+double
+cpu_now() /* this thread's CPU time: what the RTL costs on a machine shared with other jobs */
 {
     timespec ts;
     clock_gettime(CLOCK_THREAD_CPUTIME_ID, &ts);
@@ -569,30 +622,41 @@ void build_model()
     S.fast = !(ev && !std::strcmp(ev, "public"));
 #endif
     const char *br = std::getenv("BEEARM_COSIM_BRIDGE");
-    S.bridge = !br || !std::strcmp(br, "pwm_dir") ? BR_PWM_DIR : !std::strcmp(br, "lap") ? BR_LAP
-             : !std::strcmp(br, "in1_in2") ? BR_IN1_IN2 : (std::fprintf(stderr, "fw-cosim: bad bridge\n"), std::exit(2), BR_PWM_DIR);
-    if (const char *dt = std::getenv("BEEARM_COSIM_DEADTIME")) S.deadtime = (uint32_t)std::strtoul(dt, nullptr, 10) & 0xffu;
+    S.bridge = !br || !std::strcmp(br, "pwm_dir") ? BR_PWM_DIR
+               : !std::strcmp(br, "lap")          ? BR_LAP
+               : !std::strcmp(br, "in1_in2")
+                   ? BR_IN1_IN2
+                   : (std::fprintf(stderr, "fw-cosim: bad bridge\n"), std::exit(2), BR_PWM_DIR);
+    if (const char *dt = std::getenv("BEEARM_COSIM_DEADTIME"))
+        S.deadtime = (uint32_t)std::strtoul(dt, nullptr, 10) & 0xffu;
     const char *pre = std::getenv("BEEARM_COSIM_PRESET");
     S.preset = !(pre && !std::strcmp(pre, "0"));
     const char *mc = std::getenv("BEEARM_COSIM_MOTOR_COUNTS");
-    for (int j = 0; j < NJ; j++) S.motor_counts[j] = 2000;
+    for (int j = 0; j < NJ; j++)
+        S.motor_counts[j] = 2000;
     if (mc) {
         const char *p = mc;
         for (int j = 0; j < NJ && *p; j++) {
             char *e;
             long v = std::strtol(p, &e, 10);
-            if (v > 0) S.motor_counts[j] = v;
+            if (v > 0)
+                S.motor_counts[j] = v;
             p = *e == ',' ? e + 1 : e;
         }
     } else {
-        std::fprintf(stderr, "fw-cosim: BEEARM_COSIM_MOTOR_COUNTS not set, 2000 counts per motor revolution\n");
+        std::fprintf(
+            stderr,
+            "fw-cosim: BEEARM_COSIM_MOTOR_COUNTS not set, 2000 counts per motor revolution\n");
     }
     parse_faults(std::getenv("BEEARM_COSIM_FAULTS"));
     const char *p1 = std::getenv("BEEARM_COSIM_PASS1");
     S.predict = !(p1 && !std::strcmp(p1, "full"));
-    for (int j = 0; j < NJ; j++) S.pwm_period[j] = BEEARM_PWM_PERIOD_RESET;
-    if (const char *sp = std::getenv("BEEARM_COSIM_STATS")) S.stats_path = sp;
-    if (const char *tp = std::getenv("BEEARM_COSIM_TRACE")) S.trace = std::fopen(tp, "w");
+    for (int j = 0; j < NJ; j++)
+        S.pwm_period[j] = BEEARM_PWM_PERIOD_RESET;
+    if (const char *sp = std::getenv("BEEARM_COSIM_STATS"))
+        S.stats_path = sp;
+    if (const char *tp = std::getenv("BEEARM_COSIM_TRACE"))
+        S.trace = std::fopen(tp, "w");
     std::atexit(write_stats);
 
     /* power-up: every input low, encoders at count 0 (public eval, which also runs
@@ -624,23 +688,27 @@ void build_model()
     S.dirty = true;
     std::fprintf(stderr, "fw-cosim: Verilated beearm_core (%s), %s eval, bridge %s\n", COSIM_MODEL,
                  S.fast ? "direct" : "public",
-                 S.bridge == BR_PWM_DIR ? "pwm_dir" : S.bridge == BR_LAP ? "lap" : "in1_in2");
+                 S.bridge == BR_PWM_DIR ? "pwm_dir"
+                 : S.bridge == BR_LAP   ? "lap"
+                                        : "in1_in2");
 }
 
 void fault_tick(uint32_t k)
 {
     for (auto &f : S.faults) {
-        if (f.done || k < f.tick || f.kind == F_GLITCH) continue; /* glitches: in pass 2 */
+        if (f.done || k < f.tick || f.kind == F_GLITCH)
+            continue; /* glitches: in pass 2 */
         f.done = true;
         switch (f.kind) {
-        case F_NOPET: S.nopet = true; break;
-        case F_HANG: S.hang = true; break;
-        case F_LATE: S.late = true; break;
-        case F_STUCK:
-            S.stuck_a = (uint8_t)((S.stuck_a & ~(1u << f.joint)) | (S.r->enc_a & (1u << f.joint)));
-            S.stuck_mask |= (uint8_t)(1u << f.joint);
-            break;
-        case F_GLITCH: break;
+            case F_NOPET: S.nopet = true; break;
+            case F_HANG: S.hang = true; break;
+            case F_LATE: S.late = true; break;
+            case F_STUCK:
+                S.stuck_a =
+                    (uint8_t)((S.stuck_a & ~(1u << f.joint)) | (S.r->enc_a & (1u << f.joint)));
+                S.stuck_mask |= (uint8_t)(1u << f.joint);
+                break;
+            case F_GLITCH: break;
         }
     }
 }
@@ -649,7 +717,10 @@ void fault_tick(uint32_t k)
 
 /* ---- the firmware's side ------------------------------------------------------------ */
 
-extern "C" uint64_t bk_cosim_now_ns(void) { return S.now * NS_PER_CYCLE; }
+extern "C" uint64_t bk_cosim_now_ns(void)
+{
+    return S.now * NS_PER_CYCLE;
+}
 
 extern "C" uint32_t bk_cosim_bus_read(uintptr_t addr)
 {
@@ -657,8 +728,10 @@ extern "C" uint32_t bk_cosim_bus_read(uintptr_t addr)
     uint32_t off = (uint32_t)(addr - (uintptr_t)BEEARM_REG_BASE);
     uint32_t v = axi_read(off);
     S.reads++;
-    if (off == BEEARM_TICK_STATUS_OFFSET && (v & BEEARM_TICK_STATUS_OVERRUN_MASK)) S.overrun_reads++;
-    if (S.trace) std::fprintf(S.trace, "R %x %x\n", off, v);
+    if (off == BEEARM_TICK_STATUS_OFFSET && (v & BEEARM_TICK_STATUS_OVERRUN_MASK))
+        S.overrun_reads++;
+    if (S.trace)
+        std::fprintf(S.trace, "R %x %x\n", off, v);
     return v;
 }
 
@@ -669,13 +742,16 @@ extern "C" void bk_cosim_bus_write(uintptr_t addr, uint32_t v)
     if (S.bridge != BR_PWM_DIR)
         for (int j = 0; j < NJ; j++)
             if (off == BEEARM_PWM_CONFIG(j)) { /* the board's bridge type: mode (+ dead time) */
-                uint32_t mode = S.bridge == BR_LAP ? BEEARM_PWM_CONFIG_MODE_LAP : BEEARM_PWM_CONFIG_MODE_IN1_IN2;
+                uint32_t mode = S.bridge == BR_LAP ? BEEARM_PWM_CONFIG_MODE_LAP
+                                                   : BEEARM_PWM_CONFIG_MODE_IN1_IN2;
                 uint32_t dt = S.bridge == BR_LAP ? S.deadtime : 0u;
                 v = (v & ~(BEEARM_PWM_CONFIG_MODE_MASK | BEEARM_PWM_CONFIG_DEADTIME_MASK)) |
-                    (mode << BEEARM_PWM_CONFIG_MODE_SHIFT) | (dt << BEEARM_PWM_CONFIG_DEADTIME_SHIFT);
+                    (mode << BEEARM_PWM_CONFIG_MODE_SHIFT) |
+                    (dt << BEEARM_PWM_CONFIG_DEADTIME_SHIFT);
                 S.config_rewrites++;
             }
-    if (S.trace) std::fprintf(S.trace, "W %x %x\n", off, v);
+    if (S.trace)
+        std::fprintf(S.trace, "W %x %x\n", off, v);
     if (S.hang || (S.nopet && off == BEEARM_WDOG_PET_OFFSET)) {
         S.swallowed++;
         return;
@@ -686,14 +762,20 @@ extern "C" void bk_cosim_bus_write(uintptr_t addr, uint32_t v)
     }
     axi_write(off, v);
     S.writes++;
-    if (off == BEEARM_WDOG_PET_OFFSET && v == BEEARM_WDOG_PET_MAGIC) S.last_pet_cycle = S.now;
-    if (off == BEEARM_WDOG_TIMEOUT_OFFSET) S.wdog_timeout = v;
-    if (off == BEEARM_CONTROL_OFFSET) S.last_arm_cycle = S.now;
-    if (off == BEEARM_TICK_PERIOD_OFFSET || off == BEEARM_TICK_CONTROL_OFFSET) S.unsure = 2;
-    if (off == BEEARM_PWM_HOLD_OFFSET) S.pwm_hold = v;
+    if (off == BEEARM_WDOG_PET_OFFSET && v == BEEARM_WDOG_PET_MAGIC)
+        S.last_pet_cycle = S.now;
+    if (off == BEEARM_WDOG_TIMEOUT_OFFSET)
+        S.wdog_timeout = v;
+    if (off == BEEARM_CONTROL_OFFSET)
+        S.last_arm_cycle = S.now;
+    if (off == BEEARM_TICK_PERIOD_OFFSET || off == BEEARM_TICK_CONTROL_OFFSET)
+        S.unsure = 2;
+    if (off == BEEARM_PWM_HOLD_OFFSET)
+        S.pwm_hold = v;
     for (int j = 0; j < NJ; j++)
         if (off == BEEARM_PWM_CONFIG(j))
-            S.pwm_deadtime[j] = (v & BEEARM_PWM_CONFIG_DEADTIME_MASK) >> BEEARM_PWM_CONFIG_DEADTIME_SHIFT;
+            S.pwm_deadtime[j] =
+                (v & BEEARM_PWM_CONFIG_DEADTIME_MASK) >> BEEARM_PWM_CONFIG_DEADTIME_SHIFT;
     for (int j = 0; j < NJ; j++)
         if (off == BEEARM_PWM_PERIOD(j) && v != S.pwm_period[j]) {
             S.pwm_period[j] = v & BEEARM_PWM_PERIOD_VALUE_MASK;
@@ -705,18 +787,22 @@ extern "C" void bk_cosim_bus_write(uintptr_t addr, uint32_t v)
 
 extern "C" void bk_hal_sil_reset(void)
 {
-    if (!S.top) build_model();
+    if (!S.top)
+        build_model();
 }
 
-extern "C" int bk_hal_sil_sense(uint32_t tick, uint64_t sim_time_ns, const int32_t counts[BK_SIL_CHANNELS],
-                                uint8_t qerr_mask, uint8_t flags)
+extern "C" int bk_hal_sil_sense(uint32_t tick, uint64_t sim_time_ns,
+                                const int32_t counts[BK_SIL_CHANNELS], uint8_t qerr_mask,
+                                uint8_t flags)
 {
     (void)qerr_mask; /* the RTL decodes its own quadrature errors from the pins */
     Clock c;
-    if (!S.top) build_model();
+    if (!S.top)
+        build_model();
     if (S.started && sim_time_ns > S.last_sim_ns) {
         uint64_t p = (sim_time_ns - S.last_sim_ns) / NS_PER_CYCLE;
-        if (p) S.nominal_period = p;
+        if (p)
+            S.nominal_period = p;
     }
     S.last_sim_ns = sim_time_ns;
     if (!S.started || (flags & BK_SENSE_FLAG_RESTARTED)) {
@@ -727,32 +813,38 @@ extern "C" int bk_hal_sil_sense(uint32_t tick, uint64_t sim_time_ns, const int32
             bool any = false;
             for (int j = 0; j < NJ; j++) {
                 int64_t d = mod((int64_t)counts[j] - S.gen[j], 4);
-                if (d == 0) continue;
+                if (d == 0)
+                    continue;
                 S.gen[j] += d == 3 ? -1 : 1;
                 any = true;
             }
-            if (!any) break;
+            if (!any)
+                break;
             set_encoder_pins();
             for (uint64_t i = 0; i < COSIM_PRESET_GAP; i++) {
                 step();
                 sample_pins();
             }
         }
-        for (int j = 0; j < NJ; j++) S.gen[j] = counts[j]; /* same phase: only Z may change */
+        for (int j = 0; j < NJ; j++)
+            S.gen[j] = counts[j]; /* same phase: only Z may change */
         set_encoder_pins();
         for (uint64_t i = 0; i < COSIM_PRESET_GAP; i++) {
             step();
             sample_pins();
         }
         if (S.preset)
-            for (int j = 0; j < NJ; j++) axi_write(BEEARM_QEP_LOAD(j), (uint32_t)counts[j]);
-        if (S.trace) std::fprintf(S.trace, "P\n");
+            for (int j = 0; j < NJ; j++)
+                axi_write(BEEARM_QEP_LOAD(j), (uint32_t)counts[j]);
+        if (S.trace)
+            std::fprintf(S.trace, "P\n");
         S.moving = false;
         S.have_pass1 = false;
         run_to_tick(false, 4 * S.nominal_period + (1u << 20));
     } else {
         /* PASS 2 of the period that ends now: from the save point, encoders moving. */
-        if (S.have_pass1) restore();
+        if (S.have_pass1)
+            restore();
         fault_tick(S.plant_tick);
         for (int j = 0; j < NJ; j++) {
             S.from[j] = S.gen[j];
@@ -794,17 +886,21 @@ extern "C" int bk_hal_sil_sense(uint32_t tick, uint64_t sim_time_ns, const int32
         if (S.have_pass1) {
             bool same = S.acc.cycles == S.pass1.cycles;
             for (int j = 0; j < NJ && same; j++)
-                same = S.acc.level[j] == S.pass1.level[j] && S.acc.en_cycles[j] == S.pass1.en_cycles[j];
-            if (!same) S.mismatches++;
+                same = S.acc.level[j] == S.pass1.level[j] &&
+                       S.acc.en_cycles[j] == S.pass1.en_cycles[j];
+            if (!same)
+                S.mismatches++;
         }
         (void)ticked;
-        for (int j = 0; j < NJ; j++) S.gen[j] = S.to[j];
+        for (int j = 0; j < NJ; j++)
+            S.gen[j] = S.to[j];
         S.have_pass1 = false;
     }
     /* Tick edge done: a new period starts.  Its pins from the clock after the edge. */
     S.period_len = S.last_edge ? S.now - S.last_edge : 0;
     S.last_edge = S.now;
-    if (S.unsure) S.unsure--;
+    if (S.unsure)
+        S.unsure--;
     S.pwm_period_dirty = false;
     S.plant_tick = tick;
     S.acc = Acc{};
@@ -828,8 +924,10 @@ extern "C" int bk_hal_sil_sense(uint32_t tick, uint64_t sim_time_ns, const int32
     S.tick_bus_cycles = 0;
     S.ticks++;
     if (S.trace) {
-        std::fprintf(S.trace, "S %llu %llu", (unsigned long long)S.ticks, (unsigned long long)S.now);
-        for (int j = 0; j < NJ; j++) std::fprintf(S.trace, " %d", counts[j]);
+        std::fprintf(S.trace, "S %llu %llu", (unsigned long long)S.ticks,
+                     (unsigned long long)S.now);
+        for (int j = 0; j < NJ; j++)
+            std::fprintf(S.trace, " %d", counts[j]);
         std::fprintf(S.trace, "\n");
     }
     return 1;
@@ -838,7 +936,8 @@ extern "C" int bk_hal_sil_sense(uint32_t tick, uint64_t sim_time_ns, const int32
 extern "C" void bk_hal_sil_actuation(int16_t duty_q15[BK_SIL_CHANNELS], uint8_t *enable_mask)
 {
     Clock c;
-    if (!S.top) build_model();
+    if (!S.top)
+        build_model();
     /* PASS 1: the rest of this control period with the encoders held, from a save point.
      * By periodicity where that is exact: with no bus write until the tick edge, every
      * PWM channel has sampled its registers within one of its periods P (+2 clocks to
@@ -852,25 +951,29 @@ extern "C" void bk_hal_sil_actuation(int16_t duty_q15[BK_SIL_CHANNELS], uint8_t 
     uint64_t before = S.now;
     uint32_t P = S.pwm_period[0];
     bool same = true;
-    for (int j = 1; j < NJ; j++) same = same && S.pwm_period[j] == P;
+    for (int j = 1; j < NJ; j++)
+        same = same && S.pwm_period[j] == P;
     uint64_t edge = S.last_edge + S.period_len; /* the tick posedge's S.now */
     /* the pins at clock c depend on the raw pulse over [c − dead time, c] (LAP's on-delay
      * counters carry over the boundary): periodic from boundary + 2 + dead time on */
     uint32_t dt_max = 0;
-    for (int j = 0; j < NJ; j++) dt_max = S.pwm_deadtime[j] > dt_max ? S.pwm_deadtime[j] : dt_max;
+    for (int j = 0; j < NJ; j++)
+        dt_max = S.pwm_deadtime[j] > dt_max ? S.pwm_deadtime[j] : dt_max;
     uint64_t W = 2ull * P + 8 + dt_max;
     uint64_t ref = S.last_pet_cycle > S.last_arm_cycle ? S.last_pet_cycle : S.last_arm_cycle;
-    bool ok = S.predict && !S.unsure && S.period_len && same && P >= 2 && !S.pwm_period_dirty && !S.pwm_hold &&
-              edge > S.now + W + 1 &&
+    bool ok = S.predict && !S.unsure && S.period_len && same && P >= 2 && !S.pwm_period_dirty &&
+              !S.pwm_hold && edge > S.now + W + 1 &&
               /* no bite before the edge: not due yet, or already past (bitten or not armed:
                * either way nothing but a bus write changes that) */
               (edge + 16 < ref + S.wdog_timeout || S.now > ref + S.wdog_timeout + 4);
     if (ok) {
         S.ring_pat.assign(P, 0);
         for (uint64_t i = 0; i < W && ok; i++) {
-            if (step()) ok = false; /* the edge came early: fall back below */
+            if (step())
+                ok = false; /* the edge came early: fall back below */
             sample_pins();
-            if (i >= W - P) S.ring_pat[i - (W - P)] = S.pat;
+            if (i >= W - P)
+                S.ring_pat[i - (W - P)] = S.pat;
         }
         if (ok) {
             uint64_t n = edge - 1 - S.now; /* samples still to come before the edge */
@@ -880,11 +983,13 @@ extern "C" void bk_hal_sil_actuation(int16_t duty_q15[BK_SIL_CHANNELS], uint8_t 
             for (uint64_t i = 0; i < P;) { /* the last P samples, run by run */
                 uint32_t p = S.ring_pat[i];
                 uint64_t e = i + 1;
-                while (e < P && S.ring_pat[e] == p) e++;
+                while (e < P && S.ring_pat[e] == p)
+                    e++;
                 uint64_t in_rem = e <= rem ? e - i : i < rem ? rem - i : 0;
                 unsigned a = p & 0xffu, b = (p >> 8) & 0xffu, en = p >> 16;
                 for (int j = 0; j < NJ; j++) {
-                    if (!((en >> j) & 1u)) continue;
+                    if (!((en >> j) & 1u))
+                        continue;
                     int lv = level((a >> j) & 1u, (b >> j) & 1u, 1);
                     sl[j] += lv * (int64_t)(e - i);
                     se[j] += (int64_t)(e - i);
@@ -904,7 +1009,8 @@ extern "C" void bk_hal_sil_actuation(int16_t duty_q15[BK_SIL_CHANNELS], uint8_t 
             save();
         }
     }
-    if (!ok) run_to_tick(false, 4 * S.nominal_period + (1u << 20));
+    if (!ok)
+        run_to_tick(false, 4 * S.nominal_period + (1u << 20));
     S.pass1_cycles += S.now - before;
     flush_pins();
     S.pass1 = S.acc;
@@ -913,10 +1019,13 @@ extern "C" void bk_hal_sil_actuation(int16_t duty_q15[BK_SIL_CHANNELS], uint8_t 
     uint8_t en = 0;
     for (int j = 0; j < NJ; j++) {
         int64_t q = S.pass1.cycles ? (S.pass1.level[j] * 32767) / (int64_t)S.pass1.cycles : 0;
-        if (q > 32767) q = 32767;
-        if (q < -32767) q = -32767;
+        if (q > 32767)
+            q = 32767;
+        if (q < -32767)
+            q = -32767;
         duty_q15[j] = (int16_t)q;
-        if (S.pass1.en_cycles[j]) en = (uint8_t)(en | (1u << j));
+        if (S.pass1.en_cycles[j])
+            en = (uint8_t)(en | (1u << j));
     }
     *enable_mask = en;
 }

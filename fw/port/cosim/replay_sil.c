@@ -25,7 +25,8 @@
 static int compared_mask(uint32_t off, uint32_t *mask)
 {
     *mask = 0xffffffffu;
-    if (off == BEEARM_TIMEBASE_OFFSET || off == BEEARM_WDOG_COUNT_OFFSET) return 0;
+    if (off == BEEARM_TIMEBASE_OFFSET || off == BEEARM_WDOG_COUNT_OFFSET)
+        return 0;
     if (off >= BEEARM_QEP_BASE && off < BEEARM_QEP_BASE + BK_SIL_CHANNELS * BEEARM_QEP_STRIDE) {
         uint32_t reg = (off - BEEARM_QEP_BASE) % BEEARM_QEP_STRIDE;
         if (reg == BEEARM_QEP_STATUS(0) - BEEARM_QEP_BASE) {
@@ -34,7 +35,8 @@ static int compared_mask(uint32_t off, uint32_t *mask)
             *mask = BEEARM_QEP_STATUS_QERR_MASK;
             return 1;
         }
-        return reg == BEEARM_QEP_SNAP_COUNT(0) - BEEARM_QEP_BASE || reg == BEEARM_QEP_INDEX_CTRL(0) - BEEARM_QEP_BASE ||
+        return reg == BEEARM_QEP_SNAP_COUNT(0) - BEEARM_QEP_BASE ||
+               reg == BEEARM_QEP_INDEX_CTRL(0) - BEEARM_QEP_BASE ||
                reg == BEEARM_QEP_FILTER(0) - BEEARM_QEP_BASE;
     }
     return 1;
@@ -61,10 +63,13 @@ int main(int argc, char **argv)
         if (line[0] == 'R' && sscanf(line + 1, "%x %x", &off, &val) == 2) {
             reads++;
             uint32_t mask, sil = bk_hal_read(off);
-            if (!compared_mask(off, &mask)) continue;
+            if (!compared_mask(off, &mask))
+                continue;
             compared++;
             if ((sil & mask) != (val & mask)) {
-                if (bad < 50) printf("MISMATCH tick=%u off=0x%03x rtl=0x%08x sil=0x%08x mask=0x%08x\n", seq, off, val, sil, mask);
+                if (bad < 50)
+                    printf("MISMATCH tick=%u off=0x%03x rtl=0x%08x sil=0x%08x mask=0x%08x\n", seq,
+                           off, val, sil, mask);
                 bad++;
             }
         } else if (line[0] == 'W' && sscanf(line + 1, "%x %x", &off, &val) == 2) {
@@ -72,7 +77,8 @@ int main(int argc, char **argv)
         } else if (line[0] == 'S') {
             unsigned long long cyc;
             int32_t c[BK_SIL_CHANNELS];
-            if (sscanf(line + 1, "%u %llu %d %d %d %d %d %d", &seq, &cyc, &c[0], &c[1], &c[2], &c[3], &c[4], &c[5]) != 8)
+            if (sscanf(line + 1, "%u %llu %d %d %d %d %d %d", &seq, &cyc, &c[0], &c[1], &c[2],
+                       &c[3], &c[4], &c[5]) != 8)
                 continue;
             bk_hal_sil_sense(seq, (uint64_t)cyc * (1000000000u / BEEARM_CLK_HZ), c, 0,
                              first ? (uint8_t)BK_SENSE_FLAG_RESTARTED : (uint8_t)0);
@@ -81,6 +87,7 @@ int main(int argc, char **argv)
         }
     }
     fclose(f);
-    printf("replay: reads=%lu compared=%lu mismatches=%lu ticks=%lu\n", reads, compared, bad, ticks);
+    printf("replay: reads=%lu compared=%lu mismatches=%lu ticks=%lu\n", reads, compared, bad,
+           ticks);
     return 0;
 }

@@ -32,7 +32,10 @@ static void start(int32_t c0, uint32_t ctl)
     bk_hal_write(BEEARM_QEP_INDEX_CTRL(0), ctl);
 }
 
-static int32_t rd(uint32_t off) { return (int32_t)bk_hal_read(off); }
+static int32_t rd(uint32_t off)
+{
+    return (int32_t)bk_hal_read(off);
+}
 
 int main(void)
 {
@@ -58,7 +61,7 @@ int main(void)
     sense(m - 5, 0);
     CHECK_EQ_INT(rd(BEEARM_QEP_INDEX_COUNT(0)), m + 1);
     CHECK(rd(BEEARM_QEP_STATUS(0)) & BEEARM_QEP_STATUS_INDEX_DIR_MASK); /* down, as the RTL's */
-    CHECK_EQ_INT(rd(BEEARM_QEP_INDEX_COUNT(0)) - 1, m);               /* homing.c's rule */
+    CHECK_EQ_INT(rd(BEEARM_QEP_INDEX_COUNT(0)) - 1, m); /* homing.c's rule */
     CHECK_EQ_INT(rd(BEEARM_QEP_INDEX_CTRL(0)), L); /* no ONESHOT: stays armed */
     sense(m + 5, 0); /* back up across it: up again, latched m - 1 */
     CHECK_EQ_INT(rd(BEEARM_QEP_INDEX_COUNT(0)), m - 1);

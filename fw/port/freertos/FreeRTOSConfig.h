@@ -83,7 +83,8 @@ void vAssertCalled(const char *file, int line);
 /* Interrupts more urgent (numerically lower) than this level may not call the FreeRTOS
  * API; the port requires it above half the levels.  The FPGA tick IRQ is set to exactly
  * this level so it can notify the control task.  32 levels: 18; 256 levels: 144. */
-#define configMAX_API_CALL_INTERRUPT_PRIORITY (configUNIQUE_INTERRUPT_PRIORITIES / 2 + configUNIQUE_INTERRUPT_PRIORITIES / 16)
+#define configMAX_API_CALL_INTERRUPT_PRIORITY \
+    (configUNIQUE_INTERRUPT_PRIORITIES / 2 + configUNIQUE_INTERRUPT_PRIORITIES / 16)
 #define configUSE_TASK_FPU_SUPPORT 2
 #define configSETUP_TICK_INTERRUPT() vConfigureTickInterrupt()
 #define configCLEAR_TICK_INTERRUPT() vClearTickInterrupt()
@@ -101,9 +102,10 @@ void vAssertCalled(const char *file, int line);
 #define INCLUDE_xTaskGetCurrentTaskHandle 1
 #define INCLUDE_xTaskGetSchedulerState 1
 
-#define configASSERT(x)                                                             \
-    do {                                                                            \
-        if (!(x)) vAssertCalled(__FILE__, __LINE__);                                \
+#define configASSERT(x)                        \
+    do {                                       \
+        if (!(x))                              \
+            vAssertCalled(__FILE__, __LINE__); \
     } while (0)
 
 #endif

@@ -71,7 +71,10 @@ void vConfigureTickInterrupt(void)
     PTIMER_CONTROL = (1u << 2) | (1u << 1) | 1u; /* IRQ enable, auto-reload, enable */
 }
 
-void vClearTickInterrupt(void) { PTIMER_ISR = 1u; }
+void vClearTickInterrupt(void)
+{
+    PTIMER_ISR = 1u;
+}
 
 void bk_hps_tick_irq_init(bk_osal_event_t *control_tick)
 {
@@ -80,9 +83,15 @@ void bk_hps_tick_irq_init(bk_osal_event_t *control_tick)
     bk_gic_configure(BK_GIC_ID_F2H_IRQ0, FPGA_TICK_LEVEL, 0); /* level-sensitive */
 }
 
-void bk_hps_tick_irq_rearm(void) { bk_gic_enable(BK_GIC_ID_F2H_IRQ0); }
+void bk_hps_tick_irq_rearm(void)
+{
+    bk_gic_enable(BK_GIC_ID_F2H_IRQ0);
+}
 
-uint32_t bk_hps_spurious_irqs(void) { return spurious_irqs; }
+uint32_t bk_hps_spurious_irqs(void)
+{
+    return spurious_irqs;
+}
 
 void vApplicationFPUSafeIRQHandler(uint32_t ulICCIAR)
 {
@@ -91,16 +100,17 @@ void vApplicationFPUSafeIRQHandler(uint32_t ulICCIAR)
     /* Test builds only (tests/fw/test_emulator.py): scribble over every VFP register and
      * FPSCR the AAPCS lets a callee clobber, as compiled code in an ISR may.  A task's
      * floating point survives only if the port saved them around this handler. */
-    __asm__ volatile("vmov.i64 d0, #0xff00ff00ff00ff00\n vmov.i64 d1, #0xff00ff00ff00ff00\n"
-                     "vmov d2, d0\n vmov d3, d0\n vmov d4, d0\n vmov d5, d0\n vmov d6, d0\n vmov d7, d0\n"
-                     "vmov d16, d0\n vmov d17, d0\n vmov d18, d0\n vmov d19, d0\n vmov d20, d0\n"
-                     "vmov d21, d0\n vmov d22, d0\n vmov d23, d0\n vmov d24, d0\n vmov d25, d0\n"
-                     "vmov d26, d0\n vmov d27, d0\n vmov d28, d0\n vmov d29, d0\n vmov d30, d0\n"
-                     "vmov d31, d0\n"
-                     "mov r3, #0x00c00000\n vmsr fpscr, r3\n" /* round towards zero */
-                     ::: "r3", "d0", "d1", "d2", "d3", "d4", "d5", "d6", "d7", "d16", "d17", "d18",
-                     "d19", "d20", "d21", "d22", "d23", "d24", "d25", "d26", "d27", "d28", "d29",
-                     "d30", "d31");
+    __asm__ volatile(
+        "vmov.i64 d0, #0xff00ff00ff00ff00\n vmov.i64 d1, #0xff00ff00ff00ff00\n"
+        "vmov d2, d0\n vmov d3, d0\n vmov d4, d0\n vmov d5, d0\n vmov d6, d0\n vmov d7, d0\n"
+        "vmov d16, d0\n vmov d17, d0\n vmov d18, d0\n vmov d19, d0\n vmov d20, d0\n"
+        "vmov d21, d0\n vmov d22, d0\n vmov d23, d0\n vmov d24, d0\n vmov d25, d0\n"
+        "vmov d26, d0\n vmov d27, d0\n vmov d28, d0\n vmov d29, d0\n vmov d30, d0\n"
+        "vmov d31, d0\n"
+        "mov r3, #0x00c00000\n vmsr fpscr, r3\n" /* round towards zero */
+        ::
+            : "r3", "d0", "d1", "d2", "d3", "d4", "d5", "d6", "d7", "d16", "d17", "d18", "d19",
+              "d20", "d21", "d22", "d23", "d24", "d25", "d26", "d27", "d28", "d29", "d30", "d31");
 #endif
     if (id == BK_GIC_ID_PRIVATE_TIMER) {
         FreeRTOS_Tick_Handler();
@@ -113,8 +123,10 @@ void vApplicationFPUSafeIRQHandler(uint32_t ulICCIAR)
 }
 
 /* Static memory the kernel asks for when dynamic allocation is off. */
-void vApplicationGetIdleTaskMemory(StaticTask_t **tcb, StackType_t **stack, configSTACK_DEPTH_TYPE *words);
-void vApplicationGetIdleTaskMemory(StaticTask_t **tcb, StackType_t **stack, configSTACK_DEPTH_TYPE *words)
+void vApplicationGetIdleTaskMemory(StaticTask_t **tcb, StackType_t **stack,
+                                   configSTACK_DEPTH_TYPE *words);
+void vApplicationGetIdleTaskMemory(StaticTask_t **tcb, StackType_t **stack,
+                                   configSTACK_DEPTH_TYPE *words)
 {
     static StaticTask_t idle_tcb;
     static StackType_t idle_stack[configMINIMAL_STACK_SIZE];
@@ -145,10 +157,13 @@ void vAssertCalled(const char *file, int line)
         v /= 10u;
     } while (v && n < 11);
     bk_uart_putc_raw(0);
-    for (const char *p = "beearm FAULT ASSERT "; *p; p++) bk_uart_putc_raw((uint8_t)*p);
-    for (const char *p = file; p && *p; p++) bk_uart_putc_raw((uint8_t)*p);
+    for (const char *p = "beearm FAULT ASSERT "; *p; p++)
+        bk_uart_putc_raw((uint8_t)*p);
+    for (const char *p = file; p && *p; p++)
+        bk_uart_putc_raw((uint8_t)*p);
     bk_uart_putc_raw(':');
-    while (n) bk_uart_putc_raw((uint8_t)num[--n]);
+    while (n)
+        bk_uart_putc_raw((uint8_t)num[--n]);
     for (const char *p = " -- core parked, drives off by the FPGA watchdog\r\n"; *p; p++)
         bk_uart_putc_raw((uint8_t)*p);
     bk_uart_putc_raw(0);

@@ -60,7 +60,10 @@ static void host_tx(void *ctx, const uint8_t *wire, size_t len)
 
 /* OS_TICKS (hps_params.c): the kernel's tick count, which the emulator tests hold against
  * the global timer to prove the kernel tick arrives at configTICK_RATE_HZ. */
-uint32_t bk_port_os_ticks(void) { return (uint32_t)xTaskGetTickCount(); }
+uint32_t bk_port_os_ticks(void)
+{
+    return (uint32_t)xTaskGetTickCount();
+}
 
 static void control(void *arg)
 {
@@ -70,7 +73,8 @@ static void control(void *arg)
         /* lockstep: a sense is the tick; a 1 s silence ticks without one (→ LINK_LOSS) */
         int got = bk_osal_event_wait(&tick_event, 1000u * TICK_NS) > 0;
         bk_rt_tick(&rt, 0);
-        if (got) bk_hil_link_actuate(&hil, 0);
+        if (got)
+            bk_hil_link_actuate(&hil, 0);
 #else
         (void)bk_osal_event_wait(&tick_event, 10u * TICK_NS);
         bk_rt_tick(&rt, 0);
@@ -91,10 +95,12 @@ static void link(void *arg)
         while (bk_uart_getc(&b)) {
             int sensed;
             (void)bk_hil_link_bytes(&hil, &b, 1, &sensed);
-            if (sensed) bk_osal_event_signal(&tick_event);
+            if (sensed)
+                bk_osal_event_signal(&tick_event);
         }
 #else
-        while (bk_uart_getc(&b)) bk_rt_host_bytes(&rt, &dec, &b, 1);
+        while (bk_uart_getc(&b))
+            bk_rt_host_bytes(&rt, &dec, &b, 1);
 #endif
         bk_osal_mutex_lock(&uart_lock);
         bk_uart_poll_tx();
@@ -115,8 +121,11 @@ int main(void)
 #ifdef BK_HIL_BOARD
     bk_hal_sil_reset(); /* the register model, before the runtime configures it */
 #endif
-    bk_rt_config_t cfg = {.tick_ns = TICK_NS, .boot_kind = BK_TABLE_KIND_FOPID,
-                          .telemetry_every = 50, .host_tx = host_tx, .host_ctx = 0};
+    bk_rt_config_t cfg = {.tick_ns = TICK_NS,
+                          .boot_kind = BK_TABLE_KIND_FOPID,
+                          .telemetry_every = 50,
+                          .host_tx = host_tx,
+                          .host_ctx = 0};
     int rc = bk_rt_init(&rt, &cfg);
     if (rc != 0) {
         bk_cpu_report_inert(rc);
@@ -128,7 +137,8 @@ int main(void)
 #else
     bk_hps_tick_irq_init(&tick_event);
 #endif
-    bk_osal_task_start(&control_task, "control", control, 0, BK_PRIO_CONTROL, control_stack, sizeof control_stack);
+    bk_osal_task_start(&control_task, "control", control, 0, BK_PRIO_CONTROL, control_stack,
+                       sizeof control_stack);
     bk_osal_task_start(&link_task, "link", link, 0, BK_PRIO_LINK, link_stack, sizeof link_stack);
     vTaskStartScheduler(); /* never returns */
     for (;;) {

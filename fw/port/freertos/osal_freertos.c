@@ -22,17 +22,22 @@ static UBaseType_t rtos_prio(enum bk_osal_prio p)
 
 static TickType_t ticks(uint64_t ns)
 {
-    if (ns == BK_OSAL_FOREVER) return portMAX_DELAY;
+    if (ns == BK_OSAL_FOREVER)
+        return portMAX_DELAY;
     uint64_t t = (ns * configTICK_RATE_HZ + 999999999u) / 1000000000u; /* round up */
     return t >= portMAX_DELAY ? portMAX_DELAY - 1u : (TickType_t)t;
 }
 
-uint64_t bk_osal_now_ns(void) { return bk_gtimer_ns(); }
+uint64_t bk_osal_now_ns(void)
+{
+    return bk_gtimer_ns();
+}
 
 void bk_osal_sleep_until(uint64_t deadline_ns)
 {
     uint64_t now = bk_osal_now_ns();
-    if (deadline_ns > now) vTaskDelay(ticks(deadline_ns - now));
+    if (deadline_ns > now)
+        vTaskDelay(ticks(deadline_ns - now));
 }
 
 static void task_wrapper(void *p)
@@ -51,30 +56,40 @@ int bk_osal_task_start(bk_osal_task_t *task, const char *name, bk_osal_task_fn f
     task->fn = fn;
     task->arg = arg;
     task->done = xSemaphoreCreateBinaryStatic(&task->done_buf);
-    task->handle = xTaskCreateStatic(task_wrapper, name, (uint32_t)(stack_bytes / sizeof(StackType_t)),
-                                     task, rtos_prio(prio), (StackType_t *)stack, &task->tcb);
+    task->handle =
+        xTaskCreateStatic(task_wrapper, name, (uint32_t)(stack_bytes / sizeof(StackType_t)), task,
+                          rtos_prio(prio), (StackType_t *)stack, &task->tcb);
     return task->handle ? BK_OSAL_OK : BK_OSAL_ESYS;
 }
 
 int bk_osal_task_join(bk_osal_task_t *task)
 {
-    if (!task || !task->done) return BK_OSAL_EARG;
+    if (!task || !task->done)
+        return BK_OSAL_EARG;
     return xSemaphoreTake(task->done, portMAX_DELAY) == pdTRUE ? BK_OSAL_OK : BK_OSAL_ESYS;
 }
 
 int bk_osal_mutex_init(bk_osal_mutex_t *m)
 {
-    if (!m) return BK_OSAL_EARG;
+    if (!m)
+        return BK_OSAL_EARG;
     m->handle = xSemaphoreCreateMutexStatic(&m->buf); /* mutexes inherit priority */
     return m->handle ? BK_OSAL_OK : BK_OSAL_ESYS;
 }
 
-void bk_osal_mutex_lock(bk_osal_mutex_t *m) { xSemaphoreTake(m->handle, portMAX_DELAY); }
-void bk_osal_mutex_unlock(bk_osal_mutex_t *m) { xSemaphoreGive(m->handle); }
+void bk_osal_mutex_lock(bk_osal_mutex_t *m)
+{
+    xSemaphoreTake(m->handle, portMAX_DELAY);
+}
+void bk_osal_mutex_unlock(bk_osal_mutex_t *m)
+{
+    xSemaphoreGive(m->handle);
+}
 
 int bk_osal_queue_init(bk_osal_queue_t *q, void *storage, size_t item_size, size_t capacity)
 {
-    if (!q || !storage || item_size == 0 || capacity == 0) return BK_OSAL_EARG;
+    if (!q || !storage || item_size == 0 || capacity == 0)
+        return BK_OSAL_EARG;
     q->handle = xQueueCreateStatic((UBaseType_t)capacity, (UBaseType_t)item_size, storage, &q->buf);
     return q->handle ? BK_OSAL_OK : BK_OSAL_ESYS;
 }
@@ -87,12 +102,14 @@ int bk_osal_queue_send(bk_osal_queue_t *q, const void *item, uint64_t timeout_ns
 
 int bk_osal_queue_recv(bk_osal_queue_t *q, void *item, uint64_t timeout_ns)
 {
-    return xQueueReceive(q->handle, item, ticks(timeout_ns)) == pdTRUE ? BK_OSAL_OK : BK_OSAL_ETIMEOUT;
+    return xQueueReceive(q->handle, item, ticks(timeout_ns)) == pdTRUE ? BK_OSAL_OK
+                                                                       : BK_OSAL_ETIMEOUT;
 }
 
 int bk_osal_event_init(bk_osal_event_t *e)
 {
-    if (!e) return BK_OSAL_EARG;
+    if (!e)
+        return BK_OSAL_EARG;
     e->waiter = NULL;
     e->early = 0;
     return BK_OSAL_OK;
@@ -100,21 +117,26 @@ int bk_osal_event_init(bk_osal_event_t *e)
 
 void bk_osal_event_signal(bk_osal_event_t *e)
 {
-    if (e->waiter) xTaskNotifyGive(e->waiter);
-    else e->early++;
+    if (e->waiter)
+        xTaskNotifyGive(e->waiter);
+    else
+        e->early++;
 }
 
 void bk_osal_event_signal_from_isr(bk_osal_event_t *e)
 {
     BaseType_t woken = pdFALSE;
-    if (e->waiter) vTaskNotifyGiveFromISR(e->waiter, &woken);
-    else e->early++;
+    if (e->waiter)
+        vTaskNotifyGiveFromISR(e->waiter, &woken);
+    else
+        e->early++;
     portYIELD_FROM_ISR(woken);
 }
 
 int bk_osal_event_wait(bk_osal_event_t *e, uint64_t timeout_ns)
 {
-    if (!e->waiter) e->waiter = xTaskGetCurrentTaskHandle();
+    if (!e->waiter)
+        e->waiter = xTaskGetCurrentTaskHandle();
     uint32_t n = ulTaskNotifyTake(pdTRUE, ticks(timeout_ns)); /* clears the count: returns all */
     taskENTER_CRITICAL(); /* `early` is also written by the ISR before registration */
     n += e->early;

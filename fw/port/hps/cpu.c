@@ -34,8 +34,14 @@ static int l2_on;
 #define MMU_KIND_NORMAL BK_MMU_NORMAL
 #define MMU_KIND_DEVICE BK_MMU_DEVICE
 
-static inline void dsb(void) { __asm__ volatile("dsb" ::: "memory"); }
-static inline void isb(void) { __asm__ volatile("isb" ::: "memory"); }
+static inline void dsb(void)
+{
+    __asm__ volatile("dsb" ::: "memory");
+}
+static inline void isb(void)
+{
+    __asm__ volatile("isb" ::: "memory");
+}
 
 uint32_t bk_cpu_sctlr(void)
 {
@@ -51,13 +57,17 @@ uint32_t bk_cpu_ttbr0(void)
     return v;
 }
 
-int bk_cpu_l2_enabled(void) { return l2_on; }
+int bk_cpu_l2_enabled(void)
+{
+    return l2_on;
+}
 
 static void build_table(void)
 {
-    for (uint32_t i = 0; i < MMU_ENTRIES; i++) tt[i] = 0; /* fault */
-#define X(first, n, kind)                                                            \
-    for (uint32_t mb = (first); mb < (uint32_t)(first) + (uint32_t)(n); mb++)        \
+    for (uint32_t i = 0; i < MMU_ENTRIES; i++)
+        tt[i] = 0; /* fault */
+#define X(first, n, kind)                                                     \
+    for (uint32_t mb = (first); mb < (uint32_t)(first) + (uint32_t)(n); mb++) \
         tt[mb] = (mb << 20) | MMU_KIND_##kind;
     BK_BOARD_MEMORY_MAP(X)
 #undef X
@@ -75,7 +85,8 @@ static void l1_dcache_invalidate_all(void)
     uint32_t ways = ((ccsidr >> 3) & 0x3FFu) + 1u;
     uint32_t sets = ((ccsidr >> 13) & 0x7FFFu) + 1u;
     uint32_t way_shift = (uint32_t)__builtin_clz((ways - 1u) | 1u);
-    if (ways == 1u) way_shift = 0u;
+    if (ways == 1u)
+        way_shift = 0u;
     for (uint32_t w = 0; w < ways; w++)
         for (uint32_t s = 0; s < sets; s++) {
             uint32_t sw = (w << way_shift) | (s << line_shift);
@@ -106,9 +117,9 @@ void bk_cpu_init(void)
 {
     build_table();
     dsb();
-    __asm__ volatile("mcr p15, 0, %0, c8, c7, 0" ::"r"(0u));  /* TLBIALL */
-    __asm__ volatile("mcr p15, 0, %0, c7, c5, 0" ::"r"(0u));  /* ICIALLU */
-    __asm__ volatile("mcr p15, 0, %0, c7, c5, 6" ::"r"(0u));  /* BPIALL */
+    __asm__ volatile("mcr p15, 0, %0, c8, c7, 0" ::"r"(0u)); /* TLBIALL */
+    __asm__ volatile("mcr p15, 0, %0, c7, c5, 0" ::"r"(0u)); /* ICIALLU */
+    __asm__ volatile("mcr p15, 0, %0, c7, c5, 6" ::"r"(0u)); /* BPIALL */
     l1_dcache_invalidate_all();
     dsb();
     isb();
@@ -116,9 +127,9 @@ void bk_cpu_init(void)
     /* TTBR0: the table, table walks inner and outer write-back write-allocate
      * (IRGN = 01: bit 6; RGN = 01: bits 4:3), shareable (bit 1). */
     uint32_t ttbr0 = (uint32_t)(uintptr_t)tt | (1u << 6) | (1u << 3) | (1u << 1);
-    __asm__ volatile("mcr p15, 0, %0, c2, c0, 2" ::"r"(0u));  /* TTBCR: N = 0 */
+    __asm__ volatile("mcr p15, 0, %0, c2, c0, 2" ::"r"(0u)); /* TTBCR: N = 0 */
     __asm__ volatile("mcr p15, 0, %0, c2, c0, 0" ::"r"(ttbr0));
-    __asm__ volatile("mcr p15, 0, %0, c3, c0, 0" ::"r"(1u));  /* DACR: domain 0 client */
+    __asm__ volatile("mcr p15, 0, %0, c3, c0, 0" ::"r"(1u)); /* DACR: domain 0 client */
     isb();
 
     /* ACTLR: SMP (bit 6: take part in coherency, so shareable Normal memory is cached
@@ -143,19 +154,24 @@ void bk_cpu_init(void)
     BK_GTIMER_CONTROL = 1u; /* the time base runs from boot (prescaler 0) */
 }
 
-uint32_t bk_cpu_peek32(uint32_t addr) { return REG32(addr); }
+uint32_t bk_cpu_peek32(uint32_t addr)
+{
+    return REG32(addr);
+}
 
 /* ---- fault report -------------------------------------------------------------- */
 
 static void put(const char *s)
 {
-    while (*s) bk_uart_putc_raw((uint8_t)*s++);
+    while (*s)
+        bk_uart_putc_raw((uint8_t)*s++);
 }
 
 static void put_hex(uint32_t v)
 {
     char b[11] = "0x";
-    for (int i = 0; i < 8; i++) b[2 + i] = "0123456789abcdef"[(v >> (28 - 4 * i)) & 0xFu];
+    for (int i = 0; i < 8; i++)
+        b[2 + i] = "0123456789abcdef"[(v >> (28 - 4 * i)) & 0xFu];
     b[10] = 0;
     put(b);
 }
@@ -164,15 +180,15 @@ static void put_hex(uint32_t v)
 static const char *fault_status(uint32_t fsr)
 {
     switch (((fsr >> 6) & 0x10u) | (fsr & 0xFu)) {
-    case 0x01: return "alignment fault";
-    case 0x05: return "translation fault, section: unmapped address";
-    case 0x07: return "translation fault, page";
-    case 0x09: return "domain fault, section";
-    case 0x0D: return "permission fault, section";
-    case 0x08: return "synchronous external abort: nothing answered at that address";
-    case 0x16: return "asynchronous external abort";
-    case 0x02: return "debug event";
-    default: return "other";
+        case 0x01: return "alignment fault";
+        case 0x05: return "translation fault, section: unmapped address";
+        case 0x07: return "translation fault, page";
+        case 0x09: return "domain fault, section";
+        case 0x0D: return "permission fault, section";
+        case 0x08: return "synchronous external abort: nothing answered at that address";
+        case 0x16: return "asynchronous external abort";
+        case 0x02: return "debug event";
+        default: return "other";
     }
 }
 
@@ -185,16 +201,21 @@ static void put_dec(int32_t v)
         b[n++] = (char)('0' + u % 10u);
         u /= 10u;
     } while (u);
-    if (v < 0) bk_uart_putc_raw('-');
-    while (n) bk_uart_putc_raw((uint8_t)b[--n]);
+    if (v < 0)
+        bk_uart_putc_raw('-');
+    while (n)
+        bk_uart_putc_raw((uint8_t)b[--n]);
 }
 
 void bk_cpu_report_inert(int32_t code)
 {
     const char *why = "bad compiled-in table or period";
-    if (code == -11) why = "no beearm register bank at the FPGA bridge (ID mismatch: no or another bitstream)";
-    else if (code == -12) why = "register-map major version differs from the firmware's";
-    else if (code == -13) why = "the bitstream has fewer channels than joints, or no tick/watchdog";
+    if (code == -11)
+        why = "no beearm register bank at the FPGA bridge (ID mismatch: no or another bitstream)";
+    else if (code == -12)
+        why = "register-map major version differs from the firmware's";
+    else if (code == -13)
+        why = "the bitstream has fewer channels than joints, or no tick/watchdog";
     bk_uart_putc_raw(0);
     put("beearm INERT init=");
     put_dec(code);
@@ -209,19 +230,19 @@ void bk_cpu_fault(uint32_t kind, uint32_t pc)
     uint32_t fsr = 0, far = 0;
     const char *what = "?";
     switch (kind) {
-    case BK_FAULT_UNDEF: what = "UNDEFINED_INSTRUCTION"; break;
-    case BK_FAULT_PABORT:
-        what = "PREFETCH_ABORT";
-        __asm__ volatile("mrc p15, 0, %0, c5, c0, 1" : "=r"(fsr)); /* IFSR */
-        __asm__ volatile("mrc p15, 0, %0, c6, c0, 2" : "=r"(far)); /* IFAR */
-        break;
-    case BK_FAULT_DABORT:
-        what = "DATA_ABORT";
-        __asm__ volatile("mrc p15, 0, %0, c5, c0, 0" : "=r"(fsr)); /* DFSR */
-        __asm__ volatile("mrc p15, 0, %0, c6, c0, 0" : "=r"(far)); /* DFAR */
-        break;
-    case BK_FAULT_SWI: what = "SVC_WITHOUT_KERNEL"; break;
-    default: what = "UNEXPECTED_IRQ_OR_FIQ"; break;
+        case BK_FAULT_UNDEF: what = "UNDEFINED_INSTRUCTION"; break;
+        case BK_FAULT_PABORT:
+            what = "PREFETCH_ABORT";
+            __asm__ volatile("mrc p15, 0, %0, c5, c0, 1" : "=r"(fsr)); /* IFSR */
+            __asm__ volatile("mrc p15, 0, %0, c6, c0, 2" : "=r"(far)); /* IFAR */
+            break;
+        case BK_FAULT_DABORT:
+            what = "DATA_ABORT";
+            __asm__ volatile("mrc p15, 0, %0, c5, c0, 0" : "=r"(fsr)); /* DFSR */
+            __asm__ volatile("mrc p15, 0, %0, c6, c0, 0" : "=r"(far)); /* DFAR */
+            break;
+        case BK_FAULT_SWI: what = "SVC_WITHOUT_KERNEL"; break;
+        default: what = "UNEXPECTED_IRQ_OR_FIQ"; break;
     }
     bk_uart_putc_raw(0);
     put("beearm FAULT ");

@@ -25,7 +25,8 @@
 #define BK_MMU_AP_FULL (3u << 10)
 #define BK_MMU_TEX1 (1u << 12)
 #define BK_MMU_S (1u << 16)
-#define BK_MMU_NORMAL (BK_MMU_SECTION | BK_MMU_TEX1 | BK_MMU_C | BK_MMU_B | BK_MMU_S | BK_MMU_AP_FULL)
+#define BK_MMU_NORMAL \
+    (BK_MMU_SECTION | BK_MMU_TEX1 | BK_MMU_C | BK_MMU_B | BK_MMU_S | BK_MMU_AP_FULL)
 #define BK_MMU_DEVICE (BK_MMU_SECTION | BK_MMU_B | BK_MMU_XN | BK_MMU_AP_FULL)
 
 /* SCTLR bits the set-up turns on. */
@@ -41,7 +42,13 @@ uint32_t bk_cpu_ttbr0(void);
 int bk_cpu_l2_enabled(void);
 
 /* Fault kinds passed by startup.S. */
-enum { BK_FAULT_UNDEF = 1, BK_FAULT_PABORT = 2, BK_FAULT_DABORT = 3, BK_FAULT_SWI = 4, BK_FAULT_IRQ = 5 };
+enum {
+    BK_FAULT_UNDEF = 1,
+    BK_FAULT_PABORT = 2,
+    BK_FAULT_DABORT = 3,
+    BK_FAULT_SWI = 4,
+    BK_FAULT_IRQ = 5
+};
 /* Report on the UART (polled, bypassing the TX ring) and return to the caller, which
  * parks.  The report is one text line between 0x00 delimiters, so a host-side frame
  * decoder resynchronises after it (docs/runtime.md, "Fault report"):

@@ -20,11 +20,15 @@
 static uint32_t prio_shift(void)
 {
     uint32_t bits = 0;
-    for (uint32_t n = BK_BOARD_GIC_PRIORITY_LEVELS; n > 1u; n >>= 1) bits++;
+    for (uint32_t n = BK_BOARD_GIC_PRIORITY_LEVELS; n > 1u; n >>= 1)
+        bits++;
     return 8u - bits;
 }
 
-uint8_t bk_gic_priority_byte_for(uint32_t level) { return (uint8_t)(level << prio_shift()); }
+uint8_t bk_gic_priority_byte_for(uint32_t level)
+{
+    return (uint8_t)(level << prio_shift());
+}
 
 void bk_gic_init(void)
 {
@@ -52,6 +56,15 @@ void bk_gic_configure(uint32_t id, uint32_t level, int edge)
     bk_gic_enable(id);
 }
 
-void bk_gic_enable(uint32_t id) { GICD_ISENABLER(id / 32u) = 1u << (id % 32u); }
-void bk_gic_disable(uint32_t id) { GICD_ICENABLER(id / 32u) = 1u << (id % 32u); }
-uint8_t bk_gic_priority_byte(uint32_t id) { return GICD_IPRIORITYR(id); }
+void bk_gic_enable(uint32_t id)
+{
+    GICD_ISENABLER(id / 32u) = 1u << (id % 32u);
+}
+void bk_gic_disable(uint32_t id)
+{
+    GICD_ICENABLER(id / 32u) = 1u << (id % 32u);
+}
+uint8_t bk_gic_priority_byte(uint32_t id)
+{
+    return GICD_IPRIORITYR(id);
+}

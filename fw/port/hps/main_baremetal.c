@@ -56,8 +56,11 @@ int main(void)
     bk_uart_init(BK_HIL_BAUD);
     bk_hal_sil_reset();
     /* 20 Hz telemetry until the host asks for more (the HIL runner sets 1 per tick). */
-    bk_rt_config_t cfg = {.tick_ns = 1000000u, .boot_kind = BK_TABLE_KIND_FOPID,
-                          .telemetry_every = 50, .host_tx = host_tx, .host_ctx = 0};
+    bk_rt_config_t cfg = {.tick_ns = 1000000u,
+                          .boot_kind = BK_TABLE_KIND_FOPID,
+                          .telemetry_every = 50,
+                          .host_tx = host_tx,
+                          .host_ctx = 0};
     int rc = bk_rt_init(&rt, &cfg);
     if (rc != 0) {
         bk_cpu_report_inert(rc);
@@ -70,7 +73,8 @@ int main(void)
     for (;;) {
         uint8_t b;
         int sensed = 0;
-        while (!sensed && bk_uart_getc(&b)) (void)bk_hil_link_bytes(&hil, &b, 1, &sensed);
+        while (!sensed && bk_uart_getc(&b))
+            (void)bk_hil_link_bytes(&hil, &b, 1, &sensed);
         uint64_t now = bk_osal_now_ns();
         if (sensed) {
             bk_rt_tick(&rt, 0);
@@ -89,8 +93,11 @@ int main(void)
     static bk_decoder_t dec;
     bk_uart_init(115200u);
     /* 20 Hz telemetry: 160-byte records fit 115200 baud with room for replies. */
-    bk_rt_config_t cfg = {.tick_ns = 1000000u, .boot_kind = BK_TABLE_KIND_FOPID,
-                          .telemetry_every = 50, .host_tx = host_tx, .host_ctx = 0};
+    bk_rt_config_t cfg = {.tick_ns = 1000000u,
+                          .boot_kind = BK_TABLE_KIND_FOPID,
+                          .telemetry_every = 50,
+                          .host_tx = host_tx,
+                          .host_ctx = 0};
     int rc = bk_rt_init(&rt, &cfg);
     if (rc != 0) {
         /* No bank, a wrong bitstream or a bad compiled-in table: say so once on the UART
@@ -103,9 +110,11 @@ int main(void)
     }
     bk_decoder_init(&dec);
     for (;;) {
-        if (bk_io_tick_pending()) bk_rt_tick(&rt, 0);
+        if (bk_io_tick_pending())
+            bk_rt_tick(&rt, 0);
         uint8_t b;
-        while (bk_uart_getc(&b)) bk_rt_host_bytes(&rt, &dec, &b, 1);
+        while (bk_uart_getc(&b))
+            bk_rt_host_bytes(&rt, &dec, &b, 1);
         bk_uart_poll_tx();
     }
 }

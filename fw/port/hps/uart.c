@@ -25,14 +25,16 @@ void bk_uart_init(uint32_t baud)
 {
     /* nearest integer divisor, at least 1 (a slow input clock cannot go faster) */
     uint32_t div = (BK_UART_CLK_HZ + 8u * baud) / (16u * baud);
-    if (div == 0u) div = 1u;
-    if (div > 0xFFFFu) div = 0xFFFFu;
+    if (div == 0u)
+        div = 1u;
+    if (div > 0xFFFFu)
+        div = 0xFFFFu;
     REG(LCR) = 0x80u; /* DLAB */
     REG(RBR_THR_DLL) = div & 0xFFu;
     REG(IER_DLH) = (div >> 8) & 0xFFu;
     REG(LCR) = 0x03u; /* 8N1, DLAB off */
     REG(FCR) = 0x07u; /* FIFOs on and cleared */
-    REG(IER_DLH) = 0;  /* polled */
+    REG(IER_DLH) = 0; /* polled */
 }
 
 int bk_uart_send(const uint8_t *data, size_t len)
@@ -42,7 +44,8 @@ int bk_uart_send(const uint8_t *data, size_t len)
         dropped++;
         return -1;
     }
-    for (size_t i = 0; i < len; i++) ring[(head + i) % TX_RING] = data[i];
+    for (size_t i = 0; i < len; i++)
+        ring[(head + i) % TX_RING] = data[i];
     head += (uint32_t)len;
     return 0;
 }
@@ -57,12 +60,16 @@ void bk_uart_poll_tx(void)
 
 int bk_uart_getc(uint8_t *b)
 {
-    if (!(REG(LSR) & LSR_DR)) return 0;
+    if (!(REG(LSR) & LSR_DR))
+        return 0;
     *b = (uint8_t)REG(RBR_THR_DLL);
     return 1;
 }
 
-uint32_t bk_uart_tx_dropped(void) { return dropped; }
+uint32_t bk_uart_tx_dropped(void)
+{
+    return dropped;
+}
 
 void bk_uart_putc_raw(uint8_t c)
 {

@@ -86,10 +86,10 @@ static bk_rt_t rt;
 static link_t links[MAX_LINKS];
 static int n_links;
 static int listen_fd = -1;
-static int plant_fd = -1;          /* the plant socket, or the serial fd of a shared line */
+static int plant_fd = -1; /* the plant socket, or the serial fd of a shared line */
 static bk_osal_mutex_t plant_tx_lock;
 static bk_hil_link_t hil;
-static link_t *shared_link;        /* --plant shared: the serial link that carries the plant too */
+static link_t *shared_link; /* --plant shared: the serial link that carries the plant too */
 static volatile int plant_have_sense;
 static int opt_paced, opt_exit_with_plant;
 static uint32_t opt_tick_us = 1000, opt_lockstep_timeout_ms = 50;
@@ -110,8 +110,10 @@ static int write_all(int fd, const uint8_t *p, size_t n)
 {
     while (n) {
         ssize_t w = write(fd, p, n);
-        if (w < 0 && errno == EINTR) continue;
-        if (w <= 0) return -1;
+        if (w < 0 && errno == EINTR)
+            continue;
+        if (w <= 0)
+            return -1;
         p += w;
         n -= (size_t)w;
     }
@@ -129,7 +131,8 @@ static int is_reply(const uint8_t *wire, size_t len)
 {
     uint8_t raw[BK_PROTO_MAX_RAW];
     size_t n = 0;
-    if (len < 2 || bk_cobs_decode(wire, len - 1, raw, sizeof raw, &n) != 0 || n < 2) return 0;
+    if (len < 2 || bk_cobs_decode(wire, len - 1, raw, sizeof raw, &n) != 0 || n < 2)
+        return 0;
     return (raw[1] & BK_FLAG_REPLY) != 0;
 }
 
@@ -141,8 +144,10 @@ static void host_tx(void *ctx, const uint8_t *wire, size_t len)
     memcpy(it.wire, wire, len);
     link_t *only = replying_link && is_reply(wire, len) ? replying_link : NULL;
     for (int i = 0; i < n_links; i++) {
-        if (!links[i].alive || (only && &links[i] != only)) continue;
-        if (bk_osal_queue_send(&links[i].q, &it, 0) != BK_OSAL_OK) links[i].tx_dropped++;
+        if (!links[i].alive || (only && &links[i] != only))
+            continue;
+        if (bk_osal_queue_send(&links[i].q, &it, 0) != BK_OSAL_OK)
+            links[i].tx_dropped++;
     }
 }
 
@@ -153,10 +158,12 @@ static void writer_task(void *arg)
     for (;;) {
         /* After the stop, drain what is queued (final telemetry) and leave. */
         if (bk_osal_queue_recv(&l->q, &it, writers_stop ? 0 : 20000000u) != BK_OSAL_OK) {
-            if (writers_stop) break;
+            if (writers_stop)
+                break;
             continue;
         }
-        if (l->alive && l->fd >= 0 && write_all(l->fd, it.wire, it.len) < 0) l->alive = 0;
+        if (l->alive && l->fd >= 0 && write_all(l->fd, it.wire, it.len) < 0)
+            l->alive = 0;
     }
 }
 
@@ -167,9 +174,11 @@ static void reader_task(void *arg)
     while (!stop_flag) {
         if (l->fd < 0) { /* TCP link waiting for a client */
             struct pollfd p = {.fd = listen_fd, .events = POLLIN};
-            if (poll(&p, 1, 50) <= 0) continue;
+            if (poll(&p, 1, 50) <= 0)
+                continue;
             int c = accept(listen_fd, NULL, NULL); /* non-blocking: another slot may win */
-            if (c < 0) continue;
+            if (c < 0)
+                continue;
             fcntl(c, F_SETFL, fcntl(c, F_GETFL) & ~O_NONBLOCK);
             int one = 1;
             setsockopt(c, IPPROTO_TCP, TCP_NODELAY, &one, sizeof one);
@@ -189,10 +198,12 @@ static void reader_task(void *arg)
         }
         struct pollfd p = {.fd = l->fd, .events = POLLIN};
         int pr = poll(&p, 1, 50);
-        if (pr <= 0) continue;
+        if (pr <= 0)
+            continue;
         ssize_t n = read(l->fd, buf, sizeof buf);
         if (n <= 0) {
-            if (n < 0 && (errno == EINTR || errno == EAGAIN)) continue;
+            if (n < 0 && (errno == EINTR || errno == EAGAIN))
+                continue;
             /* peer gone: a TCP link waits for the next client; a serial link for data */
             l->alive = 0;
             if (l->is_tcp) {
@@ -220,11 +231,14 @@ static void link_start(link_t *l, const char *name, int fd, int is_tcp, int with
     l->fd = fd;
     l->alive = fd >= 0;
     bk_decoder_init(&l->dec);
-    if (bk_osal_queue_init(&l->q, l->storage, sizeof(txitem_t), TXQ_LEN)) die("queue init failed");
+    if (bk_osal_queue_init(&l->q, l->storage, sizeof(txitem_t), TXQ_LEN))
+        die("queue init failed");
     if (with_reader)
-        bk_osal_task_start(&l->reader, "link-rx", reader_task, l, BK_PRIO_LINK, stacks[idx][0], sizeof stacks[idx][0]);
+        bk_osal_task_start(&l->reader, "link-rx", reader_task, l, BK_PRIO_LINK, stacks[idx][0],
+                           sizeof stacks[idx][0]);
     l->has_reader = with_reader;
-    bk_osal_task_start(&l->writer, "link-tx", writer_task, l, BK_PRIO_LINK, stacks[idx][1], sizeof stacks[idx][1]);
+    bk_osal_task_start(&l->writer, "link-tx", writer_task, l, BK_PRIO_LINK, stacks[idx][1],
+                       sizeof stacks[idx][1]);
 }
 
 /* "--serial pty": make a pseudo-terminal and serve the link on its master side; the
@@ -233,9 +247,11 @@ static void link_start(link_t *l, const char *name, int fd, int is_tcp, int with
 static int open_pty(const char *pty_file)
 {
     int fd = posix_openpt(O_RDWR | O_NOCTTY);
-    if (fd < 0 || grantpt(fd) || unlockpt(fd)) return -1;
+    if (fd < 0 || grantpt(fd) || unlockpt(fd))
+        return -1;
     const char *name = ptsname(fd);
-    if (!name) return -1;
+    if (!name)
+        return -1;
     struct termios t;
     if (tcgetattr(fd, &t) == 0) {
         cfmakeraw(&t);
@@ -244,7 +260,8 @@ static int open_pty(const char *pty_file)
     fprintf(stderr, "fw-host: serial link on %s\n", name);
     if (pty_file) {
         FILE *pf = fopen(pty_file, "w");
-        if (!pf) return -1;
+        if (!pf)
+            return -1;
         fprintf(pf, "%s\n", name);
         fclose(pf);
     }
@@ -254,7 +271,8 @@ static int open_pty(const char *pty_file)
 static int open_serial(const char *path)
 {
     int fd = open(path, O_RDWR | O_NOCTTY);
-    if (fd < 0) return -1;
+    if (fd < 0)
+        return -1;
     struct termios t;
     if (tcgetattr(fd, &t) == 0) {
         cfmakeraw(&t);
@@ -268,7 +286,8 @@ static int open_serial(const char *path)
 static int open_listen(int port, int *bound_port)
 {
     int fd = socket(AF_INET, SOCK_STREAM, 0);
-    if (fd < 0) return -1;
+    if (fd < 0)
+        return -1;
     int one = 1;
     setsockopt(fd, SOL_SOCKET, SO_REUSEADDR, &one, sizeof one);
     struct sockaddr_in a;
@@ -293,7 +312,8 @@ static int connect_plant(const char *url)
     const char *p = strncmp(url, "tcp://", 6) == 0 ? url + 6 : url;
     char host[64];
     const char *colon = strrchr(p, ':');
-    if (!colon || (size_t)(colon - p) >= sizeof host) return -1;
+    if (!colon || (size_t)(colon - p) >= sizeof host)
+        return -1;
     memcpy(host, p, (size_t)(colon - p));
     host[colon - p] = 0;
     int port = atoi(colon + 1);
@@ -301,9 +321,11 @@ static int connect_plant(const char *url)
     memset(&a, 0, sizeof a);
     a.sin_family = AF_INET;
     a.sin_port = htons((uint16_t)port);
-    if (inet_pton(AF_INET, host, &a.sin_addr) != 1) return -1;
+    if (inet_pton(AF_INET, host, &a.sin_addr) != 1)
+        return -1;
     int fd = socket(AF_INET, SOCK_STREAM, 0);
-    if (fd < 0) return -1;
+    if (fd < 0)
+        return -1;
     for (int tries = 0; tries < 100; tries++) { /* the plant may still be starting */
         if (connect(fd, (struct sockaddr *)&a, sizeof a) == 0) {
             int one = 1;
@@ -328,7 +350,8 @@ static void plant_tx(void *ctx, const uint8_t *wire, size_t len)
         txitem_t it;
         it.len = (uint16_t)len;
         memcpy(it.wire, wire, len);
-        if (bk_osal_queue_send(&shared_link->q, &it, 0) != BK_OSAL_OK) shared_link->tx_dropped++;
+        if (bk_osal_queue_send(&shared_link->q, &it, 0) != BK_OSAL_OK)
+            shared_link->tx_dropped++;
         return;
     }
     bk_osal_mutex_lock(&plant_tx_lock);
@@ -356,7 +379,8 @@ static int plant_poll(int timeout_ms)
             }
         }
         have = used = 0;
-        if (stop_flag) return 0;
+        if (stop_flag)
+            return 0;
         if (plant_fd < 0) {
             /* No plant: the loop ticks unfed once per timeout (→ LINK_LOSS), but a stop
              * request must not wait out the whole (lockstep: 1 s) timeout. */
@@ -369,13 +393,16 @@ static int plant_poll(int timeout_ms)
             return 0;
         }
         uint64_t now = bk_osal_now_ns();
-        if (now >= deadline) return 0;
+        if (now >= deadline)
+            return 0;
         struct pollfd p = {.fd = plant_fd, .events = POLLIN};
         int pr = poll(&p, 1, (int)((deadline - now) / 1000000u) + 1);
-        if (pr <= 0) continue;
+        if (pr <= 0)
+            continue;
         ssize_t n = read(plant_fd, buf, sizeof buf);
         if (n <= 0) {
-            if (n < 0 && errno == EINTR) continue;
+            if (n < 0 && errno == EINTR)
+                continue;
             if (shared_link) {
                 /* a serial line has no end: nobody on the other side (a pty not opened
                  * yet or closed again) is silence, which the supervisor turns into
@@ -388,10 +415,12 @@ static int plant_poll(int timeout_ms)
             plant_fd = -1;
             bk_osal_mutex_unlock(&plant_tx_lock);
             fprintf(stderr, "fw-host: plant link closed\n");
-            if (opt_exit_with_plant) stop_flag = 1; /* SIL run over: clean shutdown */
+            if (opt_exit_with_plant)
+                stop_flag = 1; /* SIL run over: clean shutdown */
             continue;
         }
-        if (shared_link) shared_link->alive = 1; /* someone is there again */
+        if (shared_link)
+            shared_link->alive = 1; /* someone is there again */
         have = (size_t)n;
     }
 }
@@ -404,7 +433,8 @@ static void send_actuation(int zero)
 static void plant_reader_task(void *arg)
 {
     (void)arg;
-    while (!stop_flag) plant_poll(20);
+    while (!stop_flag)
+        plant_poll(20);
 }
 
 static void control_task(void *arg)
@@ -415,16 +445,20 @@ static void control_task(void *arg)
     while (!stop_flag) {
         if (!opt_paced) {
             int got = plant_poll((int)opt_lockstep_timeout_ms);
-            if (stop_flag) break;
+            if (stop_flag)
+                break;
             bk_rt_tick(&rt, 0);
-            if (got) send_actuation(0);
+            if (got)
+                send_actuation(0);
         } else {
             bk_osal_sleep_until(next);
             bk_rt_tick(&rt, next);
-            if (plant_have_sense) send_actuation(0);
+            if (plant_have_sense)
+                send_actuation(0);
             next += period;
             uint64_t now = bk_osal_now_ns();
-            if (now > next + period) next = now + period; /* fell behind: resynchronise */
+            if (now > next + period)
+                next = now + period; /* fell behind: resynchronise */
         }
     }
 }
@@ -432,30 +466,33 @@ static void control_task(void *arg)
 static void usage(int code)
 {
     fprintf(code ? stderr : stdout,
-            "usage: fw-host --plant tcp://127.0.0.1:PORT|shared [--listen PORT] [--serial PATH|pty] [--paced]\n"
+            "usage: fw-host --plant tcp://127.0.0.1:PORT|shared [--listen PORT] [--serial "
+            "PATH|pty] [--paced]\n"
             "               [--tick-us US] [--kind fopid|fuzzy-pid|pid] [--telemetry-every N]\n"
             "               [--port-file FILE] [--pty-file FILE] [--lockstep-timeout-ms MS]\n"
             "               [--exit-with-plant] [--home Q1,...,Q6] [--home-down MASK]\n");
     if (!code)
-        printf("\nThe firmware runtime on Linux: the software-in-the-loop controller (docs/runtime.md).\n"
-               "  --plant URL            tcp://HOST:PORT of the plant server, or 'shared' (the plant\n"
-               "                         talks on the --serial line, as on a board with one UART)\n"
-               "  --listen PORT          host link on 127.0.0.1:PORT (0: any free port)\n"
-               "  --serial PATH|pty      host link on a serial device, or a new pseudo-terminal\n"
-               "  --paced                real-time paced ticks (default: lockstep with the plant)\n"
-               "  --tick-us US           control period, 100..100000 us (default 1000)\n"
-               "  --kind KIND            compiled-in table to boot with (default fopid)\n"
-               "  --telemetry-every N    ticks between telemetry records (default 10, 0: none)\n"
-               "  --port-file FILE       write the bound --listen port to FILE\n"
-               "  --pty-file FILE        write the pseudo-terminal's path to FILE\n"
-               "  --lockstep-timeout-ms MS  tick without a sense after MS (default 50)\n"
-               "  --exit-with-plant      a closed plant link ends the run (else LINK_LOSS)\n"
-               "  --home Q1,...,Q6       incremental encoders: the power-up pose (rad); the first\n"
-               "                         arming homes every joint on its index (homing.h)\n"
-               "  --home-down MASK       joints (bit j) whose homing sweep goes downward (default 0)\n"
-               "  -h, --help             this text\n"
-               "Exit status: 0 clean stop (SIGINT/SIGTERM, plant gone with --exit-with-plant),\n"
-               "2 bad arguments or start-up failure.\n");
+        printf(
+            "\nThe firmware runtime on Linux: the software-in-the-loop controller "
+            "(docs/runtime.md).\n"
+            "  --plant URL            tcp://HOST:PORT of the plant server, or 'shared' (the plant\n"
+            "                         talks on the --serial line, as on a board with one UART)\n"
+            "  --listen PORT          host link on 127.0.0.1:PORT (0: any free port)\n"
+            "  --serial PATH|pty      host link on a serial device, or a new pseudo-terminal\n"
+            "  --paced                real-time paced ticks (default: lockstep with the plant)\n"
+            "  --tick-us US           control period, 100..100000 us (default 1000)\n"
+            "  --kind KIND            compiled-in table to boot with (default fopid)\n"
+            "  --telemetry-every N    ticks between telemetry records (default 10, 0: none)\n"
+            "  --port-file FILE       write the bound --listen port to FILE\n"
+            "  --pty-file FILE        write the pseudo-terminal's path to FILE\n"
+            "  --lockstep-timeout-ms MS  tick without a sense after MS (default 50)\n"
+            "  --exit-with-plant      a closed plant link ends the run (else LINK_LOSS)\n"
+            "  --home Q1,...,Q6       incremental encoders: the power-up pose (rad); the first\n"
+            "                         arming homes every joint on its index (homing.h)\n"
+            "  --home-down MASK       joints (bit j) whose homing sweep goes downward (default 0)\n"
+            "  -h, --help             this text\n"
+            "Exit status: 0 clean stop (SIGINT/SIGTERM, plant gone with --exit-with-plant),\n"
+            "2 bad arguments or start-up failure.\n");
     exit(code);
 }
 
@@ -470,43 +507,62 @@ int main(int argc, char **argv)
     for (int i = 1; i < argc; i++) {
         const char *a = argv[i];
         const char *v = i + 1 < argc ? argv[i + 1] : NULL;
-        if (!strcmp(a, "-h") || !strcmp(a, "--help")) usage(0);
-        else if (!strcmp(a, "--plant") && v) plant_url = argv[++i];
-        else if (!strcmp(a, "--listen") && v) listen_port = atoi(argv[++i]);
-        else if (!strcmp(a, "--serial") && v) serial_path = argv[++i];
-        else if (!strcmp(a, "--port-file") && v) port_file = argv[++i];
-        else if (!strcmp(a, "--pty-file") && v) pty_file = argv[++i];
-        else if (!strcmp(a, "--paced")) opt_paced = 1;
-        else if (!strcmp(a, "--lockstep")) opt_paced = 0;
-        else if (!strcmp(a, "--exit-with-plant")) opt_exit_with_plant = 1;
+        if (!strcmp(a, "-h") || !strcmp(a, "--help"))
+            usage(0);
+        else if (!strcmp(a, "--plant") && v)
+            plant_url = argv[++i];
+        else if (!strcmp(a, "--listen") && v)
+            listen_port = atoi(argv[++i]);
+        else if (!strcmp(a, "--serial") && v)
+            serial_path = argv[++i];
+        else if (!strcmp(a, "--port-file") && v)
+            port_file = argv[++i];
+        else if (!strcmp(a, "--pty-file") && v)
+            pty_file = argv[++i];
+        else if (!strcmp(a, "--paced"))
+            opt_paced = 1;
+        else if (!strcmp(a, "--lockstep"))
+            opt_paced = 0;
+        else if (!strcmp(a, "--exit-with-plant"))
+            opt_exit_with_plant = 1;
         else if (!strcmp(a, "--home") && v) {
             const char *p = argv[++i];
             for (int j = 0; j < BK_ARM_JOINTS; j++) {
                 char *e;
                 home_q[j] = (int32_t)lround(strtod(p, &e) * 65536.0);
-                if (e == p || (j < BK_ARM_JOINTS - 1 && *e != ',')) usage(2);
+                if (e == p || (j < BK_ARM_JOINTS - 1 && *e != ','))
+                    usage(2);
                 p = e + 1;
             }
             home = 1;
-        }
-        else if (!strcmp(a, "--home-down") && v) home_down = (uint8_t)strtoul(argv[++i], NULL, 0);
-        else if (!strcmp(a, "--tick-us") && v) opt_tick_us = (uint32_t)atoi(argv[++i]);
-        else if (!strcmp(a, "--telemetry-every") && v) telemetry_every = (uint32_t)atoi(argv[++i]);
-        else if (!strcmp(a, "--lockstep-timeout-ms") && v) opt_lockstep_timeout_ms = (uint32_t)atoi(argv[++i]);
+        } else if (!strcmp(a, "--home-down") && v)
+            home_down = (uint8_t)strtoul(argv[++i], NULL, 0);
+        else if (!strcmp(a, "--tick-us") && v)
+            opt_tick_us = (uint32_t)atoi(argv[++i]);
+        else if (!strcmp(a, "--telemetry-every") && v)
+            telemetry_every = (uint32_t)atoi(argv[++i]);
+        else if (!strcmp(a, "--lockstep-timeout-ms") && v)
+            opt_lockstep_timeout_ms = (uint32_t)atoi(argv[++i]);
         else if (!strcmp(a, "--kind") && v) {
             const char *k = argv[++i];
-            kind = !strcmp(k, "pid") ? BK_TABLE_KIND_PID : !strcmp(k, "fuzzy-pid") ? BK_TABLE_KIND_FUZZY_PID
-                 : !strcmp(k, "fopid") ? BK_TABLE_KIND_FOPID : 0;
-            if (!kind) usage(2);
-        } else usage(2);
+            kind = !strcmp(k, "pid")         ? BK_TABLE_KIND_PID
+                   : !strcmp(k, "fuzzy-pid") ? BK_TABLE_KIND_FUZZY_PID
+                   : !strcmp(k, "fopid")     ? BK_TABLE_KIND_FOPID
+                                             : 0;
+            if (!kind)
+                usage(2);
+        } else
+            usage(2);
     }
     int plant_shared = plant_url && !strcmp(plant_url, "shared");
     if (plant_shared && (!serial_path || opt_exit_with_plant)) {
-        fprintf(stderr, "fw-host: --plant shared needs --serial (the line it shares) and cannot end with the plant "
+        fprintf(stderr, "fw-host: --plant shared needs --serial (the line it shares) and cannot "
+                        "end with the plant "
                         "(a serial line has no end: a silent plant is LINK_LOSS)\n");
         usage(2);
     }
-    if (!plant_url || opt_tick_us < 100 || opt_tick_us > 100000 || opt_lockstep_timeout_ms < 1) usage(2);
+    if (!plant_url || opt_tick_us < 100 || opt_tick_us > 100000 || opt_lockstep_timeout_ms < 1)
+        usage(2);
 
     struct sigaction sa;
     memset(&sa, 0, sizeof sa);
@@ -516,13 +572,18 @@ int main(int argc, char **argv)
     signal(SIGPIPE, SIG_IGN);
 
     bk_hal_sil_reset();
-    bk_rt_config_t cfg = {.tick_ns = opt_tick_us * 1000u, .boot_kind = kind,
-                          .telemetry_every = telemetry_every, .host_tx = host_tx, .host_ctx = NULL,
-                          .home_boot_q = home ? home_q : NULL, .home_down_mask = home_down};
+    bk_rt_config_t cfg = {.tick_ns = opt_tick_us * 1000u,
+                          .boot_kind = kind,
+                          .telemetry_every = telemetry_every,
+                          .host_tx = host_tx,
+                          .host_ctx = NULL,
+                          .home_boot_q = home ? home_q : NULL,
+                          .home_down_mask = home_down};
     int rc = bk_rt_init(&rt, &cfg);
     if (rc) {
         fprintf(stderr, "fw-host: runtime init failed (%d): %s\n", rc,
-                rc == -3 ? "the compiled-in table was designed for another tick period" : "see runtime.c");
+                rc == -3 ? "the compiled-in table was designed for another tick period"
+                         : "see runtime.c");
         return 2;
     }
     bk_osal_mutex_init(&plant_tx_lock);
@@ -530,12 +591,15 @@ int main(int argc, char **argv)
     if (listen_port >= 0) {
         int bound = 0;
         listen_fd = open_listen(listen_port, &bound);
-        if (listen_fd < 0) die("cannot listen on 127.0.0.1");
+        if (listen_fd < 0)
+            die("cannot listen on 127.0.0.1");
         fcntl(listen_fd, F_SETFL, fcntl(listen_fd, F_GETFL) | O_NONBLOCK);
-        for (int c = 0; c < TCP_CLIENTS; c++) link_start(&links[n_links++], "tcp", -1, 1, 1);
+        for (int c = 0; c < TCP_CLIENTS; c++)
+            link_start(&links[n_links++], "tcp", -1, 1, 1);
         if (port_file) {
             FILE *pf = fopen(port_file, "w");
-            if (!pf) die("cannot write --port-file");
+            if (!pf)
+                die("cannot write --port-file");
             fprintf(pf, "%d\n", bound);
             fclose(pf);
         }
@@ -543,7 +607,8 @@ int main(int argc, char **argv)
     }
     if (serial_path) {
         int fd = !strcmp(serial_path, "pty") ? open_pty(pty_file) : open_serial(serial_path);
-        if (fd < 0) die("cannot open --serial device");
+        if (fd < 0)
+            die("cannot open --serial device");
         link_t *l = &links[n_links++];
         link_start(l, "serial", fd, 0, !plant_shared);
         if (plant_shared) {
@@ -554,7 +619,8 @@ int main(int argc, char **argv)
 
     if (!plant_shared) {
         plant_fd = connect_plant(plant_url);
-        if (plant_fd < 0) die("cannot connect to the plant");
+        if (plant_fd < 0)
+            die("cannot connect to the plant");
     }
     bk_hil_link_init(&hil, &rt, plant_shared, plant_tx, NULL);
     bk_hil_link_hello(&hil);
@@ -564,17 +630,23 @@ int main(int argc, char **argv)
     static uint8_t stack_ctrl[512 * 1024], stack_plant[256 * 1024];
     bk_osal_task_t ctrl, preader;
     if (opt_paced)
-        bk_osal_task_start(&preader, "plant-rx", plant_reader_task, NULL, BK_PRIO_LINK, stack_plant, sizeof stack_plant);
-    bk_osal_task_start(&ctrl, "control", control_task, NULL, BK_PRIO_CONTROL, stack_ctrl, sizeof stack_ctrl);
+        bk_osal_task_start(&preader, "plant-rx", plant_reader_task, NULL, BK_PRIO_LINK, stack_plant,
+                           sizeof stack_plant);
+    bk_osal_task_start(&ctrl, "control", control_task, NULL, BK_PRIO_CONTROL, stack_ctrl,
+                       sizeof stack_ctrl);
     bk_osal_task_join(&ctrl);
-    if (opt_paced) bk_osal_task_join(&preader);
+    if (opt_paced)
+        bk_osal_task_join(&preader);
 
     bk_rt_shutdown(&rt);
-    if (plant_have_sense) send_actuation(1);
-    if (plant_fd >= 0 && !shared_link) shutdown(plant_fd, SHUT_WR);
+    if (plant_have_sense)
+        send_actuation(1);
+    if (plant_fd >= 0 && !shared_link)
+        shutdown(plant_fd, SHUT_WR);
     writers_stop = 1;
     for (int i = 0; i < n_links; i++) {
-        if (links[i].has_reader) bk_osal_task_join(&links[i].reader);
+        if (links[i].has_reader)
+            bk_osal_task_join(&links[i].reader);
         bk_osal_task_join(&links[i].writer);
     }
     fprintf(stderr, "fw-host: stopped after %u ticks, drives off\n", rt.tick);

@@ -21,7 +21,10 @@
 static int sched_fifo_ok = 1;
 
 int bk_osal_posix_realtime(void);
-int bk_osal_posix_realtime(void) { return sched_fifo_ok; }
+int bk_osal_posix_realtime(void)
+{
+    return sched_fifo_ok;
+}
 
 static void to_timespec(uint64_t ns, struct timespec *ts)
 {
@@ -58,7 +61,8 @@ static struct timespec deadline_after(uint64_t timeout_ns)
 static int cond_init_monotonic(pthread_cond_t *c)
 {
     pthread_condattr_t a;
-    if (pthread_condattr_init(&a) != 0) return BK_OSAL_ESYS;
+    if (pthread_condattr_init(&a) != 0)
+        return BK_OSAL_ESYS;
     pthread_condattr_setclock(&a, CLOCK_MONOTONIC);
     int rc = pthread_cond_init(c, &a);
     pthread_condattr_destroy(&a);
@@ -87,7 +91,8 @@ static pthread_mutex_t trampoline_lock = PTHREAD_MUTEX_INITIALIZER;
 int bk_osal_task_start(bk_osal_task_t *task, const char *name, bk_osal_task_fn fn, void *arg,
                        enum bk_osal_prio prio, void *stack, size_t stack_bytes)
 {
-    if (!task || !fn) return BK_OSAL_EARG;
+    if (!task || !fn)
+        return BK_OSAL_EARG;
     pthread_mutex_lock(&trampoline_lock);
     if (n_trampolines >= MAX_TASKS) {
         pthread_mutex_unlock(&trampoline_lock);
@@ -100,7 +105,8 @@ int bk_osal_task_start(bk_osal_task_t *task, const char *name, bk_osal_task_fn f
 
     pthread_attr_t attr;
     pthread_attr_init(&attr);
-    if (stack && stack_bytes >= (size_t)PTHREAD_STACK_MIN) pthread_attr_setstack(&attr, stack, stack_bytes);
+    if (stack && stack_bytes >= (size_t)PTHREAD_STACK_MIN)
+        pthread_attr_setstack(&attr, stack, stack_bytes);
     int rc = EPERM;
     if (sched_fifo_ok) {
         struct sched_param sp;
@@ -117,22 +123,26 @@ int bk_osal_task_start(bk_osal_task_t *task, const char *name, bk_osal_task_fn f
         rc = pthread_create(&task->thread, &attr, task_entry, t);
     }
     pthread_attr_destroy(&attr);
-    if (rc != 0) return BK_OSAL_ESYS;
-    if (name) pthread_setname_np(task->thread, name);
+    if (rc != 0)
+        return BK_OSAL_ESYS;
+    if (name)
+        pthread_setname_np(task->thread, name);
     task->started = 1;
     return BK_OSAL_OK;
 }
 
 int bk_osal_task_join(bk_osal_task_t *task)
 {
-    if (!task || !task->started) return BK_OSAL_EARG;
+    if (!task || !task->started)
+        return BK_OSAL_EARG;
     task->started = 0;
     return pthread_join(task->thread, NULL) == 0 ? BK_OSAL_OK : BK_OSAL_ESYS;
 }
 
 int bk_osal_mutex_init(bk_osal_mutex_t *m)
 {
-    if (!m) return BK_OSAL_EARG;
+    if (!m)
+        return BK_OSAL_EARG;
     pthread_mutexattr_t a;
     pthread_mutexattr_init(&a);
     pthread_mutexattr_setprotocol(&a, PTHREAD_PRIO_INHERIT);
@@ -141,17 +151,25 @@ int bk_osal_mutex_init(bk_osal_mutex_t *m)
     return rc == 0 ? BK_OSAL_OK : BK_OSAL_ESYS;
 }
 
-void bk_osal_mutex_lock(bk_osal_mutex_t *m) { pthread_mutex_lock(&m->mutex); }
-void bk_osal_mutex_unlock(bk_osal_mutex_t *m) { pthread_mutex_unlock(&m->mutex); }
+void bk_osal_mutex_lock(bk_osal_mutex_t *m)
+{
+    pthread_mutex_lock(&m->mutex);
+}
+void bk_osal_mutex_unlock(bk_osal_mutex_t *m)
+{
+    pthread_mutex_unlock(&m->mutex);
+}
 
 int bk_osal_queue_init(bk_osal_queue_t *q, void *storage, size_t item_size, size_t capacity)
 {
-    if (!q || !storage || item_size == 0 || capacity == 0) return BK_OSAL_EARG;
+    if (!q || !storage || item_size == 0 || capacity == 0)
+        return BK_OSAL_EARG;
     memset(q, 0, sizeof *q);
     q->storage = storage;
     q->item_size = item_size;
     q->capacity = capacity;
-    if (pthread_mutex_init(&q->lock, NULL) != 0) return BK_OSAL_ESYS;
+    if (pthread_mutex_init(&q->lock, NULL) != 0)
+        return BK_OSAL_ESYS;
     return cond_init_monotonic(&q->not_empty);
 }
 
@@ -178,10 +196,11 @@ int bk_osal_queue_recv(bk_osal_queue_t *q, void *item, uint64_t timeout_ns)
     struct timespec dl = deadline_after(timeout_ns);
     pthread_mutex_lock(&q->lock);
     while (q->count == 0) {
-        if (timeout_ns == 0 ||
-            (timeout_ns != BK_OSAL_FOREVER ? pthread_cond_timedwait(&q->not_empty, &q->lock, &dl)
-                                           : pthread_cond_wait(&q->not_empty, &q->lock)) == ETIMEDOUT) {
-            if (q->count) break;
+        if (timeout_ns == 0 || (timeout_ns != BK_OSAL_FOREVER
+                                    ? pthread_cond_timedwait(&q->not_empty, &q->lock, &dl)
+                                    : pthread_cond_wait(&q->not_empty, &q->lock)) == ETIMEDOUT) {
+            if (q->count)
+                break;
             pthread_mutex_unlock(&q->lock);
             return BK_OSAL_ETIMEOUT;
         }
@@ -195,28 +214,34 @@ int bk_osal_queue_recv(bk_osal_queue_t *q, void *item, uint64_t timeout_ns)
 
 int bk_osal_event_init(bk_osal_event_t *e)
 {
-    if (!e) return BK_OSAL_EARG;
+    if (!e)
+        return BK_OSAL_EARG;
     e->pending = 0;
-    if (pthread_mutex_init(&e->lock, NULL) != 0) return BK_OSAL_ESYS;
+    if (pthread_mutex_init(&e->lock, NULL) != 0)
+        return BK_OSAL_ESYS;
     return cond_init_monotonic(&e->cond);
 }
 
 void bk_osal_event_signal(bk_osal_event_t *e)
 {
     pthread_mutex_lock(&e->lock);
-    if (e->pending < UINT32_MAX) e->pending++;
+    if (e->pending < UINT32_MAX)
+        e->pending++;
     pthread_cond_signal(&e->cond);
     pthread_mutex_unlock(&e->lock);
 }
 
-void bk_osal_event_signal_from_isr(bk_osal_event_t *e) { bk_osal_event_signal(e); }
+void bk_osal_event_signal_from_isr(bk_osal_event_t *e)
+{
+    bk_osal_event_signal(e);
+}
 
 int bk_osal_event_wait(bk_osal_event_t *e, uint64_t timeout_ns)
 {
     struct timespec dl = deadline_after(timeout_ns);
     pthread_mutex_lock(&e->lock);
     while (e->pending == 0) {
-        int rc = timeout_ns == 0                   ? ETIMEDOUT
+        int rc = timeout_ns == 0                 ? ETIMEDOUT
                  : timeout_ns == BK_OSAL_FOREVER ? pthread_cond_wait(&e->cond, &e->lock)
                                                  : pthread_cond_timedwait(&e->cond, &e->lock, &dl);
         if (rc == ETIMEDOUT && e->pending == 0) {

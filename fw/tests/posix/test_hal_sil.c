@@ -32,7 +32,7 @@ static void test_reset_and_read_only(void)
     CHECK_EQ_INT(bk_hal_read(BEEARM_SNAP_SEQ_OFFSET), 0);
     bk_hal_write(BEEARM_SCRATCH_OFFSET, 0xA5A5A5A5u);
     CHECK_EQ_INT(bk_hal_read(BEEARM_SCRATCH_OFFSET), 0xA5A5A5A5u);
-    CHECK_EQ_INT(bk_hal_read(BEEARM_REG_SPAN), 0);     /* outside the span */
+    CHECK_EQ_INT(bk_hal_read(BEEARM_REG_SPAN), 0); /* outside the span */
     CHECK_EQ_INT(bk_hal_read(BEEARM_SCRATCH_OFFSET + 1), 0); /* unaligned */
 }
 
@@ -45,7 +45,8 @@ static void test_qep_fields_masked(void)
         CHECK_EQ_INT(bk_hal_read(BEEARM_QEP_INDEX_CTRL(ch)),
                      BEEARM_QEP_INDEX_CTRL_LATCH_MASK | BEEARM_QEP_INDEX_CTRL_CLEAR_MASK |
                          BEEARM_QEP_INDEX_CTRL_ONESHOT_MASK);
-        CHECK_EQ_INT(bk_hal_read(BEEARM_QEP_FILTER(ch)), BEEARM_QEP_FILTER_DIV_MASK | BEEARM_QEP_FILTER_LEN_MASK);
+        CHECK_EQ_INT(bk_hal_read(BEEARM_QEP_FILTER(ch)),
+                     BEEARM_QEP_FILTER_DIV_MASK | BEEARM_QEP_FILTER_LEN_MASK);
     }
 }
 
@@ -117,10 +118,13 @@ static void test_watchdog_in_plant_time(void)
 static int16_t expected_q15(uint32_t duty_field, uint32_t period)
 {
     int32_t d = (int32_t)((duty_field & BEEARM_PWM_DUTY_VALUE_MASK) ^ 0x10000u) - 0x10000;
-    if (period < 2) return 0;
+    if (period < 2)
+        return 0;
     long long q = ((long long)d * 32767) / (long long)period; /* C division: toward zero */
-    if (q > 32767) q = 32767;
-    if (q < -32767) q = -32767;
+    if (q > 32767)
+        q = 32767;
+    if (q < -32767)
+        q = -32767;
     return (int16_t)q;
 }
 
@@ -135,7 +139,8 @@ static void test_pwm_actuation(void)
     }
     bk_hal_sil_actuation(q, &en); /* not armed: the pins are off */
     CHECK_EQ_INT(en, 0);
-    for (unsigned ch = 0; ch < BK_SIL_CHANNELS; ch++) CHECK_EQ_INT(q[ch], 0);
+    for (unsigned ch = 0; ch < BK_SIL_CHANNELS; ch++)
+        CHECK_EQ_INT(q[ch], 0);
     bk_hal_write(BEEARM_CONTROL_OFFSET, BEEARM_CONTROL_ARM_MASK);
     for (int n = 0; n < 20000; n++) {
         uint32_t period = 2u + rnd() % 5000u;

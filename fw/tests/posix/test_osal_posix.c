@@ -15,7 +15,8 @@ static volatile int worker_ran;
 static void worker(void *arg)
 {
     int n = *(int *)arg;
-    for (int i = 0; i < n; i++) bk_osal_event_signal(&ev);
+    for (int i = 0; i < n; i++)
+        bk_osal_event_signal(&ev);
     worker_ran = 1;
 }
 
@@ -24,7 +25,8 @@ static void test_queue(void)
     CHECK_EQ_INT(bk_osal_queue_init(&q, qstore, sizeof(int), 8), BK_OSAL_OK);
     CHECK_EQ_INT(bk_osal_queue_init(&q, NULL, sizeof(int), 8), BK_OSAL_EARG);
     CHECK_EQ_INT(bk_osal_queue_init(&q, qstore, sizeof(int), 8), BK_OSAL_OK);
-    for (int i = 0; i < 8; i++) CHECK_EQ_INT(bk_osal_queue_send(&q, &i, 0), BK_OSAL_OK);
+    for (int i = 0; i < 8; i++)
+        CHECK_EQ_INT(bk_osal_queue_send(&q, &i, 0), BK_OSAL_OK);
     int extra = 99;
     CHECK_EQ_INT(bk_osal_queue_send(&q, &extra, BK_OSAL_FOREVER), BK_OSAL_EFULL); /* never blocks */
     for (int i = 0; i < 8; i++) {
@@ -52,12 +54,14 @@ static void test_event_and_task(void)
     static unsigned char stack[1 << 16];
     bk_osal_task_t t;
     int n = 5;
-    CHECK_EQ_INT(bk_osal_task_start(&t, "worker", worker, &n, BK_PRIO_LINK, stack, sizeof stack), BK_OSAL_OK);
+    CHECK_EQ_INT(bk_osal_task_start(&t, "worker", worker, &n, BK_PRIO_LINK, stack, sizeof stack),
+                 BK_OSAL_OK);
     int got = 0;
     while (got < 5) {
         int r = bk_osal_event_wait(&ev, 2000000000u);
         CHECK(r > 0);
-        if (r <= 0) break;
+        if (r <= 0)
+            break;
         got += r;
     }
     CHECK_EQ_INT(got, 5);
