@@ -24,7 +24,7 @@ from pathlib import Path
 
 from beearm import tables
 from beearm.paths import BUILD, ROOT
-from beearm.rig import emulate, hil, report
+from beearm.rig import compare, emulate, hil, report
 from beearm.rig import experiments as E
 from beearm.wire import mux as hilmux
 
@@ -109,6 +109,8 @@ def _run_with(args, experiments, kinds, out, table, circle_kw, emu) -> int:
     print(f"report: {index}  ({time.monotonic() - t0:.1f} s)")
     if groups.get("circle") and groups.get("square"):
         print(report.summary_table(groups["circle"], groups["square"]))
+        print()
+        print(compare.committed_summary())
         print()
     for name, fmt in (("circle", report.circle_table), ("square", report.square_table),
                         ("robustness", report.robustness_table)):

@@ -52,6 +52,7 @@ from scipy import stats
 
 from beearm import tables
 from beearm.optim import minimize
+from beearm.paths import DOCS
 from beearm.rig import experiments as E
 from beearm.rig import hil, metrics
 from beearm.tuning import problem as tuning
@@ -60,6 +61,7 @@ ALPHA = 0.05
 WORST = 1e12  # stands in for an infinite score inside the statistics: ranks last, sums stay finite
 KINDS = tuning.KINDS
 METHODS = ("mabc", "abc", "ga", "acor")
+COMMITTED = DOCS / "compare.json"  # the study behind the committed tuned tables (docs/compare.md)
 PAPER_CLAIM = "ABC-fuzzy FOPID tracks better than fuzzy-PID, which tracks better than PID (paper, Figs. 11-13)"
 
 # targets (issue #13) that normalise each metric
@@ -440,3 +442,21 @@ def write_selected(runs: list[Run], result: dict, out: Path) -> list[Path]:
         p.write_text(tuning.to_toml(r.params, header=header))
         paths.append(p)
     return paths
+
+
+def committed_summary(path: Path = COMMITTED) -> str:
+    """The committed study's test-score medians with their CIs and its verdict, in a few
+    lines (``beearm demo`` prints them next to its own metrics)."""
+    path = Path(path)
+    if not path.exists():
+        return f"(no committed comparison: {path} is missing; `beearm compare` makes it)"
+    r = _unjson(json.loads(path.read_text()))
+    lines = [f"Comparison ({path.name}, {r['n_runs']} tuning runs, budget {', '.join(map(str, r['budget']))}, "
+             f"criterion {', '.join(r['criterion'])}, structure {', '.join(r.get('structure', ['paper']))}): "
+             "test score median [95 % CI], 1 = on target, lower is better"]
+    for k, c in r["cells"].items():
+        a = c["all"]
+        lines.append(f"  {k}: {_fmt(a['median'])} [{_fmt(a['ci_low'])}, {_fmt(a['ci_high'])}] (n = {a['n']})")
+    lines.append(f"  paper: {r['paper_claim']}")
+    lines += [f"  {v}" for v in r["verdict"]]
+    return "\n".join(lines)
