@@ -107,6 +107,9 @@ static void enc_track(bk_sup_t *s, const bk_sup_inputs_t *in)
         s->enc_changed[j] = (s->enc_changed[j] << 1) | changed;
         s->enc_last[j] = c;
         int64_t d = in->duty_prev[j];
+        int64_t e = (int64_t)in->q_target[j] - (int64_t)in->q_measured[j];
+        int64_t ae = e < 0 ? -e : e;
+        int32_t ae32 = ae > INT32_MAX ? INT32_MAX : (int32_t)ae;
         int push = (d < 0 ? -d : d) >= BK_SUP_ENC_DUTY && !(in->same_dir_mask & (1u << j));
         int32_t lo = c < s->enc_lo[j] ? c : s->enc_lo[j];
         int32_t hi = c > s->enc_hi[j] ? c : s->enc_hi[j];
@@ -116,7 +119,10 @@ static void enc_track(bk_sup_t *s, const bk_sup_inputs_t *in)
             s->enc_run[j] = 1; /* a new window from here; its changes count from here */
             s->enc_lo[j] = s->enc_hi[j] = c;
             s->enc_changed[j] = 0;
+            s->enc_e0[j] = ae32;
+            s->enc_grow[j] = 0;
         } else {
+            s->enc_grow[j] = (int32_t)((int64_t)ae32 - s->enc_e0[j]);
             s->enc_lo[j] = lo;
             s->enc_hi[j] = hi;
             if (s->enc_run[j] < UINT8_MAX)
@@ -130,7 +136,8 @@ static int enc_stuck(const bk_sup_t *s, int j)
 {
     uint32_t window = BK_SUP_ENC_TICKS >= 32u ? UINT32_MAX : (1u << BK_SUP_ENC_TICKS) - 1u;
     return s->enc_run[j] >= BK_SUP_ENC_TICKS &&
-           popcount32(s->enc_changed[j] & window) >= BK_SUP_ENC_CHANGES;
+           popcount32(s->enc_changed[j] & window) >= BK_SUP_ENC_CHANGES &&
+           s->enc_grow[j] >= BK_SUP_ENC_ERR; /* the target runs away from a stuck measurement */
 }
 
 /* The sensor-side checks, in the documented order; returns 1 if one latched. */

@@ -422,9 +422,15 @@ static void test_protocol_records(void)
 
 /* Stuck-phase detector (ENCODER): one tick of joint 2 with count c, duty u, SAME_DIR sd;
  * the other joints at rest with zero duty.  Returns tick_begin's fault_now. */
+/* joint 2's error grows by enc_err per tick (a commanded motion the measurement does not
+ * follow: 2 units per tick pass the growth threshold within the window), unless a test
+ * says otherwise */
+static int32_t enc_err = 2 * BK_SUP_ENC_ERR / BK_SUP_ENC_TICKS + 1;
+
 static int enc_tick(bk_sup_t *s, uint32_t k, int32_t c, int32_t u, int sd)
 {
     bk_sup_inputs_t in = healthy(k);
+    in.q_measured[2] = in.q_target[2] - enc_err * (int32_t)k;
     in.enc_count[2] = c;
     in.duty_prev[2] = u;
     in.same_dir_mask = (uint8_t)(sd ? 1u << 2 : 0u);
@@ -490,10 +496,34 @@ static void test_encoder_stuck_phase(void)
     for (k = 1; k < N; k++)
         CHECK_EQ_INT(enc_tick(&s, k, k == 5 ? 101 : 100, U, 0), 0);
     CHECK_EQ_INT(enc_tick(&s, k, 100, U, 0), 1); /* changes at k = 5 and 6 */
+    /* ... a loaded joint holding its target: the same alternation at a duty above the
+     * threshold with a steady error of 3 mrad (sagging under an unmodelled payload):
+     * the error does not grow, no fault */
+    {
+        const int32_t keep = enc_err;
+        enc_err = 0;
+        armed(&s);
+        for (k = 1; k < 4 * N; k++) {
+            bk_sup_inputs_t hold = healthy(k);
+            hold.q_measured[2] = hold.q_target[2] - 3 * BK_SUP_ENC_ERR;
+            hold.enc_count[2] = 100 + (int32_t)(k % 2);
+            hold.duty_prev[2] = 2 * U;
+            bk_sup_out_t ho;
+            tick(&s, &hold, 1000, &ho);
+            CHECK_EQ_INT(ho.fault_now, 0);
+        }
+        /* ... the measurement running ahead of the target grows the error alike */
+        enc_err = -keep;
+        armed(&s);
+        for (k = 1; k <= N; k++)
+            CHECK_EQ_INT(enc_tick(&s, k, 100 + (int32_t)(k % 2), 2 * U, 0), k == N);
+        enc_err = keep;
+    }
     /* ... stale snapshots do not count as ticks of the window */
     armed(&s);
     for (k = 1; k < 5 * N; k++) {
         bk_sup_inputs_t st = healthy(k);
+        st.q_measured[2] = st.q_target[2] - enc_err * (int32_t)k;
         st.enc_count[2] = 100 + (int32_t)(k / 4 % 2);
         st.duty_prev[2] = U;
         st.plant_fresh = (uint8_t)(k % 4 == 0);

@@ -86,7 +86,8 @@ def ff_ctrl():
 def test_datasheet_table_has_feedforward(ff_ctrl):
     t, c = ff_ctrl
     assert t.has_ff and nff.table_on(c)
-    assert not nff.table_on(NativeCtrl.from_image(T.encode(T.from_params(T.load_params(T.TUNED_FILES["fopid"])))))
+    # the compiled-in default (hand-picked, no [feedforward]) has none
+    assert not nff.table_on(NativeCtrl.from_image(T.encode(T.from_params(T.load_params(T.DEFAULT_FILES["fopid"])))))
 
 
 @settings(max_examples=200, deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture])
@@ -161,10 +162,15 @@ def test_tick_with_feedforward_bit_exact(kind, d_source):
 
 
 def test_old_parameter_files_build_zero_feedforward():
+    """Files without [feedforward] (the compiled-in defaults, schema-1 style with
+    d_on_measurement) build zero feedforward; the committed tuned tables carry the
+    identified one and the derivative on the error (beearm.tuning.problem structure
+    "feedforward")."""
     for kind in T.KINDS:
-        for f in (T.DEFAULT_FILES[kind], T.TUNED_FILES[kind]):
-            t = T.from_params(T.load_params(f))
-            assert not t.has_ff and all(jt["controller"]["d_source"] == T.D_SOURCE_MEASUREMENT for jt in t.joints)
+        t = T.from_params(T.load_params(T.DEFAULT_FILES[kind]))
+        assert not t.has_ff and all(jt["controller"]["d_source"] == T.D_SOURCE_MEASUREMENT for jt in t.joints)
+        t = T.from_params(T.load_params(T.TUNED_FILES[kind]))
+        assert t.has_ff and all(jt["controller"]["d_source"] == T.D_SOURCE_ERROR for jt in t.joints)
 
 
 def test_sincos_kernel_accuracy():

@@ -1,8 +1,10 @@
 """Closed loop, SIL (fw-host against the MuJoCo plant): the feedforward of issue 13 makes the
-circle markedly better.  The tuned FOPID table as committed (derivative on measurement, no
-feedforward) against the same table with the datasheet feedforward (beearm.sim.inertial)
-and the derivative on q̇_ref − q̇.  Measured when written (docs/control.md "Feedforward"):
-cart RMS 1.286 → 0.050 mm, max 1.978 → 0.129 mm; the thresholds leave a wide margin."""
+circle markedly better.  The tuned FOPID table's gains with the derivative on the
+measurement and no feedforward against the same gains with the datasheet feedforward
+(beearm.sim.inertial) and the derivative on the error.  Measured when written with the
+eq. 13 table (docs/control.md "Feedforward"): cart RMS 1.286 → 0.050 mm, max 1.978 →
+0.129 mm; with the committed (feedforward-tuned) gains see the assertion message; the
+thresholds leave a wide margin."""
 
 from __future__ import annotations
 
@@ -21,6 +23,7 @@ def _image(kind: str, ff: bool, d_source: str) -> bytes:
     for d in [p["defaults"], *p.get("joint", [])]:
         d.pop("d_on_measurement", None)
     p["defaults"]["d_source"] = d_source
+    p.pop("feedforward", None)  # the committed table's identified one: replaced or removed
     if ff:
         p["feedforward"] = inertial.feedforward_section()
     return tables.encode(tables.from_params(p))
@@ -36,7 +39,7 @@ def _circle(kind, image, exe, tmp_path, name):
 def test_feedforward_improves_the_circle(tmp_path):
     exe = fw_build("host", "fw-host") / "fw-host"
     off, _ = _circle("fopid", _image("fopid", False, "measurement"), exe, tmp_path, "off")
-    on, log = _circle("fopid", _image("fopid", True, "velocity"), exe, tmp_path, "on")
+    on, log = _circle("fopid", _image("fopid", True, "error"), exe, tmp_path, "on")
     assert off["cart_rms_mm"] > 0.8  # the baseline is what the feedforward fixes (can fail)
     assert on["cart_rms_mm"] < 0.25 and on["cart_rms_mm"] < 0.25 * off["cart_rms_mm"], (off, on)
     assert on["cart_max_mm"] < 0.4 and on["cart_max_mm"] < 0.3 * off["cart_max_mm"], (off, on)

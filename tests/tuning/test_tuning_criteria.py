@@ -95,14 +95,22 @@ def test_per_joint_gains_decode_joint_by_joint():
 
 
 def test_committed_tables_sit_inside_the_widened_boxes():
-    """The eq. 13 tables sat on ki = 20, kd = 0.005 and scale_e = 16, the old bounds; each
-    is now strictly inside its box."""
+    """The eq. 13 tables sat on ki = 20, kd = 0.005 and scale_e = 16, the old bounds; the
+    boxes were widened (ki ≤ 100, kd ≥ 0.0005, scale_e ≤ 64).  The tables selected by
+    `beearm compare` (engineer criterion, feedforward structure) are inside the boxes, and
+    three gains sit on a lower bound — listed here, and in docs/abc.md, so that a re-tune
+    that changes this is seen: the engineer criterion drives some integral gains to the
+    floor (the low-Ki side of the square-wave/robustness trade-off)."""
+    on_bound = set()
     for kind in tuning.KINDS:
         p = T.load_params(T.TUNED_FILES[kind])
-        for j in p["joint"]:
-            assert 0.05 < j["ki"] < tuning.KI_MAX and tuning.KD_MIN < j["kd"] < 2.0
+        for j, g in enumerate(p["joint"]):
+            assert 0.05 <= g["ki"] <= tuning.KI_MAX and tuning.KD_MIN <= g["kd"] <= 2.0
+            on_bound |= {(kind, j, name) for name, lo in (("ki", 0.05), ("kd", tuning.KD_MIN)) if g[name] == lo}
+            assert g["ki"] < tuning.KI_MAX
         if kind != "pid":
             assert p["defaults"]["fuzzy"]["scale_e"] < tuning.SCALE_E_MAX
+    assert on_bound == {("pid", 3, "kd"), ("fuzzy_pid", 3, "ki"), ("fopid", 4, "ki")}, on_bound
 
 
 def test_skipped_mujoco_stages_change_nothing():

@@ -26,7 +26,8 @@
  *                   than one period late (a skipped tick)
  *   ENCODER         a joint's encoder does not follow the drive (stuck phase): for
  *                   BK_SUP_ENC_TICKS consecutive fresh snapshots |duty_prev[j]| >=
- *                   BK_SUP_ENC_DUTY, SAME_DIR read 0, the count within one value of
+ *                   BK_SUP_ENC_DUTY, SAME_DIR read 0, |q_target - q_measured| grown by
+ *                   >= BK_SUP_ENC_ERR since the window began, the count within one value of
  *                   the window's first, and the count changed in >= BK_SUP_ENC_CHANGES
  *                   of those ticks (edges seen, all reversing); docs/supervisor.md
  *   INVALID_COMMAND raised by the command handler through bk_sup_raise
@@ -66,6 +67,13 @@
 #define BK_SUP_ENC_TICKS 20u /* window: consecutive ticks (<= 32) */
 #define BK_SUP_ENC_DUTY 8192 /* |duty| threshold, Q16.16 of full scale (0.125) */
 #define BK_SUP_ENC_CHANGES 2u /* ticks of the window whose count changed, at least */
+/* Growth of |q_target - q_measured| over the window, rad Q16.16 (1 mrad = 32 counts of a
+ * 500-line encoder behind a 100:1 gear): with a stuck phase the measurement stays while
+ * the target moves on, so the error grows.  A loaded joint holding its target (payload
+ * +0.5 kg under a nominal feedforward, low integral gain) can dither on one edge at a
+ * steady duty above BK_SUP_ENC_DUTY with a steady error of a few mrad: its error does not
+ * grow, so it is not taken for a stuck phase. */
+#define BK_SUP_ENC_ERR 65
 
 typedef struct {
     uint32_t period_ns; /* nominal tick period */
@@ -145,6 +153,8 @@ typedef struct {
     uint8_t enc_have; /* enc_last holds a snapshot */
     int32_t enc_lo[BK_SUP_JOINTS], enc_hi[BK_SUP_JOINTS], enc_last[BK_SUP_JOINTS];
     uint32_t enc_changed[BK_SUP_JOINTS]; /* bit k: the count changed k fresh ticks ago */
+    int32_t enc_e0[BK_SUP_JOINTS]; /* |error| at the window's start, rad Q16.16 */
+    int32_t enc_grow[BK_SUP_JOINTS]; /* |error| now minus enc_e0 */
     bk_sup_inputs_t last; /* inputs of the latest tick (arming preconditions) */
     /* metrics */
     uint64_t exec_sum_ns;
