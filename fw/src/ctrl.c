@@ -41,7 +41,7 @@ void bk_ctrl_step(bk_ctrl_state_t *s, const bk_table_t *t, const int32_t target[
             g[BK_GAIN_KD] = p->kd;
         }
         int32_t tj = target[j], mj = measured[j];
-        if (p->d_source == BK_D_SOURCE_VELOCITY) {
+        if (p->d_source != BK_D_SOURCE_ERROR) { /* D sees the measurement: start it at rest */
             if (!s->primed)
                 s->origin[j] = measured[j];
             tj = bk_sub_sat32(tj, s->origin[j]);

@@ -44,3 +44,18 @@ def test_feedforward_improves_the_circle(tmp_path):
     assert on["cart_rms_mm"] < 0.25 and on["cart_rms_mm"] < 0.25 * off["cart_rms_mm"], (off, on)
     assert on["cart_max_mm"] < 0.4 and on["cart_max_mm"] < 0.3 * off["cart_max_mm"], (off, on)
     assert np.all(np.isfinite(log["duty"])) and np.abs(log["duty"]).max() < 1.0  # not saturated
+
+
+def test_arming_with_the_derivative_on_the_measurement_does_not_kick(tmp_path):
+    """The compiled-in default tables put D on the measurement.  From a zeroed derivative
+    history the first sample was D^μ(−q) ≈ −3q/(2Ts): J2 went to full duty for 6 ticks at
+    arming and the arm jumped ~8 mrad (docs/feedforward_study.md).  The derivative now sees
+    the measurement relative to the first reading after reset, so arming starts at rest:
+    the first ticks after arming stay near the holding duty (≈ 0.03 measured, was 1.0)."""
+    exe = fw_build("host", "fw-host") / "fw-host"
+    for kind in ("pid", "fopid"):
+        spec = E.circle_spec(kind, name=f"arm-{kind}", settle_s=0.0, period_s=1.0)
+        r = hil.run(spec, controller=exe, workdir=tmp_path / kind)
+        assert r.meta["table_ok"] and not r.meta["faults"]
+        first = np.abs(r.log["duty"][E.ARM_TICK:E.ARM_TICK + 20]).max()
+        assert first < 0.1, (kind, first)

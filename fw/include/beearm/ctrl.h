@@ -14,10 +14,11 @@
  *   duty[j] = bk_fopid_step(..., ff->dq_ref[j], ff->u[j], ...) in Q16.16, ±1.0 = full duty
  *   (HAL: -PERIOD..+PERIOD); ff (NULL = none) is the feedforward duty, added before the
  *   clamp and the anti-windup, and the set-point velocity for d_source VELOCITY.
- *   d_source VELOCITY joints see target and measured relative to the first measurement
- *   after reset (origin): e is the same, but the derivative's history starts at rest, so
- *   arming does not kick (D on -measured from a zeroed BDF2 history would: 3·q/(2Ts)).
- *   MEASUREMENT keeps the unshifted signal, as the committed tuned tables were tuned.
+ *   d_source MEASUREMENT and VELOCITY joints (the derivative sees the measurement) see
+ *   target and measured relative to the first measurement after reset (origin): e is the
+ *   same, but the derivative's history starts at rest, so arming does not kick (D on
+ *   -measured from a zeroed BDF2 history did: J2 at full duty for 6 ticks, 8 mrad,
+ *   docs/feedforward_study.md).  ERROR needs no shift: e is 0 at arming.
  * No allocation, no floating point, no I/O; state is caller-owned.  Reset the state when
  * a table with a different kind or Ts is swapped in.
  */
@@ -42,7 +43,7 @@ typedef struct {
     bk_fopid_state_t joint[BK_CTRL_JOINTS];
     int32_t e_prev[BK_CTRL_JOINTS];
     int32_t gains[BK_CTRL_JOINTS][3]; /* gains applied at the last tick (telemetry) */
-    int32_t origin[BK_CTRL_JOINTS]; /* d_source VELOCITY: measured at the first tick */
+    int32_t origin[BK_CTRL_JOINTS]; /* d_source MEASUREMENT/VELOCITY: measured at the first tick */
     int32_t primed; /* 0 until the first tick after reset */
     int32_t spare;
 } bk_ctrl_state_t;

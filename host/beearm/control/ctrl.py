@@ -89,7 +89,7 @@ class Ctrl:
         self.gains = np.zeros((JOINTS, 3), np.int64)
         self.origin = np.zeros(JOINTS, np.int64)
         self.primed = False
-        self._vel = np.array([p.d_source == fopid.D_SOURCE_VELOCITY for p in self.cfg.joints])
+        self._vel = np.array([p.d_source != fopid.D_SOURCE_ERROR for p in self.cfg.joints])  # D on the measurement
 
     def step(self, target, measured, u_ff=None, dq_ref=None) -> np.ndarray:
         """One tick; ``u_ff`` (feedforward duty) and ``dq_ref`` (set-point velocity), six
@@ -110,7 +110,7 @@ class Ctrl:
         return fopid.step(self.state, self.params, target, measured, self.gains, dq_ref, u_ff)
 
     def _shift(self, target, measured):
-        """d_source VELOCITY joints: relative to the first measurement after reset (ctrl.h)."""
+        """d_source MEASUREMENT/VELOCITY joints: relative to the first measurement after reset (ctrl.h)."""
         if not self._vel.any():
             return target, measured
         if not self.primed:
