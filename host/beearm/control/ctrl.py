@@ -89,7 +89,7 @@ class Ctrl:
         self.gains = np.zeros((JOINTS, 3), np.int64)
         self.origin = np.zeros(JOINTS, np.int64)
         self.primed = False
-        self._vel = np.array([p.d_source != fopid.D_SOURCE_ERROR for p in self.cfg.joints])  # D on the measurement
+        self._shifted = np.array([p.d_source != fopid.D_SOURCE_ERROR for p in self.cfg.joints])  # D sees the measurement
 
     def step(self, target, measured, u_ff=None, dq_ref=None) -> np.ndarray:
         """One tick; ``u_ff`` (feedforward duty) and ``dq_ref`` (set-point velocity), six
@@ -110,13 +110,15 @@ class Ctrl:
         return fopid.step(self.state, self.params, target, measured, self.gains, dq_ref, u_ff)
 
     def _shift(self, target, measured):
-        """d_source MEASUREMENT/VELOCITY joints: relative to the first measurement after reset (ctrl.h)."""
-        if not self._vel.any():
+        """d_source MEASUREMENT/VELOCITY joints: relative to the first measurement after reset
+        (ctrl.h).  ``target``/``measured`` (6,) for one tick or (n, 6) for n ticks."""
+        if not self._shifted.any():
             return target, measured
         if not self.primed:
-            self.origin = np.where(self._vel, measured, 0)
-        return (np.where(self._vel, fx.sub_sat32(target, self.origin), target),
-                np.where(self._vel, fx.sub_sat32(measured, self.origin), measured))
+            first = measured if measured.ndim == 1 else measured[0]
+            self.origin = np.where(self._shifted, first, 0)
+        return (np.where(self._shifted, fx.sub_sat32(target, self.origin), target),
+                np.where(self._shifted, fx.sub_sat32(measured, self.origin), measured))
 
     def run(self, target, measured, u_ff=None, dq_ref=None) -> np.ndarray:
         """n ticks at once: target/measured (n, 6) → duty (n, 6), identical to n ``step``
@@ -137,11 +139,7 @@ class Ctrl:
             self.e_prev = e[-1].copy()
         else:
             gains = np.broadcast_to(np.array([[p.kp, p.ki, p.kd] for p in cfg.joints]), (n, JOINTS, 3))
-        if self._vel.any() and not self.primed:
-            self.origin = np.where(self._vel, measured[0], 0)
-        if self._vel.any():
-            target = np.where(self._vel, fx.sub_sat32(target, self.origin), target)
-            measured = np.where(self._vel, fx.sub_sat32(measured, self.origin), measured)
+        target, measured = self._shift(target, measured)
         self.primed = True
         duty = np.empty((n, JOINTS), np.int64)
         for k in range(n):
