@@ -111,6 +111,37 @@ def test_the_sets_share_no_case_and_every_circle_is_reachable():
     assert all(s.q0 != problem.CIRCLE_Q0 for s in specs)
 
 
+@settings(max_examples=40, deadline=None)
+@given(st.lists(st.floats(0.0, 1e6), min_size=1, max_size=600), st.integers(2, 50))
+def test_thinned_history_keeps_real_rows_first_and_last(fs, points):
+    best = np.minimum.accumulate(np.array(fs))
+    h = np.stack([np.arange(1, len(fs) + 1) * 5.0, best], axis=1)
+    t = np.array(C.thin_history(h, points))
+    assert len(t) <= max(points, 1) and t[0].tolist() == h[0].tolist() and t[-1].tolist() == h[-1].tolist()
+    assert all(row.tolist() in h.tolist() for row in t)  # rows kept, never averaged
+    grid = np.arange(0, len(fs) * 5 + 7)
+    b = C.best_so_far(t, grid)
+    assert np.isinf(b[grid < 5]).all()
+    assert (np.diff(b[grid >= 5]) <= 0).all()  # a best-so-far never rises
+
+
+def test_a_planted_optimiser_difference_in_training_value_is_found():
+    rng = np.random.default_rng(5)
+    base = rng.lognormal(0, 0.2, size=10)
+    runs = []
+    for mi, m in enumerate(("mabc", "abc", "ga")):
+        for s, v in enumerate(base * (1.0, 1.02, 4.0)[mi]):
+            r = C.Run("pid", m, s, 10, "engineer", float(v), {}, 0.0, history=[[1.0, 10 * v], [10.0, float(v)]])
+            r.test = {"c": {"cart_rms_mm": float(rng.uniform(0.05, 0.2))}}
+            r.validation = {"c": {"cart_rms_mm": float(rng.uniform(0.05, 0.2))}}
+            runs.append(r)
+    conv = C.analyse(runs)["convergence"]["pid"]
+    assert conv["friedman_p"] < 0.001
+    ga = {(q["a"], q["b"]): q for q in conv["pairs"]}
+    assert ga[("mabc", "ga")]["p_holm"] < 0.05 and ga[("mabc", "ga")]["r_rb"] > 0.9  # mabc better
+    assert conv["mabc"]["median"] == pytest.approx(float(np.median(base)))
+
+
 @pytest.mark.slow
 def test_tiny_study_end_to_end(tmp_path):
     """Two kinds, one optimiser, two seeds, a tiny budget and one short case per set: the
@@ -125,6 +156,8 @@ def test_tiny_study_end_to_end(tmp_path):
     res = C.analyse(runs)
     md = C.report(runs, res, tmp_path, "beearm compare (test)")
     assert "## Verdict" in md.read_text() and (tmp_path / "compare_box.png").stat().st_size > 1000
+    assert all(r.history and r.history[-1][1] == r.train_f for r in runs)
+    assert "Fig. 13 redone" in md.read_text() and (tmp_path / "compare_convergence.png").stat().st_size > 1000
     paths = C.write_selected(runs, res, tmp_path)
     from beearm import tables
 

@@ -150,6 +150,7 @@ class Run:
     structure: str = "paper"
     validation: dict = field(default_factory=dict)
     test: dict = field(default_factory=dict)
+    history: list = field(default_factory=list)  # [[evaluations, best-so-far training value], ...]
 
     @property
     def key(self) -> str:
@@ -175,11 +176,35 @@ def tune_and_measure(kind: str, method: str, seed: int, budget: int, criterion: 
         res = minimize(ev, lo, hi, method=method, budget=budget, seed=seed, **(optim_params or {}).get(method, {}))
     p = tuning.params(kind, res.x, gains, structure)
     image = tables.encode(tables.from_params(p))
-    run = Run(kind, method, seed, budget, criterion, float(res.f), p, 0.0, gains, structure)
+    run = Run(kind, method, seed, budget, criterion, float(res.f), p, 0.0, gains, structure,
+              history=thin_history(res.history))
     run.validation = measure(kind, image, val_cases or validation_set(), workdir / run.key / "val")
     run.test = measure(kind, image, test_cases or test_set(), workdir / run.key / "test")
     run.wall_s = time.monotonic() - t0
     return run
+
+
+HISTORY_POINTS = 200  # rows of a run's stored convergence history (the first and last always kept)
+
+
+def thin_history(history, points: int = HISTORY_POINTS) -> list[list[float]]:
+    """The optimiser's (evaluations, best-so-far) rows, at most ``points`` of them: the
+    best-so-far is a step function of the evaluations, so keeping rows (never averaging
+    them) keeps every stored value one the run really had."""
+    h = np.asarray(history, float).reshape(-1, 2)
+    if len(h) > points:
+        h = h[np.unique(np.linspace(0, len(h) - 1, points).round().astype(int))]
+    return [[float(e), float(f)] for e, f in h]
+
+
+def best_so_far(history, grid) -> np.ndarray:
+    """The run's best-so-far training value after each number of evaluations in ``grid``
+    (∞ before its first recorded row)."""
+    h = np.asarray(history, float).reshape(-1, 2)
+    if len(h) == 0:
+        return np.full(len(grid), math.nan)
+    i = np.searchsorted(h[:, 0], np.asarray(grid, float), side="right") - 1
+    return np.where(i >= 0, h[np.maximum(i, 0), 1], math.inf)
 
 
 def _jsonable(o):
@@ -307,24 +332,17 @@ def analyse(runs: list[Run]) -> dict:
                      "median_a": float(np.median(xa)), "median_b": float(np.median(xb))})
     for row, p in zip(ctrl, holm([c["p"] for c in ctrl])):
         row["p_holm"] = p
-    # optimisers within each kind, blocked by seed
-    optim = {}
+    # optimisers within each kind, blocked by seed: on the test score, and (Fig. 13 redone)
+    # on the training value each run reached with the same budget
+    optim = {k: _optimiser_tests(by, k, methods, lambda r: r.test_score) for k in kinds}
+    convergence = {}
     for k in kinds:
-        seeds = sorted(set.intersection(*[{s for (kk, m, s) in by if kk == k and m == mm} for mm in methods]))
-        entry = {"seeds": len(seeds)}
-        if len(methods) >= 3 and len(seeds) >= 2:
-            data = [[min(by[(k, m, s)].test_score, WORST) for s in seeds] for m in methods]
-            fr = stats.friedmanchisquare(*data)
-            entry["friedman_p"] = float(fr.pvalue)
-        pairs = []
-        for m1, m2 in combinations(methods, 2):
-            if len(seeds) >= 2:
-                pairs.append({"a": m1, "b": m2, **paired_test([by[(k, m1, s)].test_score for s in seeds],
-                                                                [by[(k, m2, s)].test_score for s in seeds])})
-        for row, p in zip(pairs, holm([q["p"] for q in pairs])):
-            row["p_holm"] = p
-        entry["pairs"] = pairs
-        optim[k] = entry
+        entry = _optimiser_tests(by, k, methods, lambda r: r.train_f)
+        for m in methods:
+            x = [r.train_f for r in runs if (r.kind, r.method) == (k, m)]
+            if x:
+                entry[m] = dict(zip(("median", "ci_low", "ci_high"), median_ci(x)), n=len(x))
+        convergence[k] = entry
     # does the training fitness predict the test score?
     predict = {}
     for k in kinds:
@@ -337,11 +355,31 @@ def analyse(runs: list[Run]) -> dict:
     for k in kinds:
         best = min((r for r in runs if r.kind == k), key=lambda r: (r.val_score, r.seed))
         selected[k] = {"run": best.key, "val_score": best.val_score, "test_score": best.test_score}
-    return {"cells": cells, "controllers": ctrl, "optimisers": optim, "train_predicts_test": predict,
+    return {"cells": cells, "controllers": ctrl, "optimisers": optim, "convergence": convergence,
+            "train_predicts_test": predict,
             "selected": selected, "verdict": verdict(ctrl), "alpha": ALPHA, "paper_claim": PAPER_CLAIM,
             "n_runs": len(runs), "budget": sorted({r.budget for r in runs}),
             "criterion": sorted({r.criterion for r in runs}), "structure": sorted({r.structure for r in runs}),
             "gains": sorted({r.gains for r in runs})}
+
+
+def _optimiser_tests(by: dict, kind: str, methods: list[str], value: Callable[[Run], float]) -> dict:
+    """Optimisers within one kind on ``value`` (lower is better), blocked by seed:
+    Friedman's test (≥ 3 optimisers), then paired Wilcoxon tests, Holm-corrected."""
+    seeds = sorted(set.intersection(*[{s for (kk, m, s) in by if kk == kind and m == mm} for mm in methods]))
+    entry = {"seeds": len(seeds)}
+    if len(methods) >= 3 and len(seeds) >= 2:
+        data = [[min(value(by[(kind, m, s)]), WORST) for s in seeds] for m in methods]
+        entry["friedman_p"] = float(stats.friedmanchisquare(*data).pvalue)
+    pairs = []
+    for m1, m2 in combinations(methods, 2):
+        if len(seeds) >= 2:
+            pairs.append({"a": m1, "b": m2, **paired_test([value(by[(kind, m1, s)]) for s in seeds],
+                                                            [value(by[(kind, m2, s)]) for s in seeds])})
+    for row, p in zip(pairs, holm([q["p"] for q in pairs])):
+        row["p_holm"] = p
+    entry["pairs"] = pairs
+    return entry
 
 
 def verdict(ctrl: list[dict]) -> list[str]:
@@ -392,6 +430,22 @@ def report(runs: list[Run], result: dict, out: Path, command: str) -> Path:
         L.append(f"- {k}: {o['seeds']} common seeds" + (f", Friedman p = {fr:.3g}" if fr is not None else "")
                  + "".join(f"; {q['a']} vs {q['b']} p(Holm) = {q['p_holm']:.3g}, r = {q['r_rb']:+.2f}"
                            for q in o["pairs"]))
+    conv = result.get("convergence", {})
+    if conv:
+        L += ["", "## Fig. 13 redone: the optimisers on the training criterion", "",
+              "The value each run reached on the training cases (criterion "
+              f"{', '.join(result['criterion'])}) with the same budget: median [95 % bootstrap CI] per optimiser; "
+              "Friedman blocked by seed, then paired Wilcoxon tests, Holm-corrected.  Curves: best-so-far "
+              "training value, median over the seeds with the interquartile band.", ""]
+        for k, o in conv.items():
+            cols = [f"{m} {_fmt(o[m]['median'])} [{_fmt(o[m]['ci_low'])}, {_fmt(o[m]['ci_high'])}] (n={o[m]['n']})"
+                    for m in METHODS if m in o]
+            fr = o.get("friedman_p")
+            L.append(f"- {k}: " + "; ".join(cols) + (f"; Friedman p = {fr:.3g}" if fr is not None else "")
+                     + "".join(f"; {q['a']} vs {q['b']} p(Holm) = {q['p_holm']:.3g}, r = {q['r_rb']:+.2f}"
+                               for q in o["pairs"]))
+        if any(r.history for r in runs):
+            L += ["", "![convergence](compare_convergence.png)"]
     L += ["", "## Does training fitness predict the test score?", ""]
     for k, v in result["train_predicts_test"].items():
         L.append(f"- {k}: Spearman ρ = {v['spearman_rho']:+.2f} (p = {v['p']:.3g}, n = {v['n']})")
@@ -402,6 +456,8 @@ def report(runs: list[Run], result: dict, out: Path, command: str) -> Path:
     (out / "compare.md").write_text("\n".join(L) + "\n")
     (out / "compare.json").write_text(json.dumps(_jsonable(result), indent=1))
     _box(runs, out / "compare_box.png")
+    if any(r.history for r in runs):
+        _convergence(runs, out / "compare_convergence.png")
     return out / "compare.md"
 
 
@@ -425,6 +481,41 @@ def _box(runs: list[Run], path: Path) -> None:
     ax.set_yscale("log")
     ax.axhline(1.0, color="grey", lw=0.8, ls="--")
     ax.set_ylabel("test score (1 = on target)")
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+
+
+def _convergence(runs: list[Run], path: Path) -> None:
+    """Fig. 13 the study's way: per kind, each optimiser's best-so-far training value over
+    the evaluations, median over the seeds and the interquartile band."""
+    import matplotlib  # heavy optional
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    kinds = [k for k in KINDS if any(r.kind == k and r.history for r in runs)]
+    methods = [m for m in METHODS if any(r.method == m for r in runs)]
+    fig, axes = plt.subplots(1, len(kinds), figsize=(4.2 * len(kinds), 3.6), squeeze=False)
+    for ax, k in zip(axes[0], kinds):
+        for m in methods:
+            hs = [r for r in runs if (r.kind, r.method) == (k, m) and r.history]
+            if not hs:
+                continue
+            grid = np.unique(np.linspace(1, max(r.budget for r in hs), 300).round())
+            c = np.array([best_so_far(r.history, grid) for r in hs])
+            with np.errstate(invalid="ignore"):
+                med = np.median(c, axis=0)
+                q1, q3 = np.percentile(c, 25, axis=0), np.percentile(c, 75, axis=0)
+            ok = np.isfinite(q3)
+            ax.fill_between(grid[ok], q1[ok], q3[ok], alpha=0.2, linewidth=0)
+            ax.plot(grid, med, label=f"{m} (n={len(hs)})")
+        ax.set_yscale("log")
+        ax.set_title(k, fontsize=9)
+        ax.set_xlabel("evaluations")
+        ax.grid(True, which="both", alpha=0.3)
+    axes[0][0].set_ylabel("best-so-far training value")
+    axes[0][0].legend(fontsize=7)
     fig.tight_layout()
     fig.savefig(path, dpi=110)
     plt.close(fig)
