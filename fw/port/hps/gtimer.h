@@ -9,6 +9,7 @@
 #include <stdint.h>
 
 #include "board.h"
+#include "gtimer_ns.h"
 
 #define BK_GTIMER_COUNT_LO (*(volatile uint32_t *)(BK_BOARD_PERIPHBASE + 0x200u))
 #define BK_GTIMER_COUNT_HI (*(volatile uint32_t *)(BK_BOARD_PERIPHBASE + 0x204u))
@@ -24,13 +25,18 @@ static inline uint64_t bk_gtimer_cycles(void)
     return ((uint64_t)hi << 32) | lo;
 }
 
-/* Exact for any PERIPHCLK (231.25 MHz is not a whole number of MHz): the remainder's
- * product stays below 2^58. */
+/* ⌊cycles·10^9/PERIPHCLK⌋ exactly, for every 64-bit count, without a 64-bit division
+ * (gtimer_ns.h: the ratio reduced to N/D = 160/37 on the DE1-SoC, 10/1 emulated, then a
+ * long division by the small constant D in 32-bit steps). */
+_Static_assert(BK_NS_DEN(BK_BOARD_PERIPHCLK_HZ) >= 1u && BK_NS_DEN(BK_BOARD_PERIPHCLK_HZ) <= 65536u,
+               "gtimer_ns.h: PERIPHCLK/gcd(10^9, PERIPHCLK) must be at most 2^16");
+_Static_assert((uint64_t)BK_NS_NUM(BK_BOARD_PERIPHCLK_HZ) * BK_NS_DEN(BK_BOARD_PERIPHCLK_HZ) <
+                   (UINT64_C(1) << 32),
+               "gtimer_ns.h: N*D must fit 32 bits");
+
 static inline uint64_t bk_gtimer_ns(void)
 {
-    const uint64_t f = BK_BOARD_PERIPHCLK_HZ;
-    uint64_t c = bk_gtimer_cycles();
-    return c / f * 1000000000u + (c % f) * 1000000000u / f;
+    return BK_CYCLES_TO_NS(bk_gtimer_cycles(), BK_BOARD_PERIPHCLK_HZ);
 }
 
 #endif
