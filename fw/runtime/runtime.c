@@ -391,9 +391,23 @@ void bk_rt_tick(bk_rt_t *rt, uint64_t t_sched_ns)
         bk_io_pet();
 
     rt->tick++;
+    /* telemetry when tick % every == 0, the remainder counted up instead of divided each
+     * tick (a 32-bit division is a library call on the Cortex-A9): recomputed, with one
+     * division, only when every changed (PARAM_SET; telem_every = 0 while off) or tick
+     * wrapped to 0, so the ticks that send are exactly those of the division */
     int32_t every = rt->params_rw[BK_PARAM_TELEMETRY_EVERY];
-    if (every > 0 && rt->tick % (uint32_t)every == 0)
-        send_telemetry(rt);
+    if (every <= 0) {
+        rt->telem_every = 0;
+    } else {
+        if ((uint32_t)every != rt->telem_every || rt->tick == 0) {
+            rt->telem_every = (uint32_t)every;
+            rt->telem_phase = rt->tick % (uint32_t)every;
+        } else if (++rt->telem_phase == (uint32_t)every) {
+            rt->telem_phase = 0;
+        }
+        if (rt->telem_phase == 0)
+            send_telemetry(rt);
+    }
     bk_osal_mutex_unlock(&rt->lock);
 }
 

@@ -113,6 +113,7 @@ typedef struct {
     uint32_t wdog_cycles; /* watchdog timeout written to the FPGA (read back each tick) */
     uint8_t host_fresh;
     uint32_t tick;
+    uint32_t telem_every, telem_phase; /* telem_phase = tick % telem_every (bk_rt_tick) */
     uint32_t overruns;
     uint32_t host_dropped; /* malformed host frames, all links (bk_rt_host_bytes) */
     uint32_t plant_dropped; /* malformed plant frames (reported by the SIL port) */
