@@ -23,8 +23,9 @@ def test_engineer_engines_agree_and_terms_add_up():
     x = _agent("pid", 0.55)
     v = tuning.objective("pid", x, "engineer")
     assert v == tuning.objective("pid", x, "engineer", engine="python")
-    ctrl = tuning.NativeCtrl.from_image(T.encode(T.from_params(tuning.params("pid", x))))
-    r = tuning.engineer_terms(ctrl)
+    p = tuning.params("pid", x)
+    ctrl = tuning.NativeCtrl.from_image(T.encode(T.from_params(p)))
+    r = tuning.engineer_terms(ctrl, params=p)
     assert r["value"] == v and not r["pruned"]
     assert v == pytest.approx(sum(r[k] for k in tuning.ENG_TERMS), rel=1e-12)
     assert all(r[k] >= 0 for k in tuning.ENG_TERMS)
@@ -46,8 +47,9 @@ def test_circle_jacobian_error_matches_fk_difference():
 
 
 @pytest.mark.parametrize("criterion", tuning.CRITERIA)
-def test_a_bound_never_reads_below_the_value(criterion):
-    p = tuning.params("pid", _agent("pid", 0.4))
+@pytest.mark.parametrize("structure", tuning.STRUCTURES)
+def test_a_bound_never_reads_below_the_value(criterion, structure):
+    p = tuning.params("pid", _agent("pid", 0.4), structure=structure)
     full = tuning.score_params(p, criterion)
     assert tuning.score_params(p, criterion, bound=full) == full  # reaching the bound only at the end: full
     for frac in (0.05, 0.5, 0.95):
@@ -56,12 +58,14 @@ def test_a_bound_never_reads_below_the_value(criterion):
 
 
 @pytest.mark.parametrize("method", ["mabc", "abc"])
-@pytest.mark.parametrize("criterion", ["mse", "engineer"])
-def test_early_termination_leaves_the_run_bit_identical(method, criterion):
+@pytest.mark.parametrize("criterion,structure", [("mse", "paper"), ("engineer", "paper"), ("engineer", "feedforward")])
+def test_early_termination_leaves_the_run_bit_identical(method, criterion, structure):
+    """With the engineer's six cases (the perturbed-feedforward circles only do something
+    under the feedforward structure) as with eq. 13."""
     lo, hi = tuning.bounds("pid")
     res = {}
     for prune in (True, False):
-        with tuning.evaluator("pid", 1, criterion=criterion) as ev:
+        with tuning.evaluator("pid", 1, criterion=criterion, structure=structure) as ev:
             res[prune] = optim.make(method, ev, lo, hi, budget=36, seed=4, sn=4, prune=prune).run()
     a, b = res[True], res[False]
     assert a.f == b.f and a.x.tobytes() == b.x.tobytes() and a.evaluations == b.evaluations
@@ -114,22 +118,23 @@ def test_committed_tables_sit_inside_the_widened_boxes():
 
 
 def test_skipped_mujoco_stages_change_nothing():
-    """The tuning plant skips contact detection and island discovery (tuning._plant): the
-    episode's sums are those of the full pipeline, to the bit, for a random agent of each kind."""
-    plant = tuning._plant()
-    flags = plant.model.opt.disableflags
-    assert flags != 0
+    """The tuning plants skip contact detection and island discovery (tuning._plant): the
+    episode's sums are those of the full pipeline, to the bit, for a random agent of each
+    kind, on every case of the engineer's set (the changed plants of the robustness cases too)."""
     rng = np.random.default_rng(11)
-    try:
-        for kind in tuning.KINDS:
-            ctrl = tuning.NativeCtrl(tuning.decode(kind, _agent(kind, rng.random())))
-            fast = [tuning._episode_c(ctrl, c) for c in tuning.training_set()]
-            plant.model.opt.disableflags = 0
-            full = [tuning._episode_c(ctrl, c) for c in tuning.training_set()]
-            plant.model.opt.disableflags = flags
-            assert fast == full, kind
-    finally:
-        plant.model.opt.disableflags = flags
+    for kind in tuning.KINDS:
+        ctrl = tuning.NativeCtrl(tuning.decode(kind, _agent(kind, rng.random())))
+        for c in tuning.engineer_set():
+            plant = tuning._plant(*c.plant)
+            flags = plant.model.opt.disableflags
+            assert flags != 0
+            try:
+                fast = tuning._episode_c(ctrl, c)
+                plant.model.opt.disableflags = 0
+                full = tuning._episode_c(ctrl, c)
+            finally:
+                plant.model.opt.disableflags = flags
+            assert fast == full, (kind, c.name)
 
 
 def test_fuzzy_set_check_memo_is_transparent():
@@ -179,3 +184,76 @@ def test_checkpoint_resumes_across_the_prune_setting(tmp_path):
     b = optim.make("mabc", f, lo, hi, budget=200, seed=2, sn=5, prune=False)
     b.load(str(ck))
     assert b.run().f == full.f
+
+
+def test_engineer_cases_are_in_its_training_set_and_disjoint_from_the_test_set():
+    """Issue #13's additions: loaded steps at a bent pose and robustness circles, in the
+    engineer criterion's cases only (eq. 13 / ITAE keep the paper's three), and nothing in
+    them is a validation or test case of beearm.rig.compare: other pose, step size and hold
+    than the square waves, the training circle (not a validation/test circle), plant changes
+    and feedforward perturbations other than the test's."""
+    from beearm.rig import compare
+    from beearm.rig import experiments as E
+
+    eng = tuning.engineer_set()
+    names = [c.name for c in eng]
+    assert names == ["step", "circle", "disturbance", "lstep", "robust-a", "robust-b"]
+    assert [c.name for c in tuning.training_set()] == ["step", "circle", "disturbance"]
+    assert tuning.cases_of("mse") == tuning.cases_of("itae") == tuning.training_set()
+    assert tuning.cases_of("engineer") == eng
+    ls = eng[3]
+    poses = [E.HOME_Q, compare.Q_VAL, compare.Q_TEST, tuning.CIRCLE_Q0, (0.0,) * 6]
+    assert all(np.max(np.abs(np.asarray(ls.q0) - q)) > 0.1 for q in poses)
+    # square waves of the validation (±0.1 rad, 0.5 s) and the test (±0.15 rad, 0.75 s): steps of A and 2A
+    sizes = {round(abs(s), 6) for _, _, s in ls.steps}
+    val_test = {0.1, 0.2, 0.15, 0.3}
+    assert sizes and not sizes & val_test
+    assert sorted(j for _, j, _ in ls.steps) == sorted(list(range(6)) * 2)  # every joint, up and back
+    for k, j, s in ls.steps:
+        assert ls.target[k, j] - ls.target[k - 1, j] == pytest.approx(s)
+    robust = eng[4:]
+    circle = eng[1]
+    test_plants = {(s, 1.0) if w == "payload" else (1.0, s) for w, s in E.ROBUSTNESS} | {(0.5, 1.0), (1.5, 1.0)}
+    for c in robust:
+        assert c.path == "circle" and c.target is circle.target and c.q0 is circle.q0  # the training circle
+        assert c.plant != (1.0, 1.0) and c.plant not in test_plants and not {0.5, 1.5} & set(c.plant)
+        assert c.ff_seed not in range(4)  # tests/bench/bench_robustness.py's seeds
+    # the perturbations themselves differ from every one of the bench's
+    p = tuning.params("pid", _agent("pid", 0.5), structure="feedforward")
+    import sys
+    from beearm.paths import ROOT
+    sys.path.insert(0, str(ROOT / "tests" / "bench"))
+    try:
+        from bench_robustness import perturbed
+    finally:
+        sys.path.pop(0)
+    for c in robust:
+        mine = tuning.perturb_feedforward(p, c.ff_seed)["feedforward"]
+        assert mine != p["feedforward"]
+        for seed in range(4):
+            assert mine != perturbed(p, seed)["feedforward"]
+        assert tuning.perturb_feedforward(p, c.ff_seed) == tuning.perturb_feedforward(p, c.ff_seed)  # fixed
+    assert perturbed(p, 0) == tuning.perturb_feedforward(p, 0)  # the bench's recipe, other seeds
+    # the gravity sign of each seed is the one paired with its payload change (docstring)
+    g0 = p["feedforward"]["gravity"][1][1]
+    ga, gb = (tuning.perturb_feedforward(p, c.ff_seed)["feedforward"]["gravity"][1][1] / g0 for c in robust)
+    assert ga == pytest.approx(0.8) and robust[0].plant[0] > 1 and gb == pytest.approx(1.2) and robust[1].plant[0] < 1
+
+
+def test_engineer_terms_are_non_negative_and_the_new_cases_count():
+    """Every term ≥ 0; a table that misses the loaded steps and the robustness circles pays
+    for them (the committed FOPID table of the earlier criterion: both terms > 0)."""
+    p = T.load_params(T.TUNED_FILES["fopid"])
+    ctrl = tuning.NativeCtrl.from_image(T.encode(T.from_params(p)))
+    r = tuning.engineer_terms(ctrl, params=p)
+    assert all(r[k] >= 0 for k in tuning.ENG_TERMS)
+    assert r["value"] == pytest.approx(sum(r[k] for k in tuning.ENG_TERMS), rel=1e-12)
+    assert r["robust"] > 0 and set(r["robust_rms_mm"]) == {"robust-a", "robust-b"}
+    assert min(r["robust_rms_mm"].values()) > tuning.ENG_ROBUST_RMS_MM
+    assert r["lstep"]["final_err_rad"].max() > tuning.ENG_FINAL_RAD
+    with pytest.raises(ValueError):
+        tuning.engineer_terms(ctrl)  # the perturbed cases need the parameters
+    # bounded: the same lower-bound rule over the six cases
+    for frac in (0.02, 0.3, 0.9):
+        rb = tuning.engineer_terms(ctrl, bound=frac * r["value"], params=p)
+        assert frac * r["value"] <= rb["value"] <= r["value"] and rb["pruned"] == (rb["value"] < r["value"])

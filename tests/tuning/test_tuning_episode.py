@@ -138,3 +138,12 @@ def test_no_firmware_struct_is_mirrored_in_python():
     for mod in (beearm.native, *mods, tables_c, episode):
         mirrors = [n for n, o in vars(mod).items() if inspect.isclass(o) and issubclass(o, (ctypes.Structure, ctypes.Union))]
         assert not mirrors, (mod.__name__, mirrors)
+
+
+@pytest.mark.parametrize("name", ["lstep", "robust-a"])
+def test_c_episode_is_bit_identical_on_the_engineers_cases(name):
+    """The engineer's added cases (issue #13): a longer raw-step case and a circle on a plant
+    with payload and friction changed — the C episode equals the Python reference there too."""
+    case = next(c for c in tuning.engineer_set() if c.name == name)
+    ctrl = NativeCtrl(tuning.decode("fopid", _agent("fopid", np.full(15, 0.6)), structure="feedforward"))
+    assert tuning._episode_c(ctrl, case) == tuning._episode(ctrl, case)

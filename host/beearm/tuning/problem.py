@@ -93,37 +93,76 @@ e(k) is read after tick k's plant step.  Summation order (both engines): per tic
 first) is added to the running sum; the normalisation is done once in Python.
 
 Criterion "engineer": what a controls engineer signs off — tracking on a representative
-path, the step specifications met, and no more effort than needed — each figure divided
-by its target so that 1 means "on target", from the episode's per-tick records (the
-firmware's reading q(k) at the start of tick k, Q16.16, and the duty the bank drove):
+path, the step specifications met on loaded joints, the tracking kept when the plant and
+the feedforward are off, and no more effort than needed — each figure divided by its
+target so that 1 means "on target", from the episode's per-tick records (the firmware's
+reading q(k) at the start of tick k, Q16.16, and the duty the bank drove).  It runs the
+training set above and three more cases (``engineer_set``; eq. 13 and ITAE do not see them):
 
-  J = tracking + overshoot + settling + final + effort                       (dimensionless)
+  lstep        from LSTEP_Q0 = (0.6, −0.7, −0.25, −0.55, −0.35, −0.45) rad (bent, J2/J4
+               loaded by gravity), joint by joint with the others holding, a raw set-point
+               step to q0_j + 0.12 rad and back to q0_j, each held 0.5 s, after 0.1 s of
+               holding q0; 6.1 s (6100 ticks).  The square wave's shape (target_joint, no
+               planned velocity: only the gravity feedforward acts) at another pose, step
+               size and hold than the test's (HOME_Q, ±0.15 rad, 0.75 s) and the
+               validation's (beearm.rig.compare: ±0.1 rad, 0.5 s at HOME_Q).
+  robust-a     the training circle on a plant with payload ×1.3 and friction ×0.7, the
+               candidate's feedforward perturbed by ``perturb_feedforward(·, seed 100)``;
+  robust-b     the same with payload ×0.7, friction ×1.3, seed 102; 2001 ticks each.
+               The perturbation is tests/bench/bench_robustness.py's (every ff_v, ff_c,
+               ff_a, ff_tau × (1 ± 0.2), sign per term and joint; all gravity parameters
+               × (1 ± 0.2), one sign), with other seeds (the bench's are 0–3); 100 draws
+               gravity −20 % and 102 +20 %, each paired with the payload change that
+               makes its gravity error worse (the corners where the test is missed).  The
+               test changes the plant by ×0.5 / ×1.5 on the demo circle.
+
+  J = tracking + overshoot + settling + final + windup + robust + effort     (dimensionless)
     tracking  = RMS_k |J_p(q*_k)·(q*_k − q(k + 1))| / 0.1 mm   circle case from the end of its
                 0.15 s hold (the path itself), the Cartesian error to first order (position
                 Jacobian of the target path, central differences of fk, once per process:
                 within 2 % of the FK difference at 3 mrad, against 10 ms per evaluation for FK)
-    overshoot = 10 · mean_j max(0, OS_j / 2 % − 1)             step case, OS of beearm.tuning.response
-    settling  = 10 · mean_j max(0, min(T_s,j, 0.58 s) / 0.3 s − 1)   2 % band (≥ 1 mrad); a joint
-                not settled by the end of the 0.58 s after the step counts as 0.58 s
+    overshoot = Σ_{step, lstep} 10 · mean_j max(0, OS_j / 2 % − 1)   OS of beearm.tuning.response;
+                in lstep the worst of the joint's two steps
+    settling  = Σ_{step, lstep} 10 · mean_j max(0, T_s,j / 0.3 s − 1)   2 % band (≥ 1 mrad); a joint
+                not settled by the end of its window counts as the window (0.58 s, 0.5 s)
     final     = 10 · mean_j max(0, FE_j / 0.5 mrad − 1)         FE_j = the larger of the step's and the
                 disturbance case's final error (|mean q − target| over the last 50 ms)
+                + 10 · mean_j max(0, FE_lstep,j / 0.5 mrad − 1)  the worst of the joint's lstep steps
+    windup    = Σ_{step, lstep} 10 · mean_j W_j / 0.3 s        W_j: response.windup_s (saturated towards
+                the step while past the target), summed over the joint's steps; target 0
+    robust    = 10 · mean_{robust-a, robust-b} max(0, RMS_c / 0.3 mm − 1)   RMS as tracking's
+                = (10/3) · mean_c max(0, RMS_c / 0.1 mm − 3): tracking's normalisation, hinged at
+                the issue's 0.3 mm robustness target
     effort    = mean_{k,j} u_j(k)² / 0.5²                        all cases, u the applied duty (1 = full)
 
 Why this shape and these weights.  The targets are the issue's (circle RMS 0.1 mm,
-overshoot ≤ 2 %, 2 % settling ≤ 0.3 s, final error ≤ 0.5 mrad) and the response figures
-are the report's (``beearm.tuning.response`` is shared with ``beearm.rig.metrics``), so
-what is tuned is what is read.  The specs are constraints, not goals: a hinge max(0, r − 1)
-pays nothing once a spec is met, so the optimiser does not buy 0.5 % less overshoot with
-tracking; their weight 10 makes a spec missed by 10 % of its target cost as much as
-0.1 mm of circle RMS, so specs are met first and tracking is then minimised (the eq. 13
-tables miss them by far: J ≈ 146–213, of which the specs ≈ 75–160).  The mean over the
-joints keeps a spec's scale independent of how many joints miss it.  Tracking is a ratio,
-not a hinge: it is the objective, and 0.1 mm is far below today's 5–9 mm on this fast
-vertical training circle.  Effort is a mean square (additive over cases, like every other
-term, for early termination) with weight 1 at a 0.5 duty RMS: a tie-breaker (0.08–0.12 for
-the committed tables) against chattering or bang-bang solutions, not a trade against the
-specs.  Not included: the steps' rise (the settling spec bounds it), a separate
-disturbance-peak spec (no target was given; its recovery is in the final error).
+overshoot ≤ 2 %, 2 % settling ≤ 0.3 s, final error ≤ 0.5 mrad, no windup, ≤ 0.3 mm with
+the plant and the feedforward off) and the response figures are the report's
+(``beearm.tuning.response`` is shared with ``beearm.rig.metrics``), so what is tuned is what
+is read.  The specs are constraints, not goals: a hinge max(0, r − 1) pays nothing once a
+spec is met, so the optimiser does not buy 0.5 % less overshoot with tracking; their
+weight 10 makes a spec missed by 10 % of its target cost as much as 0.1 mm of circle RMS,
+so specs are met first and tracking is then minimised.  The mean over the joints keeps a
+spec's scale independent of how many joints miss it; the step specs are summed over the
+two step cases (each must be met on its own; summing keeps the terms additive over cases).
+Why the loaded steps and the robustness circles (issue #13): the step from q = 0 has the
+arm stretched upwards (little gravity load) and steps all joints at once, and nothing in
+the first three cases changes the plant or the feedforward, so the tables tuned on them
+met the training specs and missed the test's square wave (7–13 % overshoot, 0.7–1.7 mrad
+final error at HOME_Q) and its robustness cases (0.3–3.5 mm with the feedforward 20 % off).
+The lstep figures predict the test's square wave (hand table R2 of docs/feedforward_study.md
+§5: lstep ≤ 1.0 % / 0.145 s / 0.23 mrad, test 1.06 % / 0.163 s / 0.29 mrad).  The
+training circle is 2× faster than the demo circle, so the same feedforward error costs
+more there (R2 with shoulder Ki 20: 0.36 / 0.51 mm here, ≤ 0.23 mm on the test's
+perturbations): the robustness hinge is on the safe side of the test.  The robustness
+term is a spec like the others (a mean of hinges, weight 10 at the relative excess);
+tracking is a ratio, not a hinge: it is the objective.  Windup has target 0, so it is not
+hinged; it is normalised by the settling target.  Effort is a mean square (additive over
+cases, like every other term, for early termination) with weight 1 at a 0.5 duty RMS: a
+tie-breaker against chattering or bang-bang solutions, not a trade against the specs.
+Not included: the steps' rise (the settling spec bounds it), a separate disturbance-peak
+spec (no target was given; its recovery is in the final error), the circle's max error
+(the RMS bounds it in practice: max/RMS ≈ 2–2.6 on the test circles).
 
 Early termination (``score_params(..., bound=)``, ``Evaluator(X, bound=)``): every term of
 every criterion is ≥ 0 and additive over the cases, so after each case the value so far is
@@ -141,7 +180,11 @@ Evaluation cost: the default parameter files are parsed once per process, MuJoCo
 contact detection and island discovery are off in the tuning plant and its profiling
 timers off during the C episode (work whose result nothing reads: the sums are bit for bit
 the same, tested), and beearm.control.fuzzy / fracop remember checked sets and finished
-designs — together ≈ 24 % less CPU per evaluation (33 → 25 ms, docs/abc.md).
+designs — together ≈ 24 % less CPU per evaluation (33 → 25 ms, docs/abc.md).  The
+engineer criterion's six cases are 13 101 ticks against the first three's 3001 and two more
+table builds (the perturbed feedforward): ≈ 105–110 ms CPU per evaluation against 25 ms,
+measured for random per-joint agents of each kind at load ≈ 4 (docs/abc.md); the two
+robustness circles run last, so early termination skips them for a move already worse.
 
 Structure (``structure=``, ``beearm tune --structure``): the loop the genes are tuned
 in.  "paper" (the default) is the paper's: derivative on the measurement, no
@@ -195,6 +238,16 @@ DIST_T, DIST_AT, DIST_LEN = 0.4, 0.1, 0.1
 CIRCLE_Q0 = (-0.5, -0.6, 0.2, -0.8, 0.3, 0.4)  # rad: start pose (tool ≈ (275, −115, 548) mm)
 CIRCLE_R_MM, CIRCLE_PERIOD, CIRCLE_RAMP = 30.0, 1.5, 0.25  # mm, s per turn, s of tangential ramp
 CIRCLE_HOLD, CIRCLE_SETTLE = 0.15, 0.1  # s holding the start before, the end after the turn
+# engineer criterion only (issue #13): loaded steps at a bent pose, and the training circle
+# with the feedforward 20 % off on a changed plant
+LSTEP_Q0 = (0.6, -0.7, -0.25, -0.55, -0.35, -0.45)  # rad: bent, loaded; not HOME_Q, Q_VAL, Q_TEST, CIRCLE_Q0
+LSTEP_RAD = 0.12  # rad: joint by joint to q0 + A and back (steps +0.12, −0.12 rad)
+LSTEP_PRE, LSTEP_HOLD = 0.1, 0.5  # s holding q0 after arming, s holding each step
+FF_ERR = 0.2  # relative feedforward error of the robustness cases
+# (name, feedforward perturbation seed, payload ×, friction ×): the seeds' gravity signs are
+# −1 (100) and +1 (102), each paired with the payload change it cannot follow (the worst
+# corners); the test's perturbations are seeds 0-3 (tests/bench/bench_robustness.py)
+ROBUST_CASES = (("robust-a", 100, 1.3, 0.7), ("robust-b", 102, 0.7, 1.3))
 
 # Boxes (log10).  ki's ceiling (was 20), kd's floor (was 0.005) and scale_e's ceiling (was
 # 16) were widened 2026-12-16: the eq. 13 tables sat on them (PID ki = 20 on both groups
@@ -355,6 +408,14 @@ class Case:
     # input and, with the target, the table's feedforward — as the runtime hands them
     target_vel: np.ndarray | None = None
     target_acc: np.ndarray | None = None
+    # the plant the case runs on (payload ×, friction ×) and, if not None, the seed of the
+    # feedforward perturbation (``perturb_feedforward``) applied to the candidate's table;
+    # ``path``: the trajectory it shares with another case ("" = its own)
+    plant: tuple[float, float] = (1.0, 1.0)
+    ff_seed: int | None = None
+    path: str = ""
+    # loaded step case: (tick, joint, size rad) of each step
+    steps: tuple = ()
 
     @property
     def ticks(self) -> int:
@@ -391,31 +452,86 @@ def _circle_case() -> Case:
     return Case("circle", q0, tgt, target_vel=rest(smp.qd), target_acc=rest(smp.qdd))
 
 
+def _lstep_case() -> Case:
+    """From LSTEP_Q0, joint by joint (the others holding), a raw set-point step to q0_j + A
+    and back to q0_j, each held LSTEP_HOLD — the square wave's shape (target_joint: no
+    planned velocity, so gravity feedforward only) at another pose, size and hold."""
+    pre, hold = int(round(LSTEP_PRE / TS)), int(round(LSTEP_HOLD / TS))
+    q0 = np.array(LSTEP_Q0)
+    tgt = np.repeat(q0[None, :], pre + 12 * hold, axis=0)
+    steps = []
+    for j in range(6):
+        k = pre + 2 * j * hold
+        tgt[k:k + hold, j] += LSTEP_RAD
+        steps += [(k, j, LSTEP_RAD), (k + hold, j, -LSTEP_RAD)]
+    return Case("lstep", q0, tgt, steps=tuple(steps))
+
+
+def _robust_cases(circle: Case) -> tuple[Case, ...]:
+    return tuple(Case(name, circle.q0, circle.target, target_vel=circle.target_vel, target_acc=circle.target_acc,
+                      plant=(pay, fri), ff_seed=seed, path="circle") for name, seed, pay, fri in ROBUST_CASES)
+
+
 _CASES: tuple[Case, ...] | None = None
+_ENG_CASES: tuple[Case, ...] | None = None
 
 
 def training_set() -> tuple[Case, ...]:
-    """The cases of the fitness, in summation order (built once per process)."""
+    """The cases of eq. 13 and ITAE, in summation order (built once per process)."""
     global _CASES
     if _CASES is None:
         _CASES = (_step_case(), _circle_case(), _disturbance_case())
     return _CASES
 
 
-_PLANT = None
+def engineer_set() -> tuple[Case, ...]:
+    """The engineer criterion's cases, in summation order: the training set, the loaded
+    steps and the robustness circles (built once per process)."""
+    global _ENG_CASES
+    if _ENG_CASES is None:
+        base = training_set()
+        _ENG_CASES = base + (_lstep_case(),) + _robust_cases(base[1])
+    return _ENG_CASES
 
 
-def _plant():
-    """The tuning plant (default parameters).  Its model skips MuJoCo's contact detection
-    (no geom can collide: contype = conaffinity = 0, beearm.sim.model) and constraint-island
-    discovery (one kinematic tree): work whose result is not used, ≈ 3 % of an evaluation;
-    tests/tuning/test_tuning_criteria.py holds the sums equal to the bit with and without."""
-    global _PLANT
-    if _PLANT is None:
-        _PLANT = Plant(ts=TS)
-        off = _PLANT._mj.mjtDisableBit  # the plant's mujoco module
-        _PLANT.model.opt.disableflags |= int(off.mjDSBL_CONTACT | off.mjDSBL_ISLAND)
-    return _PLANT
+def cases_of(criterion: str) -> tuple[Case, ...]:
+    return engineer_set() if check_criterion(criterion) == "engineer" else training_set()
+
+
+def perturb_feedforward(p: dict, seed: int, rel: float = FF_ERR) -> dict:
+    """A copy of parameter dict ``p`` with its [feedforward] ``rel`` off, the recipe of
+    tests/bench/bench_robustness.py: every ff_v, ff_c, ff_a, ff_tau of every joint × (1 ± rel),
+    sign drawn per term and joint, then all gravity parameters × (1 ± rel) with one sign
+    (numpy default_rng(seed), draws in that order).  ``p`` without feedforward: unchanged."""
+    if "feedforward" not in p:
+        return p
+    rng = np.random.default_rng(seed)
+    q = copy.deepcopy(p)
+    ff = q["feedforward"]
+    for key in ("ff_v", "ff_c", "ff_a", "ff_tau"):
+        ff[key] = [v * (1 + rel * rng.choice([-1, 1])) for v in ff[key]]
+    g = rng.choice([-1, 1])
+    ff["gravity"] = [[v * (1 + rel * g) for v in row] for row in ff["gravity"]]
+    return q
+
+
+_PLANTS: dict = {}
+
+
+def _plant(payload: float = 1.0, friction: float = 1.0):
+    """The tuning plant (default parameters; ``payload``/``friction`` scale the model as
+    ``Plant(payload_scale=, friction_scale=)``, one per process and pair).  Its model skips
+    MuJoCo's contact detection (no geom can collide: contype = conaffinity = 0,
+    beearm.sim.model) and constraint-island discovery (one kinematic tree): work whose result
+    is not used, ≈ 3 % of an evaluation; tests/tuning/test_tuning_criteria.py holds the sums
+    equal to the bit with and without."""
+    key = (float(payload), float(friction))
+    if key not in _PLANTS:
+        pl = Plant(ts=TS, payload_scale=key[0], friction_scale=key[1])
+        off = pl._mj.mjtDisableBit  # the plant's mujoco module
+        pl.model.opt.disableflags |= int(off.mjDSBL_CONTACT | off.mjDSBL_ISLAND)
+        _PLANTS[key] = pl
+    return _PLANTS[key]
 
 
 def _board_io():
@@ -447,7 +563,7 @@ def _episode(ctrl, case: Case, arm_at: int = 0, keep: bool = False) -> tuple:
     then added to the running sum, the latter after multiplying by t_k = (k + 1)·Ts (the C
     episode's order).  ``keep``: also the per-tick readings (Q16.16) and the Q1.15 duties
     the bank drove, (n, 6) each, as ``beearm.sim.episode.record`` returns them."""
-    plant = _plant()
+    plant = _plant(*case.plant)
     plant.reset(case.q0)
     plant.data.qfrc_applied[:] = 0.0
     ctrl.reset()
@@ -499,7 +615,7 @@ def _episode(ctrl, case: Case, arm_at: int = 0, keep: bool = False) -> tuple:
 
 def _episode_c_record(ctrl, case: Case) -> episode.Record:
     """_episode_c with the per-tick records (beearm.sim.episode.record)."""
-    plant = _plant()
+    plant = _plant(*case.plant)
     plant.reset(case.q0)
     plant.data.qfrc_applied[:] = 0.0
     ctrl.reset()
@@ -513,7 +629,7 @@ def _episode_c_record(ctrl, case: Case) -> episode.Record:
 def _episode_c(ctrl, case: Case) -> tuple[float, float, int]:
     """The same episode in one C call on the firmware's objects (beearm.sim.episode):
     bit-identical to _episode."""
-    plant = _plant()
+    plant = _plant(*case.plant)
     plant.reset(case.q0)
     plant.data.qfrc_applied[:] = 0.0
     ctrl.reset()
@@ -525,8 +641,11 @@ def _episode_c(ctrl, case: Case) -> tuple[float, float, int]:
 
 
 def describe() -> str:
-    """One line naming the training set (written into tuned files' headers)."""
-    return "training set: " + ", ".join(f"{c.name} {c.ticks} ticks" for c in training_set()) + f" at Ts = {TS:g} s"
+    """One line naming the training set (written into tuned files' headers): the cases of
+    eq. 13 / ITAE, then those the engineer criterion adds."""
+    extra = engineer_set()[len(training_set()):]
+    return ("training set: " + ", ".join(f"{c.name} {c.ticks} ticks" for c in training_set())
+            + "; engineer also " + ", ".join(f"{c.name} {c.ticks} ticks" for c in extra) + f" at Ts = {TS:g} s")
 
 
 def check_criterion(criterion) -> str:
@@ -570,10 +689,10 @@ def score_params(p: dict, criterion: str = "mse", engine: str = "c", bound: floa
     check_criterion(criterion)
     # what the board gets: the image (encode), accepted by the firmware's own parser
     ctrl = NativeCtrl.from_image(T.encode(T.from_params(p)))
-    cases = training_set()
     if criterion == "engineer":
-        v = _engineer(ctrl, cases, engine, bound)
+        v = engineer_terms(ctrl, engine, bound, params=p)["value"]
         return v if math.isfinite(v) else math.inf
+    cases = training_set()
     run = {"c": _episode_c, "python": _episode}[engine]
     n_all = 6 * sum(c.ticks for c in cases)
     se = 0.0
@@ -594,13 +713,15 @@ def score_params(p: dict, criterion: str = "mse", engine: str = "c", bound: floa
 # -- the engineer's criterion ------------------------------------------------------------
 
 ENG_CIRCLE_RMS_MM = 0.1      # target: Cartesian RMS tracking error on the circle, mm
+ENG_ROBUST_RMS_MM = 0.3      # target: the same with the plant changed and the feedforward 20 % off, mm
 ENG_OVERSHOOT_PCT = 2.0      # target: overshoot of the step, % of the step
 ENG_SETTLING_S = 0.3         # target: 2 % settling time of the step, s
 ENG_FINAL_RAD = 0.5e-3       # target: final (steady-state) error, rad
+ENG_WINDUP_REF_S = 0.3       # windup (target 0 s) scores its share of the settling target
 ENG_SPEC_WEIGHT = 10.0       # weight of a spec's relative excess (per joint, averaged)
 ENG_EFFORT_REF = 0.5         # duty whose mean square scores 1 in the effort term
 ENG_EFFORT_WEIGHT = 1.0
-ENG_TERMS = ("tracking", "overshoot", "settling", "final", "effort")
+ENG_TERMS = ("tracking", "overshoot", "settling", "final", "effort", "windup", "robust")
 
 
 def _hinge(r) -> np.ndarray:
@@ -623,8 +744,9 @@ _JAC: dict = {}
 
 def _circle_jacobian(case: Case) -> np.ndarray:
     """Position Jacobians (n, 3, 6) in mm/rad along the case's target path, central
-    differences of ``kinematics.fk`` (h = 1e-6 rad), once per process."""
-    if case.name not in _JAC:
+    differences of ``kinematics.fk`` (h = 1e-6 rad), once per process and path."""
+    key = case.path or case.name
+    if key not in _JAC:
         q = case.target
         h = 1e-6
         J = np.empty((q.shape[0], 3, 6))
@@ -632,48 +754,93 @@ def _circle_jacobian(case: Case) -> np.ndarray:
             d = np.zeros(6)
             d[j] = h
             J[:, :, j] = (kinematics.fk(q + d)[:, :3, 3] - kinematics.fk(q - d)[:, :3, 3]) / (2 * h)
-        _JAC[case.name] = J
-    return _JAC[case.name]
+        _JAC[key] = J
+    return _JAC[key]
 
 
-def engineer_terms(ctrl, engine: str = "c", bound: float = math.inf, cases=None) -> dict:
+def _circle_rms_mm(case: Case, q: np.ndarray) -> float:
+    k0 = int(round(CIRCLE_HOLD / TS))
+    e = case.target[k0:-1] - q[k0 + 1:]  # the reading after tick k's step, as e in eq. 13
+    ec = np.einsum("kij,kj->ki", _circle_jacobian(case)[k0:-1], e)
+    return float(np.sqrt(np.mean(np.sum(ec * ec, axis=1))))
+
+
+def _lstep_figures(case: Case, q: np.ndarray, u: np.ndarray) -> dict:
+    """Per joint the worst over its steps (as beearm.rig.metrics reports the square wave),
+    each step's window running to the next step: overshoot %, settling s (not settled
+    within the window: the window), final error rad; windup s summed over its steps."""
+    os_, ts_, fe, wu = np.zeros(6), np.zeros(6), np.zeros(6), np.zeros(6)
+    edges = [k for k, _, _ in case.steps] + [case.ticks]
+    for (k0, j, size), k1 in zip(case.steps, edges[1:]):
+        tt = np.arange(k1 - k0) * TS
+        qj, b = q[k0:k1, j], float(case.target[k0, j])
+        os_[j] = max(os_[j], response.overshoot_pct(qj, b, size))
+        ts_[j] = max(ts_[j], min(response.settling_s(tt, qj, b, size), float(tt[-1])))
+        fe[j] = max(fe[j], response.final_error_rad(tt, qj, b))
+        wu[j] += response.windup_s(tt, qj, u[k0:k1, j], b, size)
+    return {"overshoot_pct": os_, "settling_s": ts_, "final_err_rad": fe, "windup_s": wu}
+
+
+def engineer_terms(ctrl, engine: str = "c", bound: float = math.inf, cases=None, params: dict | None = None) -> dict:
     """The engineer criterion's terms (module docstring) and their sum ``value``; with a
-    finite ``bound``, stops after the case whose partial sum reaches it (``pruned``)."""
-    cases = training_set() if cases is None else cases
+    finite ``bound``, stops after the case whose partial sum reaches it (``pruned``).
+    ``params``: the parameter dict ``ctrl`` was built from, needed (when it has a
+    feedforward) for the cases that run it perturbed."""
+    cases = engineer_set() if cases is None else cases
+    names = [c.name for c in cases]
+    if not {"step", "circle", "disturbance"} <= set(names):
+        raise ValueError("the engineer criterion needs the step, circle and disturbance cases")
     n_all = 6 * sum(c.ticks for c in cases)
+    n_rob = sum(c.ff_seed is not None or c.plant != (1.0, 1.0) for c in cases)
     t = {k: 0.0 for k in ENG_TERMS}
     fe_step = np.zeros(6)
     fe = np.zeros(6)
+    final_l = 0.0
     u2 = 0.0
-    out = {"pruned": False}
+    out = {"pruned": False, "robust_rms_mm": {}}
     for i, case in enumerate(cases):
-        _, _, q, u = _run_keep(ctrl, case, engine)
+        c = ctrl
+        if case.ff_seed is not None and (params is None or "feedforward" in params):
+            if params is None:
+                raise ValueError(f"case {case.name} perturbs the feedforward: pass params=")
+            c = NativeCtrl.from_image(T.encode(T.from_params(perturb_feedforward(params, case.ff_seed))))
+        _, _, q, u = _run_keep(c, case, engine)
         u2 += float(np.sum(u * u))
         t["effort"] = ENG_EFFORT_WEIGHT * (u2 / n_all) / (ENG_EFFORT_REF ** 2)
         if case.name == "step":
             at = int(round(STEP_AT / TS))
             tt = np.arange(case.ticks - at) * TS
-            os_, ts_ = np.zeros(6), np.zeros(6)
+            os_, ts_, wu = np.zeros(6), np.zeros(6), np.zeros(6)
             for j in range(6):
                 qj, b, s = q[at:, j], float(case.target[-1, j]), float(STEP_RAD[j])
                 os_[j] = response.overshoot_pct(qj, b, s)
                 ts_[j] = min(response.settling_s(tt, qj, b, s), float(tt[-1]))  # not settled: the window
                 fe_step[j] = response.final_error_rad(tt, qj, b)
+                wu[j] = response.windup_s(tt, qj, u[at:, j], b, s)
             fe = np.maximum(fe, fe_step)
-            t["overshoot"] = ENG_SPEC_WEIGHT * float(np.mean(_hinge(os_ / ENG_OVERSHOOT_PCT)))
-            t["settling"] = ENG_SPEC_WEIGHT * float(np.mean(_hinge(ts_ / ENG_SETTLING_S)))
+            t["overshoot"] += ENG_SPEC_WEIGHT * float(np.mean(_hinge(os_ / ENG_OVERSHOOT_PCT)))
+            t["settling"] += ENG_SPEC_WEIGHT * float(np.mean(_hinge(ts_ / ENG_SETTLING_S)))
+            t["windup"] += ENG_SPEC_WEIGHT * float(np.mean(wu / ENG_WINDUP_REF_S))
             out.update(overshoot_pct=os_, settling_s=ts_)
+        elif case.steps:
+            r = _lstep_figures(case, q, u)
+            t["overshoot"] += ENG_SPEC_WEIGHT * float(np.mean(_hinge(r["overshoot_pct"] / ENG_OVERSHOOT_PCT)))
+            t["settling"] += ENG_SPEC_WEIGHT * float(np.mean(_hinge(r["settling_s"] / ENG_SETTLING_S)))
+            t["windup"] += ENG_SPEC_WEIGHT * float(np.mean(r["windup_s"] / ENG_WINDUP_REF_S))
+            final_l += ENG_SPEC_WEIGHT * float(np.mean(_hinge(r["final_err_rad"] / ENG_FINAL_RAD)))
+            out[case.name] = r
         elif case.name == "circle":
-            k0 = int(round(CIRCLE_HOLD / TS))
-            e = case.target[k0:-1] - q[k0 + 1:]  # the reading after tick k's step, as e in eq. 13
-            ec = np.einsum("kij,kj->ki", _circle_jacobian(case)[k0:-1], e)
-            rms = float(np.sqrt(np.mean(np.sum(ec * ec, axis=1))))
+            rms = _circle_rms_mm(case, q)
             t["tracking"] = rms / ENG_CIRCLE_RMS_MM
             out["circle_rms_mm"] = rms
+        elif case.path == "circle":  # a robustness circle: hinge at its target
+            rms = _circle_rms_mm(case, q)
+            t["robust"] += ENG_SPEC_WEIGHT * float(_hinge(rms / ENG_ROBUST_RMS_MM)) / n_rob
+            out["robust_rms_mm"][case.name] = rms
         elif case.name == "disturbance":
             tt = np.arange(case.ticks) * TS
             fe = np.maximum(fe, [response.final_error_rad(tt, q[:, j], 0.0) for j in range(6)])
-        t["final"] = ENG_SPEC_WEIGHT * float(np.mean(_hinge(fe / ENG_FINAL_RAD)))
+        t["final"] = ENG_SPEC_WEIGHT * float(np.mean(_hinge(fe / ENG_FINAL_RAD))) + final_l
         v = sum(t.values())
         if not math.isfinite(v):
             v = math.inf
@@ -685,12 +852,6 @@ def engineer_terms(ctrl, engine: str = "c", bound: float = math.inf, cases=None)
     out["final_err_rad"] = fe
     out["value"] = v
     return out
-
-
-def _engineer(ctrl, cases, engine: str, bound: float) -> float:
-    if set(c.name for c in cases) != {"step", "circle", "disturbance"}:
-        raise ValueError("the engineer criterion needs the step, circle and disturbance cases")
-    return engineer_terms(ctrl, engine, bound, cases)["value"]
 
 
 def _rows(kind: str, X: np.ndarray, criterion: str = "mse", bound=None, gains: str = "group",
