@@ -46,6 +46,7 @@
 #define W_MIN (ONE >> 6)
 #define W_MAX ONE
 #define COVER_MIN (ONE >> 8)
+#define MU_NUM ((UINT64_C(1) << 62) + (UINT64_C(1) << 31) - 1u)
 
 static inline int32_t mu_of(int32_t x, int32_t c, int32_t w, uint64_t r)
 {
@@ -59,13 +60,16 @@ static inline int32_t mu_of(int32_t x, int32_t c, int32_t w, uint64_t r)
 #endif
     if (d >= (uint32_t)w)
         return 0;
-    /* d < w, so d·r < 2^62 and the subtrahend is ≤ 2^30 */
-    return ONE - (int32_t)(((uint64_t)d * r + (UINT64_C(1) << 31)) >> 32);
+    /* d < w, so d·r < 2^62: 1 − ⌊(d·r + 2^31)/2^32⌋ in one subtraction, as
+     * ⌊(2^62 + 2^31 − 1 − d·r)/2^32⌋ (write d·r + 2^31 = 2^32·q + s, 0 ≤ s < 2^32: the
+     * numerator is 2^32·(2^30 − q) + (2^32 − 1 − s), its second term in [0, 2^32)) */
+    return (int32_t)((MU_NUM - (uint64_t)d * r) >> 32);
 }
 
 static inline int32_t normalise(int32_t v, int32_t scale)
 {
-    int64_t x = bk_round_shr64((int64_t)v * scale, 2); /* |v·k| ≤ 2^62 */
+    /* round(v·k / 4) half up, bk_round_shr64(v·k, 2) = ⌊(v·k + 2)/4⌋: |v·k| ≤ 2^62 */
+    int64_t x = bk_shr_floor64((int64_t)v * scale + 2, 2);
     if (x > ONE)
         return ONE;
     if (x < -ONE)
@@ -85,14 +89,12 @@ int32_t bk_fuzzy_normalise(int32_t v, int32_t scale)
 static inline int active(int32_t x, const int32_t *c, const int32_t *w, const int64_t *hi,
                          const uint64_t *r, int32_t mu[2])
 {
-    int j = hi[3] <= x ? 4 : 0;
-    if (hi[j + 1] <= x)
-        j += 2;
-    if (hi[j] <= x)
-        j += 1;
+    size_t j = hi[3] <= x ? 4u : 0u; /* unsigned index: no sign extension per step */
+    j += hi[j + 1] <= x ? 2u : 0u;
+    j += hi[j] <= x;
     mu[0] = mu_of(x, c[j], w[j], r[j]);
     mu[1] = j + 1 < BK_FUZZY_SETS ? mu_of(x, c[j + 1], w[j + 1], r[j + 1]) : 0;
-    return j;
+    return (int)j;
 }
 
 static bk_table_status_t check_sets(const int32_t *c, const int32_t *w, uint64_t *r, int64_t *hi)
@@ -190,23 +192,29 @@ bk_table_status_t bk_fuzzy_init(bk_fuzzy_t *f, const bk_fuzzy_params_t *p)
     return BK_TABLE_OK;
 }
 
-/* One candidate cell k0 + 7a + b = (je + a, jd + b), its mask bit read from the window
- * win = mask >> k0.  A zero membership (including the j + 1 = 7 "set" past PL) gives
- * α = 0 and is skipped, so the cell is ≤ 48 whenever rule_k is read.
+/* One candidate cell k0 + off = (je + a, jd + b), off = 7a + b: its α, or 0 when the
+ * window win = mask >> k0 has no rule there.  A zero membership (including the j + 1 = 7
+ * "set" past PL) gives α = 0, and a cell with α = 0 is neither summed nor read, so the
+ * cell is ≤ 48 whenever rule_k is read.
  * α ≤ 2^30, and α = 2^30 only if μ_e = μ_ė = 2^30, i.e. x is exactly a centre for both
  * inputs (μ = 2^30 needs d·R < 2^31, R ≥ 2^32: d = 0); the two active sets of an input
  * have distinct centres, so at most one of the four α is 2^30 and
  * den ≤ 2^30 + 3·(2^30 − 1) = 2^32 − 3: the sum fits uint32. */
-#define CANDIDATE(a, b)                                                                            \
-    do {                                                                                           \
-        uint32_t al_ =                                                                             \
-            (uint32_t)(((uint64_t)(uint32_t)me[a] * (uint32_t)md[b] + (UINT64_C(1) << 29)) >> 30); \
-        if (al_ != 0 && ((win >> ((a)*BK_FUZZY_SETS + (b))) & 1u)) {                               \
-            alpha[n] = al_;                                                                        \
-            cell[n] = k0 + (a)*BK_FUZZY_SETS + (b);                                                \
-            den += al_; /* ≤ 2^32 − 3 in all */                                                \
-            n++;                                                                                   \
-        }                                                                                          \
+static inline uint32_t alpha_of(int32_t me, int32_t md, uint32_t win, unsigned off)
+{
+    uint32_t al = (uint32_t)(((uint64_t)(uint32_t)me * (uint32_t)md + (UINT64_C(1) << 29)) >> 30);
+    return al & (0u - ((win >> off) & 1u));
+}
+
+/* β·K of one candidate with α ≠ 0 added to the three sums (β = (α·r) >> 32 ≤ 2^30) */
+#define ACCUMULATE(al, off)                                  \
+    do {                                                     \
+        if (al) {                                            \
+            const uint64_t beta_ = ((uint64_t)(al)*r) >> 32; \
+            acc0 += beta_ * (uint32_t)k[off][0];             \
+            acc1 += beta_ * (uint32_t)k[off][1];             \
+            acc2 += beta_ * (uint32_t)k[off][2];             \
+        }                                                    \
     } while (0)
 
 void bk_fuzzy_schedule(const bk_fuzzy_t *f, int32_t e, int32_t de, int32_t out[3])
@@ -215,16 +223,15 @@ void bk_fuzzy_schedule(const bk_fuzzy_t *f, int32_t e, int32_t de, int32_t out[3
     int32_t me[2], md[2];
     int je = active(normalise(e, p->scale_e), p->c_e, p->w_e, f->hi_e, f->r_e, me);
     int jd = active(normalise(de, p->scale_de), p->c_de, p->w_de, f->hi_de, f->r_de, md);
-    uint32_t alpha[4], den = 0;
-    int cell[4], n = 0;
     /* the four candidates' mask bits k0, k0 + 1, k0 + 7, k0 + 8 in one 64-bit shift
      * (k0 ≤ 48; bits past 48 are 0 in a validated mask) */
     const int k0 = je * BK_FUZZY_SETS + jd;
     const uint32_t win = (uint32_t)(p->rule_mask >> k0);
-    CANDIDATE(0, 0);
-    CANDIDATE(0, 1);
-    CANDIDATE(1, 0);
-    CANDIDATE(1, 1);
+    const uint32_t a00 = alpha_of(me[0], md[0], win, 0);
+    const uint32_t a01 = alpha_of(me[0], md[1], win, 1);
+    const uint32_t a10 = alpha_of(me[1], md[0], win, BK_FUZZY_SETS);
+    const uint32_t a11 = alpha_of(me[1], md[1], win, BK_FUZZY_SETS + 1);
+    const uint32_t den = a00 + a01 + a10 + a11; /* ≤ 2^32 − 3 */
     if (den == 0) {
         out[0] = p->fallback[0];
         out[1] = p->fallback[1];
@@ -233,15 +240,13 @@ void bk_fuzzy_schedule(const bk_fuzzy_t *f, int32_t e, int32_t de, int32_t out[3
     }
     /* Consequents are ≥ 0 (validated), so the sums are unsigned and rounding half up is
      * an add and a shift: Σβ·K ≤ 2^30·(2^31 − 1), the result ≤ max K_k fits int32. */
-    uint64_t r = bk_q62(den); /* ⌊2^62/den⌋ exactly; on the A9 without a divide (recip.h) */
+    const uint64_t r = bk_q62(den); /* ⌊2^62/den⌋ exactly; on the A9 without a divide (recip.h) */
+    const int32_t(*k)[3] = p->rule_k + k0; /* rows k0 + off, read only where α ≠ 0 */
     uint64_t acc0 = 0, acc1 = 0, acc2 = 0;
-    for (int i = 0; i < n; i++) {
-        uint32_t beta = (uint32_t)(((uint64_t)alpha[i] * r) >> 32); /* ≤ 2^30, Σβ ≤ 2^30 */
-        const int32_t *k = p->rule_k[cell[i]];
-        acc0 += (uint64_t)beta * (uint32_t)k[0];
-        acc1 += (uint64_t)beta * (uint32_t)k[1];
-        acc2 += (uint64_t)beta * (uint32_t)k[2];
-    }
+    ACCUMULATE(a00, 0);
+    ACCUMULATE(a01, 1);
+    ACCUMULATE(a10, BK_FUZZY_SETS);
+    ACCUMULATE(a11, BK_FUZZY_SETS + 1);
     out[0] = (int32_t)((acc0 + (UINT64_C(1) << 29)) >> 30);
     out[1] = (int32_t)((acc1 + (UINT64_C(1) << 29)) >> 30);
     out[2] = (int32_t)((acc2 + (UINT64_C(1) << 29)) >> 30);
