@@ -61,7 +61,9 @@
  *   BEEARM_COSIM_PASS1         full: simulate every pass 1 to the tick edge instead of
  *                              completing it by the PWM's periodicity where that is exact
  *   BEEARM_COSIM_EVAL          public: Verilator's eval() twice per clock instead of the
- *                              direct calls of its generated scheduler (see step()) */
+ *                              direct calls of its generated scheduler (see step())
+ *   BEEARM_COSIM_IDLE          0: the full posedge block on every clock, not the one
+ *                              specialised for the idle bus (-DCOSIM_IDLE builds) */
 #include <sys/resource.h>
 #include <time.h>
 
@@ -92,6 +94,15 @@ uint64_t bk_cosim_now_ns(void);
  * directly skips the negedge eval and the input block when no input changed. */
 void Vbeearm_core___024root___ico_sequent__TOP__0(Vbeearm_core___024root *vlSelf);
 void Vbeearm_core___024root___nba_sequent__TOP__0(Vbeearm_core___024root *vlSelf);
+#endif
+#ifdef COSIM_IDLE
+#include <functional>
+
+#include "Vbeearm_core__Syms.h"
+namespace
+{
+#include "cosim_idle.inc"
+}
 #endif
 
 /* Internal signals of the core inside the model (public_flat_rd in cosim.vlt). */
@@ -142,6 +153,12 @@ struct Sim {
     Vbeearm_core *top = nullptr;
     Vbeearm_core___024root *r = nullptr;
     bool fast = true, dirty = true;
+    /* -DCOSIM_IDLE: the posedge block specialised for the idle bus (cosim_idle.inc,
+     * fw/port/cosim/idle_gen.py) runs while idle_ok: the last full block left the model in
+     * the idle set's state and no input changed since (an input change runs the input
+     * block, which clears idle_ok) */
+    bool use_idle = false, idle_ok = false;
+    uint64_t idle_clocks = 0;
     uint64_t now = 0; /* posedges since the model was built */
     Bridge bridge = BR_PWM_DIR;
     uint32_t deadtime = 25; /* lap: PWMn_CONFIG.DEADTIME the bridge substitutes */
@@ -291,8 +308,10 @@ void settle()
 {
     if (S.fast) {
 #ifndef COSIM_PUBLIC_EVAL_ONLY
-        if (S.dirty)
+        if (S.dirty) {
             Vbeearm_core___024root___ico_sequent__TOP__0(S.r);
+            S.idle_ok = false;
+        }
 #endif
     } else {
         S.top->clk = 0;
@@ -309,7 +328,21 @@ inline bool step()
     if (S.fast) {
 #ifndef COSIM_PUBLIC_EVAL_ONLY
         S.r->clk = 1;
+#ifdef COSIM_IDLE
+        if (S.idle_ok) {
+            if (cosim_nba_idle(S.r)) {
+                std::fprintf(stderr, "fw-cosim: idle-bus block left its assumption at cycle %llu\n",
+                             (unsigned long long)S.now);
+                std::abort();
+            }
+            S.idle_clocks++;
+        } else {
+            Vbeearm_core___024root___nba_sequent__TOP__0(S.r);
+            S.idle_ok = S.use_idle && cosim_idle_state(S.r);
+        }
+#else
         Vbeearm_core___024root___nba_sequent__TOP__0(S.r);
+#endif
         S.r->clk = 0;
 #endif
     } else {
@@ -577,6 +610,7 @@ void write_stats()
         " \"wdog_timeout\": %llu, \"glitch_cycle\": %lld, \"overrun_reads\": %lld,\n"
         " \"pass1\": \"%s\", \"pass1_predicted\": %llu, \"deadtime\": %u, \"config_rewrites\": "
         "%llu,\n"
+        " \"idle_block\": %d, \"idle_clocks\": %llu,\n"
         " \"rtl_cpu_s\": %.6f, \"process_cpu_s\": %.6f}\n",
         COSIM_MODEL, S.fast ? "direct" : "public", (int)S.bridge, (int)S.preset,
         (unsigned long long)S.now, (unsigned long long)S.evaluated,
@@ -588,7 +622,8 @@ void write_stats()
         (unsigned long long)S.wdog_timeout, (long long)S.qerr_glitch_cycle,
         (long long)S.overrun_reads, S.predict ? "periodic" : "full",
         (unsigned long long)S.predicted, S.bridge == BR_LAP ? S.deadtime : 0u,
-        (unsigned long long)S.config_rewrites, S.cpu_s, process_cpu_s());
+        (unsigned long long)S.config_rewrites, (int)S.use_idle, (unsigned long long)S.idle_clocks,
+        S.cpu_s, process_cpu_s());
     std::fclose(f);
 }
 
@@ -620,6 +655,10 @@ void build_model()
     S.fast = false;
 #else
     S.fast = !(ev && !std::strcmp(ev, "public"));
+#endif
+#ifdef COSIM_IDLE
+    const char *idle = std::getenv("BEEARM_COSIM_IDLE");
+    S.use_idle = S.fast && !(idle && !std::strcmp(idle, "0"));
 #endif
     const char *br = std::getenv("BEEARM_COSIM_BRIDGE");
     S.bridge = !br || !std::strcmp(br, "pwm_dir") ? BR_PWM_DIR
