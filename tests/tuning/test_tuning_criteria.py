@@ -5,12 +5,14 @@ termination is the run without it, to the bit."""
 from __future__ import annotations
 
 import math
+import sys
 
 import numpy as np
 import pytest
 
 from beearm import optim
 from beearm import tables as T
+from beearm.paths import ROOT
 from beearm.tuning import problem as tuning
 
 
@@ -220,8 +222,6 @@ def test_engineer_cases_are_in_its_training_set_and_disjoint_from_the_test_set()
         assert c.ff_seed not in range(4)  # tests/bench/bench_robustness.py's seeds
     # the perturbations themselves differ from every one of the bench's
     p = tuning.params("pid", _agent("pid", 0.5), structure="feedforward")
-    import sys
-    from beearm.paths import ROOT
     sys.path.insert(0, str(ROOT / "tests" / "bench"))
     try:
         from bench_robustness import perturbed

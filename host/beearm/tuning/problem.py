@@ -151,12 +151,16 @@ the first three cases changes the plant or the feedforward, so the tables tuned 
 met the training specs and missed the test's square wave (7–13 % overshoot, 0.7–1.7 mrad
 final error at HOME_Q) and its robustness cases (0.3–3.5 mm with the feedforward 20 % off).
 The lstep figures predict the test's square wave (hand table R2 of docs/feedforward_study.md
-§5: lstep ≤ 1.0 % / 0.145 s / 0.23 mrad, test 1.06 % / 0.163 s / 0.29 mrad).  The
+§5: lstep 1.02 % / 0.145 s / 0.23 mrad, test 1.06 % / 0.163 s / 0.29 mrad).  The
 training circle is 2× faster than the demo circle, so the same feedforward error costs
-more there (R2 with shoulder Ki 20: 0.36 / 0.51 mm here, ≤ 0.23 mm on the test's
-perturbations): the robustness hinge is on the safe side of the test.  The robustness
+more there (R2 with kp 40 ki 20 kd 1.2 on J1-J3, 40 10 0.6 on J4-J6: 0.36 / 0.51 mm
+here, ≤ 0.23 mm on the test's perturbations): the robustness hinge is on the safe side of the test.  The robustness
 term is a spec like the others (a mean of hinges, weight 10 at the relative excess);
-tracking is a ratio, not a hinge: it is the objective.  Windup has target 0, so it is not
+tracking is a ratio, not a hinge: it is the objective.  With the loop as it is, the
+final-error and robustness specs pull the shoulder Ki apart (the integrator's charge during
+a raw step's rise against the low-frequency stiffness that rejects a feedforward error;
+docs/abc.md measures it): no gain table of that sweep meets both, and the criterion then
+trades the two misses at the same weight — it reports the conflict, it cannot remove it.  Windup has target 0, so it is not
 hinged; it is normalised by the settling target.  Effort is a mean square (additive over
 cases, like every other term, for early termination) with weight 1 at a 0.5 duty RMS: a
 tie-breaker against chattering or bang-bang solutions, not a trade against the specs.
