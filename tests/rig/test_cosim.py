@@ -79,26 +79,32 @@ def test_direct_eval_equals_public_eval(exe, tmp_path, monkeypatch):
     assert a.meta["cosim"]["cycles"] == b.meta["cosim"]["cycles"]
 
 
-def test_idle_bus_block_equals_full_block(exe, tmp_path):
-    """The posedge block specialised for the idle bus (fw/port/cosim/idle_gen.py) against the
-    full block on every clock: a 0.05 rad move (bus traffic every tick, the encoders
-    moving), identical logs and bus traces (every read's value and the counts at every tick edge),
-    and the specialised block ran for nearly every clock (docs/cosim.md, Speed)."""
+@pytest.mark.parametrize("bridge", ["pwm_dir", "lap"])
+def test_idle_bus_block_equals_full_block(exe, tmp_path, bridge):
+    """The posedge blocks specialised for the idle bus (fw/port/cosim/idle_gen.py; level 2
+    with the configuration at reset, level 1 only with lap's dead time) against the full
+    block on every clock: a 0.05 rad move (bus traffic every tick, the encoders moving),
+    identical logs and bus traces (every read's value and the counts at every tick edge),
+    and the specialised blocks ran for nearly every clock (docs/cosim.md, Speed)."""
     spec = RunSpec("cosim-idle", "fopid", E.HOME_Q, 120,
                    [Command(2, "arm"), Command(10, "traj_joint_move", ((0.05, -0.4, 0.0, -0.9, 0.0, 0.0),))])
     runs = []
     for idle in (True, False):
         trace = tmp_path / f"trace-{idle}.txt"
         runs.append((hil.run(spec, controller="cosim", workdir=tmp_path / f"idle-{idle}",
-                             cosim_env=cosim.env(idle=idle, trace=trace)), trace))
+                             cosim_env=cosim.env(idle=idle, bridge=bridge, trace=trace)), trace))
     (a, ta), (b, tb) = runs
-    assert a.meta["cosim"]["idle_block"] == 1 and b.meta["cosim"]["idle_block"] == 0
-    assert b.meta["cosim"]["idle_clocks"] == 0
-    assert a.meta["cosim"]["idle_clocks"] > 0.99 * a.meta["cosim"]["cycles_evaluated"]
+    sa, sb = a.meta["cosim"], b.meta["cosim"]
+    assert sa["idle_block"] == 1 and sb["idle_block"] == 0 and sb["idle_clocks"] == 0
+    assert sa["idle_clocks"] > 0.99 * sa["cycles_evaluated"]
+    if bridge == "pwm_dir":
+        assert sa["rest_clocks"] > 0.99 * sa["cycles_evaluated"]
+    else:  # PWMn_CONFIG.DEADTIME 25: not the reset configuration
+        assert sa["rest_clocks"] < 0.01 * sa["cycles_evaluated"]
     for f in a.log:
         np.testing.assert_array_equal(a.log[f], b.log[f], err_msg=f)
     assert ta.read_text() == tb.read_text()
-    assert a.meta["cosim"]["cycles"] == b.meta["cosim"]["cycles"]
+    assert sa["cycles"] == sb["cycles"]
 
 
 def test_periodic_pass1_equals_full_pass1(exe, tmp_path):

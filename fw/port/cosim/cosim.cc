@@ -154,11 +154,12 @@ struct Sim {
     Vbeearm_core___024root *r = nullptr;
     bool fast = true, dirty = true;
     /* -DCOSIM_IDLE: the posedge block specialised for the idle bus (cosim_idle.inc,
-     * fw/port/cosim/idle_gen.py) runs while idle_ok: the last full block left the model in
-     * the idle set's state and no input changed since (an input change runs the input
-     * block, which clears idle_ok) */
-    bool use_idle = false, idle_ok = false;
-    uint64_t idle_clocks = 0;
+     * fw/port/cosim/idle_gen.py; level 2: also the configuration at its reset value) runs
+     * while idle_level > 0: the last full block left the model in that level's state and no
+     * input changed since (an input change runs the input block, which resets the level) */
+    bool use_idle = false;
+    int idle_level = 0;
+    uint64_t idle_clocks[2] = {};
     uint64_t now = 0; /* posedges since the model was built */
     Bridge bridge = BR_PWM_DIR;
     uint32_t deadtime = 25; /* lap: PWMn_CONFIG.DEADTIME the bridge substitutes */
@@ -310,7 +311,7 @@ void settle()
 #ifndef COSIM_PUBLIC_EVAL_ONLY
         if (S.dirty) {
             Vbeearm_core___024root___ico_sequent__TOP__0(S.r);
-            S.idle_ok = false;
+            S.idle_level = 0;
         }
 #endif
     } else {
@@ -329,16 +330,19 @@ inline bool step()
 #ifndef COSIM_PUBLIC_EVAL_ONLY
         S.r->clk = 1;
 #ifdef COSIM_IDLE
-        if (S.idle_ok) {
-            if (cosim_nba_idle(S.r)) {
+        if (S.idle_level) {
+            if (S.idle_level == 2 ? cosim_nba_rest(S.r) : cosim_nba_idle(S.r)) {
                 std::fprintf(stderr, "fw-cosim: idle-bus block left its assumption at cycle %llu\n",
                              (unsigned long long)S.now);
                 std::abort();
             }
-            S.idle_clocks++;
+            S.idle_clocks[S.idle_level - 1]++;
         } else {
             Vbeearm_core___024root___nba_sequent__TOP__0(S.r);
-            S.idle_ok = S.use_idle && cosim_idle_state(S.r);
+            S.idle_level = !S.use_idle             ? 0
+                           : cosim_rest_state(S.r) ? 2
+                           : cosim_idle_state(S.r) ? 1
+                                                   : 0;
         }
 #else
         Vbeearm_core___024root___nba_sequent__TOP__0(S.r);
@@ -610,7 +614,7 @@ void write_stats()
         " \"wdog_timeout\": %llu, \"glitch_cycle\": %lld, \"overrun_reads\": %lld,\n"
         " \"pass1\": \"%s\", \"pass1_predicted\": %llu, \"deadtime\": %u, \"config_rewrites\": "
         "%llu,\n"
-        " \"idle_block\": %d, \"idle_clocks\": %llu,\n"
+        " \"idle_block\": %d, \"idle_clocks\": %llu, \"rest_clocks\": %llu,\n"
         " \"rtl_cpu_s\": %.6f, \"process_cpu_s\": %.6f}\n",
         COSIM_MODEL, S.fast ? "direct" : "public", (int)S.bridge, (int)S.preset,
         (unsigned long long)S.now, (unsigned long long)S.evaluated,
@@ -622,8 +626,9 @@ void write_stats()
         (unsigned long long)S.wdog_timeout, (long long)S.qerr_glitch_cycle,
         (long long)S.overrun_reads, S.predict ? "periodic" : "full",
         (unsigned long long)S.predicted, S.bridge == BR_LAP ? S.deadtime : 0u,
-        (unsigned long long)S.config_rewrites, (int)S.use_idle, (unsigned long long)S.idle_clocks,
-        S.cpu_s, process_cpu_s());
+        (unsigned long long)S.config_rewrites, (int)S.use_idle,
+        (unsigned long long)(S.idle_clocks[0] + S.idle_clocks[1]),
+        (unsigned long long)S.idle_clocks[1], S.cpu_s, process_cpu_s());
     std::fclose(f);
 }
 

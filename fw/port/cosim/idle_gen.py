@@ -4,9 +4,12 @@ Reads the C++ that Verilator generated for the tied-reset model (``<vobj>``) and
 ``<vobj>/cosim_idle.inc``: ``cosim_nba_idle()``, a copy of the posedge block
 (``___nba_sequent__TOP__0``) in which every read of a member of the *idle set* S is
 replaced by that member's constant, and ``cosim_idle_state()``, which says whether the
-model is in S's state.  fw-cosim (``-DCOSIM_IDLE``) calls the copy instead of the block
-while ``cosim_idle_state()`` held after the last full block and no input changed since;
-the C++ compiler then folds the bank's write decode, hold muxes and handshakes away.
+model is in S's state; ``cosim_nba_rest()`` / ``cosim_rest_state()`` the same for a larger
+set (level 2, ``REST``: also the configuration the firmware leaves at reset).  fw-cosim
+(``-DCOSIM_IDLE``) calls a copy instead of the block while its state check held after the
+last full block and no input changed since; the C++ compiler then folds the bank's write
+decode, hold muxes and handshakes (and, at level 2, the QEP filters' divider and the PWM's
+dead-time paths) away.
 
 S: the AXI valids low and the readies high (the inputs the bridge drives between
 transactions), plus the bank's one-bit handshake and strobe signals, as the greatest set
@@ -275,7 +278,41 @@ def _subst(expr: str, consts: dict) -> str:
                   lambda m: f"{consts[m.group(1)]}U" if m.group(1) in consts else m.group(0), e)
 
 
-def generate(vobj: Path) -> tuple[str, int]:
+# Level 2 ("rest"): also the configuration the firmware leaves at its reset value 0 (armio.c:
+# QEP FILTER 0/0, PWM_DIR without dead time, no PWM_HOLD, no index action outside homing)
+# and the QEP's sample divider, which stays 0 with it.  A run that configures otherwise
+# (the lap bridge's dead time, homing's INDEX_CTRL) just does not get this level.
+REST = re.compile(r"cosim_top__DOT__core__DOT__(?:(?:filter_div|filter_len|deadtime|pwm_hold_mask|latch_on_index"
+                  r"|clear_on_index|oneshot)(?:__024\d+)?|qep\d__DOT__(?:div_cnt|filt_cnt_[abz])|pwm\d__DOT__act_dt)$")
+
+
+def _copy(nba: str, s: dict, name: str) -> str:
+    """The block with reads of S constant and assignments to S checked, as ``name``."""
+    consts = {**FIXED, **s}
+    head = f"void {NBA}({PREFIX}* vlSelf) {{"
+    if not nba.startswith(head):
+        raise RuntimeError("unexpected posedge block signature")
+    body = nba[len(head):]
+    assign = re.compile(r"(?<=[;{}])(\s*)((?:vlSelfRef\.)?(\w+))\s*=(?!=)([^;]*);")
+
+    def rep(m):
+        ind, lhs, n, rhs = m.groups()
+        if n in s:
+            return f"{ind}cosim_bad |= (({lhs} = {_subst(rhs, consts)}) != {s[n]}U);"
+        return f"{ind}{lhs} = {_subst(rhs, consts)};"
+
+    body = assign.sub(rep, body)
+    body = re.sub(r"\bif \((.*?)\) \{", lambda m: "if (" + _subst(m.group(1), consts) + ") {", body, flags=re.S)
+    body = body[:body.rindex("}")] + "    return cosim_bad;\n}\n"
+    return f"static inline bool {name}({PREFIX}* vlSelf)\n{{\n    bool cosim_bad = false;" + body
+
+
+def _check(s: dict, members: set, name: str) -> str:
+    check = [f"r->{k} == {v}U" for k, v in sorted({**FIXED, **s}.items()) if k in members]
+    return f"static inline bool {name}(const {PREFIX}* r)\n{{\n    return " + "\n        && ".join(check) + ";\n}\n"
+
+
+def generate(vobj: Path) -> tuple[str, int, int]:
     cpp = "".join(p.read_text() for p in sorted(vobj.glob(f"{PREFIX}__*.cpp")) if "Slow" not in p.name)
     hdr = (vobj / f"{PREFIX}.h").read_text()
     nba = _function(cpp, NBA)
@@ -287,38 +324,25 @@ def generate(vobj: Path) -> tuple[str, int]:
     stmts = _statements(nba)
     assigned = {n for n, _ in _assigned(stmts, {}, widths, [])} | {n for n, _ in _assigned(_statements(ico), {}, widths, [])}
     cand = {n for n in assigned if "__DOT__bank__DOT__" in n and n in onebit} | set(OUTPUTS)
-    s = idle_set(stmts, cand, widths)
-    consts = {**FIXED, **s}
-    # the copy: reads of S constant, assignments to S checked
-    head = f"void {NBA}({PREFIX}* vlSelf) {{"
-    if not nba.startswith(head):
-        raise RuntimeError("unexpected posedge block signature")
-    body = nba[len(head):]
-    assign = re.compile(r"(?<=[;{}])(\s*)((?:vlSelfRef\.)?(\w+))\s*=(?!=)([^;]*);")
-
-    def rep(m):
-        ind, lhs, name, rhs = m.groups()
-        if name in s:
-            return f"{ind}cosim_bad |= (({lhs} = {_subst(rhs, consts)}) != {s[name]}U);"
-        return f"{ind}{lhs} = {_subst(rhs, consts)};"
-
-    body = assign.sub(rep, body)
-    body = re.sub(r"\bif \((.*?)\) \{", lambda m: "if (" + _subst(m.group(1), consts) + ") {", body, flags=re.S)
-    body = body[:body.rindex("}")] + "    return cosim_bad;\n}\n"
-    check = [f"r->{k} == {v}U" for k, v in sorted(consts.items()) if k in members]
+    s1 = idle_set(stmts, cand, widths)
+    s2 = idle_set(stmts, cand | {n for n in members if REST.match(n)}, widths)
+    if not set(s1) <= set(s2):
+        raise RuntimeError("level 2 does not contain level 1")
     text = ("// generated by fw/port/cosim/idle_gen.py from Verilator's posedge block: do not edit\n"
-            f"// idle set: {len(consts)} signals ({len(check)} members of the model, the rest locals of the block)\n"
-            f"static inline bool cosim_nba_idle({PREFIX}* vlSelf) {{\n    bool cosim_bad = false;" + body +
-            f"static inline bool cosim_idle_state(const {PREFIX}* r)\n{{\n    return " +
-            "\n        && ".join(check) + ";\n}\n")
-    return text, len(consts)
+            f"// level 1 (idle bus): {len(FIXED) + len(s1)} signals; level 2 (idle bus, configuration "
+            f"at reset): {len(FIXED) + len(s2)}\n"
+            "#pragma GCC diagnostic push\n#pragma GCC diagnostic ignored \"-Wbool-operation\"\n" +
+            _copy(nba, s1, "cosim_nba_idle") + _check(s1, members, "cosim_idle_state") +
+            _copy(nba, s2, "cosim_nba_rest") + _check(s2, members, "cosim_rest_state") +
+            "#pragma GCC diagnostic pop\n")
+    return text, len(FIXED) + len(s1), len(FIXED) + len(s2)
 
 
 def main(argv=None) -> int:
     vobj = Path((argv or sys.argv[1:])[0])
-    text, n = generate(vobj)
+    text, n1, n2 = generate(vobj)
     (vobj / "cosim_idle.inc").write_text(text)
-    print(f"{vobj / 'cosim_idle.inc'}: idle set of {n} signals")
+    print(f"{vobj / 'cosim_idle.inc'}: idle sets of {n1} and {n2} signals")
     return 0
 
 
