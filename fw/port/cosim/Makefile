@@ -20,7 +20,7 @@ EXE     ?= fw-cosim
 MOBJ    ?= $(OUT)/obj/$(EXE)
 WARN    := -Wall -Wextra -Werror -Wshadow -Wconversion -Wno-sign-conversion -Wstrict-prototypes -Wmissing-prototypes
 CFLAGS  := -std=c11 $(WARN) -O2 -g -I$(FW)/include -I$(FW)/runtime -I$(FW)/port/posix
-CXXFLAGS := -std=c++17 -O2 -g -Wall -Wextra -I$(VOBJ) -isystem $(VERILATOR_ROOT)/include -isystem $(VERILATOR_ROOT)/include/vltstd \
+CXXFLAGS := -std=c++17 -O2 -gdwarf-4 -Wall -Wextra -I$(VOBJ) -isystem $(VERILATOR_ROOT)/include -isystem $(VERILATOR_ROOT)/include/vltstd \
             -I$(FW)/include -I$(FW)/runtime $(EXTRA)
 HEADERS := $(wildcard $(FW)/include/beearm/*.h $(FW)/include/beearm/gen/*.h $(FW)/runtime/*.h $(FW)/port/posix/*.h)
 LIBFW   := $(ROOT)/build/fw/host/libbeearm.a
@@ -40,15 +40,17 @@ $(OUT)/obj/%.o: $(FW)/%.c $(HEADERS)
 	@mkdir -p $(dir $@)
 	$(CC) $(CFLAGS) $(EXTRA_C) -c $< -o $@
 
+# (-gdwarf-4: valgrind 3.19 cannot read clang 14's default DWARF 5.)
 # cosim.o depends on the model (its header, its flags): one per executable; rebuilt when
-# the flags change (the .flags file) as well as when the model is re-Verilated.
+# the compiler or the flags change (the .flags file) as well as when the model is re-Verilated.
+# (beearm.rig.cosim passes CXX=clang++ when there is one: the model's compiler.)
 $(MOBJ)/cosim.o: cosim.cc $(HEADERS) $(VOBJ)/Vbeearm_core.h $(VOBJ)/Vbeearm_core___024root.h $(MOBJ)/.flags \
                  $(wildcard $(VOBJ)/cosim_idle.inc)
 	$(CXX) $(CXXFLAGS) -c $< -o $@
 
 $(MOBJ)/.flags: FORCE
 	@mkdir -p $(dir $@)
-	@echo '$(CXXFLAGS)' | cmp -s - $@ || echo '$(CXXFLAGS)' > $@
+	@echo '$(CXX) $(CXXFLAGS)' | cmp -s - $@ || echo '$(CXX) $(CXXFLAGS)' > $@
 
 .PHONY: FORCE
 FORCE:

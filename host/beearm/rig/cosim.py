@@ -47,6 +47,23 @@ VERILATOR_ARGS = ["--cc", "-O3", "--x-assign", "fast", "--x-initial", "fast", "-
 # Verilator's C++ at -O2 (its default -Os for the eval code is ~10 % slower here); the
 # wheel's verilated.mk lacks the PCH include flag (see tests/hw/rtl/harness.py).
 MAKE_VARS = ["CFG_CXXFLAGS_PCH_I=-include", "OPT_FAST=-O2", "OPT_SLOW=-O1", "OPT_GLOBAL=-O2"]
+# The model and the bridge (cosim.cc, which holds the idle-bus blocks) by clang++ when there
+# is one: 11 % more cycles per CPU second than g++ 12 here (docs/cosim.md, Speed); the
+# runtime library (verilated.o) and the firmware stay gcc's.  In the cache key.
+MODEL_CXX_CANDIDATES = ("clang++", "g++")
+
+
+def model_cxx() -> str:
+    """The C++ compiler for the model and cosim.cc: the first of MODEL_CXX_CANDIDATES found."""
+    for c in MODEL_CXX_CANDIDATES:
+        if shutil.which(c):
+            return c
+    return "c++"
+
+
+def _cxx_id(cxx: str) -> str:
+    r = subprocess.run([cxx, "--version"], capture_output=True, text=True)
+    return f"{cxx}: {(r.stdout.splitlines() or [''])[0]}"
 EVAL_MODES = ("direct", "public")
 IDLE_INC = "cosim_idle.inc"  # the posedge block specialised for the idle bus (fw/port/cosim/idle_gen.py)
 BRIDGES = ("pwm_dir", "lap", "in1_in2")
@@ -115,6 +132,7 @@ def _key(verilog: Path, root: Path, tied: bool) -> str:
     h.update(verilog.read_bytes())
     h.update((SRC / "cosim.vlt").read_bytes())
     h.update(" ".join(VERILATOR_ARGS + MAKE_VARS).encode())
+    h.update(_cxx_id(model_cxx()).encode())
     h.update(str((root / "bin" / "verilator_bin").stat().st_mtime_ns).encode())
     h.update((SRC / "idle_gen.py").read_bytes())
     return h.hexdigest()
@@ -147,9 +165,11 @@ def _verilate(verilog: Path, root: Path, vobj: Path, tied: bool) -> None:
     r = subprocess.run(cmd, capture_output=True, text=True, env=env)
     if r.returncode != 0:
         raise RuntimeError(f"verilator failed:\n{r.stdout}\n{r.stderr}")
-    r = subprocess.run(["make", "-s", "-C", str(vobj), "-f", f"V{TOP}.mk", "-j", "2", *MAKE_VARS,
-                        f"V{TOP}__ALL.a", "verilated.o", "verilated_threads.o"],
-                       capture_output=True, text=True, env=env)
+    for cxx, targets in ((model_cxx(), [f"V{TOP}__ALL.a"]), ("g++", ["verilated.o", "verilated_threads.o"])):
+        r = subprocess.run(["make", "-s", "-C", str(vobj), "-f", f"V{TOP}.mk", "-j", "2", *MAKE_VARS,
+                            f"CXX={cxx}", *targets], capture_output=True, text=True, env=env)
+        if r.returncode != 0:
+            break
     if r.returncode != 0:
         raise RuntimeError(f"building the Verilated model failed:\n{r.stdout[-3000:]}\n{r.stderr[-3000:]}")
     if tied and direct_eval_ok(vobj):
@@ -184,7 +204,8 @@ def build(force: bool = False, reference: bool = False) -> Path:
                          ([] if direct else ["-DCOSIM_PUBLIC_EVAL_ONLY"]) +
                          (["-DCOSIM_IDLE"] if tied and direct and (vobj / IDLE_INC).exists() else []))
         r = subprocess.run(["make", "-s", "-C", str(SRC), f"OUT={OUT}", f"VOBJ={vobj}", f"EXE={exe}",
-                            f"MOBJ={OUT / 'obj' / exe}", f"VERILATOR_ROOT={root}", f"EXTRA={extra}"],
+                            f"MOBJ={OUT / 'obj' / exe}", f"VERILATOR_ROOT={root}", f"EXTRA={extra}",
+                            f"CXX={model_cxx()}"],
                            capture_output=True, text=True, env=_env_verilator(root))
         if r.returncode != 0:
             raise RuntimeError(f"building {exe} failed:\n{r.stdout[-3000:]}\n{r.stderr[-3000:]}")
