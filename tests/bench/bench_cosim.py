@@ -36,6 +36,9 @@ def run() -> str:
          f"{st['cycles_evaluated'] / st['rtl_wall_s'] / 1e6:.2f} / {st['cycles_evaluated'] / st['rtl_cpu_s'] / 1e6:.2f} M/s "
          f"({st['model']} model, {st['eval']} eval)"),
         ("share of the session spent in the RTL", f"{100 * st['rtl_wall_s'] / sess:.0f} %"),
+        ("evaluated clocks run by the idle-bus posedge blocks (level 1 or 2 / of them level 2)",
+         f"{100 * st.get('idle_clocks', 0) / st['cycles_evaluated']:.2f} % / "
+         f"{100 * st.get('rest_clocks', 0) / st['cycles_evaluated']:.2f} % (model compiled by {cosim.model_cxx()})"),
         ("SIL real-time factor, same spec, same run", f"{r['sim_s'] / (r['sil_session_s'] or r['sil_wall_s']):.1f}×"),
         ("bus: reads / writes / cycles, max cycles in one tick",
          f"{st['reads']} / {st['writes']} / {st['bus_cycles']}, {st['tick_bus_cycles_max']}"),
@@ -58,14 +61,16 @@ def run() -> str:
     us = st["rtl_wall_s"] / st["cycles_evaluated"] * 1e6
     us_cpu = st["rtl_cpu_s"] / st["cycles_evaluated"] * 1e6
     out.append(
-        f"What limits it: Verilator evaluates the whole core (six PWM and six QEP channels, "
-        f"the bank's decode and read mux, the snapshot) on every clock: {us:.2f} µs per "
-        f"evaluated clock of wall time here ({us_cpu:.2f} µs of CPU time), the core's reset "
-        f"tied low (folded out of every register) and the generated posedge block called "
-        f"directly (the input block only when an input changed); bit-identical logs to the "
-        f"reference model (reset pin, public eval()) tested by tests/rig/test_cosim.py; "
-        f"pass 1 adds {100 * st['pass1_cycles'] / cyc:.0f} % (completed by the PWM's "
-        f"periodicity in {st['pass1_predicted']} of {st['ticks']} periods, docs/cosim.md).  "
-        f"One thread (one core), on a 2-core machine shared with other jobs: the wall-time "
-        f"figures carry the machine's load, the CPU-time ones do not.")
+        f"What limits it: every clock of the core is evaluated; between bus transactions "
+        f"({100 * st.get('idle_clocks', 0) / st['cycles_evaluated']:.1f} % of the evaluated clocks here) "
+        f"by Verilator's posedge block specialised for the idle bus and the configuration at "
+        f"reset (fw/port/cosim/idle_gen.py: the bank's decode, hold muxes and the QEP filter "
+        f"divider folded away), otherwise by the full block: {us:.3f} µs per evaluated clock of "
+        f"wall time here ({us_cpu:.3f} µs of CPU time).  What is left per clock is the six QEP "
+        f"and six PWM channels' counters and decoders, ~2 400 instructions per evaluated clock "
+        f"by callgrind (docs/cosim.md, Speed); pass 1 adds {100 * st['pass1_cycles'] / cyc:.0f} % "
+        f"(completed by the PWM's periodicity in {st['pass1_predicted']} of {st['ticks']} periods).  "
+        f"Bit-identical logs to the full block (tests/rig/test_cosim.py) and to the reference "
+        f"model (reset pin, public eval()).  One thread (one core), on a 2-core machine shared "
+        f"with other jobs: the wall-time figures carry the machine's load, the CPU-time ones do not.")
     return "\n".join(out)

@@ -1,7 +1,7 @@
 """Co-simulation (docs/cosim.md): the firmware's MMIO HAL on the Verilated core against
 MuJoCo, compared with SIL (fw-host on the SIL register model) on the same schedule.
 
-Short runs only (each co-simulated tick costs ~15–25 ms here); the ≥ 1 s circle of the
+Short runs only (each co-simulated tick costs ~8–10 ms here); the ≥ 1 s circle of the
 acceptance is tests/rig/test_cosim_circle.py / ``make cosim``."""
 
 from __future__ import annotations
