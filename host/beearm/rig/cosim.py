@@ -264,7 +264,9 @@ def main(argv=None) -> int:
     exe = build(force=args.force, reference=args.reference)
     vobj = VOBJ_REF if args.reference else VOBJ
     model = "reset pin" if args.reference or not tied_ok(core_verilog()) else "reset tied low"
-    print(f"{exe}  ({time.monotonic() - t0:.1f} s; {model}, {'direct' if direct_eval_ok(vobj) else 'public'} eval)")
+    idle = "idle-bus blocks" if (vobj / IDLE_INC).exists() else "no idle-bus blocks"
+    print(f"{exe}  ({time.monotonic() - t0:.1f} s; {model}, {'direct' if direct_eval_ok(vobj) else 'public'} eval, "
+          f"{idle}, {model_cxx()})")
     return 0
 
 
