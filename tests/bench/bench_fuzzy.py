@@ -95,9 +95,10 @@ def run() -> str:
         *rows,
         "",
         "Per call: two input normalisations, two 3-compare searches over the upper MF edges, "
-        "up to four memberships and products, one 64-bit division (2^62/Σα), up to twelve "
-        "multiply-accumulates (fw/src/fuzzy.c). The A9 has no integer divide instruction, so "
-        "the division is a libgcc call (`__aeabi_uldivmod` → `__udivmoddi4`); it is the single "
-        "largest item there. ns are wall-clock on a shared 2-core machine (lower is possible); "
-        "instruction counts do not depend on load.",
+        "up to four memberships and products, one exact reciprocal ⌊2^62/Σα⌋, up to twelve "
+        "multiply-accumulates (fw/src/fuzzy.c). The A9 has no integer divide instruction; the "
+        "reciprocal is computed without division (fw/src/recip.h: Möller–Granlund, 32×32→64 "
+        "multiplies), so the last column (instructions spent in libgcc division) reads 0. "
+        "ns are wall-clock on a shared 2-core machine (lower is possible); instruction counts do "
+        "not depend on load.",
     ])
