@@ -248,9 +248,9 @@ def study(out: Path, kinds=KINDS, methods=METHODS, seeds=range(10), budget: int 
     parameters (e.g. smaller populations for a small budget); default the optimisers'."""
     out = Path(out)
     runs = []
-    for kind in kinds:
-        for method in methods:
-            for seed in seeds:
+    for seed in seeds:  # seed outermost: a study stopped early still has complete (kind, optimiser) blocks
+        for kind in kinds:
+            for method in methods:
                 path = out / "runs" / f"{kind}-{method}-s{seed}.json"
                 if path.exists():
                     r = load_run(path)
@@ -263,7 +263,8 @@ def study(out: Path, kinds=KINDS, methods=METHODS, seeds=range(10), budget: int 
                 log(f"{r.key}: train {r.train_f:.4g}, validation {r.val_score:.3g}, test {r.test_score:.3g} "
                     f"({r.wall_s:.0f} s)")
                 runs.append(r)
-    return runs
+    order = {(k, m): i for i, (k, m) in enumerate((k, m) for k in kinds for m in methods)}
+    return sorted(runs, key=lambda r: (order[(r.kind, r.method)], r.seed))
 
 
 # ------------------------------------------------------------------------ statistics
