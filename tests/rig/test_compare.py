@@ -4,6 +4,7 @@ end to end through the real tuner and SIL runs."""
 from __future__ import annotations
 
 import math
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -109,6 +110,33 @@ def test_the_sets_share_no_case_and_every_circle_is_reachable():
     from beearm.tuning import problem
 
     assert all(s.q0 != problem.CIRCLE_Q0 for s in specs)
+
+
+def test_feedforward_cases_run_the_table_with_its_feedforward_off_and_seeds_no_other_set_uses(monkeypatch):
+    from beearm import tables
+    from beearm.tuning import problem
+
+    val, test = C.validation_set(), C.test_set()
+    seeds = [c.ff_seed for c in (*val, *test) if c.ff_seed is not None]
+    assert len([c for c in val if c.ff_seed is not None]) >= 1 and len([c for c in test if c.ff_seed is not None]) >= 1
+    assert len(set(seeds)) == len(seeds)
+    train = {c.ff_seed for c in problem.engineer_set() if getattr(c, "ff_seed", None) is not None}
+    assert train and not train & set(seeds) and not set(range(4)) & set(seeds)  # bench: seeds 0-3
+    p = tables.load_params(tables.TUNED_FILES["pid"])
+    base = tables.encode(tables.from_params(p))
+    seen = []
+
+    class _R:
+        log, meta = None, {"table_ok": True}
+
+    monkeypatch.setattr(C.hil, "run", lambda spec, workdir: (seen.append(spec.table_image), _R())[1])
+    monkeypatch.setattr(C.metrics, "metrics", lambda log, meta: {"cart_rms_mm": 0.1})
+    cases = [c for c in test if c.ff_seed is not None][:1] + [test[0]]
+    C.measure("pid", base, cases, Path("unused"), p)
+    assert seen[0] != base and seen[1] == base
+    assert seen[0] == tables.encode(tables.from_params(problem.perturb_feedforward(p, cases[0].ff_seed)))
+    with pytest.raises(ValueError, match="needs the parameters"):
+        C.measure("pid", base, cases, Path("unused"))
 
 
 @settings(max_examples=40, deadline=None)

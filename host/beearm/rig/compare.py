@@ -10,10 +10,18 @@ trajectory: other start poses, radii, speeds, step sizes, and plant changes.
 Sets (SIL lockstep runs of the firmware, ``beearm.rig.hil.run``, through the firmware's
 own IK stream and table download; metrics from ``beearm.rig.metrics``):
 
-  validation  circle r = 30 mm, 3 s/turn from Q_VAL; square wave ±0.1 rad, 0.5 s holds
+  validation  circle r = 30 mm, 3 s/turn from Q_VAL; square wave ±0.1 rad, 0.5 s holds;
+              the validation circle with payload ×1.25 and the feedforward 20 % off
   test        the demo circle (r = 40 mm, 4 s, HOME_Q); circle r = 25 mm, 2 s from Q_TEST;
               circle r = 50 mm, 6 s from HOME_Q; the Fig. 10 square wave (±0.15 rad,
-              0.75 s); the demo circle with payload ×0.5, ×1.5 and friction ×0.5, ×1.5
+              0.75 s); the demo circle with payload ×0.5, ×1.5 and friction ×0.5, ×1.5;
+              the demo circle with the feedforward 20 % off and payload ×1.5 / ×0.5
+
+"The feedforward 20 % off" is ``beearm.tuning.problem.perturb_feedforward`` (the recipe
+of ``make bench BENCH=robustness``) of the tuned table's own [feedforward], at seeds no
+other set uses (FF_SEED_VAL, FF_SEED_TEST; the training set's are 100 and 102, the
+bench's 0–3): issue #13's robustness target includes a wrong model, and without such a
+case in the validation set the selection could not prefer the tables that tolerate one.
 
 Score of one run on a set (dimensionless, lower is better; 1 = "on target" on average):
 the mean over the set's cases of the case's normalised error — a circle: Cartesian RMS
@@ -71,12 +79,15 @@ SETTLING_CAP_S = 1.0  # a joint not settled within its hold counts as this (long
 
 Q_VAL = (0.3, -0.5, 0.1, -1.0, 0.2, -0.2)  # rad: validation start pose
 Q_TEST = (-0.3, -0.3, -0.1, -1.1, -0.2, 0.3)  # rad: a test start pose
+FF_SEED_VAL = 200  # feedforward perturbation seeds (beearm.tuning.problem.perturb_feedforward)
+FF_SEED_TEST = (300, 301)
 
 
 @dataclass(frozen=True)
 class Case:
     name: str
     make: Callable[[str, bytes], hil.RunSpec]  # (kind, table image) → run spec
+    ff_seed: int | None = None  # run with the table's feedforward 20 % off (this seed), else as tuned
 
 
 def validation_set() -> tuple[Case, ...]:
@@ -85,6 +96,9 @@ def validation_set() -> tuple[Case, ...]:
                                                                  table_image=img, name=f"val-circle-{k}")),
         Case("square-a0.10-h0.5", lambda k, img: E.square_spec(k, amplitude=0.10, half_period_s=0.5,
                                                                 table_image=img)),
+        Case(f"circle-r30-p3-qval-payload1.25-ff{FF_SEED_VAL}",
+             lambda k, img: E.circle_spec(k, radius_mm=30.0, period_s=3.0, q0=Q_VAL, payload_scale=1.25,
+                                          table_image=img, name=f"val-circle-ff-{k}"), ff_seed=FF_SEED_VAL),
     )
 
 
@@ -102,6 +116,10 @@ def test_set() -> tuple[Case, ...]:
         cases.append(Case(f"demo-circle-{what}{scale:g}",
                           lambda k, img, kw=kw, n=f"{what}{scale:g}": E.circle_spec(
                               k, table_image=img, name=f"test-circle-{n}-{k}", **kw)))
+    for seed, payload in zip(FF_SEED_TEST, (1.5, 0.5)):
+        cases.append(Case(f"demo-circle-payload{payload:g}-ff{seed}",
+                          lambda k, img, s=seed, m=payload: E.circle_spec(
+                              k, table_image=img, payload_scale=m, name=f"test-circle-ff{s}-{k}"), ff_seed=seed))
     return tuple(cases)
 
 
@@ -115,11 +133,17 @@ def case_score(m: dict) -> float:
             + m["final_err_rad"] / FINAL_ERR_RAD) / 3.0
 
 
-def measure(kind: str, image: bytes, cases, workdir: Path) -> dict[str, dict]:
-    """Metrics of one table on every case of a set (SIL runs)."""
+def measure(kind: str, image: bytes, cases, workdir: Path, params: dict | None = None) -> dict[str, dict]:
+    """Metrics of one table on every case of a set (SIL runs); ``params`` (the table's
+    parameter dict) is needed for the cases that perturb its feedforward."""
     out = {}
     for c in cases:
-        spec = c.make(kind, image)
+        img = image
+        if c.ff_seed is not None:
+            if params is None:
+                raise ValueError(f"case {c.name} perturbs the feedforward: measure() needs the parameters")
+            img = tables.encode(tables.from_params(tuning.perturb_feedforward(params, c.ff_seed)))
+        spec = c.make(kind, img)
         r = hil.run(spec, workdir=workdir / c.name)
         m = metrics.metrics(r.log, r.meta)
         m["table_ok"] = bool(r.meta.get("table_ok", True))
@@ -178,8 +202,8 @@ def tune_and_measure(kind: str, method: str, seed: int, budget: int, criterion: 
     image = tables.encode(tables.from_params(p))
     run = Run(kind, method, seed, budget, criterion, float(res.f), p, 0.0, gains, structure,
               history=thin_history(res.history))
-    run.validation = measure(kind, image, val_cases or validation_set(), workdir / run.key / "val")
-    run.test = measure(kind, image, test_cases or test_set(), workdir / run.key / "test")
+    run.validation = measure(kind, image, val_cases or validation_set(), workdir / run.key / "val", p)
+    run.test = measure(kind, image, test_cases or test_set(), workdir / run.key / "test", p)
     run.wall_s = time.monotonic() - t0
     return run
 
