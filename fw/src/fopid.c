@@ -2,7 +2,8 @@
  * Bit-exact twin: host/beearm/control/fopid.py:step.
  *
  *   e = sat(target - measured)                                Q16.16 rad
- *   I = D^-lambda e     (fracop, anti-windup block, below)      Q16.16 rad s^lambda
+ *   e_i = e if i_band == 0 or |e| <= i_band, else 0             Q16.16 rad
+ *   I = D^-lambda e_i   (fracop, anti-windup block, below)      Q16.16 rad s^lambda
  *   D = LP(D^mu v),  v = e (d_source ERROR) or -measured        Q16.16 rad s^-mu
  *       (MEASUREMENT; VELOCITY adds dq_ref: sat(D^mu(-measured) + dq_ref))
  *   LP: F += alpha (D - y), y = round(F / 2^30) with F in Q16.46 (y kept in the state):
@@ -15,6 +16,14 @@
  * further into the limit the output is already clamped at.  Gains multiply operator
  * outputs only: a gain change (every sample under fuzzy scheduling) leaves all states
  * untouched, so scheduling never resets or corrupts the operators.
+ * Integral separation (i_band, Q16.16 rad in [0, 2 rad]; Astrom & Hagglund's conditional
+ * integration on the error): outside the band |e| <= i_band the integrator's input is 0,
+ * so a large transient error (a set-point step while the joint is still moving) does not
+ * charge I; it integrates e again once the joint is inside the band.  The operator's
+ * states run on (a fractional D^-lambda keeps its memory; for lambda = 1 I holds after the
+ * Tustin half step of the last in-band input).
+ * i_band = 0 integrates always (the paper's structure, identical to tables before
+ * version 3).  The clamp-based anti-windup above applies in both cases.
  * Limits: |e|, |measured| <= 128 rad (operator input range), gains Q16.16 any sign.
  */
 #include "beearm/fracop_impl.h"
@@ -33,6 +42,8 @@ bk_fopid_status_t bk_fopid_validate(const bk_fopid_params_t *p)
         return BK_FOPID_E_ALPHA;
     if (p->d_source < BK_D_SOURCE_ERROR || p->d_source > BK_D_SOURCE_VELOCITY)
         return BK_FOPID_E_FLAG;
+    if (p->i_band < 0 || p->i_band > BK_I_BAND_MAX)
+        return BK_FOPID_E_I_BAND;
     if (p->u_min < -BK_DUTY_FULL || p->u_max > BK_DUTY_FULL || p->u_min >= p->u_max)
         return BK_FOPID_E_LIMITS;
     return BK_FOPID_OK;
@@ -57,7 +68,10 @@ int32_t bk_fopid_step(bk_fopid_state_t *s, const bk_fopid_params_t *p, int32_t t
     const int32_t kp = gains[BK_GAIN_KP], ki = gains[BK_GAIN_KI], kd = gains[BK_GAIN_KD];
     const int32_t e = bk_sub_sat32(target, measured);
     const int32_t block = s->sat * bk_sign64(ki);
-    const int32_t i_out = bk_frac_integral(&s->integral, &p->integral, e, block);
+    /* integral separation; i_band in [0, 2^17] so -i_band cannot overflow */
+    const int32_t ib = p->i_band;
+    const int32_t e_i = (ib != 0 && (e > ib || e < -ib)) ? 0 : e;
+    const int32_t i_out = bk_frac_integral(&s->integral, &p->integral, e_i, block);
     const int32_t v = p->d_source != BK_D_SOURCE_ERROR ? bk_neg_sat32(measured) : e;
     int32_t d_raw = bk_frac_derivative(&s->derivative, &p->derivative, v);
     if (p->d_source == BK_D_SOURCE_VELOCITY)

@@ -113,6 +113,7 @@ BK_TABLE_FEEDFORWARD_FIELDS(ASSERT_FF)
 _Static_assert(sizeof(bk_ff_joint_t) == BK_TABLE_FEEDFORWARD_SIZE, "schema/struct: feedforward");
 _Static_assert(BK_TABLE_GRAVITY_SIZE == 4 * BK_TABLE_GRAVITY_COUNT, "schema: gravity");
 BK_TABLE_FUZZY_FIELDS(ASSERT_FUZ)
+_Static_assert(BK_I_BAND_MAX == BK_TABLE_I_BAND_MAX, "schema/fopid.h: i_band range");
 
 #define GET(m, o, c, T) get_##T(rec + (o), &dst->m, (c));
 #define PUT(m, o, c, T) put_##T(rec + (o), &src->m, (c));
@@ -187,6 +188,7 @@ static bk_table_status_t map_fopid(bk_fopid_status_t st)
         case BK_FOPID_E_FLAG: return BK_TABLE_E_D_SOURCE;
         case BK_FOPID_E_LIMITS: return BK_TABLE_E_OUTPUT_LIMITS;
         case BK_FOPID_E_FIXED_GAIN: return BK_TABLE_E_GAIN_RANGE;
+        case BK_FOPID_E_I_BAND: return BK_TABLE_E_I_BAND;
     }
     return BK_TABLE_E_FRAC_KIND; /* unreachable for a valid enum value */
 }

@@ -166,6 +166,45 @@ static void test_validation(void)
     q = p;
     q.u_max = BK_DUTY_FULL + 1;
     CHECK_EQ_INT(bk_fopid_validate(&q), BK_FOPID_E_LIMITS);
+    q = p;
+    q.i_band = -1;
+    CHECK_EQ_INT(bk_fopid_validate(&q), BK_FOPID_E_I_BAND);
+    q.i_band = BK_I_BAND_MAX + 1;
+    CHECK_EQ_INT(bk_fopid_validate(&q), BK_FOPID_E_I_BAND);
+    q.i_band = BK_I_BAND_MAX;
+    CHECK_EQ_INT(bk_fopid_validate(&q), BK_FOPID_OK);
+}
+
+/* Integral separation: outside |e| <= i_band the integrator holds (lambda = 1), inside
+ * (the boundary included) it integrates; i_band = 0 integrates always. */
+static void test_integral_separation(void)
+{
+    bk_fopid_params_t p = pid_params();
+    p.kp = 0;
+    p.kd = 0;
+    p.i_band = BK_ONE_SIG / 50; /* 0.02 rad */
+    const int32_t g[3] = {0, BK_ONE_SIG, 0};
+    bk_fopid_state_t s, s0;
+    bk_fopid_reset(&s);
+    bk_fopid_reset(&s0);
+    bk_fopid_params_t p0 = p;
+    p0.i_band = 0;
+    for (int k = 0; k < 100; k++) { /* e = 0.1 rad: outside the band */
+        CHECK_EQ_INT(bk_fopid_step(&s, &p, BK_ONE_SIG / 10, 0, 0, 0, g), 0);
+        (void)bk_fopid_step(&s0, &p0, BK_ONE_SIG / 10, 0, 0, 0, g);
+    }
+    CHECK(s.integral.acc == 0);
+    CHECK(s0.integral.acc > 0);
+    int32_t u = 0;
+    for (int k = 0; k < 100; k++) /* |e| = i_band exactly: inside */
+        u = bk_fopid_step(&s, &p, -p.i_band, 0, 0, 0, g);
+    CHECK(u < 0);
+    /* one LSB outside: the Tustin integrator adds its half step of the previous input,
+     * then holds */
+    (void)bk_fopid_step(&s, &p, -p.i_band - 1, 0, 0, 0, g);
+    const int64_t held = s.integral.acc;
+    (void)bk_fopid_step(&s, &p, -p.i_band - 1, 0, 0, 0, g);
+    CHECK(s.integral.acc == held);
 }
 
 /* Extreme-but-valid coefficients and gains, full-range inputs: any UB aborts under UBSan. */
@@ -189,6 +228,7 @@ static void test_full_range_sweep(void)
         }
         p.d_alpha = variant & 1 ? 1 : BK_ONE_COEF;
         p.d_source = variant % 3;
+        p.i_band = variant & 2 ? BK_I_BAND_MAX : 0;
         CHECK_EQ_INT(bk_fopid_validate(&p), BK_FOPID_OK);
         bk_fopid_state_t s;
         bk_fopid_reset(&s);
@@ -209,6 +249,7 @@ int main(void)
     test_anti_windup();
     test_gain_changes_leave_states();
     test_validation();
+    test_integral_separation();
     test_full_range_sweep();
     return check_summary();
 }

@@ -53,7 +53,8 @@ from beearm.control import fracop
 from beearm.control import fuzzy as fz
 
 MAGIC = int.from_bytes(b"BKTB", "little")
-VERSION = 2  # 2: d_source (replaces d_on_measurement), feedforward and gravity blocks (issue 13)
+VERSION = 3  # 2: d_source (replaces d_on_measurement), feedforward and gravity blocks (issue 13);
+             # 3: i_band, the controller block's integral-separation band (issue 13)
 HEADER_SIZE = 32
 CRC_SIZE = 4
 
@@ -110,6 +111,7 @@ REASONS: list[tuple[str, str]] = [
     ("RULE_UNUSED_NONZERO", "a consequent of a cell without a rule is not zero"),
     ("FF_RANGE", "a per-joint feedforward parameter outside its range (feedforward block)"),
     ("GRAVITY_RANGE", "a gravity parameter (m, h of a link) outside ±100"),
+    ("I_BAND", "integral-separation band i_band outside [0, 2] rad (0 = integrate always)"),
 ]
 REASON_CODE = {name: i for i, (name, _) in enumerate(REASONS)}
 REASON_NAME = {i: name for i, (name, _) in enumerate(REASONS)}
@@ -117,7 +119,7 @@ REASON_NAME = {i: name for i, (name, _) in enumerate(REASONS)}
 # bk_fopid_status_t (fopid.h) → our reason
 FOPID_STATUS = {
     "FRAC_KIND": 1, "FRAC_ORDER": 2, "FRAC_SECTIONS": 3, "FRAC_COEF": 4, "FRAC_UNSTABLE": 5,
-    "FRAC_GAIN": 6, "D_ALPHA": 7, "D_SOURCE": 8, "OUTPUT_LIMITS": 9, "GAIN_RANGE": 10,
+    "FRAC_GAIN": 6, "D_ALPHA": 7, "D_SOURCE": 8, "OUTPUT_LIMITS": 9, "GAIN_RANGE": 10, "I_BAND": 11,
 }
 
 
@@ -187,6 +189,7 @@ CONTROLLER = Block("controller", (
     Field("kd", "i32", "Q16.16 duty·s^μ/rad", "base Kd", valid="≥ 0"),
     Field("d_alpha", "i32", "Q2.30", "derivative low-pass y += α(x − y); 1.0 = none", valid="(0, 1.0]"),
     Field("d_source", "i32", "enum", "D acts on: 0 e = q_ref − q; 1 −q (no set-point kick); 2 q̇_ref − q̇ (the profile's q̇_ref)", valid="0, 1 or 2"),
+    Field("i_band", "i32", "Q16.16 rad", "integral separation: the integrator's input is e while |e| ≤ i_band, 0 outside; 0 = integrate always", valid="[0, 2]"),
     Field("u_min", "i32", "Q16.16 duty", "output lower limit", valid="[-1.0, u_max)"),
     Field("u_max", "i32", "Q16.16 duty", "output upper limit", valid="(u_min, 1.0]"),
 ), "bk_fopid_params_t")
@@ -225,6 +228,13 @@ FF_C_VEL_DEFAULT = 0.01  # rad/s: the Coulomb ramp's half-width when a file does
 GRAVITY_MAX = 100.0      # |m| kg, |h| kg·m (a min-norm least-squares θ_g may be negative)
 FF_RAW = {k: (int(round(lo * FF_ONE)), int(round(hi * FF_ONE))) for k, (lo, hi) in FF_LIMITS.items()}
 GRAVITY_RAW = int(round(GRAVITY_MAX * FF_ONE))
+
+# Integral separation (docs/control.md "Integral separation"): the controller block's
+# i_band, Q16.16 rad.  0 = the integrator sees e always (the paper's structure, tables
+# before version 3); > 0: it sees e while |e| ≤ i_band and 0 outside.  2 rad bounds any
+# useful band (a joint's travel) and keeps −i_band far from int32's edge.
+I_BAND_MAX = 2.0
+I_BAND_RAW = int(round(I_BAND_MAX * fx.ONE_SIG))
 
 FEEDFORWARD = Block("feedforward", (
     Field("ff_tau", "i32", "Q8.24 duty/(N·m)", "gravity: u += ff_tau·g_j(q_ref) (= R/(Kt·G·V_bus))", valid="[-64, 64]"),
@@ -399,6 +409,8 @@ def _check_controller(c: dict, path: str) -> None:
         raise TableError("D_ALPHA", f"{path}.d_alpha")
     if c["d_source"] not in (0, 1, 2):
         raise TableError("D_SOURCE", f"{path}.d_source")
+    if not 0 <= c["i_band"] <= I_BAND_RAW:
+        raise TableError("I_BAND", f"{path}.i_band")
     if not (-fx.DUTY_FULL <= c["u_min"] < c["u_max"] <= fx.DUTY_FULL):
         raise TableError("OUTPUT_LIMITS", f"{path}.u_min")
 
@@ -475,6 +487,7 @@ JOINT_KEYS: dict[str, tuple[str, str]] = {
     "d_cutoff_hz": ("number ≥ 0", "derivative low-pass cut-off; 0 = no filter"),
     "d_source": ('"error", "measurement" or "velocity"', "derivative on e, on −measured (no set-point kick; default), or on q̇_ref − q̇"),
     "d_on_measurement": ("bool", "schema version 1's form of d_source: true = measurement, false = error"),
+    "i_band": (f"number in [0, {I_BAND_MAX:g}] (rad)", "integral separation: the integrator integrates e only while |e| ≤ i_band (0 outside); 0 = always (default)"),
     "u_min": ("number in [-1, 1]", "output lower limit, fraction of full duty"),
     "u_max": ("number in [-1, 1]", "output upper limit, fraction of full duty"),
     "pos_min": ("number (rad)", "soft position limit"),
@@ -638,6 +651,10 @@ def _joint(d: dict, kind: int, ts: float, index: int, path: str, ff: dict) -> di
         if dsrc not in D_SOURCES:
             raise ParamError(f"{path}.d_source", f"must be one of {', '.join(D_SOURCES)}, not {dsrc!r}", "D_SOURCE")
         dsrc = D_SOURCES[dsrc]
+    ib = d.get("i_band", 0.0)
+    if isinstance(ib, bool) or not isinstance(ib, (int, float)) or not math.isfinite(ib) or not 0 <= ib <= I_BAND_MAX:
+        raise ParamError(f"{path}.i_band", f"{ib!r} must be a number in [0, {I_BAND_MAX:g}] rad (0 = integrate always)", "I_BAND")
+    i_band = fx.to_q16(float(ib))
     u_min = fx.to_q16(_num(d, "u_min", path, lo=-1, hi=1, default=-1.0))
     u_max = fx.to_q16(_num(d, "u_max", path, lo=-1, hi=1, default=1.0))
     if not u_min < u_max:
@@ -646,7 +663,7 @@ def _joint(d: dict, kind: int, ts: float, index: int, path: str, ff: dict) -> di
     for op, c in (("integral", ops["lambda"]), ("derivative", ops["mu"])):
         for k, v in c.as_dict().items():
             ctrl[f"{op}.{k}"] = list(v) if isinstance(v, list) else v
-    ctrl.update(kp=kp, ki=ki, kd=kd, d_alpha=alpha, d_source=dsrc, u_min=u_min, u_max=u_max)
+    ctrl.update(kp=kp, ki=ki, kd=kd, d_alpha=alpha, d_source=dsrc, i_band=i_band, u_min=u_min, u_max=u_max)
     lim = {}
     geo = dh.JOINT_LIMITS_RAD[index]  # the geometry's limits unless the file narrows them
     for k, dflt in (("pos_min", geo[0]), ("pos_max", geo[1])):
@@ -812,6 +829,8 @@ def _layout_header() -> str:
         L.append(f"#define BK_TABLE_{k.upper()}_MAX ({hi})")
     L.append(f"#define BK_TABLE_GRAVITY_MAX ({GRAVITY_RAW})")
     L.append(f"#define BK_TABLE_GRAVITY_COUNT {4 * N_JOINTS}")
+    L += ["", "/* integral-separation band (controller.i_band, Q16.16 rad) raw bound, inclusive */",
+          f"#define BK_TABLE_I_BAND_MAX ({I_BAND_RAW})"]
     for b in (CONTROLLER, LIMITS, FEEDFORWARD, FUZZY):
         L += ["", f"/* {b.name} block ({b.cstruct}) */", f"#define BK_TABLE_{b.name.upper()}_FIELDS(X) \\"]
         items = [f"    X({f.name}, {o}, {f.count}, {_CT[f.kind]})" for f, o in b.offsets()]
@@ -855,6 +874,8 @@ def describe(t: Table) -> str:
         if "fuzzy" in jt:
             s += f"  rules {bin(jt['fuzzy']['rule_mask']).count('1')}"
         s += f"  D on {[k for k, v in D_SOURCES.items() if v == c['d_source']][0] if c['d_source'] in D_SOURCES.values() else c['d_source']}"
+        if c.get("i_band"):
+            s += f"  I band {c['i_band'] / fx.ONE_SIG:.4g} rad"
         ff = jt.get("feedforward", {})
         if any(ff.get(k) for k in ("ff_tau", "ff_v", "ff_c", "ff_a")):
             s += "  ff " + " ".join(f"{k[3:]} {ff[k] / FF_ONE:.4g}" for k in ("ff_tau", "ff_v", "ff_c", "ff_c_vel", "ff_a"))
@@ -934,7 +955,9 @@ def _doc() -> str:
         "Joint j's record starts at `32 + j·joint_size`; its blocks follow each other in the",
         "order listed (controller, limits, feedforward, fuzzy).  The gravity block follows the",
         "last joint record.  Version 2 (issue 13) added the feedforward and gravity blocks and",
-        "replaced the controller block's `d_on_measurement` by `d_source`.",
+        "replaced the controller block's `d_on_measurement` by `d_source`; version 3 added the",
+        "controller block's `i_band` (integral separation; 0 = integrate always, the behaviour",
+        "of every earlier table).",
         "",
         "## Header",
         "",

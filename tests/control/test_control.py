@@ -145,7 +145,7 @@ def test_validation_codes_agree_c_vs_python():
     """Random single-field corruptions of valid parameters: same verdict in C and Python."""
     r = rng(3)
     base = fopid.design(0.7, 1.3, 1e-3, 5.0, 2.0, 0.1, tf=0.005)
-    fields = ["kp", "ki", "kd", "d_alpha", "d_on_measurement", "u_min", "u_max"]
+    fields = ["kp", "ki", "kd", "d_alpha", "d_source", "i_band", "u_min", "u_max"]
     seen = set()
     for _ in range(600):
         p = fopid.FopidParams(**{k: getattr(base, k) for k in base.__dataclass_fields__})

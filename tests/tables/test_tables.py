@@ -177,7 +177,7 @@ def _long_consistent(images):
 REASON_CASES = {
     "TOO_SHORT": lambda im: im["pid"][:35],
     "BAD_MAGIC": lambda im: _hdr(im["pid"], "magic", 0x42544B43),
-    "BAD_VERSION": lambda im: _hdr(im["pid"], "version", 1),  # version 1 (no feedforward) is refused
+    "BAD_VERSION": lambda im: _hdr(im["pid"], "version", 2),  # version 2 (no i_band) is refused
     "BAD_HEADER_SIZE": lambda im: _hdr(im["pid"], "header_size", 36),
     "BAD_LENGTH": _long_consistent,
     "BAD_CRC": lambda im: im["pid"][:-1] + bytes([im["pid"][-1] ^ 0x80]),
@@ -210,6 +210,7 @@ REASON_CASES = {
     "RULE_UNUSED_NONZERO": _joint("fopid", 3, "fuzzy", "", fn=_unused),
     "FF_RANGE": _joint("fuzzy_pid", 4, "feedforward", "ff_c_vel", 0),
     "GRAVITY_RANGE": lambda im: _gravity(im["fopid"], 9, T.GRAVITY_RAW + 1),
+    "I_BAND": _joint("fuzzy_pid", 3, "controller", "i_band", -1),
 }
 
 
@@ -247,6 +248,45 @@ def test_gravity_bounds_same_reason_in_c_and_python(images, value):
         assert TC.parse(img)[:2] == (T.REASON_CODE["GRAVITY_RANGE"], -1)
     edge = _gravity(images["pid"], 5, -T.GRAVITY_RAW)
     assert TC.status(edge) == 0 and T.parse(edge).has_ff
+
+
+@pytest.mark.parametrize("value", [-1, T.I_BAND_RAW + 1, -(2 ** 31), 2 ** 31 - 1])
+def test_i_band_bounds_same_reason_in_c_and_python(images, value):
+    """i_band (version 3): [0, 2 rad] inclusive; outside, the same reason and joint in C
+    and Python; the bounds themselves load."""
+    for kind in T.KINDS:
+        for j in (0, 5):
+            img = _joint(kind, j, "controller", "i_band", value)(images)
+            with pytest.raises(T.TableError) as exc:
+                T.parse(img)
+            assert exc.value.reason == "I_BAND" and exc.value.path == f"joint[{j}].controller.i_band"
+            assert TC.parse(img)[:2] == (T.REASON_CODE["I_BAND"], j)
+        for ok_value in (0, 1, T.I_BAND_RAW):
+            ok = _joint(kind, 2, "controller", "i_band", ok_value)(images)
+            assert TC.status(ok) == 0 and T.parse(ok).joints[2]["controller"]["i_band"] == ok_value
+            assert TC.readback(ok) == ok
+
+
+def test_i_band_from_params():
+    """A parameter file without i_band builds 0 (integrate always, the old behaviour) on
+    every joint; per-joint values are quantised to Q16.16 rad; bad values name the field."""
+    for kind in T.KINDS:
+        assert all(j["controller"]["i_band"] == 0 for j in T.from_params(_params(kind)).joints)
+    p = _params("fopid")
+    p["defaults"]["i_band"] = 0.02
+    p["joint"][1]["i_band"] = 0.05
+    t = T.from_params(p)
+    assert [j["controller"]["i_band"] for j in t.joints] == [fx.to_q16(0.02)] + [fx.to_q16(0.05)] + [fx.to_q16(0.02)] * 4
+    assert "I band 0.02 rad" in T.describe(t)
+    for bad in (-0.01, 2.5, float("nan"), True, "0.02"):
+        p = _params("pid")
+        p["joint"][4]["i_band"] = bad
+        with pytest.raises(T.ParamError) as exc:
+            T.from_params(p)
+        assert exc.value.path == "joint[4].i_band" and exc.value.reason == "I_BAND", str(exc.value)
+    p = _params("pid")
+    p["defaults"]["i_band"] = 2
+    assert T.from_params(p).joints[0]["controller"]["i_band"] == T.I_BAND_RAW
 
 
 def test_every_reason_has_a_case():
@@ -370,6 +410,8 @@ def random_params(draw):
              d_cutoff_hz=draw(st.floats(0, 400)))
     d.pop("d_on_measurement", None)
     d["d_source"] = draw(st.sampled_from(list(T.D_SOURCES)))
+    if draw(st.booleans()):
+        d["i_band"] = draw(st.sampled_from([0.0, T.I_BAND_MAX]) | st.floats(0, T.I_BAND_MAX))
     if draw(st.booleans()):
         fin = lambda lo, hi: st.floats(lo, hi, allow_nan=False)  # noqa: E731
         p["feedforward"] = {k: [draw(fin(lo, hi)) for _ in range(6)] for k, (lo, hi) in T.FF_LIMITS.items()

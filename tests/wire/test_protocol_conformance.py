@@ -50,7 +50,7 @@ SENSE_FLAG_RESTARTED = 1
 P_STATE, P_TABLE_KIND, P_TABLE_CRC, P_TABLE_LEN, P_TABLE_SWAPS = 3, 5, 6, 7, 10
 P_TELEMETRY_EVERY = 16
 # ---- from docs/tables.md: the image's schema version and a status code -----------------
-TABLE_SCHEMA_VERSION = 2  # docs/tables.md header.version (2 since issue 13: feedforward and d_source)
+TABLE_SCHEMA_VERSION = 3  # docs/tables.md header.version (2 since issue 13: feedforward and d_source; 3: i_band)
 TABLE_E_BAD_CRC = 6
 
 TELEMETRY_BODY = 160

@@ -62,6 +62,9 @@
 #define BK_D_SOURCE_MEASUREMENT 1
 #define BK_D_SOURCE_VELOCITY 2
 
+/* Integral separation band limit (bk_fopid_params_t.i_band, table version 3): 2 rad. */
+#define BK_I_BAND_MAX (2 * 65536)
+
 /* Gain vector index (matches the fuzzy scheduler's out[3]). */
 #define BK_GAIN_KP 0
 #define BK_GAIN_KI 1
@@ -80,7 +83,8 @@ typedef enum {
     BK_FOPID_E_ALPHA, /* d_alpha outside (0, 1.0] */
     BK_FOPID_E_FLAG, /* d_source not 0/1/2 */
     BK_FOPID_E_LIMITS, /* not -1.0 <= u_min < u_max <= 1.0 */
-    BK_FOPID_E_FIXED_GAIN /* a fixed gain kp/ki/kd negative */
+    BK_FOPID_E_FIXED_GAIN, /* a fixed gain kp/ki/kd negative */
+    BK_FOPID_E_I_BAND /* i_band outside [0, BK_I_BAND_MAX] */
 } bk_fopid_status_t;
 
 /* Coefficients of one operator (computed and quantised on the host). */
@@ -111,6 +115,8 @@ typedef struct {
     int32_t kp, ki, kd; /* fixed gains, Q16.16, >= 0 (PID; fuzzy fallback) */
     int32_t d_alpha; /* derivative low-pass, Q2.30 in (0, 2^30] */
     int32_t d_source; /* BK_D_SOURCE_*: what D^mu acts on (see below) */
+    int32_t i_band; /* integral separation, Q16.16 rad in [0, BK_I_BAND_MAX]: the integrator's
+                       input is e while |e| <= i_band, 0 outside; 0 = integrate always */
     int32_t u_min, u_max; /* Q16.16, -65536 <= u_min < u_max <= 65536 */
 } bk_fopid_params_t;
 

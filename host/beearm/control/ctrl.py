@@ -67,7 +67,7 @@ def config_from_table(t) -> CtrlConfig:
                                                                "gain_shift", "b0", "b1", "a1")})
                for op in ("integral", "derivative")]
         joints.append(fopid.FopidParams(*ops, c["kp"], c["ki"], c["kd"], c["d_alpha"],
-                                        c["d_source"], c["u_min"], c["u_max"]))
+                                        c["d_source"], c["u_min"], c["u_max"], i_band=c["i_band"]))
         if t.kind in SCHEDULED:
             fz.append(t.fuzzy(j))
     return CtrlConfig(t.kind, t.ts_ns, joints, fz or None)

@@ -4,7 +4,8 @@ the bit-exact integer reference of ``fw/src/fopid.c``.
 Math (per joint, per tick; all values Q16.16 unless stated)
 
     e  = sat(target − measured)                               rad
-    I  = D^-λ e            (beearm.control.fracop, with anti-windup)   rad·s^λ
+    e_i = e if i_band = 0 or |e| ≤ i_band, else 0 (integral separation)   rad
+    I  = D^-λ e_i          (beearm.control.fracop, with anti-windup)   rad·s^λ
     D  = LP(D^μ v),  v = e (d_source 0), or −measured (1); 2: sat(D^μ(−measured) + q̇_ref)
     u* += u_ff (the feedforward, Q16.16 duty) before the clamp
     LP : F ← F + α (D − y),  y ← round(F) (Q16.16, kept),  F in Q16.46, α ∈ (0, 1] (Q2.30)
@@ -16,7 +17,12 @@ they multiply the operator outputs, so a gain change never touches a state (bump
 the sense that scheduling cannot reset or corrupt the operators).
 Anti-windup: conditional integration — while the previous output was clamped high (low),
 an integrator increment that would push Ki·I further up (down) is dropped
-(block = sat · sign(Ki), see ``fracop.step``).  The PID baseline is this same code with
+(block = sat · sign(Ki), see ``fracop.step``).
+Integral separation (``i_band``, Q16.16 rad in [0, 2 rad], table version 3): outside the
+band |e| ≤ i_band the integrator's input is 0, so the large error of a set-point step
+does not charge I while the joint is still on its way (docs/control.md "Integral
+separation"); i_band = 0 integrates always — the paper's structure and exactly the
+behaviour of tables before version 3.  The clamp-based anti-windup stays.  The PID baseline is this same code with
 λ = μ = 1: zero sections, an exact Tustin integrator and a low-passed BDF2 derivative.
 
 Limits: |target|, |measured| ≤ 128 rad (operator input range); u within [u_min, u_max] ⊆
@@ -37,9 +43,10 @@ D_SOURCE_ERROR, D_SOURCE_MEASUREMENT, D_SOURCE_VELOCITY = 0, 1, 2
 
 # Validation results (bk_fopid_status_t).
 OK, E_KIND, E_ORDER, E_SECTIONS, E_COEF, E_UNSTABLE, E_GAIN, E_ALPHA, E_FLAG, E_LIMITS, \
-    E_FIXED_GAIN = range(11)
+    E_FIXED_GAIN, E_I_BAND = range(12)
 STATUS_NAMES = ["OK", "E_KIND", "E_ORDER", "E_SECTIONS", "E_COEF", "E_UNSTABLE", "E_GAIN",
-                "E_ALPHA", "E_FLAG", "E_LIMITS", "E_FIXED_GAIN"]
+                "E_ALPHA", "E_FLAG", "E_LIMITS", "E_FIXED_GAIN", "E_I_BAND"]
+I_BAND_MAX = 2 * fx.ONE_SIG  # BK_I_BAND_MAX: i_band ≤ 2 rad (Q16.16)
 
 
 @dataclass
@@ -55,10 +62,12 @@ class FopidParams:
     d_source: int = 0  # D_SOURCE_*: 0 error, 1 −measured, 2 −measured + q̇_ref
     u_min: int = -fx.DUTY_FULL
     u_max: int = fx.DUTY_FULL
+    i_band: int = 0  # integral separation, Q16.16 rad in [0, I_BAND_MAX]; 0 = integrate always
 
 
 def design(lam: float, mu: float, ts: float, kp: float, ki: float, kd: float,
            tf: float = 0.0, d_on_measurement: bool = True, u_limit: float = 1.0, d_source: int | None = None,
+           i_band: float = 0.0,
            **fracop_kw) -> FopidParams:
     """Quantised parameters from real-valued orders, gains (duty per rad·s^…) and the
     derivative filter time constant tf (s; 0 = no filter)."""
@@ -77,6 +86,7 @@ def design(lam: float, mu: float, ts: float, kp: float, ki: float, kd: float,
         kp=fx.to_q16(kp), ki=fx.to_q16(ki), kd=fx.to_q16(kd),
         d_alpha=max(1, fx.to_q30(alpha)),
         d_source=int(bool(d_on_measurement)) if d_source is None else int(d_source),
+        i_band=fx.to_q16(i_band),
         u_min=-lim, u_max=lim)
 
 
@@ -121,6 +131,8 @@ def validate(p: FopidParams) -> int:
         return E_ALPHA
     if p.d_source not in (D_SOURCE_ERROR, D_SOURCE_MEASUREMENT, D_SOURCE_VELOCITY):
         return E_FLAG
+    if not 0 <= p.i_band <= I_BAND_MAX:
+        return E_I_BAND
     if p.u_min < -fx.DUTY_FULL or p.u_max > fx.DUTY_FULL or p.u_min >= p.u_max:
         return E_LIMITS
     return OK
@@ -136,13 +148,14 @@ class ParamArrays:
     d_source: np.ndarray
     u_min: np.ndarray
     u_max: np.ndarray
+    i_band: np.ndarray
 
     @classmethod
     def of(cls, ps: list[FopidParams]) -> "ParamArrays":
         a = lambda name: np.array([getattr(p, name) for p in ps], dtype=np.int64)  # noqa: E731
         return cls(fracop.CoefArrays.of([p.integral for p in ps]),
                    fracop.CoefArrays.of([p.derivative for p in ps]),
-                   a("d_alpha"), a("d_source"), a("u_min"), a("u_max"))
+                   a("d_alpha"), a("d_source"), a("u_min"), a("u_max"), a("i_band"))
 
 
 @dataclass
@@ -169,7 +182,8 @@ def step(st: FopidState, p: ParamArrays, target, measured, gains, dq_ref=None, u
     kp, ki, kd = gains[:, 0], gains[:, 1], gains[:, 2]
     e = fx.sub_sat32(target, measured)
     block = st.sat * np.sign(ki)
-    i_out = fracop.step(st.integral, p.integral, e, block)
+    e_i = np.where((p.i_band != 0) & ((e > p.i_band) | (e < -p.i_band)), 0, e)  # integral separation
+    i_out = fracop.step(st.integral, p.integral, e_i, block)
     v = np.where(p.d_source != D_SOURCE_ERROR, fx.neg_sat32(measured), e)
     d_raw = fracop.step(st.derivative, p.derivative, v, np.zeros_like(v))
     if dq_ref is not None:

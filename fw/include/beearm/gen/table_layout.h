@@ -8,7 +8,7 @@
 #define BEEARM_GEN_TABLE_LAYOUT_H
 
 #define BK_TABLE_MAGIC 0x42544B42u /* 'BKTB' */
-#define BK_TABLE_VERSION 2
+#define BK_TABLE_VERSION 3
 #define BK_TABLE_HEADER_SIZE 32
 #define BK_TABLE_CRC_SIZE 4
 #define BK_TABLE_JOINTS 6
@@ -33,18 +33,18 @@
 #define BK_TABLE_H_RESERVED 28 /* u32 */
 
 /* block sizes and per-kind record / image sizes */
-#define BK_TABLE_CONTROLLER_SIZE 260
+#define BK_TABLE_CONTROLLER_SIZE 264
 #define BK_TABLE_LIMITS_SIZE 16
 #define BK_TABLE_FEEDFORWARD_SIZE 20
 #define BK_TABLE_FUZZY_SIZE 716
 #define BK_TABLE_GRAVITY_SIZE 96
-#define BK_TABLE_JOINT_SIZE_PID 296
-#define BK_TABLE_IMAGE_SIZE_PID 1908
-#define BK_TABLE_JOINT_SIZE_FUZZY_PID 1012
-#define BK_TABLE_IMAGE_SIZE_FUZZY_PID 6204
-#define BK_TABLE_JOINT_SIZE_FOPID 1012
-#define BK_TABLE_IMAGE_SIZE_FOPID 6204
-#define BK_TABLE_IMAGE_SIZE_MAX 6204
+#define BK_TABLE_JOINT_SIZE_PID 300
+#define BK_TABLE_IMAGE_SIZE_PID 1932
+#define BK_TABLE_JOINT_SIZE_FUZZY_PID 1016
+#define BK_TABLE_IMAGE_SIZE_FUZZY_PID 6228
+#define BK_TABLE_JOINT_SIZE_FOPID 1016
+#define BK_TABLE_IMAGE_SIZE_FOPID 6228
+#define BK_TABLE_IMAGE_SIZE_MAX 6228
 
 /* feedforward (Q8.24) raw bounds, inclusive */
 #define BK_TABLE_FF_FRAC 24
@@ -60,6 +60,9 @@
 #define BK_TABLE_FF_A_MAX (1073741824)
 #define BK_TABLE_GRAVITY_MAX (1677721600)
 #define BK_TABLE_GRAVITY_COUNT 24
+
+/* integral-separation band (controller.i_band, Q16.16 rad) raw bound, inclusive */
+#define BK_TABLE_I_BAND_MAX (131072)
 
 /* controller block (bk_fopid_params_t) */
 #define BK_TABLE_CONTROLLER_FIELDS(X) \
@@ -84,8 +87,9 @@
     X(kd, 240, 1, I32) \
     X(d_alpha, 244, 1, I32) \
     X(d_source, 248, 1, I32) \
-    X(u_min, 252, 1, I32) \
-    X(u_max, 256, 1, I32)
+    X(i_band, 252, 1, I32) \
+    X(u_min, 256, 1, I32) \
+    X(u_max, 260, 1, I32)
 
 /* limits block (bk_joint_limits_t) */
 #define BK_TABLE_LIMITS_FIELDS(X) \
@@ -151,7 +155,8 @@ typedef enum {
     BK_TABLE_E_RULE_UNUSED_NONZERO = 33, /* a consequent of a cell without a rule is not zero */
     BK_TABLE_E_FF_RANGE = 34, /* a per-joint feedforward parameter outside its range (feedforward block) */
     BK_TABLE_E_GRAVITY_RANGE = 35, /* a gravity parameter (m, h of a link) outside ±100 */
+    BK_TABLE_E_I_BAND = 36, /* integral-separation band i_band outside [0, 2] rad (0 = integrate always) */
 } bk_table_status_t;
-#define BK_TABLE_N_STATUS 36
+#define BK_TABLE_N_STATUS 37
 
 #endif
