@@ -105,7 +105,7 @@ def tune(kind: str = "fopid", *, method: str = "mabc", budget: int = 5000, seed:
     from beearm.tuning import problem as tuning
 
     tuning.check_criterion(criterion)
-    lo, hi = tuning.bounds(kind, gains)
+    lo, hi = tuning.bounds(kind, gains, structure)
     with tuning.evaluator(kind, workers, criterion=criterion, gains=gains, structure=structure) as ev:
         res = optim.minimize(ev, lo, hi, method=method, budget=budget, seed=seed)
     return tuning.params(kind, res.x, gains, structure), res

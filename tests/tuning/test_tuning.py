@@ -3,6 +3,8 @@ through the firmware's arithmetic; a short `beearm tune` improves it."""
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 import pytest
 from hypothesis import given, settings
@@ -245,7 +247,7 @@ def test_structure_feedforward_puts_the_identified_loop_in_every_candidate(tmp_p
     """structure "feedforward": D on the error and FEEDFORWARD_FILE's [feedforward] in the
     candidate's table (what `beearm tune --structure feedforward` writes loads back the
     same); "paper" keeps the committed defaults' loop; an unknown structure is refused."""
-    lo, hi = tuning.bounds("fopid")
+    lo, hi = tuning.bounds("fopid", structure="feedforward")
     x = (lo + hi) / 2
     ff = tables.load_params(tuning.FEEDFORWARD_FILE)["feedforward"]
     p = tuning.params("fopid", x, structure="feedforward")
@@ -253,10 +255,42 @@ def test_structure_feedforward_puts_the_identified_loop_in_every_candidate(tmp_p
     img = tables.encode(tables.from_params(p))
     t = tables.parse(img)
     assert all(j["controller"]["d_source"] == 0 for j in t.joints)
-    paper = tables.parse(tables.encode(tables.from_params(tuning.params("fopid", x))))
+    paper = tables.parse(tables.encode(tables.from_params(tuning.params("fopid", x[:-2]))))
     assert all(j["controller"]["d_source"] == 1 for j in paper.joints)
     out = tmp_path / "ff.toml"
     tuning.write_params(out, "fopid", x, "test", structure="feedforward")
     assert tables.build(out) == img
     with pytest.raises(ValueError, match="structure"):
         tuning.params("fopid", x, structure="magic")
+
+
+@pytest.mark.parametrize("gains", tuning.GAIN_LAYOUTS)
+@pytest.mark.parametrize("kind", tuning.KINDS)
+def test_integral_separation_band_is_a_feedforward_gene(kind, gains, tmp_path):
+    """structure "feedforward" appends one log10 i_band gene per group / joint (box
+    I_BAND_BOX, around the prototype's 0.02 rad); the written file carries each joint's
+    band and `beearm export` (tables.build) puts it into the image.  "paper" has exactly
+    the old genes and writes no band (i_band = 0 in the table)."""
+    paper = tuning.space(kind, gains)
+    ff = tuning.space(kind, gains, "feedforward")
+    groups = ["s", "w"] if gains == "group" else [str(j + 1) for j in range(6)]
+    assert ff[:len(paper)] == paper
+    assert [g.name for g in ff[len(paper):]] == [f"log_iband_{g}" for g in groups]
+    assert all((g.lo, g.hi) == (math.log10(0.003), math.log10(0.1)) for g in ff[len(paper):])
+    assert not any("iband" in g.name for g in paper)
+    lo, hi = tuning.bounds(kind, gains, "feedforward")
+    x = lo + np.linspace(0.2, 0.8, lo.size) * (hi - lo)
+    p = tuning.params(kind, x, gains, "feedforward")
+    want = [round(10 ** x[len(paper) + groups.index(tuning._group_of(j, gains))], 6)
+            for j in range(6)]
+    assert [jd["i_band"] for jd in p["joint"]] == want
+    assert all(0.003 <= b <= 0.1 for b in want)
+    out = tmp_path / "ff.toml"
+    tuning.write_params(out, kind, x, "test", gains, "feedforward")
+    t = tables.parse(tables.build(out))
+    assert [jt["controller"]["i_band"] for jt in t.joints] == [fx.to_q16(b) for b in want]
+    pp = tuning.params(kind, x[:len(paper)], gains)
+    assert all("i_band" not in jd for jd in pp["joint"]) and "i_band" not in pp["defaults"]
+    assert all(jt["controller"]["i_band"] == 0 for jt in tables.from_params(pp).joints)
+    with pytest.raises(ValueError, match="genes"):  # a paper-sized agent under "feedforward"
+        tuning.params(kind, x[:len(paper)], gains, "feedforward")

@@ -16,8 +16,8 @@ from beearm.paths import ROOT
 from beearm.tuning import problem as tuning
 
 
-def _agent(kind: str, u: float, gains: str = "group") -> np.ndarray:
-    lo, hi = tuning.bounds(kind, gains)
+def _agent(kind: str, u: float, gains: str = "group", structure: str = "paper") -> np.ndarray:
+    lo, hi = tuning.bounds(kind, gains, structure)
     return lo + u * (hi - lo)
 
 
@@ -51,7 +51,7 @@ def test_circle_jacobian_error_matches_fk_difference():
 @pytest.mark.parametrize("criterion", tuning.CRITERIA)
 @pytest.mark.parametrize("structure", tuning.STRUCTURES)
 def test_a_bound_never_reads_below_the_value(criterion, structure):
-    p = tuning.params("pid", _agent("pid", 0.4), structure=structure)
+    p = tuning.params("pid", _agent("pid", 0.4, structure=structure), structure=structure)
     full = tuning.score_params(p, criterion)
     assert tuning.score_params(p, criterion, bound=full) == full  # reaching the bound only at the end: full
     for frac in (0.05, 0.5, 0.95):
@@ -64,7 +64,7 @@ def test_a_bound_never_reads_below_the_value(criterion, structure):
 def test_early_termination_leaves_the_run_bit_identical(method, criterion, structure):
     """With the engineer's six cases (the perturbed-feedforward circles only do something
     under the feedforward structure) as with eq. 13."""
-    lo, hi = tuning.bounds("pid")
+    lo, hi = tuning.bounds("pid", structure=structure)
     res = {}
     for prune in (True, False):
         with tuning.evaluator("pid", 1, criterion=criterion, structure=structure) as ev:
@@ -221,7 +221,7 @@ def test_engineer_cases_are_in_its_training_set_and_disjoint_from_the_test_set()
         assert c.plant != (1.0, 1.0) and c.plant not in test_plants and not {0.5, 1.5} & set(c.plant)
         assert c.ff_seed not in range(4)  # tests/bench/bench_robustness.py's seeds
     # the perturbations themselves differ from every one of the bench's
-    p = tuning.params("pid", _agent("pid", 0.5), structure="feedforward")
+    p = tuning.params("pid", _agent("pid", 0.5, structure="feedforward"), structure="feedforward")
     sys.path.insert(0, str(ROOT / "tests" / "bench"))
     try:
         from bench_robustness import perturbed

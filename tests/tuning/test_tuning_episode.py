@@ -14,8 +14,8 @@ from beearm.sim import episode
 from beearm.tuning import problem as tuning
 
 
-def _agent(kind: str, u) -> np.ndarray:
-    lo, hi = tuning.bounds(kind)
+def _agent(kind: str, u, structure: str = "paper") -> np.ndarray:
+    lo, hi = tuning.bounds(kind, structure=structure)
     return np.clip(lo + np.asarray(u[: lo.size]) * (hi - lo), lo, hi)
 
 
@@ -145,5 +145,5 @@ def test_c_episode_is_bit_identical_on_the_engineers_cases(name):
     """The engineer's added cases (issue #13): a longer raw-step case and a circle on a plant
     with payload and friction changed — the C episode equals the Python reference there too."""
     case = next(c for c in tuning.engineer_set() if c.name == name)
-    ctrl = NativeCtrl(tuning.decode("fopid", _agent("fopid", np.full(15, 0.6)), structure="feedforward"))
+    ctrl = NativeCtrl(tuning.decode("fopid", _agent("fopid", np.full(17, 0.6), "feedforward"), structure="feedforward"))
     assert tuning._episode_c(ctrl, case) == tuning._episode(ctrl, case)

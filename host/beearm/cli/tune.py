@@ -68,7 +68,7 @@ def _tune(args) -> int:
     try:
         tuning.check_criterion(criterion)
         tuning.check_structure(structure)
-        lo, hi = tuning.bounds(kind, gains)
+        lo, hi = tuning.bounds(kind, gains, structure)
         ev = tuning.evaluator(kind, cfg.get("workers"), cfg.get("scheduler"), criterion=criterion, gains=gains,
                               structure=structure)
         opt = optim.make(method, ev, lo, hi, budget=budget, seed=seed, **oparams)

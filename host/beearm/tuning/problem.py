@@ -12,6 +12,23 @@ gene a box coordinate the optimisers search (``space(kind)`` lists them with bou
                     scale_de ∈ [0.1, 4] s/rad                            (fuzzy kinds)
   g_e, rho_e, g_de, rho_de       MF geometry per input (below)           (fuzzy kinds)
   L                 rule count, floor of a gene in [9, 50) → 9..49        (fuzzy kinds)
+  log_iband_s, log_iband_w       log10 of the integral-separation band i_band (rad) of the
+                    shoulder / wrist joints (gains="joint": log_iband_1 … log_iband_6),
+                    i_band ∈ [0.003, 0.1] rad               (structure "feedforward" only, last)
+
+Integral-separation band (the controller table's ``i_band``, docs/control.md "Integral
+separation"): the integrator integrates e only while |e| ≤ i_band.  The box is centred
+(geometrically) on the prototype's 0.02 rad that met every target of issue #13 with R2B
+(docs/abc.md) and is log-scaled because what matters is the band's ratio to the errors it
+separates, which span decades: below, 3 mrad is 6× the 0.5 mrad final-error spec and
+above the errors the integrator must keep integrating to reject a 20 % feedforward error
+(≲ 1 mrad on the robustness circles, 0.3 mm at ≈ 0.5 m reach ≈ 0.6 mrad), so the band
+never switches the integrator off in steady tracking; above, 0.1 rad stays below the
+steps the specs are read on (lstep 0.12 rad, the test's square wave 0.15 rad and the
+step case's 0.25–0.4 rad), so a raw step's rise is always separated — a band wider than
+the step would be the unseparated integrator (i_band = 0), which the paper structure
+already is.  Structure "paper" keeps i_band = 0 (the paper's controller) and has no band
+genes: its gene list, and so every paper run, is unchanged.
 
 MF decoding, valid by construction (the checks of ``beearm.control.fuzzy._validate_sets``:
 ordered centres in [-1, 1], strictly increasing support edges, neighbours overlap, no
@@ -195,7 +212,9 @@ in.  "paper" (the default) is the paper's: derivative on the measurement, no
 feedforward — the committed defaults' structure.  "feedforward" puts the derivative on
 the error and the feedforward identified on the MuJoCo arm (``FEEDFORWARD_FILE``,
 ``beearm identify``; docs/identification.md) into every candidate's table, so the gains
-are tuned for the loop they will run in; the written parameter file carries both.  The
+are tuned for the loop they will run in; the written parameter file carries both.
+It also tunes the integral-separation band i_band (genes log_iband_*, above) that the
+written file carries per joint; "paper" writes none (i_band = 0, integrate always).  The
 tuner never sees the model's own feedforward values, only what a lab would identify.
 
 Engines: ``mse`` runs each case in one C call (``beearm.sim.episode``, ≈ 10–18 µs per tick with the machine's load);
@@ -288,9 +307,15 @@ class Gene:
     hi: float
 
 
-def space(kind: str, gains: str = "group") -> list[Gene]:
+I_BAND_BOX = (0.003, 0.1)  # rad: the integral-separation band's box (docstring), log-scaled
+
+
+def space(kind: str, gains: str = "group", structure: str = "paper") -> list[Gene]:
     """The agent's genes for a controller kind (the optimiser's box); ``gains`` "group"
-    (shoulder/wrist share base gains, the default) or "joint" (per-joint base gains)."""
+    (shoulder/wrist share base gains, the default) or "joint" (per-joint base gains);
+    ``structure`` "feedforward" appends the integral-separation bands (one per group or
+    joint), "paper" has none."""
+    check_structure(structure)
     if kind not in KINDS:
         raise ValueError(f"kind must be one of {KINDS}, not {kind!r}")
     g: list[Gene] = []
@@ -302,11 +327,13 @@ def space(kind: str, gains: str = "group") -> list[Gene]:
         g += [Gene("log_scale_e", 0.0, math.log10(SCALE_E_MAX)), Gene("log_scale_de", -1.0, math.log10(4.0)),
               Gene("g_e", 1.0, 1.5), Gene("rho_e", 0.68, 0.95), Gene("g_de", 1.0, 1.5), Gene("rho_de", 0.68, 0.95),
               Gene("L", 9.0, 49.999)]
+    if structure == "feedforward":
+        g += [Gene(f"log_iband_{grp}", math.log10(I_BAND_BOX[0]), math.log10(I_BAND_BOX[1])) for grp in _groups(gains)]
     return g
 
 
-def bounds(kind: str, gains: str = "group") -> tuple[np.ndarray, np.ndarray]:
-    s = space(kind, gains)
+def bounds(kind: str, gains: str = "group", structure: str = "paper") -> tuple[np.ndarray, np.ndarray]:
+    s = space(kind, gains, structure)
     return np.array([x.lo for x in s]), np.array([x.hi for x in s])
 
 
@@ -358,11 +385,12 @@ _FF = None
 def params(kind: str, x, gains: str = "group", structure: str = "paper") -> dict:
     """Agent → parameter file dict (the tables schema's TOML structure), for the loop
     ``structure`` (STRUCTURES)."""
-    s = space(kind, gains)
+    s = space(kind, gains, structure)
     x = np.asarray(x, dtype=float)
     if x.shape != (len(s),):
-        raise ValueError(f"{kind} agent needs {len(s)} genes, got shape {x.shape}")
-    lo, hi = bounds(kind, gains)
+        raise ValueError(f"{kind} agent (gains {gains}, structure {structure}) needs {len(s)} genes, got shape "
+                         f"{x.shape}" + (" — the box must be bounds(kind, gains, structure)" if structure != "paper" else ""))
+    lo, hi = bounds(kind, gains, structure)
     if not (np.all(np.isfinite(x)) and np.all(x >= lo) and np.all(x <= hi)):
         raise ValueError("agent outside its bounds")
     v = dict(zip((g.name for g in s), x.tolist()))
@@ -388,6 +416,8 @@ def params(kind: str, x, gains: str = "group", structure: str = "paper") -> dict
     if check_structure(structure) == "feedforward":
         d.pop("d_on_measurement", None)
         d["d_source"] = "error"
+        for j, jo in enumerate(joints):
+            jo["i_band"] = round(10 ** v[f"log_iband_{_group_of(j, gains)}"], 6)
         out["feedforward"] = copy.deepcopy(_feedforward_section())
     return out
 
@@ -874,7 +904,7 @@ class Evaluator(PoolEvaluator):
 
     def __init__(self, kind: str, workers: int | None = None, criterion: str = "mse", gains: str = "group",
                  structure: str = "paper"):
-        space(kind, gains)
+        space(kind, gains, structure)
         self.kind, self.criterion, self.gains = kind, check_criterion(criterion), gains
         self.structure = check_structure(structure)
         super().__init__(partial(_rows, kind, criterion=criterion, gains=gains, structure=structure), workers)
@@ -887,7 +917,7 @@ class DaskEvaluator(evaluators.DaskEvaluator):
 
     def __init__(self, kind: str, scheduler, connect_timeout: float | None = None, criterion: str = "mse",
                  gains: str = "group", structure: str = "paper"):
-        space(kind, gains)
+        space(kind, gains, structure)
         self.kind, self.criterion, self.gains = kind, check_criterion(criterion), gains
         self.structure = check_structure(structure)
         super().__init__(partial(_rows, kind, criterion=criterion, gains=gains, structure=structure), scheduler,
