@@ -172,13 +172,14 @@ def test_a_planted_optimiser_difference_in_training_value_is_found():
 
 @pytest.mark.slow
 def test_tiny_study_end_to_end(tmp_path):
-    """Two kinds, one optimiser, two seeds, a tiny budget and one short case per set: the
+    """Two kinds, one optimiser, two seeds, a tiny budget and one short case per set, in the
+    setting the committed tables are tuned in (per-joint gains, structure feedforward): the
     real tuner, table build and SIL runs, the report and the selected files; a second
     call resumes from the saved results instead of re-running."""
     short = (C.Case("square-j1", lambda k, img: E.square_spec(k, amplitude=0.05, half_period_s=0.2, joints=[0],
                                                               table_image=img)),)
     runs = C.study(tmp_path, kinds=("pid", "fopid"), methods=("ga",), seeds=range(2), budget=8, workers=1,
-                   log=lambda s: None, val_cases=short, test_cases=short)
+                   log=lambda s: None, val_cases=short, test_cases=short, gains="joint", structure="feedforward")
     assert len(runs) == 4 and all(math.isfinite(r.train_f) for r in runs)
     assert all("square-j1" in r.test and "overshoot_pct" in r.test["square-j1"] for r in runs)
     res = C.analyse(runs)
@@ -192,5 +193,6 @@ def test_tiny_study_end_to_end(tmp_path):
     for p in paths:
         tables.build(p)  # the selected files export to images the firmware accepts
     again = C.study(tmp_path, kinds=("pid", "fopid"), methods=("ga",), seeds=range(2), budget=8, workers=1,
-                    log=lambda s: pytest.fail("re-ran a saved cell"), val_cases=short, test_cases=short)
+                    log=lambda s: pytest.fail("re-ran a saved cell"), val_cases=short, test_cases=short,
+                    gains="joint", structure="feedforward")
     assert [r.key for r in again] == [r.key for r in runs]

@@ -195,7 +195,7 @@ def tune_and_measure(kind: str, method: str, seed: int, budget: int, criterion: 
     """One cell: tune on the training cases, then measure on validation and test (the
     module's sets unless given)."""
     t0 = time.monotonic()
-    lo, hi = tuning.bounds(kind, gains)
+    lo, hi = tuning.bounds(kind, gains, structure)
     with tuning.evaluator(kind, workers, criterion=criterion, gains=gains, structure=structure) as ev:
         res = minimize(ev, lo, hi, method=method, budget=budget, seed=seed, **(optim_params or {}).get(method, {}))
     p = tuning.params(kind, res.x, gains, structure)
