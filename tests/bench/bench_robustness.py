@@ -1,41 +1,29 @@
 """Robustness of the committed tables (issue #13's target: ≤ 0.3 mm RMS on the demo circle
 with payload/friction ×0.5…1.5 and the feedforward parameters 20 % off).
 
-For each kind, SEEDS perturbations of the table's [feedforward]: every friction, back-EMF,
-inertia and duty-per-torque gain of every joint scaled by 1 ± 0.2 (sign drawn per term
-and joint), the gravity parameters all by the same 1 ± 0.2 (sign per seed: a gravity model
-20 % off); each on the nominal plant and with payload ×0.5 and ×1.5.  SIL runs of the demo
+For each kind, SEEDS perturbations of the table's [feedforward]
+(``beearm.tuning.problem.perturb_feedforward``, the one recipe the tuner's and the
+comparison's robustness cases use too): every friction, back-EMF, inertia and
+duty-per-torque gain of every joint scaled by 1 ± 0.2 (sign drawn per term and joint), the
+gravity parameters all by the same 1 ± 0.2 (sign per seed: a gravity model 20 % off); each on the nominal plant and with payload ×0.5 and ×1.5.  SIL runs of the demo
 circle (beearm.rig.experiments.circle_spec), Cartesian RMS / max from beearm.rig.metrics.
 Environment: BEEARM_ROBUST_SEEDS (default 4).
 """
 
 from __future__ import annotations
 
-import copy
 import os
 import tempfile
 from pathlib import Path
 
-import numpy as np
-
 TITLE = "Robustness: demo circle with the feedforward 20 % off and payload x0.5 / x1.5"
-
-
-def perturbed(params: dict, seed: int) -> dict:
-    rng = np.random.default_rng(seed)
-    p = copy.deepcopy(params)
-    ff = p["feedforward"]
-    for key in ("ff_v", "ff_c", "ff_a", "ff_tau"):
-        ff[key] = [v * (1 + 0.2 * rng.choice([-1, 1])) for v in ff[key]]
-    g = rng.choice([-1, 1])
-    ff["gravity"] = [[v * (1 + 0.2 * g) for v in row] for row in ff["gravity"]]
-    return p
 
 
 def run() -> str:
     from beearm import tables as T
     from beearm.rig import experiments as E
     from beearm.rig import hil, metrics
+    from beearm.tuning.problem import perturb_feedforward
 
     seeds = int(os.environ.get("BEEARM_ROBUST_SEEDS", "4"))
     work = Path(tempfile.mkdtemp(prefix="bench-robust-"))
@@ -45,7 +33,7 @@ def run() -> str:
         base = T.load_params(T.TUNED_FILES[kind])
         rms = []
         for seed in range(seeds):
-            img = T.encode(T.from_params(perturbed(base, seed)))
+            img = T.encode(T.from_params(perturb_feedforward(base, seed)))
             for payload in (0.5, 1.0, 1.5):
                 spec = E.circle_spec(kind, table_image=img, payload_scale=payload, name=f"rob-{kind}-{seed}-{payload}")
                 r = hil.run(spec, workdir=work / spec.name)

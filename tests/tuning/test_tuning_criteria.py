@@ -5,14 +5,12 @@ termination is the run without it, to the bit."""
 from __future__ import annotations
 
 import math
-import sys
 
 import numpy as np
 import pytest
 
 from beearm import optim
 from beearm import tables as T
-from beearm.paths import ROOT
 from beearm.tuning import problem as tuning
 
 
@@ -222,18 +220,21 @@ def test_engineer_cases_are_in_its_training_set_and_disjoint_from_the_test_set()
         assert c.ff_seed not in range(4)  # tests/bench/bench_robustness.py's seeds
     # the perturbations themselves differ from every one of the bench's
     p = tuning.params("pid", _agent("pid", 0.5, structure="feedforward"), structure="feedforward")
-    sys.path.insert(0, str(ROOT / "tests" / "bench"))
-    try:
-        from bench_robustness import perturbed
-    finally:
-        sys.path.pop(0)
     for c in robust:
         mine = tuning.perturb_feedforward(p, c.ff_seed)["feedforward"]
         assert mine != p["feedforward"]
-        for seed in range(4):
-            assert mine != perturbed(p, seed)["feedforward"]
+        for seed in range(4):  # the bench (tests/bench/bench_robustness.py) perturbs with this function too
+            assert mine != tuning.perturb_feedforward(p, seed)["feedforward"]
         assert tuning.perturb_feedforward(p, c.ff_seed) == tuning.perturb_feedforward(p, c.ff_seed)  # fixed
-    assert perturbed(p, 0) == tuning.perturb_feedforward(p, 0)  # the bench's recipe, other seeds
+    # the documented recipe: every per-joint term × (1 ± 0.2), all gravity parameters × one (1 ± 0.2)
+    for seed in (0, 1, 100, 102):
+        q = tuning.perturb_feedforward(p, seed)["feedforward"]
+        for key in ("ff_v", "ff_c", "ff_a", "ff_tau"):
+            for a, b in zip(q[key], p["feedforward"][key]):
+                assert b == 0 or min(abs(a / b - 0.8), abs(a / b - 1.2)) < 1e-12
+        ratios = {round(a / b, 12) for ra, rb in zip(q["gravity"], p["feedforward"]["gravity"])
+                  for a, b in zip(ra, rb) if b != 0}
+        assert len(ratios) == 1 and ratios <= {0.8, 1.2}
     # the gravity sign of each seed is the one paired with its payload change (docstring)
     g0 = p["feedforward"]["gravity"][1][1]
     ga, gb = (tuning.perturb_feedforward(p, c.ff_seed)["feedforward"]["gravity"][1][1] / g0 for c in robust)
