@@ -84,6 +84,12 @@ def test_a_faulted_run_ranks_last_without_breaking_the_statistics():
 
 def test_case_scores_are_the_targets_ratios():
     assert C.case_score({"cart_rms_mm": 0.2}) == pytest.approx(2.0)
+    assert C.case_score({"cart_rms_mm": 0.3}, robust=True) == pytest.approx(1.0)  # robustness: 0.3 mm
+    robust = [c for c in C.test_set() if c.robust]
+    assert {c.name for c in robust} >= {"demo-circle-payload1.5", "demo-circle-friction0.5"}
+    assert all(c.ff_seed is None or c.robust for c in (*C.validation_set(), *C.test_set()))
+    stored = {robust[0].name: {"cart_rms_mm": 0.3}, "demo-circle": {"cart_rms_mm": 0.1}}  # no flag stored
+    assert C.set_score(stored) == pytest.approx(1.0)
     assert C.case_score({"overshoot_pct": 2.0, "settling_s": 0.3, "final_err_rad": 0.5e-3}) == pytest.approx(1.0)
     never = C.case_score({"overshoot_pct": 2.0, "settling_s": math.inf, "final_err_rad": 0.5e-3})
     late = C.case_score({"overshoot_pct": 2.0, "settling_s": 0.7, "final_err_rad": 0.5e-3})

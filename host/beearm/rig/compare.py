@@ -25,8 +25,8 @@ case in the validation set the selection could not prefer the tables that tolera
 
 Score of one run on a set (dimensionless, lower is better; 1 = "on target" on average):
 the mean over the set's cases of the case's normalised error — a circle: Cartesian RMS
-/ 0.1 mm; a square wave: the mean of overshoot / 2 %, 2 % settling time / 0.3 s and final
-error / 0.5 mrad (each the worst joint) — the targets of issue #13; a joint that does not
+/ 0.1 mm, a robustness case (plant changed or feedforward off): RMS / 0.3 mm; a square
+wave: the mean of overshoot / 2 %, 2 % settling time / 0.3 s and final error / 0.5 mrad (each the worst joint) — the targets of issue #13; a joint that does not
 settle within its hold counts as settling in SETTLING_CAP_S = 1 s (longer than any hold),
 so "never settles" is a large but finite penalty that still orders tables.  A run that
 faults scores ∞; ranks handle that without special cases.
@@ -74,6 +74,7 @@ PAPER_CLAIM = "ABC-fuzzy FOPID tracks better than fuzzy-PID, which tracks better
 
 # targets (issue #13) that normalise each metric
 CIRCLE_RMS_MM = 0.1
+ROBUST_RMS_MM = 0.3  # the target of a robustness case (plant changed or feedforward off)
 OVERSHOOT_PCT, SETTLING_S, FINAL_ERR_RAD = 2.0, 0.3, 0.5e-3
 SETTLING_CAP_S = 1.0  # a joint not settled within its hold counts as this (longer than any hold)
 
@@ -88,6 +89,7 @@ class Case:
     name: str
     make: Callable[[str, bytes], hil.RunSpec]  # (kind, table image) → run spec
     ff_seed: int | None = None  # run with the table's feedforward 20 % off (this seed), else as tuned
+    robust: bool = False  # a robustness case: a circle judged against ROBUST_RMS_MM
 
 
 def validation_set() -> tuple[Case, ...]:
@@ -98,7 +100,8 @@ def validation_set() -> tuple[Case, ...]:
                                                                 table_image=img)),
         Case(f"circle-r30-p3-qval-payload1.25-ff{FF_SEED_VAL}",
              lambda k, img: E.circle_spec(k, radius_mm=30.0, period_s=3.0, q0=Q_VAL, payload_scale=1.25,
-                                          table_image=img, name=f"val-circle-ff-{k}"), ff_seed=FF_SEED_VAL),
+                                          table_image=img, name=f"val-circle-ff-{k}"), ff_seed=FF_SEED_VAL,
+             robust=True),
     )
 
 
@@ -115,20 +118,22 @@ def test_set() -> tuple[Case, ...]:
         kw = {"payload_scale": scale} if what == "payload" else {"friction_scale": scale}
         cases.append(Case(f"demo-circle-{what}{scale:g}",
                           lambda k, img, kw=kw, n=f"{what}{scale:g}": E.circle_spec(
-                              k, table_image=img, name=f"test-circle-{n}-{k}", **kw)))
+                              k, table_image=img, name=f"test-circle-{n}-{k}", **kw), robust=True))
     for seed, payload in zip(FF_SEED_TEST, (1.5, 0.5)):
         cases.append(Case(f"demo-circle-payload{payload:g}-ff{seed}",
                           lambda k, img, s=seed, m=payload: E.circle_spec(
-                              k, table_image=img, payload_scale=m, name=f"test-circle-ff{s}-{k}"), ff_seed=seed))
+                              k, table_image=img, payload_scale=m, name=f"test-circle-ff{s}-{k}"), ff_seed=seed,
+                          robust=True))
     return tuple(cases)
 
 
-def case_score(m: dict) -> float:
-    """Normalised error of one case's metrics (1 = on target); ∞ for a faulted run."""
+def case_score(m: dict, robust: bool = False) -> float:
+    """Normalised error of one case's metrics (1 = on target: a circle's RMS / 0.1 mm, a
+    robustness case's / 0.3 mm); ∞ for a faulted run."""
     if m.get("fault") or m.get("faults"):
         return math.inf
     if "cart_rms_mm" in m:
-        return m["cart_rms_mm"] / CIRCLE_RMS_MM
+        return m["cart_rms_mm"] / (ROBUST_RMS_MM if robust else CIRCLE_RMS_MM)
     return (m["overshoot_pct"] / OVERSHOOT_PCT + min(m["settling_s"], SETTLING_CAP_S) / SETTLING_S
             + m["final_err_rad"] / FINAL_ERR_RAD) / 3.0
 
@@ -149,7 +154,8 @@ def measure(kind: str, image: bytes, cases, workdir: Path, params: dict | None =
         m["table_ok"] = bool(r.meta.get("table_ok", True))
         if not m["table_ok"]:
             m["fault"] = True
-        m["score"] = case_score(m)
+        m["robust"] = c.robust
+        m["score"] = case_score(m, c.robust)
         out[c.name] = m
     return out
 
@@ -157,7 +163,11 @@ def measure(kind: str, image: bytes, cases, workdir: Path, params: dict | None =
 def set_score(per_case: dict[str, dict]) -> float:
     """Mean case score, recomputed from the stored metrics (so a saved study is re-scored
     by the current definition)."""
-    return float(np.mean([case_score(m) for m in per_case.values()]))
+    return float(np.mean([case_score(m, m.get("robust", name in _ROBUST_NAMES)) for name, m in per_case.items()]))
+
+
+# robustness cases by name, for results stored before measure() recorded the flag
+_ROBUST_NAMES = frozenset(c.name for c in (*validation_set(), *test_set()) if c.robust)
 
 
 @dataclass
