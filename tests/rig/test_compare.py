@@ -202,3 +202,24 @@ def test_tiny_study_end_to_end(tmp_path):
                     log=lambda s: pytest.fail("re-ran a saved cell"), val_cases=short, test_cases=short,
                     gains="joint", structure="feedforward")
     assert [r.key for r in again] == [r.key for r in runs]
+
+
+def test_cli_compare_reports_an_unreachable_scheduler_and_keeps_nothing_half_done(tmp_path, capsys, monkeypatch):
+    import socket
+
+    from beearm import cli
+    from beearm.optim import evaluators
+
+    monkeypatch.setattr(evaluators, "CONNECT_TIMEOUT_S", 1.0)
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        port = s.getsockname()[1]
+    rc = cli.main(["compare", "--kinds", "pid", "--methods", "ga", "--seeds", "1", "--budget", "4",
+                   "--scheduler", f"tcp://127.0.0.1:{port}", "--out", str(tmp_path)])
+    assert rc == 1
+    err = capsys.readouterr().err
+    assert "cannot reach a Dask scheduler" in err and "resume" in err
+    assert not list(tmp_path.glob("runs/*.json"))  # no cell was saved
+    rc = cli.main(["compare", "--kinds", "pid", "--workers", "2", "--scheduler", "tcp://127.0.0.1:1",
+                   "--out", str(tmp_path)])
+    assert rc == 1 and "exclude each other" in capsys.readouterr().err

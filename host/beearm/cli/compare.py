@@ -1,7 +1,7 @@
 """``beearm compare``: the controller comparison with train / validation / test sets.
 
     beearm compare [--kinds pid,fuzzy_pid,fopid] [--methods mabc,abc,ga,acor]
-                   [--seeds 10] [--budget 5000] [--criterion mse] [--workers N]
+                   [--seeds 10] [--budget 5000] [--criterion mse] [--workers N | --scheduler ADDR]
                    [--out build/compare] [--analyse-only]
 
 Tunes every (kind, optimiser, seed) cell on the training cases, measures each tuned
@@ -45,6 +45,8 @@ def _compare(args) -> int:
             raise ValueError(f"--gains: one of {', '.join(tuning.GAIN_LAYOUTS)}")
         if args.seeds < 1 or args.budget < 1:
             raise ValueError("--seeds and --budget must be ≥ 1")
+        if args.scheduler is not None and args.workers is not None:
+            raise ValueError("--workers and --scheduler exclude each other (the cluster's workers evaluate)")
     except ValueError as exc:
         print(f"error: {exc}", file=sys.stderr)
         return 1
@@ -53,8 +55,13 @@ def _compare(args) -> int:
         runs = [C.load_run(p) for p in sorted((out / "runs").glob("*.json"))]
         runs = [r for r in runs if r.kind in kinds and r.method in methods]
     else:
-        runs = C.study(out, kinds, methods, range(args.seeds), args.budget, args.criterion, args.workers,
-                       log=lambda s: print(s, file=sys.stderr), gains=args.gains, structure=args.structure)
+        try:
+            runs = C.study(out, kinds, methods, range(args.seeds), args.budget, args.criterion, args.workers,
+                           log=lambda s: print(s, file=sys.stderr), gains=args.gains, structure=args.structure,
+                           scheduler=args.scheduler)
+        except (OSError, ImportError, ValueError) as exc:  # scheduler unreachable or malformed, no dask: saved cells stay
+            print(f"error: {exc} (finished cells are kept in {out / 'runs'}; re-run to resume)", file=sys.stderr)
+            return 1
     if not runs:
         print(f"error: no results in {out / 'runs'}", file=sys.stderr)
         return 1
@@ -79,6 +86,9 @@ def register(sub) -> None:
     p.add_argument("--structure", default=tuning.STRUCTURES[0],
                    help=f"loop around the genes ({', '.join(tuning.STRUCTURES)}; beearm.tuning.problem)")
     p.add_argument("--workers", type=int, default=None, help="processes per tuning run (default: all cores)")
+    p.add_argument("--scheduler", metavar="ADDRESS", default=None,
+                   help="evaluate the tuning runs on a Dask distributed cluster (tcp://host:port); the "
+                        "production study (10 seeds x 4 optimisers x 3 kinds x 5000) is ~9 CPU-hours")
     p.add_argument("--out", default="build/compare", help="output folder (results are resumed from OUT/runs)")
     p.add_argument("--analyse-only", action="store_true", help="only redo the statistics on OUT/runs")
     p.set_defaults(func=_compare)

@@ -201,12 +201,12 @@ class Run:
 
 def tune_and_measure(kind: str, method: str, seed: int, budget: int, criterion: str, workers: int | None,
                      workdir: Path, val_cases=None, test_cases=None, optim_params: dict | None = None,
-                     gains: str = "group", structure: str = "paper") -> Run:
+                     gains: str = "group", structure: str = "paper", scheduler: str | None = None) -> Run:
     """One cell: tune on the training cases, then measure on validation and test (the
     module's sets unless given)."""
     t0 = time.monotonic()
     lo, hi = tuning.bounds(kind, gains, structure)
-    with tuning.evaluator(kind, workers, criterion=criterion, gains=gains, structure=structure) as ev:
+    with tuning.evaluator(kind, workers, scheduler, criterion=criterion, gains=gains, structure=structure) as ev:
         res = minimize(ev, lo, hi, method=method, budget=budget, seed=seed, **(optim_params or {}).get(method, {}))
     p = tuning.params(kind, res.x, gains, structure)
     image = tables.encode(tables.from_params(p))
@@ -276,7 +276,8 @@ def load_run(path: Path) -> Run:
 
 def study(out: Path, kinds=KINDS, methods=METHODS, seeds=range(10), budget: int = 5000, criterion: str = "mse",
           workers: int | None = None, log=print, val_cases=None, test_cases=None,
-          optim_params: dict | None = None, gains: str = "group", structure: str = "paper") -> list[Run]:
+          optim_params: dict | None = None, gains: str = "group", structure: str = "paper",
+          scheduler: str | None = None) -> list[Run]:
     """Every (kind, method, seed) cell, resumable: a cell whose result file exists is read,
     not re-run (the production study takes hours).  ``optim_params``: method → its
     parameters (e.g. smaller populations for a small budget); default the optimisers'."""
@@ -292,7 +293,7 @@ def study(out: Path, kinds=KINDS, methods=METHODS, seeds=range(10), budget: int 
                         runs.append(r)
                         continue
                 r = tune_and_measure(kind, method, int(seed), budget, criterion, workers, out / "work",
-                                     val_cases, test_cases, optim_params, gains, structure)
+                                     val_cases, test_cases, optim_params, gains, structure, scheduler)
                 save_run(r, path)
                 log(f"{r.key}: train {r.train_f:.4g}, validation {r.val_score:.3g}, test {r.test_score:.3g} "
                     f"({r.wall_s:.0f} s)")
