@@ -98,23 +98,32 @@ def test_per_joint_gains_decode_joint_by_joint():
         tuning.space("fopid", "pairs")
 
 
-def test_committed_tables_sit_inside_the_widened_boxes():
+def test_committed_tables_sit_inside_the_boxes_and_their_bound_gains_are_known():
     """The eq. 13 tables sat on ki = 20, kd = 0.005 and scale_e = 16, the old bounds; the
-    boxes were widened (ki ≤ 100, kd ≥ 0.0005, scale_e ≤ 64).  The tables selected by
-    `beearm compare` (engineer criterion, feedforward structure) are inside the boxes, and
-    three gains sit on a lower bound — listed here, and in docs/abc.md, so that a re-tune
-    that changes this is seen: the engineer criterion drives some integral gains to the
-    floor (the low-Ki side of the square-wave/robustness trade-off)."""
+    boxes were widened (ki ≤ 100, kd ≥ 0.0005, scale_e ≤ 64).  The tables `beearm compare`
+    selected with integral separation (engineer criterion, feedforward structure, per-joint
+    gains and bands) are inside the boxes; the genes that sit on a bound are listed here and
+    in docs/abc.md, so that a re-tune that changes this is seen.  With the band limiting
+    where the integrator acts, the optimiser drives several integral gains to the ceiling
+    (ki = 100): the box, not the criterion, stops them there — the next widening to try."""
     on_bound = set()
     for kind in tuning.KINDS:
         p = T.load_params(T.TUNED_FILES[kind])
         for j, g in enumerate(p["joint"]):
-            assert 0.05 <= g["ki"] <= tuning.KI_MAX and tuning.KD_MIN <= g["kd"] <= 2.0
-            on_bound |= {(kind, j, name) for name, lo in (("ki", 0.05), ("kd", tuning.KD_MIN)) if g[name] == lo}
-            assert g["ki"] < tuning.KI_MAX
+            assert 1.0 <= g["kp"] <= 40.0 and 0.05 <= g["ki"] <= tuning.KI_MAX and tuning.KD_MIN <= g["kd"] <= 2.0
+            assert 0.003 - 1e-9 <= g["i_band"] <= 0.1 + 1e-9
+            for name, lo, hi in (("kp", 1.0, 40.0), ("ki", 0.05, tuning.KI_MAX), ("kd", tuning.KD_MIN, 2.0),
+                                 ("i_band", 0.003, 0.1)):
+                if math.isclose(g[name], lo, rel_tol=1e-6) or math.isclose(g[name], hi, rel_tol=1e-6):
+                    on_bound.add((kind, j, name))
         if kind != "pid":
-            assert p["defaults"]["fuzzy"]["scale_e"] < tuning.SCALE_E_MAX
-    assert on_bound == {("pid", 3, "kd"), ("fuzzy_pid", 3, "ki"), ("fopid", 4, "ki")}, on_bound
+            scale_e = p["defaults"]["fuzzy"]["scale_e"]
+            assert scale_e <= tuning.SCALE_E_MAX
+            if math.isclose(scale_e, tuning.SCALE_E_MAX, rel_tol=1e-6):
+                on_bound.add((kind, None, "scale_e"))
+    assert on_bound == {("pid", 0, "ki"), ("pid", 1, "ki"), ("pid", 3, "ki"), ("pid", 4, "kp"),
+                        ("fuzzy_pid", 3, "ki"), ("fopid", 1, "ki"), ("fopid", 3, "ki"),
+                        ("fuzzy_pid", None, "scale_e")}, on_bound
 
 
 def test_skipped_mujoco_stages_change_nothing():

@@ -16,8 +16,6 @@ from beearm.paths import ROOT
 from beearm.tuning import problem as tuning
 
 DATA = ROOT / "host" / "beearm" / "data"
-# the training set's description before issue #13 added the engineer's lstep/robust cases
-PRE_ISSUE13 = "training set: step 600 ticks, circle 2001 ticks, disturbance 400 ticks at Ts = 0.001 s"
 HEADER = re.compile(r"^# beearm controller parameters: (\w+), tuned by `(beearm tune [^`]*)`\n"
                     r"# method (\w+), seed (\d+), budget (\d+) evaluations \((\d+) used\), "
                     r"best training (\w+) (\S+) (\S+) \(beearm\.tuning\.problem, [^;]*; (training set: [^)]*)\)\n"
@@ -44,10 +42,6 @@ def test_tuned_file_loads_validates_and_reproduces_its_value(kind):
     assert h["kind"] == kind and h["used"] == h["budget"]
     assert f"--kind {kind}" in h["cmd"] and f"tuned_{kind}.toml" in h["cmd"]
     assert str(ROOT) not in h["cmd"] and " /" not in h["cmd"]  # relative: re-runnable from the root
-    if h["training_set"] == PRE_ISSUE13 and h["criterion"] == "engineer":
-        # tuned before the engineer criterion gained the loaded steps and robustness circles:
-        # stale by construction until `beearm compare` re-selects the tables (docs/abc.md)
-        pytest.xfail(f"tuned_{kind}.toml predates the issue #13 training set: re-select with beearm compare")
     assert h["training_set"] == tuning.describe()
     # exact: the header keeps repr(value) of the criterion it was tuned with.  Fails when the
     # plant, the C core, the criterion or the training set changed since tuning: re-run the
