@@ -5,10 +5,12 @@ figures are also what ``make bench BENCH=cosim`` publishes)."""
 
 from __future__ import annotations
 
+import copy
 import os
 
 import pytest
 
+from beearm import tables
 from beearm.rig import cosim_compare
 
 # Cartesian RMS may differ from SIL by this much (docs/cosim.md: PWM double buffering
@@ -25,8 +27,26 @@ def test_cosim_circle_within_tolerance_of_sil(tmp_path):
     assert not r["faults"] and not r["faults_sil"]
     assert r["stats"]["voltage_mismatch"] == 0
     assert abs(r["cart_rms_diff_mm"]) <= RMS_TOL_MM, r
-    # identical inputs give identical duties; where a joint's counts have agreed for the
-    # last 10 ticks (the derivative/fractional memory of the control law), its duty is
-    # within one PWM count of SIL's
+    # identical inputs give identical duties
+    assert r["duty_history_same_max_counts"] == 0.0, r
+    # where a joint's counts have agreed for the last 10 ticks its duty is near SIL's; not
+    # always within one PWM count with this table: its integral gains reach 100 (J2, J4), and
+    # an integrator keeps Ki·Σδ·Ts of every earlier count difference δ — measured 93.9 %
+    # within one count, at most 4.9 counts (docs/cosim.md)
+    assert r["duty_agree10_pairs"] > 1000 and r["duty_agree10_within1_pct"] >= 90.0, r
+
+
+@pytest.mark.slow
+@pytest.mark.skipif(os.environ.get("BEEARM_COSIM_CIRCLE") != "1", reason="opt-in: BEEARM_COSIM_CIRCLE=1 (~50 s)")
+def test_cosim_circle_short_memory_table_agrees_within_one_count(tmp_path):
+    """The same table with every integral gain capped at 2 (so the control law's memory of a
+    count difference fades within the 10-tick window): every duty whose joint's counts
+    agreed for the last 10 ticks is within one PWM count of SIL's (measured: 100 %, ≤ 0.46)."""
+    p = copy.deepcopy(tables.load_params(tables.TUNED_FILES["fopid"]))
+    for j in p["joint"]:
+        j["ki"] = min(j["ki"], 2.0)
+    r = cosim_compare.circle_vs_sil(tmp_path, table_image=tables.encode(tables.from_params(p)))
+    assert r["table_ok"] and not r["faults"] and not r["faults_sil"]
+    assert abs(r["cart_rms_diff_mm"]) <= RMS_TOL_MM, r
     assert r["duty_history_same_max_counts"] == 0.0, r
     assert r["duty_agree10_pairs"] > 1000 and r["duty_agree10_max_counts"] <= 1.0, r

@@ -55,12 +55,13 @@ def compare(co: dict, sil: dict, meta: dict, pwm_period: int = 2500) -> dict:
     }
 
 
-def circle_vs_sil(workdir: Path, period_s: float = 1.0, kind: str = "fopid") -> dict:
+def circle_vs_sil(workdir: Path, period_s: float = 1.0, kind: str = "fopid", table_image: bytes | None = None) -> dict:
     """The acceptance run: one turn of the experiment's circle (r = 40 mm, ``period_s``
-    per turn, the committed tuned table of ``kind``) co-simulated and in SIL, compared."""
+    per turn, the committed tuned table of ``kind`` unless ``table_image``) co-simulated and
+    in SIL, compared."""
 
     spec = E.circle_spec(kind, period_s=period_s)
-    spec.table_image = tables.build(tables.TUNED_FILES[kind])
+    spec.table_image = table_image if table_image is not None else tables.build(tables.TUNED_FILES[kind])
     t0 = time.monotonic()
     sil = hil.run(spec, workdir=Path(workdir) / "sil")
     t1 = time.monotonic()
