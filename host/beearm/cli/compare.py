@@ -88,7 +88,7 @@ def register(sub) -> None:
     p.add_argument("--workers", type=int, default=None, help="processes per tuning run (default: all cores)")
     p.add_argument("--scheduler", metavar="ADDRESS", default=None,
                    help="evaluate the tuning runs on a Dask distributed cluster (tcp://host:port); the "
-                        "production study (10 seeds x 4 optimisers x 3 kinds x 5000) is ~9 CPU-hours")
+                        "production study (10 seeds x 4 optimisers x 3 kinds x 5000) is ~18 CPU-hours")
     p.add_argument("--out", default="build/compare", help="output folder (results are resumed from OUT/runs)")
     p.add_argument("--analyse-only", action="store_true", help="only redo the statistics on OUT/runs")
     p.set_defaults(func=_compare)
