@@ -151,6 +151,8 @@ def test_tick_from_image_carries_i_band():
     dc = nat.run(tq, meas).astype(np.int64)
     assert np.array_equal(dc, ref.run(tq, meas))
     p0 = T.load_params(T.TUNED_FILES["fopid"])
+    for jo in p0["joint"]:
+        jo["i_band"] = 0.0  # the committed table has its own bands: compare against none
     nat0 = cn.NativeCtrl.from_image(T.encode(T.from_params(p0)))
     d0 = nat0.run(tq, meas).astype(np.int64)
     assert np.array_equal(d0[:, 0], dc[:, 0])        # joint 0: i_band 0, unchanged

@@ -40,7 +40,7 @@ def test_feedforward_improves_the_circle(tmp_path):
     exe = fw_build("host", "fw-host") / "fw-host"
     off, _ = _circle("fopid", _image("fopid", False, "measurement"), exe, tmp_path, "off")
     on, log = _circle("fopid", _image("fopid", True, "error"), exe, tmp_path, "on")
-    assert off["cart_rms_mm"] > 0.8  # the baseline is what the feedforward fixes (can fail)
+    assert off["cart_rms_mm"] > 0.3, off  # the baseline misses the 0.1 mm target by far (was 1.29 mm with the eq. 13 table, 0.47 with the committed high-Ki one)
     assert on["cart_rms_mm"] < 0.25 and on["cart_rms_mm"] < 0.25 * off["cart_rms_mm"], (off, on)
     assert on["cart_max_mm"] < 0.4 and on["cart_max_mm"] < 0.3 * off["cart_max_mm"], (off, on)
     assert np.all(np.isfinite(log["duty"])) and np.abs(log["duty"]).max() < 1.0  # not saturated

@@ -323,9 +323,13 @@ def test_sil_identified_feedforward_tracks_like_the_model_values(sil, tmp_path):
             + "".join(f"{k} = {lst(sec[k])}\n" for k in ("ff_tau", "ff_v", "ff_c", "ff_c_vel", "ff_a")))
     model = tmp_path / "model.toml"
     model.write_text(I.merge_text(base.read_text(), text))
+    bare = tables.load_params(base)
+    bare.pop("feedforward", None)  # the committed table carries an identified feedforward of its own
+    images = {"none": tables.encode(tables.from_params(bare)), "identified": tables.build(ident),
+              "model": tables.build(model)}
     rms = {}
-    for name, path in (("none", base), ("identified", ident), ("model", model)):
-        spec = E.circle_spec("pid", table_image=tables.build(path), name=f"circle-{name}")
+    for name, image in images.items():
+        spec = E.circle_spec("pid", table_image=image, name=f"circle-{name}")
         r = hil.run(spec, workdir=tmp_path / name)
         assert r.meta["table_ok"] and not r.meta["faults"]
         rms[name] = metrics.circle_metrics(r.log, r.meta)["cart_rms_mm"]

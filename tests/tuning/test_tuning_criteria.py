@@ -252,8 +252,9 @@ def test_engineer_cases_are_in_its_training_set_and_disjoint_from_the_test_set()
 
 def test_engineer_terms_are_non_negative_and_the_new_cases_count():
     """Every term ≥ 0; a table that misses the loaded steps and the robustness circles pays
-    for them (the committed FOPID table of the earlier criterion: both terms > 0)."""
-    p = T.load_params(T.TUNED_FILES["fopid"])
+    for them (the PID tuned on the earlier three-case criterion, kept as beearm identify's
+    excitation controller: both terms > 0)."""
+    p = T.load_params(T.DATA / "identify_pid.toml")
     ctrl = tuning.NativeCtrl.from_image(T.encode(T.from_params(p)))
     r = tuning.engineer_terms(ctrl, params=p)
     assert all(r[k] >= 0 for k in tuning.ENG_TERMS)

@@ -58,6 +58,13 @@ from beearm.sim import armconfig
 from beearm.sim import model as arm_model
 from beearm.sim import params as plant_params
 
+# The controller the excitation runs with when no --merge file is given: a linear PID loop
+# (the PID tuned on 2026-12-16 before integral separation, with its feedforward).  Not the
+# committed tuned PID: with that one (integral gains up to 100, integral separation) the
+# quick identification of friction × 1.5 read 1.48-2.39 instead of 1.5 ± 0.15
+# (tests/rig/test_identify.py); why the excitation's loop matters that much is not
+# settled (docs/identification.md).
+EXCITATION_TABLE = tables.DATA / "identify_pid.toml"
 FF_C_VEL = tables.FF_C_VEL_DEFAULT  # rad/s: the Coulomb ramp half-width fixed in the fit (the table's default)
 ARM_TICK = experiments.ARM_TICK  # arm at once: an unpowered arm sags
 START_TICK = 300  # first motion: 0.3 s of holding after arming
@@ -728,8 +735,8 @@ def read_feedforward(path: Path) -> dict:
 
 def controller_table(merge: Path | None) -> tuple[str, bytes]:
     """(kind, image) the identification runs with: the ``merge`` file's controller, else
-    the committed tuned PID (host/beearm/data/tuned_pid.toml)."""
-    path = Path(merge) if merge is not None else tables.TUNED_FILES["pid"]
+    EXCITATION_TABLE (host/beearm/data/identify_pid.toml)."""
+    path = Path(merge) if merge is not None else EXCITATION_TABLE
     try:
         p = tables.load_params(path)
         return p["kind"], tables.encode(tables.from_params(p))
