@@ -9,6 +9,7 @@
 #define BEEARM_CHECK_H
 
 #include <math.h>
+#include <stdint.h>
 #include <stdio.h>
 
 static unsigned check_passed_, check_failed_;
@@ -45,6 +46,18 @@ static unsigned check_passed_, check_failed_;
                    fabs(a_ - b_), (double)(tol));                                       \
         }                                                                               \
     } while (0)
+
+/* xorshift64 (Marsaglia), fixed seed: the same random vectors on every target; one
+ * stream per test program */
+static uint64_t check_rng_state_ = 0x9E3779B97F4A7C15u;
+static inline uint64_t check_rnd64(void)
+{
+    uint64_t x = check_rng_state_;
+    x ^= x << 13;
+    x ^= x >> 7;
+    x ^= x << 17;
+    return check_rng_state_ = x;
+}
 
 static inline int check_summary(void)
 {

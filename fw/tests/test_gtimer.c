@@ -21,15 +21,6 @@
 #include "../port/hps/gtimer_ns.h"
 #include "check.h"
 
-static uint64_t rng_state = 0x9E3779B97F4A7C15u;
-static uint64_t rnd64(void)
-{
-    uint64_t x = rng_state;
-    x ^= x << 13;
-    x ^= x >> 7;
-    x ^= x << 17;
-    return rng_state = x;
-}
 
 typedef struct {
     const char *name;
@@ -103,7 +94,7 @@ static void test_clock(const clk_t *k, unsigned bits, unsigned n_random)
         for (int j = -2; j <= 2; j++) {
             one(k, m * k->den * 65536u + (uint64_t)(int64_t)j);
             one(k, (m * k->den << 32) + (uint64_t)(int64_t)j);
-            one(k, m * rnd64() % (UINT64_MAX / k->den) * k->den + (uint64_t)(int64_t)j);
+            one(k, m * check_rnd64() % (UINT64_MAX / k->den) * k->den + (uint64_t)(int64_t)j);
         }
     /* multiples of f (whole seconds) ± 1, up to ~2^62 cycles */
     for (uint64_t s = 1; s < (UINT64_C(1) << 62) / k->f; s = s * 3 + 1)
@@ -117,8 +108,8 @@ static void test_clock(const clk_t *k, unsigned bits, unsigned n_random)
             one(k, ((uint64_t)his[h] << 32) | (0xFFFFFFFFu - lo));
         }
     for (unsigned i = 0; i < n_random; i++) {
-        uint64_t r = rnd64();
-        one(k, i & 1u ? r : r >> (rnd64() & 63u));
+        uint64_t r = check_rnd64();
+        one(k, i & 1u ? r : r >> (check_rnd64() & 63u));
     }
     printf("%s: %llu counts compared\n", k->name, n_cmp);
     CHECK_EQ_INT(n_bad, 0);

@@ -25,14 +25,9 @@
 static const double qlo[6] = BK_JOINT_MIN_INIT;
 static const double qhi[6] = BK_JOINT_MAX_INIT;
 
-static uint64_t rng_state = 0x9E3779B97F4A7C15ull;
-
 static double urand(void) /* [0, 1) */
 {
-    rng_state ^= rng_state << 13;
-    rng_state ^= rng_state >> 7;
-    rng_state ^= rng_state << 17;
-    return (double)(rng_state >> 11) * (1.0 / 9007199254740992.0);
+    return (double)(check_rnd64() >> 11) * (1.0 / 9007199254740992.0);
 }
 
 static void random_q(double q[6])

@@ -19,16 +19,6 @@
 #include "../src/recip.h"
 #include "check.h"
 
-/* xorshift64: deterministic, the same on every target */
-static uint64_t rng_state = 0x9E3779B97F4A7C15u;
-static uint64_t rnd64(void)
-{
-    uint64_t x = rng_state;
-    x ^= x << 13;
-    x ^= x >> 7;
-    x ^= x << 17;
-    return rng_state = x;
-}
 
 static uint32_t ref_word(uint32_t d)
 {
@@ -83,7 +73,7 @@ static void test_word(void)
     for (uint64_t d = UINT64_C(1) << 31; d <= UINT32_MAX; d += 2047) /* ≈ 10^6 */
         one_word((uint32_t)d);
     for (int k = 0; k < 1000000; k++)
-        one_word((uint32_t)rnd64() | 0x80000000u);
+        one_word((uint32_t)check_rnd64() | 0x80000000u);
     printf("recip_word: %llu d compared, %llu mismatches\n", n_word, bad_word);
     CHECK_EQ_INT(bad_word, 0);
 }
@@ -124,11 +114,11 @@ static void test_random(void)
 {
     n_q = bad_q = 0;
     for (int k = 0; k < 5000000; k++) {
-        uint32_t den = (uint32_t)rnd64();
+        uint32_t den = (uint32_t)check_rnd64();
         one_q(den ? den : 1u);
     }
     for (int k = 0; k < 5000000; k++) {
-        uint64_t x = rnd64();
+        uint64_t x = check_rnd64();
         uint32_t den = (uint32_t)x >> (unsigned)((x >> 32) & 31u);
         one_q(den ? den : 1u);
     }
