@@ -202,6 +202,18 @@ def test_tiny_study_end_to_end(tmp_path):
                     log=lambda s: pytest.fail("re-ran a saved cell"), val_cases=short, test_cases=short,
                     gains="joint", structure="feedforward")
     assert [r.key for r in again] == [r.key for r in runs]
+    assert all(r.box == C.search_box(r.kind, "joint", "feedforward") for r in again)
+    # a cell tuned in another box (here: the box before a widening) is a different
+    # experiment: the study re-runs it instead of mixing it in
+    stale = tmp_path / "runs" / "pid-ga-s0.json"
+    r0 = C.load_run(stale)
+    r0.box = [[n, lo, hi * 0.5] for n, lo, hi in r0.box]
+    C.save_run(r0, stale)
+    rerun = []
+    C.study(tmp_path, kinds=("pid",), methods=("ga",), seeds=range(1), budget=8, workers=1, log=rerun.append,
+            val_cases=short, test_cases=short, gains="joint", structure="feedforward")
+    assert len(rerun) == 1 and rerun[0].startswith("pid-ga-s0")
+    assert C.load_run(stale).box == C.search_box("pid", "joint", "feedforward")
 
 
 def test_cli_compare_reports_an_unreachable_scheduler_and_keeps_nothing_half_done(tmp_path, capsys, monkeypatch):

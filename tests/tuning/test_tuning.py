@@ -87,12 +87,12 @@ def test_short_tune_improves_fitness(tmp_path):
     out, log = tmp_path / "t.toml", tmp_path / "t.csv"
     cfg = tmp_path / "tune.toml"
     cfg.write_text('[tune]\nkind = "fopid"\nmethod = "mabc"\n[optimiser]\nsn = 3\n')
-    rc = cli.main(["tune", "--config", str(cfg), "--seed", "2", "--budget", "14", "--workers", "2",
+    rc = cli.main(["tune", "--config", str(cfg), "--seed", "2", "--budget", "30", "--workers", "2",
                    "--out", str(out), "--log", str(log)])
     assert rc == 0
     rows = [r.split(",") for r in log.read_text().splitlines()[1:]]
     first, last = float(rows[0][2]), float(rows[-1][2])
-    assert int(rows[-1][1]) == 14
+    assert int(rows[-1][1]) == 30
     assert last < first
     tables.from_params(tables.load_params(out))
     assert "tuned by `beearm tune" in out.read_text()

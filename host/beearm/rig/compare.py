@@ -185,6 +185,9 @@ class Run:
     validation: dict = field(default_factory=dict)
     test: dict = field(default_factory=dict)
     history: list = field(default_factory=list)  # [[evaluations, best-so-far training value], ...]
+    # the search space the cell was tuned in, [[gene, lo, hi], ...]: a study resumes only the
+    # cells of its own box (a widened box is a different experiment); [] in older results
+    box: list = field(default_factory=list)
 
     @property
     def key(self) -> str:
@@ -211,11 +214,16 @@ def tune_and_measure(kind: str, method: str, seed: int, budget: int, criterion: 
     p = tuning.params(kind, res.x, gains, structure)
     image = tables.encode(tables.from_params(p))
     run = Run(kind, method, seed, budget, criterion, float(res.f), p, 0.0, gains, structure,
-              history=thin_history(res.history))
+              history=thin_history(res.history), box=search_box(kind, gains, structure))
     run.validation = measure(kind, image, val_cases or validation_set(), workdir / run.key / "val", p)
     run.test = measure(kind, image, test_cases or test_set(), workdir / run.key / "test", p)
     run.wall_s = time.monotonic() - t0
     return run
+
+
+def search_box(kind: str, gains: str = "group", structure: str = "paper") -> list[list]:
+    """The tuner's genes with their bounds, as a cell records them."""
+    return [[g.name, float(g.lo), float(g.hi)] for g in tuning.space(kind, gains, structure)]
 
 
 HISTORY_POINTS = 200  # rows of a run's stored convergence history (the first and last always kept)
@@ -289,7 +297,8 @@ def study(out: Path, kinds=KINDS, methods=METHODS, seeds=range(10), budget: int 
                 path = out / "runs" / f"{kind}-{method}-s{seed}.json"
                 if path.exists():
                     r = load_run(path)
-                    if (r.budget, r.criterion, r.gains, r.structure) == (budget, criterion, gains, structure):
+                    same = (r.budget, r.criterion, r.gains, r.structure) == (budget, criterion, gains, structure)
+                    if same and r.box == search_box(kind, gains, structure):
                         runs.append(r)
                         continue
                 r = tune_and_measure(kind, method, int(seed), budget, criterion, workers, out / "work",

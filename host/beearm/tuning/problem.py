@@ -6,9 +6,9 @@ gene a box coordinate the optimisers search (``space(kind)`` lists them with bou
   lambda, mu        fractional orders λ ∈ [0.5, 1.5], μ ∈ [0.3, 1.2]      (FOPID only)
   log_kp_s, log_ki_s, log_kd_s   log10 of the shoulder (J1-J3) base gains
   log_kp_w, log_ki_w, log_kd_w   log10 of the wrist (J4-J6) base gains
-                    kp ∈ [1, 40] duty/rad, ki ∈ [0.05, 100], kd ∈ [0.0005, 2]
+                    kp ∈ [1, 200] duty/rad, ki ∈ [0.05, 1000], kd ∈ [0.0005, 2]
                     (gains="joint": log_kp_1 … log_kd_6, one set per joint, 12 genes more)
-  log_scale_e, log_scale_de      log10 of the fuzzy input scalings, scale_e ∈ [1, 64] 1/rad,
+  log_scale_e, log_scale_de      log10 of the fuzzy input scalings, scale_e ∈ [1, 256] 1/rad,
                     scale_de ∈ [0.1, 4] s/rad                            (fuzzy kinds)
   g_e, rho_e, g_de, rho_de       MF geometry per input (below)           (fuzzy kinds)
   L                 rule count, floor of a gene in [9, 50) → 9..49        (fuzzy kinds)
@@ -275,9 +275,14 @@ ROBUST_CASES = (("robust-a", 100, 1.3, 0.7), ("robust-b", 102, 0.7, 1.3))
 # Boxes (log10).  ki's ceiling (was 20), kd's floor (was 0.005) and scale_e's ceiling (was
 # 16) were widened 2026-12-16: the eq. 13 tables sat on them (PID ki = 20 on both groups
 # and kd = 0.005 on the wrist, FOPID shoulder ki = 20 and scale_e = 16, fuzzy-PID scale_e
-# = 16), so the optimum lay outside the old box.
-KI_MAX, KD_MIN, SCALE_E_MAX = 100.0, 0.0005, 64.0
-_GAINS = [("log_kp", 0.0, math.log10(40.0)), ("log_ki", math.log10(0.05), math.log10(KI_MAX)),
+# = 16), so the optimum lay outside the old box.  Widened again 2026-12-24 (kp 40 → 200,
+# ki 100 → 1000, scale_e 64 → 256): the tables `beearm compare` selected with integral
+# separation sat on ki = 100 on six joints, kp = 40 on PID J5 and scale_e = 64 — with the
+# band keeping the integrator to small errors a large Ki no longer costs overshoot, so the
+# box, not the criterion, stopped them.  Every bound stays far inside Q16.16 (32767) also
+# after the fuzzy rules' gain factors.
+KP_MAX, KI_MAX, KD_MIN, SCALE_E_MAX = 200.0, 1000.0, 0.0005, 256.0
+_GAINS = [("log_kp", 0.0, math.log10(KP_MAX)), ("log_ki", math.log10(0.05), math.log10(KI_MAX)),
           ("log_kd", math.log10(KD_MIN), math.log10(2.0))]
 # The controller's structure around the tuned genes:
 #   paper        the paper's loop as the committed defaults have it: D on the measurement,
