@@ -31,6 +31,22 @@ def _runs(scores: dict[str, np.ndarray], methods=("mabc", "ga")) -> list[C.Run]:
     return out
 
 
+def test_an_unfinished_study_says_how_far_it_is(tmp_path):
+    """A production study spans sessions: its report opens with the cells done of those
+    planned and the seeds whose blocks are complete; a finished study's report does not."""
+    rng = np.random.default_rng(3)
+    runs = _runs({"pid": rng.lognormal(0, 0.3, (2, 3)), "fopid": rng.lognormal(0, 0.3, (2, 3))})
+    part = [r for r in runs if not (r.kind == "fopid" and r.method == "ga" and r.seed == 1)]
+    plan = (("pid", "fopid"), ("mabc", "ga"), range(4))
+    note = C.progress(part, plan)
+    assert "11 of 16 cells done" in note and "cell done: 0, 2." in note
+    md = C.report(part, C.analyse(part), tmp_path, "beearm compare (test)", plan=plan).read_text()
+    assert note in md
+    assert C.progress(runs, (("pid", "fopid"), ("mabc", "ga"), range(3))) is None
+    assert C.progress(runs, None) is None
+    assert C.verdict([]) == ["No verdict: no two controller kinds have a paired (optimiser, seed) block yet."]
+
+
 def test_a_planted_difference_is_found_and_named():
     rng = np.random.default_rng(1)
     base = rng.lognormal(0, 0.3, size=(2, 10))

@@ -69,7 +69,7 @@ def _compare(args) -> int:
     command = (f"beearm compare --kinds {','.join(kinds)} --methods {','.join(methods)} --seeds {args.seeds} "
                f"--budget {args.budget} --criterion {args.criterion} --gains {args.gains} "
                f"--structure {args.structure} --out {shlex.quote(str(out))}")
-    md = C.report(runs, result, out, command)
+    md = C.report(runs, result, out, command, plan=(kinds, methods, range(args.seeds)))
     C.write_selected(runs, result, out)
     print(md.read_text())
     return 0

@@ -438,18 +438,40 @@ def verdict(ctrl: list[dict]) -> list[str]:
             lines.append(f"{better} is better than {worse} ({stat}).")
         else:
             lines.append(f"{c['a']} vs {c['b']}: no significant difference at α = {ALPHA} ({stat}).")
+    if not ctrl:
+        lines.append("No verdict: no two controller kinds have a paired (optimiser, seed) block yet.")
     return lines
+
+
+def progress(runs: list[Run], plan: tuple | None) -> str | None:
+    """The line an unfinished study's report opens with (None when it is complete or no
+    ``plan`` = (kinds, methods, seeds) is given): cells done of those planned, and the seeds
+    whose every planned (kind, optimiser) cell is done."""
+    if plan is None:
+        return None
+    kinds, methods, seeds = plan
+    cells = {(k, m) for k in kinds for m in methods}
+    planned = len(cells) * len(seeds)
+    done = {(r.kind, r.method, r.seed) for r in runs if (r.kind, r.method) in cells and r.seed in seeds}
+    if len(done) >= planned:
+        return None
+    full = [s for s in seeds if all((k, m, s) in done for k, m in cells)]
+    return (f"**Study in progress: {len(done)} of {planned} cells done**; seeds with every (kind, optimiser) "
+            f"cell done: {', '.join(map(str, full)) or 'none'}.  Every figure below is on the cells done so far "
+            "and will change as the study resumes.")
 
 
 def _fmt(x: float) -> str:
     return "∞" if x == math.inf else ("n/a" if not math.isfinite(x) else f"{x:.3g}")
 
 
-def report(runs: list[Run], result: dict, out: Path, command: str) -> Path:
-    """compare.md (tables, tests, verdict next to the paper's claim) and box plots."""
+def report(runs: list[Run], result: dict, out: Path, command: str, plan: tuple | None = None) -> Path:
+    """compare.md (tables, tests, verdict next to the paper's claim) and box plots;
+    ``plan`` = (kinds, methods, seeds) of the study, so an unfinished one says how far it is."""
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
-    L = ["# Controller comparison", "", f"Command: `{command}`", "",
+    note = progress(runs, plan)
+    L = ["# Controller comparison", "", f"Command: `{command}`", "", *([note, ""] if note else []),
          f"{result['n_runs']} tuning runs (budget {', '.join(map(str, result['budget']))} evaluations, "
          f"criterion {', '.join(result['criterion'])}, structure {', '.join(result.get('structure', ['paper']))}, "
          f"gains {', '.join(result.get('gains', ['group']))}); scores are dimensionless, 1 = on the issue #13 targets "
