@@ -4,19 +4,26 @@ Without runs (fast): the excitation stays inside the limits and clear of the bas
 fit recovers a synthetic model exactly (rank, base parameters, min-norm θ_g); the written
 file is the [feedforward] section of the spec, alone or merged, and exports (`beearm
 export`) to an image that validates and carries the identified values; the truth and the
-datasheet are those of the feedforward reference models; bad input fails clearly.
+datasheet are those of the feedforward reference models; bad input fails clearly; the
+stiction band keeps hold friction out of ff_c.
 
-On the MuJoCo arm (SIL, fw-host with the tuned PID; the "quick" excitation, ≈ 2 × 125 s of
-plant time), docs/identification.md "Tolerances":
+On the MuJoCo arm (SIL, fw-host with the excitation PID identify_pid.toml; the "quick"
+excitation, ≈ 2 × 125 s of plant time), docs/identification.md "Tolerances":
 
 * gravity: at 200 held-out random poses the identified g(q) = Y_g(q)·θ_g is within 5 % RMS
   (per joint, of that joint's RMS gravity torque) and 0.25 N·m max of MuJoCo's; the base
   parameters within 0.02 + 3 % of the model's;
-* ff_v within 3 % of the datasheet value, ff_c within 30 %, ff_a within 25 % of
+* ff_v within 3 % of the datasheet value, ff_c within 5 %, ff_a within 25 % of
   ff_tau·(J_M·G² + M_jj at the sweep pose) (joint 5: 50 %);
 * payload +0.5 kg at the tool and friction × 1.5: the identified change of g(q) within
   10 % RMS of the true change, ff_c × 1.5 ± 0.15, ff_v's change the datasheet's within
   1.5 % of ff_v (its viscous part, under 1 % of it, is at the edge of what the fit resolves).
+
+With the committed tuned PID as the excitation controller (two more quick runs): the
+friction change follows on joints 1-4 within the same tolerances; on joints 5-6 it does
+not (strict xfail), and a replay of its sweep on the Python plant shows why — the loop's
+derivative chatter puts MuJoCo's soft frictionloss out of saturation (docs/identification.md,
+"Why the excitation's loop matters").
 """
 
 from __future__ import annotations
@@ -29,7 +36,7 @@ import tomllib
 
 from beearm import tables
 from beearm.arm import dynamics as D
-from beearm.arm.dh import JOINT_LIMITS_RAD
+from beearm.arm.dh import JOINT_LIMITS_RAD, N_JOINTS
 from beearm.cli import main as cli_main
 from beearm.paths import ROOT
 from beearm.rig import identify as I
@@ -119,6 +126,29 @@ def test_ff_tau_is_a_scale_the_fit_cannot_see():
     b = I.fit(s, 2 * ds["ff_tau"], ds["ff_c_vel"])
     assert np.allclose(b.gravity, a.gravity / 2, rtol=1e-6, atol=1e-9)
     assert np.allclose(b.residual_rms, a.residual_rms, rtol=1e-6)
+
+
+def test_stiction_band_keeps_hold_friction_out_of_ff_c():
+    """In the band (|q̇| < BAND_VEL) the friction is what the hold or the loop's hunting
+    makes it, not ff_c·sat(q̇/ff_c_vel): here F·sign(q̇) scaled by a random 0.5-1.  Fitting
+    ff_c's ramp there (band_vel=0, the earlier fit) pulls ff_c by 2-5 %; with the band's
+    own Coulomb term ff_c comes from the sliding equations."""
+    s, _, ds = _synthetic(0)
+    rng = np.random.default_rng(10)
+    low = np.abs(s.qd) < I.BAND_VEL
+    hold = ds["ff_c"] * np.sign(s.qd) * rng.uniform(0.5, 1.0, size=s.qd.shape)
+    u = s.u + np.where(low, hold - ds["ff_c"] * np.clip(s.qd / ds["ff_c_vel"], -1, 1), 0.0)
+    s = I.Samples(s.q, s.qd, s.qdd, u, s.kind)
+    band = I.fit(s, ds["ff_tau"], ds["ff_c_vel"])
+    ramp = I.fit(s, ds["ff_tau"], ds["ff_c_vel"], band_vel=0.0)
+    assert np.all(np.abs(band.ff("ff_c") / ds["ff_c"] - 1) < 0.01), band.ff("ff_c") / ds["ff_c"]
+    assert np.all(np.abs(ramp.ff("ff_c") / ds["ff_c"] - 1) > 0.02), ramp.ff("ff_c") / ds["ff_c"]
+    assert np.allclose(band.ff("ff_v"), ds["ff_v"], rtol=2e-3)
+    assert band.rank == ramp.rank == 28
+    assert np.all(band.band_rows == low.sum(axis=0)) and np.all(band.band_coulomb > 0)
+    assert "stiction band" in band.report() and "stiction band" not in ramp.report()
+    with pytest.raises(I.IdentifyError, match="stiction band"):
+        I.fit(s, ds["ff_tau"], ds["ff_c_vel"], band_vel=-1.0)
 
 
 def _fit_for_file():
@@ -213,21 +243,33 @@ def test_bad_logs_are_clear_errors():
 
 # ----------------------------------------------------------------------------- on the plant (SIL)
 
-@pytest.fixture(scope="module")
-def sil(tmp_path_factory):
+def _identifications(tmp_path_factory, merge=None, tag=""):
     """Quick identifications on the nominal arm and on the changed one (payload +0.5 kg at
-    the tool, friction × 1.5): the runs of `beearm identify`, SIL."""
+    the tool, friction × 1.5), the excitation run by ``merge``'s controller (None: the
+    default, identify_pid.toml): the runs of `beearm identify`, SIL."""
     p = plant_params.load()
     scale = (p.payload_mass + PAYLOAD_KG) / p.payload_mass
-    kind, image = I.controller_table(None)
+    kind, image = I.controller_table(merge)
     out = {}
     for name, ps, fs in (("nominal", 1.0, 1.0), ("changed", scale, FRICTION)):
-        d = tmp_path_factory.mktemp(name)
+        d = tmp_path_factory.mktemp(tag + name)
         specs = I.excitation("quick", kind=kind, table_image=image, payload_scale=ps, friction_scale=fs)
         results = I.run_excitation(specs, d)
         assert all(not r.meta["faults"] for r in results)
         out[name] = (I.identify(results), ps, fs, d)
     return out
+
+
+@pytest.fixture(scope="module")
+def sil(tmp_path_factory):
+    return _identifications(tmp_path_factory)
+
+
+@pytest.fixture(scope="module")
+def sil_tuned(tmp_path_factory):
+    """The same with the committed tuned PID (per-joint gains, Ki up to 100, integral
+    separation, D on the error, feedforward) as the excitation controller."""
+    return _identifications(tmp_path_factory, ROOT / "host/beearm/data/tuned_pid.toml", "tuned-")
 
 
 def _held_out():
@@ -263,7 +305,7 @@ def test_sil_friction_back_emf_inertia_match_the_datasheet(sil):
     f, ps, _, _ = sil["nominal"]
     ds = I.datasheet()
     assert np.all(np.abs(f.ff("ff_v") / ds["ff_v"] - 1) < 0.03)
-    assert np.all(np.abs(f.ff("ff_c") / ds["ff_c"] - 1) < 0.30)
+    assert np.all(np.abs(f.ff("ff_c") / ds["ff_c"] - 1) < 0.05)  # the sliding level (stiction band apart)
     M = D.Dynamics(I.true_links(payload_scale=ps)).mass_matrix(np.array(I.SWEEP_POSE))
     ff_a = ds["ff_a"] + ds["ff_tau"] * np.diag(M)  # rotor + link inertia seen by the sweeps
     tol = np.array([0.25, 0.25, 0.25, 0.25, 0.5, 0.25])
@@ -335,3 +377,73 @@ def test_sil_identified_feedforward_tracks_like_the_model_values(sil, tmp_path):
         rms[name] = metrics.circle_metrics(r.log, r.meta)["cart_rms_mm"]
     assert rms["identified"] <= 1.15 * rms["model"], rms
     assert rms["identified"] <= 0.8 * rms["none"], rms
+
+
+@pytest.mark.slow
+def test_sil_tuned_pid_excitation_follows_friction_on_joints_1_4(sil, sil_tuned):
+    """The committed tuned PID as the excitation controller: on joints 1-4 the friction
+    change follows (the same tolerances as the default loop's) and ff_c is the default
+    loop's within 3 %: what differed there (1.59, 1.61 for 1.5 before the stiction band)
+    was the hold/hunting friction in the band."""
+    a, _, _, _ = sil_tuned["nominal"]
+    b, _, fs, _ = sil_tuned["changed"]
+    ratio = b.ff("ff_c") / a.ff("ff_c")
+    assert np.all(np.abs(ratio[:4] - fs) < 0.15), ratio
+    d_true = I.datasheet(friction_scale=fs)["ff_v"] - I.datasheet()["ff_v"]
+    assert np.all(np.abs(b.ff("ff_v") - a.ff("ff_v") - d_true)[:4] < 0.015 * a.ff("ff_v")[:4])
+    ref = sil["nominal"][0]
+    assert np.all(np.abs(a.ff("ff_c")[:4] / ref.ff("ff_c")[:4] - 1) < 0.03)
+
+
+@pytest.mark.slow
+@pytest.mark.xfail(strict=True, reason="the plant, not the fit: under the tuned PID's joint-5/6 derivative chatter "
+                                       "MuJoCo's soft frictionloss pushes along the motion (docs/identification.md)")
+def test_sil_tuned_pid_excitation_follows_friction_on_joints_5_6(sil_tuned):
+    a, _, _, _ = sil_tuned["nominal"]
+    b, _, fs, _ = sil_tuned["changed"]
+    ratio = b.ff("ff_c") / a.ff("ff_c")
+    assert np.all(np.abs(ratio[4:] - fs) < 0.15), ratio
+
+
+def _friction_along_motion(log_dir, joint, speeds=(0.05, 0.4)):
+    """Replay a sweep log on the Python plant (bit-exact with the fast plant's run) and
+    return the fraction of joint ``joint``'s sweep ticks at speeds|q̇| in ``speeds`` whose
+    frictionloss force points along the motion (Coulomb friction never does) and the
+    mean friction over its Coulomb level F."""
+    import mujoco
+
+    from beearm.rig import hil
+    from beearm.sim.plant import Plant
+
+    log, meta = hil.load(log_dir / "identify-sweep.npz")
+    q, duty, en = (np.asarray(log[k]) for k in ("q", "duty_applied", "enable"))
+    plant = Plant(payload_scale=meta["payload_scale"], friction_scale=meta["friction_scale"])
+    plant.reset(q[0])
+    m, d = plant.model, plant.data
+    end = max(b for _a, b, _k, j in meta["windows"] if j == joint)
+    v, f = np.zeros(end), np.zeros(end)
+    for k in range(end - 1):
+        plant.step(duty[k], np.array([(int(en[k]) >> j) & 1 for j in range(N_JOINTS)]))
+        i = [i for i in range(d.nefc) if d.efc_type[i] == mujoco.mjtConstraint.mjCNSTR_FRICTION_DOF
+             and d.efc_id[i] == joint]
+        v[k + 1], f[k + 1] = d.qvel[joint], (d.efc_force[i[0]] if i else 0.0)
+    assert np.array_equal(d.qpos, q[end - 1])  # the replay is the run
+    sel = np.zeros(end, bool)
+    for a, b, _k, j in meta["windows"]:
+        if j == joint:
+            sel[a:b] = True
+    sel &= (np.abs(v) >= speeds[0]) & (np.abs(v) < speeds[1])
+    F = m.dof_frictionloss[joint]
+    return float(np.mean(np.sign(v[sel]) * f[sel] > 0)), float(np.mean(-np.sign(v[sel]) * f[sel]) / F)
+
+
+@pytest.mark.slow
+def test_sil_tuned_pid_chatter_unsaturates_the_plants_soft_friction(sil, sil_tuned):
+    """Why joints 5-6 differ: the tuned PID's Kd (1.03, 0.66 on the error, 100 Hz) turns each
+    encoder count into a 0.015 / 0.010 duty kick; the unconstrained acceleration then swings
+    past MuJoCo's frictionloss reference −b·q̇ (b ≈ 107 /s), and the constraint's force
+    points along the motion.  With the default loop it never does."""
+    along_t, mean_t = _friction_along_motion(sil_tuned["nominal"][3], 4)
+    along_d, mean_d = _friction_along_motion(sil["nominal"][3], 4)
+    assert along_d < 0.01 and mean_d > 0.99, (along_d, mean_d)
+    assert along_t > 0.15 and mean_t < 0.6, (along_t, mean_t)

@@ -3,7 +3,7 @@
     beearm identify [--port DEV [--baud N] | --emulate IMAGE | (default) SIL]
                     --out ff.toml [--merge tuned_fopid.toml] [--plant-params FILE]
                     [--excitation full|quick] [--payload-scale X] [--friction-scale X]
-                    [--logs DIR] [--from-logs DIR] [--versus-model]
+                    [--band-vel RAD_S] [--logs DIR] [--from-logs DIR] [--versus-model]
 
 Runs the exciting trajectories (static poses, per-joint sweeps; beearm.rig.identify) in
 closed loop through the hil runner against the MuJoCo plant — with the SIL controller
@@ -79,7 +79,7 @@ def cmd_identify(args) -> int:
             results, how = _run(args, specs)
             if results is None:
                 return 1
-        f = I.identify(results, p, ff_tau=ff_tau, ff_c_vel=ff_c_vel)
+        f = I.identify(results, p, ff_tau=ff_tau, ff_c_vel=ff_c_vel, band_vel=args.band_vel)
     except (I.IdentifyError, hil.HilError, hilmux.MuxError) as exc:
         print(f"error: {exc}", file=sys.stderr)
         return 1
@@ -164,6 +164,10 @@ def register(sub) -> None:
     p.add_argument("--ff-c-vel", type=float, metavar="RAD_S",
                    help=f"the Coulomb ramp half-width fixed in the fit and written, rad/s (default: --merge's "
                         f"ff_c_vel, else {I.FF_C_VEL})")
+    p.add_argument("--band-vel", type=float, default=I.BAND_VEL, metavar="RAD_S",
+                   help=f"stiction band (default {I.BAND_VEL} rad/s): equations with |q̇| below it get a Coulomb "
+                        f"term of their own (held joints, holds, sweep ends), ff_c is fitted from the sliding "
+                        f"ones; 0 fits ff_c's ramp on every equation")
     p.add_argument("--seed", type=int, default=0, help="seed of the random static poses")
     p.add_argument("--payload-scale", type=float, default=1.0,
                    help="plant: × the nominal payload mass (0.3 kg at the tool; 2.667 = +0.5 kg)")

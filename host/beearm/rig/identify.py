@@ -23,7 +23,9 @@ mode), against the MuJoCo plant:
    be identified jointly with θ_g: duty data alone fixes only the products ff_tau_j·θ_g
    (scale ff_tau_j by α and θ_g by 1/α and every duty is the same; the model is bilinear,
    and no column of Y has an absolute torque in it).  A known calibration mass would
-   break the tie; a datasheet value does it here.  Least squares on the column-scaled
+   break the tie; a datasheet value does it here.  In the stiction band (|q̇_j| <
+   :data:`BAND_VEL`: held joints, holds, the ends of a sweep) the Coulomb term is a
+   nuisance of its own, so ff_c is the sliding level.  Least squares on the column-scaled
    regressor, two-step weighted per joint by the residual RMS (Gautier's method), the
    rank decided on the singular values (:data:`RANK_RTOL`), QR with column pivoting names
    the base parameters, and the min-norm θ_g (in physical units) is written.
@@ -60,12 +62,23 @@ from beearm.sim import params as plant_params
 
 # The controller the excitation runs with when no --merge file is given: a linear PID loop
 # (the PID tuned on 2026-12-16 before integral separation, with its feedforward).  Not the
-# committed tuned PID: with that one (integral gains up to 100, integral separation) the
-# quick identification of friction × 1.5 read 1.48-2.39 instead of 1.5 ± 0.15
-# (tests/rig/test_identify.py); why the excitation's loop matters that much is not
-# settled (docs/identification.md).
+# committed tuned PID: its joint-5/6 derivative gains (Kd 1.03 / 0.66 on the error, 100 Hz
+# cutoff) turn every encoder count into a 0.015 / 0.010 duty kick (2.3× / 1.6× ff_c), and
+# under that chatter MuJoCo's soft frictionloss constraint pushes along the motion in up to
+# 38 % of the ticks of a slow sweep: the plant's mean friction there is 25-80 % of its
+# Coulomb level and does not scale with friction × 1.5 (docs/identification.md, "Why the
+# excitation's loop matters").  A plant property, not a fit error; joints 1-4 identify the
+# same with either loop since the stiction band (BAND_VEL) is fitted apart.
 EXCITATION_TABLE = tables.DATA / "identify_pid.toml"
 FF_C_VEL = tables.FF_C_VEL_DEFAULT  # rad/s: the Coulomb ramp half-width fixed in the fit (the table's default)
+# rad/s: the stiction band.  A joint's equation with |q̇_j| below this (held joints, holds
+# at the static poses, the ends of a sweep) gets its own Coulomb nuisance term c_j·sat(q̇_j/
+# ff_c_vel) instead of ff_c_j's: in the band the friction is whatever the hold / the
+# hunting of the loop makes it (any value in ±ff_c), not the sliding level, and fitting
+# ff_c's ramp to it biased ff_c by up to 12 % (friction-change ratio 1.64 for 1.5 on joint
+# 4, quick run, default loop).  ff_c is then fitted from the sliding equations only (|q̇| ≥ BAND_VEL,
+# where the ramp is saturated); ff_v, ff_a and gravity use every equation.  0: no band.
+BAND_VEL = 0.05
 ARM_TICK = experiments.ARM_TICK  # arm at once: an unpowered arm sags
 START_TICK = 300  # first motion: 0.3 s of holding after arming
 RANK_RTOL = 1e-6  # σ_i/σ_max of the column-scaled regressor below this: not identifiable
@@ -466,6 +479,9 @@ class Fit:
     rows: int
     samples: int
     zero_cols: list
+    band_vel: float = 0.0  # rad/s, the stiction band (BAND_VEL; 0: none)
+    band_coulomb: np.ndarray = field(default_factory=lambda: np.zeros(N_JOINTS))  # nuisance c_j (duty), not written
+    band_rows: np.ndarray = field(default_factory=lambda: np.zeros(N_JOINTS, int))  # equations in the band per joint
 
     @property
     def gravity(self) -> np.ndarray:
@@ -497,6 +513,11 @@ class Fit:
         ]
         for k, v in self.residual_rms_by_kind.items():
             lines.append(f"  {k:6s}: " + " ".join(f"{x:.2e}" for x in v))
+        if self.band_vel > 0:
+            lines.append(f"stiction band |q̇| < {self.band_vel:g} rad/s (ff_c from the sliding equations only): "
+                         f"equations in it per joint " + " ".join(str(int(x)) for x in self.band_rows)
+                         + "; its own Coulomb term (duty, not written): "
+                         + " ".join(f"{x:.2e}" for x in self.band_coulomb))
         lines.append("friction / back-EMF / inertia (value ± standard error):")
         weak = []
         for key, unit in (("ff_v", "duty·s/rad"), ("ff_c", "duty"), ("ff_a", "duty·s²/rad")):
@@ -523,8 +544,44 @@ class Fit:
         return "\n".join(lines)
 
 
-def fit(s: Samples, ff_tau, ff_c_vel=None, *, weighted: bool = True) -> Fit:
-    """Least squares u = W·θ (:func:`regressor`), rank by SVD, base parameters by QR."""
+def _band_split(W: np.ndarray, s: Samples, ff_c_vel: np.ndarray, band_vel: float) -> np.ndarray:
+    """Move the Coulomb entries of the equations in the stiction band (|q̇_j| < band_vel)
+    out of ff_c's columns of ``W`` (in place) into the returned per-joint nuisance columns
+    B (6n, 6): B[:, j] = sat(q̇_j/ff_c_vel_j) on joint j's band equations, else 0."""
+    n = len(s)
+    B = np.zeros((n, N_JOINTS, N_JOINTS))
+    if band_vel > 0:
+        low = np.abs(s.qd) < band_vel
+        ramp = np.clip(s.qd / ff_c_vel, -1.0, 1.0) * low
+        B[:, np.arange(N_JOINTS), np.arange(N_JOINTS)] = ramp
+        W3 = W.reshape(n, N_JOINTS, -1)
+        W3[:, :, 30:36] *= ~low[:, :, None]
+    return B.reshape(n * N_JOINTS, N_JOINTS)
+
+
+def _project_out(B: np.ndarray, *arrays: np.ndarray) -> list[np.ndarray]:
+    """The arrays with the columns of B projected out (B's columns have disjoint supports,
+    one joint's band equations each, so they are orthogonal): partial regression
+    (Frisch–Waugh–Lovell), the same θ and residual as fitting [W | B] jointly."""
+    out = [np.array(a, float, copy=True) for a in arrays]
+    for j in range(B.shape[1]):
+        idx = np.flatnonzero(B[:, j])
+        if not len(idx):
+            continue
+        b = B[idx, j]
+        bb = float(b @ b)
+        for a in out:
+            a[idx] -= np.outer(b, b @ a[idx]) / bb if a.ndim == 2 else b * (b @ a[idx]) / bb
+    return out
+
+
+def fit(s: Samples, ff_tau, ff_c_vel=None, *, weighted: bool = True, band_vel: float = BAND_VEL) -> Fit:
+    """Least squares u = W·θ (:func:`regressor`), rank by SVD, base parameters by QR.
+
+    ``band_vel`` (rad/s, :data:`BAND_VEL`; 0: none): equations with |q̇_j| below it carry
+    a Coulomb nuisance c_j·sat(q̇_j/ff_c_vel_j) of their own instead of ff_c_j's; it is
+    projected out (the per-joint weights are constant on a joint's equations, so the
+    projection and the weighting commute) and reported, not written."""
     from scipy.linalg import qr
 
     validate_samples(s)
@@ -534,8 +591,13 @@ def fit(s: Samples, ff_tau, ff_c_vel=None, *, weighted: bool = True) -> Fit:
         raise IdentifyError(f"ff_tau must be {N_JOINTS} finite non-zero numbers (duty per N·m), got {ff_tau!r}")
     if ff_c_vel.shape != (N_JOINTS,) or not np.all(ff_c_vel > 0):
         raise IdentifyError(f"ff_c_vel must be {N_JOINTS} numbers > 0 (rad/s), got {ff_c_vel!r}")
-    W = regressor(s, ff_tau, ff_c_vel)
-    y = s.u.reshape(-1)
+    if not (math.isfinite(band_vel) and band_vel >= 0):
+        raise IdentifyError(f"the stiction band must be a speed ≥ 0 (rad/s), got {band_vel!r}")
+    W_full = regressor(s, ff_tau, ff_c_vel)
+    B = _band_split(W_full, s, ff_c_vel, band_vel)
+    y_full = s.u.reshape(-1)
+    W, y = _project_out(B, W_full, y_full)
+    n_band = int(np.count_nonzero(np.any(B != 0, axis=0)))
     n_par = W.shape[1]
     names = param_names()
     joint_of_row = np.tile(np.arange(N_JOINTS), len(s))
@@ -557,8 +619,8 @@ def fit(s: Samples, ff_tau, ff_c_vel=None, *, weighted: bool = True) -> Fit:
         theta_s = np.zeros(n_par)
         theta_s[nz] = z
         theta = theta_s / D
-        res = y - W @ theta
-        dof = max(len(y) - r, 1)
+        res = y - W @ theta  # = the residual of the joint fit [W | B] (partial regression)
+        dof = max(len(y) - r - n_band, 1)
         sigma2 = float(np.sum((res * weights) ** 2) / dof)
         rms = np.array([np.sqrt(np.mean(res[joint_of_row == j] ** 2)) for j in range(N_JOINTS)])
         weights = 1.0 / np.maximum(rms[joint_of_row], 1e-9)
@@ -606,13 +668,19 @@ def fit(s: Samples, ff_tau, ff_c_vel=None, *, weighted: bool = True) -> Fit:
         m = kinds == k
         if m.any():
             by_kind[k] = np.array([np.sqrt(np.mean(res[m & (joint_of_row == j)] ** 2)) for j in range(N_JOINTS)])
+    # the band's own Coulomb terms: least squares of B on what θ leaves (B's columns are disjoint)
+    rest = y_full - W_full @ theta
+    bb = np.sum(B * B, axis=0)
+    band_c = np.where(bb > 0, (B * rest[:, None]).sum(axis=0) / np.where(bb > 0, bb, 1.0), 0.0)
+    band_rows = np.array([int(np.count_nonzero(np.abs(s.qd[:, j]) < band_vel)) for j in range(N_JOINTS)])
     return Fit(theta=theta, stderr=stderr, ff_tau=ff_tau, ff_c_vel=ff_c_vel, rank=r, n_params=n_par,
                cond=float(S[0] / S[r - 1]), cond_full=float(S[0] / S[-1]), singular=S,
                base_cols=[names[i] for i in b_idx], base_values=base_vals, base_stderr=base_se,
                base_map=base_map, residual_rms=np.sqrt(np.array([np.mean(res[joint_of_row == j] ** 2)
                                                                  for j in range(N_JOINTS)])),
                residual_rms_by_kind=by_kind, rows=len(y), samples=len(s),
-               zero_cols=[names[i] for i in np.flatnonzero(~nz)])
+               zero_cols=[names[i] for i in np.flatnonzero(~nz)], band_vel=float(band_vel),
+               band_coulomb=band_c, band_rows=band_rows)
 
 
 def versus_model(f: Fit, plant=None, *, payload_scale: float = 1.0, friction_scale: float = 1.0,
@@ -754,7 +822,7 @@ def run_excitation(specs: list[RunSpec], out_dir: Path | None = None, **run_kw) 
     return results
 
 
-def identify(results, plant=None, ff_tau=None, ff_c_vel=None) -> Fit:
+def identify(results, plant=None, ff_tau=None, ff_c_vel=None, band_vel: float = BAND_VEL) -> Fit:
     """Fit the logs of :func:`run_excitation` (RunResults or (log, meta) pairs)."""
     p = _params(plant)
     parts = []
@@ -763,4 +831,4 @@ def identify(results, plant=None, ff_tau=None, ff_c_vel=None) -> Fit:
         parts.append(samples(log, meta, p))
     ds = datasheet(p)
     return fit(Samples.concat(parts), ds["ff_tau"] if ff_tau is None else ff_tau,
-               ds["ff_c_vel"] if ff_c_vel is None else ff_c_vel)
+               ds["ff_c_vel"] if ff_c_vel is None else ff_c_vel, band_vel=band_vel)
