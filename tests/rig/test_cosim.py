@@ -82,29 +82,43 @@ def test_direct_eval_equals_public_eval(exe, tmp_path, monkeypatch):
 @pytest.mark.parametrize("bridge", ["pwm_dir", "lap"])
 def test_idle_bus_block_equals_full_block(exe, tmp_path, bridge):
     """The posedge blocks specialised for the idle bus (fw/port/cosim/idle_gen.py; level 2
-    with the configuration at reset, level 1 only with lap's dead time) against the full
-    block on every clock: a 0.05 rad move (bus traffic every tick, the encoders moving),
-    identical logs and bus traces (every read's value and the counts at every tick edge),
-    and the specialised blocks ran for nearly every clock (docs/cosim.md, Speed)."""
+    with the configuration at reset, level 3 with every QEP channel at rest as well, level 1
+    only with lap's dead time) against the full block on every clock: a 0.05 rad move (bus
+    traffic every tick, the encoders moving, so level 3 is left at every encoder step and
+    re-entered when the channel has settled), identical logs and bus traces (every read's
+    value and the counts at every tick edge), and the specialised blocks ran for nearly
+    every clock (docs/cosim.md, Speed).  PWM_DIR also with levels 1 and 2 only
+    (BEEARM_COSIM_IDLE=2), so that level 2 stays covered where level 3 would take over."""
     spec = RunSpec("cosim-idle", "fopid", E.HOME_Q, 120,
                    [Command(2, "arm"), Command(10, "traj_joint_move", ((0.05, -0.4, 0.0, -0.9, 0.0, 0.0),))])
     runs = []
-    for idle in (True, False):
+    for idle in ((True, False, 2) if bridge == "pwm_dir" else (True, False)):
         trace = tmp_path / f"trace-{idle}.txt"
         runs.append((hil.run(spec, controller="cosim", workdir=tmp_path / f"idle-{idle}",
                              cosim_env=cosim.env(idle=idle, bridge=bridge, trace=trace)), trace))
-    (a, ta), (b, tb) = runs
+    (a, ta), (b, tb) = runs[:2]
     sa, sb = a.meta["cosim"], b.meta["cosim"]
     assert sa["idle_block"] == 1 and sb["idle_block"] == 0 and sb["idle_clocks"] == 0
+    assert sb["rest_clocks"] == 0 and sb["qep_rest_clocks"] == 0
     assert sa["idle_clocks"] > 0.99 * sa["cycles_evaluated"]
     if bridge == "pwm_dir":
         assert sa["rest_clocks"] > 0.99 * sa["cycles_evaluated"]
-    else:  # PWMn_CONFIG.DEADTIME 25: not the reset configuration
+        # level 3 (counted in rest_clocks too): every clock at rest; the joints move (joint 1
+        # several hundred counts), so it is left at each encoder step and entered again
+        assert sa["qep_rest_clocks"] > 0.95 * sa["cycles_evaluated"]
+        assert sa["qep_rest_clocks"] < sa["rest_clocks"]
+        assert np.abs(np.diff(a.log["counts"][:, 0])).sum() > 100
+    else:  # PWMn_CONFIG.DEADTIME 25: not the reset configuration, so neither level 2 nor 3
         assert sa["rest_clocks"] < 0.01 * sa["cycles_evaluated"]
-    for f in a.log:
-        np.testing.assert_array_equal(a.log[f], b.log[f], err_msg=f)
-    assert ta.read_text() == tb.read_text()
-    assert sa["cycles"] == sb["cycles"]
+        assert sa["qep_rest_clocks"] <= sa["rest_clocks"]
+    for (r, tr) in runs[1:]:
+        for f in a.log:
+            np.testing.assert_array_equal(a.log[f], r.log[f], err_msg=f)
+        assert ta.read_text() == tr.read_text()
+        assert sa["cycles"] == r.meta["cosim"]["cycles"]
+    if bridge == "pwm_dir":
+        s2 = runs[2][0].meta["cosim"]
+        assert s2["qep_rest_clocks"] == 0 and s2["rest_clocks"] > 0.99 * s2["cycles_evaluated"]
 
 
 def test_periodic_pass1_equals_full_pass1(exe, tmp_path):

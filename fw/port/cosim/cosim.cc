@@ -62,8 +62,9 @@
  *                              completing it by the PWM's periodicity where that is exact
  *   BEEARM_COSIM_EVAL          public: Verilator's eval() twice per clock instead of the
  *                              direct calls of its generated scheduler (see step())
- *   BEEARM_COSIM_IDLE          0: the full posedge block on every clock, not the one
- *                              specialised for the idle bus (-DCOSIM_IDLE builds) */
+ *   BEEARM_COSIM_IDLE          0: the full posedge block on every clock, not the ones
+ *                              specialised for the idle bus (-DCOSIM_IDLE builds);
+ *                              2: levels 1 and 2 only, not level 3 (every QEP at rest) */
 #include <sys/resource.h>
 #include <time.h>
 
@@ -154,12 +155,13 @@ struct Sim {
     Vbeearm_core___024root *r = nullptr;
     bool fast = true, dirty = true;
     /* -DCOSIM_IDLE: the posedge block specialised for the idle bus (cosim_idle.inc,
-     * fw/port/cosim/idle_gen.py; level 2: also the configuration at its reset value) runs
-     * while idle_level > 0: the last full block left the model in that level's state and no
-     * input changed since (an input change runs the input block, which resets the level) */
+     * fw/port/cosim/idle_gen.py; level 2: also the configuration at its reset value; level 3:
+     * also every QEP channel at rest) runs while idle_level > 0: the last full block (for
+     * level 3: or a level-2 block) left the model in that level's state and no input changed
+     * since (an input change runs the input block, which resets the level) */
     bool use_idle = false;
-    int idle_level = 0;
-    uint64_t idle_clocks[2] = {};
+    int idle_level = 0, idle_max = 3; /* level 3: also every QEP channel at rest (idle_gen.py) */
+    uint64_t idle_clocks[3] = {};
     uint64_t now = 0; /* posedges since the model was built */
     Bridge bridge = BR_PWM_DIR;
     uint32_t deadtime = 25; /* lap: PWMn_CONFIG.DEADTIME the bridge substitutes */
@@ -331,18 +333,37 @@ inline bool step()
         S.r->clk = 1;
 #ifdef COSIM_IDLE
         if (S.idle_level) {
-            if (S.idle_level == 2 ? cosim_nba_rest(S.r) : cosim_nba_idle(S.r)) {
-                std::fprintf(stderr, "fw-cosim: idle-bus block left its assumption at cycle %llu\n",
-                             (unsigned long long)S.now);
+            bool bad;
+#ifdef COSIM_QEP_REST
+            if (S.idle_level == 3)
+                bad = cosim_nba_qep_rest(S.r);
+            else
+#endif
+                bad = S.idle_level == 2 ? cosim_nba_rest(S.r) : cosim_nba_idle(S.r);
+            if (bad) {
+                std::fprintf(
+                    stderr,
+                    "fw-cosim: idle-bus block (level %d) left its assumption at cycle %llu\n",
+                    S.idle_level, (unsigned long long)S.now);
                 std::abort();
             }
             S.idle_clocks[S.idle_level - 1]++;
+#ifdef COSIM_QEP_REST
+            /* the level-2 block keeps level 2's state: the QEP channels settle into level 3
+             * a few clocks after an encoder pin changed, without an input change */
+            if (S.idle_level == 2 && S.idle_max >= 3 && cosim_qep_rest_state(S.r))
+                S.idle_level = 3;
+#endif
         } else {
             Vbeearm_core___024root___nba_sequent__TOP__0(S.r);
             S.idle_level = !S.use_idle             ? 0
                            : cosim_rest_state(S.r) ? 2
                            : cosim_idle_state(S.r) ? 1
                                                    : 0;
+#ifdef COSIM_QEP_REST
+            if (S.idle_level == 2 && S.idle_max >= 3 && cosim_qep_rest_state(S.r))
+                S.idle_level = 3;
+#endif
         }
 #else
         Vbeearm_core___024root___nba_sequent__TOP__0(S.r);
@@ -614,7 +635,8 @@ void write_stats()
         " \"wdog_timeout\": %llu, \"glitch_cycle\": %lld, \"overrun_reads\": %lld,\n"
         " \"pass1\": \"%s\", \"pass1_predicted\": %llu, \"deadtime\": %u, \"config_rewrites\": "
         "%llu,\n"
-        " \"idle_block\": %d, \"idle_clocks\": %llu, \"rest_clocks\": %llu,\n"
+        " \"idle_block\": %d, \"idle_clocks\": %llu, \"rest_clocks\": %llu, \"qep_rest_clocks\": "
+        "%llu,\n"
         " \"rtl_cpu_s\": %.6f, \"process_cpu_s\": %.6f}\n",
         COSIM_MODEL, S.fast ? "direct" : "public", (int)S.bridge, (int)S.preset,
         (unsigned long long)S.now, (unsigned long long)S.evaluated,
@@ -627,8 +649,9 @@ void write_stats()
         (long long)S.overrun_reads, S.predict ? "periodic" : "full",
         (unsigned long long)S.predicted, S.bridge == BR_LAP ? S.deadtime : 0u,
         (unsigned long long)S.config_rewrites, (int)S.use_idle,
-        (unsigned long long)(S.idle_clocks[0] + S.idle_clocks[1]),
-        (unsigned long long)S.idle_clocks[1], S.cpu_s, process_cpu_s());
+        (unsigned long long)(S.idle_clocks[0] + S.idle_clocks[1] + S.idle_clocks[2]),
+        (unsigned long long)(S.idle_clocks[1] + S.idle_clocks[2]),
+        (unsigned long long)S.idle_clocks[2], S.cpu_s, process_cpu_s());
     std::fclose(f);
 }
 
@@ -664,6 +687,7 @@ void build_model()
 #ifdef COSIM_IDLE
     const char *idle = std::getenv("BEEARM_COSIM_IDLE");
     S.use_idle = S.fast && !(idle && !std::strcmp(idle, "0"));
+    S.idle_max = idle && !std::strcmp(idle, "2") ? 2 : 3;
 #endif
     const char *br = std::getenv("BEEARM_COSIM_BRIDGE");
     S.bridge = !br || !std::strcmp(br, "pwm_dir") ? BR_PWM_DIR
