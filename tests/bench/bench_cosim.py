@@ -36,9 +36,10 @@ def run() -> str:
          f"{st['cycles_evaluated'] / st['rtl_wall_s'] / 1e6:.2f} / {st['cycles_evaluated'] / st['rtl_cpu_s'] / 1e6:.2f} M/s "
          f"({st['model']} model, {st['eval']} eval)"),
         ("share of the session spent in the RTL", f"{100 * st['rtl_wall_s'] / sess:.0f} %"),
-        ("evaluated clocks run by the idle-bus posedge blocks (level 1 or 2 / of them level 2)",
+        ("evaluated clocks run by the idle-bus posedge blocks (levels 1-3 / of them 2-3 / of them level 3)",
          f"{100 * st.get('idle_clocks', 0) / st['cycles_evaluated']:.2f} % / "
-         f"{100 * st.get('rest_clocks', 0) / st['cycles_evaluated']:.2f} % (model compiled by {cosim.model_cxx()})"),
+         f"{100 * st.get('rest_clocks', 0) / st['cycles_evaluated']:.2f} % / "
+         f"{100 * st.get('qep_rest_clocks', 0) / st['cycles_evaluated']:.2f} % (model compiled by {cosim.model_cxx()})"),
         ("SIL real-time factor, same spec, same run", f"{r['sim_s'] / (r['sil_session_s'] or r['sil_wall_s']):.1f}×"),
         ("bus: reads / writes / cycles, max cycles in one tick",
          f"{st['reads']} / {st['writes']} / {st['bus_cycles']}, {st['tick_bus_cycles_max']}"),
@@ -63,12 +64,14 @@ def run() -> str:
     out.append(
         f"What limits it: every clock of the core is evaluated; between bus transactions "
         f"({100 * st.get('idle_clocks', 0) / st['cycles_evaluated']:.1f} % of the evaluated clocks here) "
-        f"by Verilator's posedge block specialised for the idle bus and the configuration at "
-        f"reset (fw/port/cosim/idle_gen.py: the bank's decode, hold muxes and the QEP filter "
-        f"divider folded away), otherwise by the full block: {us:.3f} µs per evaluated clock of "
-        f"wall time here ({us_cpu:.3f} µs of CPU time).  What is left per clock is the six QEP "
-        f"and six PWM channels' counters and decoders, ~2 400 instructions per evaluated clock "
-        f"by callgrind (docs/cosim.md, Speed); pass 1 adds {100 * st['pass1_cycles'] / cyc:.0f} % "
+        f"by Verilator's posedge block specialised for the idle bus, the configuration at "
+        f"reset and, while no encoder pin moves, every QEP channel at rest "
+        f"(fw/port/cosim/idle_gen.py: the bank's decode, hold muxes, the QEP filter divider and "
+        f"the at-rest QEP channels folded away; {100 * st.get('qep_rest_clocks', 0) / st['cycles_evaluated']:.1f} % "
+        f"of the clocks at level 3), otherwise by the full block: {us:.3f} µs per evaluated clock of "
+        f"wall time here ({us_cpu:.3f} µs of CPU time).  What is left per clock is mostly the six "
+        f"PWM channels' counters, compares and double-buffered configuration, ~1 770 instructions "
+        f"per evaluated clock by callgrind (docs/cosim.md, Speed); pass 1 adds {100 * st['pass1_cycles'] / cyc:.0f} % "
         f"(completed by the PWM's periodicity in {st['pass1_predicted']} of {st['ticks']} periods).  "
         f"Bit-identical logs to the full block (tests/rig/test_cosim.py) and to the reference "
         f"model (reset pin, public eval()).  One thread (one core), on a 2-core machine shared "

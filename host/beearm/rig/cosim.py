@@ -13,8 +13,7 @@ the Verilator configuration, the flags and the Verilator binary, like the plant'
 helpers (a file lock serialises concurrent builders).
 
     python -m beearm.rig.cosim [--force]     build (or check) fw-cosim, print its path
-    python -m beearm.rig.cosim --measure 200 [--idle 0|1|2] [--callgrind] [--exe PATH]
-                                              the speed figures of docs/cosim.md (Speed)
+(the speed figures of docs/cosim.md: ``python -m beearm.rig.cosim_speed``)
 """
 
 from __future__ import annotations
@@ -255,66 +254,13 @@ def replay_sil(trace: Path) -> dict:
     return out
 
 
-def measure(ticks: int, idle: int = 1, callgrind: bool = False, exe: Path | None = None) -> dict:
-    """The move of docs/cosim.md's speed table (arm at tick 2, joint 1 by 0.05 rad from tick
-    10) co-simulated for ``ticks`` ticks with ``exe`` (default: build()); ``idle`` as env()'s.
-    Returns the statistics' counters, simulated cycles per CPU second of fw-cosim and, with
-    ``callgrind``, valgrind's instruction count for the whole of fw-cosim per evaluated clock."""
-    import tempfile
-
-    from beearm.rig import experiments as E
-    from beearm.rig import hil
-
-    work = Path(tempfile.mkdtemp(prefix="cosim-measure-"))
-    exe = Path(exe).resolve() if exe else build()
-    run_exe = exe
-    if callgrind:
-        out = work / "callgrind.out"
-        run_exe = work / "fw-cosim-callgrind"
-        run_exe.write_text(f"#!/bin/sh\nexec valgrind --tool=callgrind --callgrind-out-file={out} {exe} \"$@\"\n")
-        run_exe.chmod(0o755)
-    spec = hil.RunSpec("cosim-measure", "fopid", E.HOME_Q, ticks,
-                       [hil.Command(2, "arm"), hil.Command(10, "traj_joint_move", ((0.05, -0.4, 0.0, -0.9, 0.0, 0.0),))])
-    # hil.run(controller="cosim") asks beearm.rig.cosim.build() for the executable (under
-    # ``python -m`` this module is __main__, not the one hil imported)
-    from beearm.rig import cosim as mod
-
-    saved = mod.build
-    mod.build = lambda *a, **k: run_exe
-    try:
-        r = hil.run(spec, controller="cosim", workdir=work / "run", cosim_env=env(idle={0: False, 1: True, 2: 2}[idle]))
-    finally:
-        mod.build = saved
-    st = r.meta["cosim"]
-    res = {k: st.get(k) for k in ("cycles", "cycles_evaluated", "idle_clocks", "rest_clocks", "qep_rest_clocks",
-                                  "process_cpu_s")}
-    res["M_cycles_per_cpu_s"] = round(st["cycles"] / st["process_cpu_s"] / 1e6, 3)
-    if callgrind:
-        m = re.search(r"^(?:summary|totals):\s*(\d+)", out.read_text(), re.M)
-        res["instructions"] = int(m.group(1))
-        res["instructions_per_evaluated_clock"] = round(int(m.group(1)) / st["cycles_evaluated"], 1)
-    return res
-
-
 def main(argv=None) -> int:
-
     ap = argparse.ArgumentParser(prog="python -m beearm.rig.cosim",
                                  description="Build the co-simulation executable and print its path.")
     ap.add_argument("--force", action="store_true", help="rebuild even when it is up to date")
     ap.add_argument("--reference", action="store_true",
                     help="build fw-cosim-ref (the core as the top, reset through its pin) instead")
-    ap.add_argument("--measure", type=int, metavar="TICKS",
-                    help="run docs/cosim.md's speed move for TICKS ticks and print its figures (JSON)")
-    ap.add_argument("--idle", type=int, choices=(0, 1, 2), default=1,
-                    help="with --measure: 0 full block, 1 all idle levels, 2 levels 1 and 2 only")
-    ap.add_argument("--callgrind", action="store_true", help="with --measure: under valgrind --tool=callgrind")
-    ap.add_argument("--exe", type=Path, help="with --measure: this fw-cosim instead of building one")
     args = ap.parse_args(argv)
-    if args.measure:
-        import json
-
-        print(json.dumps(measure(args.measure, args.idle, args.callgrind, args.exe)))
-        return 0
     t0 = time.monotonic()
     exe = build(force=args.force, reference=args.reference)
     vobj = VOBJ_REF if args.reference else VOBJ
