@@ -30,6 +30,18 @@ B = B_M + K_M K_b/R_a terms), control = terminal voltage limited to ±V_bus.  Co
 friction (motor F_M reflected: gear·F_M, plus the gearhead's) is the joint's
 ``frictionloss``; gearhead viscous loss the joint's ``damping``.
 
+Dry friction's constraint: MuJoCo's ``frictionloss`` is a soft constraint whose force may
+lie anywhere in [−F, F]; it is the value that drives q̇ towards 0 with the reference
+dynamics of ``solreffriction`` (time constant τ).  With MuJoCo's default τ = 20 ms, a drive
+that decelerates a sliding joint faster than that reference (a loop whose derivative turns
+each encoder count into a duty kick) gets a friction force *along* the motion — 38 % of the
+ticks of a joint-5 sweep at 0.05–0.2 rad/s, mean friction 0.25 F, with a tuned PID
+(docs/identification.md, "Why the excitation's loop matters"): not dry friction, and a
+tuner can exploit it.  ``FRICTION_SOLREF`` = 1 ms (2 timesteps, the stiffest MuJoCo advises
+for stability) makes the reference stiff enough that a sliding joint sees −F·sign(q̇) as a
+real gearhead does; 2 ms was not, under a PID tuned with Kd up to 5.8 (12 % of joint 5's
+sweep ticks along the motion, mean 0.76 F; tests/rig/test_identify.py holds < 1 %).
+
 Locks — each joint has an (inactive) equality constraint ``lock<i>`` holding it at
 ``eq_data[0]``; tests and single-axis experiments switch them on via ``data.eq_active``
 (``Plant.lock``).  solref 2 ms (4 timesteps; MuJoCo advises ≥ 2 for stability): stiff enough
@@ -55,6 +67,7 @@ ACTUATOR_NAMES = tuple(f"m{i + 1}" for i in range(N_JOINTS))
 LOCK_NAMES = tuple(f"lock{i + 1}" for i in range(N_JOINTS))
 BODY_NAMES = tuple(f"link{i + 1}" for i in range(N_JOINTS))
 EE_SITE = "ee"
+FRICTION_SOLREF = (0.001, 1.0)  # frictionloss reference: time constant 1 ms, damping ratio 1 (docstring)
 
 
 def joint_limits() -> np.ndarray:
@@ -185,7 +198,7 @@ def build_xml(
             f'{indent}  <inertial pos="{_v(com)}" mass="{_f(mass)}" fullinertia="{_v(full)}"/>',
             f'{indent}  <joint name="{JOINT_NAMES[i]}" type="hinge" axis="0 0 1" limited="true" '
             f'range="{_v(lim[i])}" damping="{_f(friction_scale * jp.gear_viscous)}" '
-            f'frictionloss="{_f(fric)}"/>',
+            f'frictionloss="{_f(fric)}" solreffriction="{_v(FRICTION_SOLREF)}"/>',
             f'{indent}  <geom type="cylinder" fromto="0 0 {_f(-jp.housing_length / 2)} 0 0 '
             f'{_f(jp.housing_length / 2)}" size="{_f(jp.housing_radius)}"/>',
         ]

@@ -13,32 +13,32 @@
     <geom name="pedestal" type="cylinder" fromto="0 0 -0.03 0 0 0" size="0.07"/>
     <body name="link1" pos="0.0 0.0 0.0" quat="1.0 0.0 0.0 0.0">
       <inertial pos="0.0 0.0 0.025699012410189584" mass="0.2815604755543798" fullinertia="0.0004798988070821822 0.0004798988070821822 0.0002604502836949036 0.0 0.0 0.0"/>
-      <joint name="j1" type="hinge" axis="0 0 1" limited="true" range="-2.9670597283903604 2.9670597283903604" damping="0.02" frictionloss="0.13892"/>
+      <joint name="j1" type="hinge" axis="0 0 1" limited="true" range="-2.9670597283903604 2.9670597283903604" damping="0.02" frictionloss="0.13892" solreffriction="0.001 1.0"/>
       <geom type="cylinder" fromto="0 0 -0.01 0 0 0.01" size="0.05"/>
       <geom type="capsule" fromto="0 0 0 0.0 0.0 0.11" size="0.025"/>
       <body name="link2" pos="0.0 0.0 0.11" quat="0.5000000000000001 -0.5 -0.4999999999999999 -0.5">
         <inertial pos="0.0 0.0 0.0" mass="0.55" fullinertia="0.00044458333333333334 0.00044458333333333334 0.00044000000000000007 0.0 0.0 0.0"/>
-        <joint name="j2" type="hinge" axis="0 0 1" limited="true" range="-2.181661564992912 2.181661564992912" damping="0.02" frictionloss="0.18167"/>
+        <joint name="j2" type="hinge" axis="0 0 1" limited="true" range="-2.181661564992912 2.181661564992912" damping="0.02" frictionloss="0.18167" solreffriction="0.001 1.0"/>
         <geom type="cylinder" fromto="0 0 -0.035 0 0 0.035" size="0.04"/>
         <body name="link3" pos="0.0 0.0 0.0" quat="0.7071067811865476 0.7071067811865475 0.0 0.0">
           <inertial pos="0.0 0.0 -0.19002093027238096" mass="0.5758773344440359" fullinertia="0.006893100253114488 0.006893100253114488 0.00018204783488547506 0.0 0.0 0.0"/>
-          <joint name="j3" type="hinge" axis="0 0 1" limited="true" range="-2.9670597283903604 2.9670597283903604" damping="0.015" frictionloss="0.12892"/>
+          <joint name="j3" type="hinge" axis="0 0 1" limited="true" range="-2.9670597283903604 2.9670597283903604" damping="0.015" frictionloss="0.12892" solreffriction="0.001 1.0"/>
           <geom type="cylinder" fromto="0 0 -0.015 0 0 0.015" size="0.025"/>
           <geom type="capsule" fromto="0 0 0 0.0 0.0 -0.265" size="0.015"/>
           <geom type="sphere" pos="0.0 0.0 -0.265" size="0.03"/>
           <body name="link4" pos="0.0 0.0 -0.265" quat="0.7071067811865476 -0.7071067811865475 0.0 0.0">
             <inertial pos="0.0 0.0 0.0" mass="0.25" fullinertia="0.00013125 0.00013125 0.0001125 0.0 0.0 0.0"/>
-            <joint name="j4" type="hinge" axis="0 0 1" limited="true" range="-2.705260340591211 2.705260340591211" damping="0.015" frictionloss="0.12892"/>
+            <joint name="j4" type="hinge" axis="0 0 1" limited="true" range="-2.705260340591211 2.705260340591211" damping="0.015" frictionloss="0.12892" solreffriction="0.001 1.0"/>
             <geom type="cylinder" fromto="0 0 -0.03 0 0 0.03" size="0.03"/>
             <body name="link5" pos="0.0 0.0 0.0" quat="0.7071067811865476 0.7071067811865475 0.0 0.0">
               <inertial pos="0.0 0.0 -0.16427366028266385" mass="0.3516936647803254" fullinertia="0.003308789265223957 0.003308789265223957 7.421818083197837e-05 0.0 0.0 0.0"/>
-              <joint name="j5" type="hinge" axis="0 0 1" limited="true" range="-2.181661564992912 2.181661564992912" damping="0.005" frictionloss="0.046"/>
+              <joint name="j5" type="hinge" axis="0 0 1" limited="true" range="-2.181661564992912 2.181661564992912" damping="0.005" frictionloss="0.046" solreffriction="0.001 1.0"/>
               <geom type="cylinder" fromto="0 0 -0.015 0 0 0.015" size="0.02"/>
               <geom type="capsule" fromto="0 0 0 0.0 0.0 -0.235" size="0.0125"/>
               <geom type="sphere" pos="0.0 0.0 -0.235" size="0.025"/>
               <body name="link6" pos="0.0 0.0 -0.235" quat="0.5000000000000001 -0.5 0.4999999999999999 0.5">
                 <inertial pos="0.06135459588428842 0.0 0.0" mass="0.4913753964150249" fullinertia="7.770278250603205e-05 0.00032001266142094975 0.00032126266142094975 0.0 0.0 0.0"/>
-                <joint name="j6" type="hinge" axis="0 0 1" limited="true" range="-3.0543261909900767 3.0543261909900767" damping="0.005" frictionloss="0.046"/>
+                <joint name="j6" type="hinge" axis="0 0 1" limited="true" range="-3.0543261909900767 3.0543261909900767" damping="0.005" frictionloss="0.046" solreffriction="0.001 1.0"/>
                 <geom type="cylinder" fromto="0 0 -0.015 0 0 0.015" size="0.02"/>
                 <geom type="capsule" fromto="0 0 0 0.07 0.0 0.0" size="0.01"/>
                 <geom type="sphere" pos="0.07 0.0 0.0" size="0.02"/>

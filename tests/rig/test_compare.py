@@ -230,6 +230,15 @@ def test_tiny_study_end_to_end(tmp_path):
             val_cases=short, test_cases=short, gains="joint", structure="feedforward")
     assert len(rerun) == 1 and rerun[0].startswith("pid-ga-s0")
     assert C.load_run(stale).box == C.search_box("pid", "joint", "feedforward")
+    # so is a cell on another plant or feedforward file
+    r0 = C.load_run(stale)
+    assert r0.setup == C.setup_fingerprint("feedforward") != C.setup_fingerprint("paper")
+    r0.setup = "0" * 16
+    C.save_run(r0, stale)
+    rerun.clear()
+    C.study(tmp_path, kinds=("pid",), methods=("ga",), seeds=range(1), budget=8, workers=1, log=rerun.append,
+            val_cases=short, test_cases=short, gains="joint", structure="feedforward")
+    assert len(rerun) == 1 and C.load_run(stale).setup == C.setup_fingerprint("feedforward")
 
 
 def test_cli_compare_reports_an_unreachable_scheduler_and_keeps_nothing_half_done(tmp_path, capsys, monkeypatch):

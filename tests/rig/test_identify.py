@@ -308,8 +308,25 @@ def test_sil_friction_back_emf_inertia_match_the_datasheet(sil):
     assert np.all(np.abs(f.ff("ff_c") / ds["ff_c"] - 1) < 0.05)  # the sliding level (stiction band apart)
     M = D.Dynamics(I.true_links(payload_scale=ps)).mass_matrix(np.array(I.SWEEP_POSE))
     ff_a = ds["ff_a"] + ds["ff_tau"] * np.diag(M)  # rotor + link inertia seen by the sweeps
-    tol = np.array([0.25, 0.25, 0.25, 0.25, 0.5, 0.25])
+    # the quick run's ramps excite the wrist's small inertia (≈ 0.0004-0.0007 duty·s²/rad)
+    # weakly next to its friction: J5 and J6 within 50 % (J6 read 35 % low on the 1 ms
+    # friction plant, whose friction switches sharply at the ramps); the full excitation
+    # gets every joint within 6 % (test_committed_feedforward_matches_the_datasheet)
+    tol = np.array([0.25, 0.25, 0.25, 0.25, 0.5, 0.5])
     assert np.all(np.abs(f.ff("ff_a") / ff_a - 1) < tol)
+
+
+def test_committed_feedforward_matches_the_datasheet():
+    """host/beearm/data/feedforward_mujoco.toml (the full excitation on the current plant,
+    its header's command) against the plant's own datasheet values: ff_v within 0.1 %,
+    ff_c within 1 %, ff_a (rotor + link inertia at the sweep pose) within 6 %.  A plant
+    change that leaves the file stale shows here without any run."""
+    ff = tomllib.loads((ROOT / "host/beearm/data/feedforward_mujoco.toml").read_text())["feedforward"]
+    ds = I.datasheet()
+    M = D.Dynamics(I.true_links()).mass_matrix(np.array(I.SWEEP_POSE))
+    assert np.all(np.abs(np.array(ff["ff_v"]) / ds["ff_v"] - 1) < 0.001)
+    assert np.all(np.abs(np.array(ff["ff_c"]) / ds["ff_c"] - 1) < 0.01)
+    assert np.all(np.abs(np.array(ff["ff_a"]) / (ds["ff_a"] + ds["ff_tau"] * np.diag(M)) - 1) < 0.06)
 
 
 @pytest.mark.slow
@@ -396,18 +413,20 @@ def test_sil_tuned_pid_excitation_follows_friction_on_joints_1_4(sil, sil_tuned)
 
 
 @pytest.mark.slow
-@pytest.mark.xfail(strict=True, reason="the plant, not the fit: under the tuned PID's joint-5/6 derivative chatter "
-                                       "MuJoCo's soft frictionloss pushes along the motion (docs/identification.md)")
 def test_sil_tuned_pid_excitation_follows_friction_on_joints_5_6(sil_tuned):
+    """Joints 5-6 too, since the plant's frictionloss reference is 1 ms
+    (beearm.sim.model.FRICTION_SOLREF): with MuJoCo's default 20 ms the tuned PID's
+    derivative chatter made the friction push along the motion and the change read 2.33 /
+    1.65 for 1.5 (docs/identification.md, "Why the excitation's loop matters")."""
     a, _, _, _ = sil_tuned["nominal"]
     b, _, fs, _ = sil_tuned["changed"]
     ratio = b.ff("ff_c") / a.ff("ff_c")
     assert np.all(np.abs(ratio[4:] - fs) < 0.15), ratio
 
 
-def _friction_along_motion(log_dir, joint, speeds=(0.05, 0.4)):
-    """Replay a sweep log on the Python plant (bit-exact with the fast plant's run) and
-    return the fraction of joint ``joint``'s sweep ticks at speeds|q̇| in ``speeds`` whose
+def _friction_along_motion(log_dir, joint, speeds=(0.05, 0.4), exact=True):
+    """Replay a sweep log on the Python plant (bit-exact with the fast plant's run unless
+    ``exact`` is False: a plant changed on purpose) and return the fraction of joint ``joint``'s sweep ticks at speeds|q̇| in ``speeds`` whose
     frictionloss force points along the motion (Coulomb friction never does) and the
     mean friction over its Coulomb level F."""
     import mujoco
@@ -427,7 +446,8 @@ def _friction_along_motion(log_dir, joint, speeds=(0.05, 0.4)):
         i = [i for i in range(d.nefc) if d.efc_type[i] == mujoco.mjtConstraint.mjCNSTR_FRICTION_DOF
              and d.efc_id[i] == joint]
         v[k + 1], f[k + 1] = d.qvel[joint], (d.efc_force[i[0]] if i else 0.0)
-    assert np.array_equal(d.qpos, q[end - 1])  # the replay is the run
+    if exact:
+        assert np.array_equal(d.qpos, q[end - 1])  # the replay is the run
     sel = np.zeros(end, bool)
     for a, b, _k, j in meta["windows"]:
         if j == joint:
@@ -438,12 +458,17 @@ def _friction_along_motion(log_dir, joint, speeds=(0.05, 0.4)):
 
 
 @pytest.mark.slow
-def test_sil_tuned_pid_chatter_unsaturates_the_plants_soft_friction(sil, sil_tuned):
-    """Why joints 5-6 differ: the tuned PID's Kd (1.03, 0.66 on the error, 100 Hz) turns each
-    encoder count into a 0.015 / 0.010 duty kick; the unconstrained acceleration then swings
-    past MuJoCo's frictionloss reference −b·q̇ (b ≈ 107 /s), and the constraint's force
-    points along the motion.  With the default loop it never does."""
-    along_t, mean_t = _friction_along_motion(sil_tuned["nominal"][3], 4)
-    along_d, mean_d = _friction_along_motion(sil["nominal"][3], 4)
-    assert along_d < 0.01 and mean_d > 0.99, (along_d, mean_d)
-    assert along_t > 0.15 and mean_t < 0.6, (along_t, mean_t)
+def test_sil_plant_friction_stays_dry_under_the_tuned_pids_chatter(sil, sil_tuned, monkeypatch):
+    """The tuned PID's Kd on the error turns each encoder count into a duty kick of a few
+    times ff_c on joints 5-6.  With the plant's 1 ms frictionloss reference the friction
+    force stays −F·sign(q̇) while the joint slides, under both loops (the replay is the
+    run).  The same duties on MuJoCo's default 20 ms reference (b ≈ 107 /s) push along the
+    motion in many ticks — the artefact FRICTION_SOLREF removes."""
+    for run in (sil_tuned, sil):
+        along, mean = _friction_along_motion(run["nominal"][3], 4)
+        assert along < 0.01 and mean > 0.99, (along, mean)
+    from beearm.sim import model
+
+    monkeypatch.setattr(model, "FRICTION_SOLREF", (0.02, 1.0))
+    along_soft, mean_soft = _friction_along_motion(sil_tuned["nominal"][3], 4, exact=False)
+    assert along_soft > 0.05 and mean_soft < 0.9, (along_soft, mean_soft)

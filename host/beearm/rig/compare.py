@@ -47,6 +47,7 @@ The verdict names a winner only where the Holm-adjusted p < α (0.05); otherwise
 
 from __future__ import annotations
 
+import hashlib
 import json
 import math
 import time
@@ -63,6 +64,7 @@ from beearm.optim import minimize
 from beearm.paths import DOCS
 from beearm.rig import experiments as E
 from beearm.rig import hil, metrics
+from beearm.sim import model
 from beearm.tuning import problem as tuning
 
 ALPHA = 0.05
@@ -188,6 +190,9 @@ class Run:
     # the search space the cell was tuned in, [[gene, lo, hi], ...]: a study resumes only the
     # cells of its own box (a widened box is a different experiment); [] in older results
     box: list = field(default_factory=list)
+    # fingerprint of what the numbers rest on besides the options (setup_fingerprint):
+    # a changed plant or feedforward file makes a saved cell another experiment; "" in older results
+    setup: str = ""
 
     @property
     def key(self) -> str:
@@ -214,7 +219,8 @@ def tune_and_measure(kind: str, method: str, seed: int, budget: int, criterion: 
     p = tuning.params(kind, res.x, gains, structure)
     image = tables.encode(tables.from_params(p))
     run = Run(kind, method, seed, budget, criterion, float(res.f), p, 0.0, gains, structure,
-              history=thin_history(res.history), box=search_box(kind, gains, structure))
+              history=thin_history(res.history), box=search_box(kind, gains, structure),
+              setup=setup_fingerprint(structure))
     run.validation = measure(kind, image, val_cases or validation_set(), workdir / run.key / "val", p)
     run.test = measure(kind, image, test_cases or test_set(), workdir / run.key / "test", p)
     run.wall_s = time.monotonic() - t0
@@ -224,6 +230,16 @@ def tune_and_measure(kind: str, method: str, seed: int, budget: int, criterion: 
 def search_box(kind: str, gains: str = "group", structure: str = "paper") -> list[list]:
     """The tuner's genes with their bounds, as a cell records them."""
     return [[g.name, float(g.lo), float(g.hi)] for g in tuning.space(kind, gains, structure)]
+
+
+def setup_fingerprint(structure: str = "paper") -> str:
+    """SHA-256 (16 hex digits) of the nominal plant's MJCF and, for structure
+    "feedforward", of the feedforward file every candidate carries: the cell's results
+    depend on both, and neither is among its options."""
+    h = hashlib.sha256(model.build_xml().encode())
+    if structure == "feedforward":
+        h.update(tuning.FEEDFORWARD_FILE.read_bytes())
+    return h.hexdigest()[:16]
 
 
 HISTORY_POINTS = 200  # rows of a run's stored convergence history (the first and last always kept)
@@ -291,6 +307,7 @@ def study(out: Path, kinds=KINDS, methods=METHODS, seeds=range(10), budget: int 
     parameters (e.g. smaller populations for a small budget); default the optimisers'."""
     out = Path(out)
     runs = []
+    setup = setup_fingerprint(structure)
     for seed in seeds:  # seed outermost: a study stopped early still has complete (kind, optimiser) blocks
         for kind in kinds:
             for method in methods:
@@ -298,7 +315,7 @@ def study(out: Path, kinds=KINDS, methods=METHODS, seeds=range(10), budget: int 
                 if path.exists():
                     r = load_run(path)
                     same = (r.budget, r.criterion, r.gains, r.structure) == (budget, criterion, gains, structure)
-                    if same and r.box == search_box(kind, gains, structure):
+                    if same and r.box == search_box(kind, gains, structure) and r.setup == setup:
                         runs.append(r)
                         continue
                 r = tune_and_measure(kind, method, int(seed), budget, criterion, workers, out / "work",
