@@ -30,21 +30,25 @@ def test_cosim_circle_within_tolerance_of_sil(tmp_path):
     # identical inputs give identical duties
     assert r["duty_history_same_max_counts"] == 0.0, r
     # where a joint's counts have agreed for the last 10 ticks its duty is near SIL's; not
-    # always within one PWM count with this table: its integral gains reach 100 (J2, J4), and
-    # an integrator keeps Ki·Σδ·Ts of every earlier count difference δ — measured 93.9 %
-    # within one count, at most 4.9 counts (docs/cosim.md)
+    # always within one PWM count with this table: its integral gains reach 224 (J3) and an
+    # integrator keeps Ki·Σδ·Ts of every earlier count difference δ, its Kd 2.8 (J2) with
+    # the fractional derivative's and the D filter's memory likewise — measured 93.4 %
+    # within one count, at most 10.3 counts (`make bench BENCH=cosim`, docs/benchmarks.md)
     assert r["duty_agree10_pairs"] > 1000 and r["duty_agree10_within1_pct"] >= 90.0, r
 
 
 @pytest.mark.slow
 @pytest.mark.skipif(os.environ.get("BEEARM_COSIM_CIRCLE") != "1", reason="opt-in: BEEARM_COSIM_CIRCLE=1 (~50 s)")
 def test_cosim_circle_short_memory_table_agrees_within_one_count(tmp_path):
-    """The same table with every integral gain capped at 2 (so the control law's memory of a
-    count difference fades within the 10-tick window): every duty whose joint's counts
-    agreed for the last 10 ticks is within one PWM count of SIL's (measured: 100 %, ≤ 0.46)."""
+    """The same table with every integral gain capped at 2 and every derivative gain at 0.5
+    (so the control law's memory of a count difference — the integrator's, the fractional
+    derivative's and the D filter's — fades within the 10-tick window): every duty whose
+    joint's counts agreed for the last 10 ticks is within one PWM count of SIL's (measured
+    2026-12-24: 100 %, ≤ 0.31 counts; with Ki capped alone 99.7 %, ≤ 1.45, Kd reaching 2.8)."""
     p = copy.deepcopy(tables.load_params(tables.TUNED_FILES["fopid"]))
     for j in p["joint"]:
         j["ki"] = min(j["ki"], 2.0)
+        j["kd"] = min(j["kd"], 0.5)
     r = cosim_compare.circle_vs_sil(tmp_path, table_image=tables.encode(tables.from_params(p)))
     assert r["table_ok"] and not r["faults"] and not r["faults_sil"]
     assert abs(r["cart_rms_diff_mm"]) <= RMS_TOL_MM, r

@@ -99,36 +99,29 @@ def test_per_joint_gains_decode_joint_by_joint():
 
 
 def test_committed_tables_sit_inside_the_boxes_and_their_bound_gains_are_known():
-    """The committed tables (`beearm compare`, engineer criterion, feedforward structure,
-    per-joint gains and bands) were tuned in the box of 2026-12-16 (kp ≤ 40, ki ≤ 100,
-    scale_e ≤ 64).  The genes that sat on that box's bounds are listed here and in
-    docs/abc.md: with the band limiting where the integrator acts the optimiser drove six
-    integral gains to ki = 100, PID J5 to kp = 40 and the fuzzy-PID's scale_e to 64 — the
-    box, not the criterion, stopped them.  The tuner's box is now wider on exactly those
-    bounds, so each of them lies strictly inside it, and a re-tune that leaves them there
-    says something about the criterion."""
-    tuned_kp_max, tuned_ki_max, tuned_scale_e_max = 40.0, 100.0, 64.0  # the box the tables were tuned in
-    assert tuning.KP_MAX > tuned_kp_max and tuning.KI_MAX > tuned_ki_max and tuning.SCALE_E_MAX > tuned_scale_e_max
+    """The committed tables (engineer criterion, feedforward structure, per-joint gains and
+    bands) lie in the tuner's box, and the genes that sit on one of its bounds are listed
+    here and in docs/abc.md, so that a re-tune that changes this is seen.  The box was
+    widened twice on 2026-12-24 where the tables had sat (ki 100, kp 40, scale_e 64, then
+    kd 2 and scale_e 256).  What is left: ki = 0.05 on PID J3, an integrator the tuner
+    switched off (the floor stands for "no integral action")."""
+    boxes = (("kp", 1.0, tuning.KP_MAX), ("ki", 0.05, tuning.KI_MAX), ("kd", tuning.KD_MIN, tuning.KD_MAX),
+             ("i_band", 0.003, 0.1))
     on_bound = set()
     for kind in tuning.KINDS:
         p = T.load_params(T.TUNED_FILES[kind])
         for j, g in enumerate(p["joint"]):
-            assert 1.0 <= g["kp"] <= tuned_kp_max and 0.05 <= g["ki"] <= tuned_ki_max
-            assert tuning.KD_MIN <= g["kd"] <= 2.0
-            assert 0.003 - 1e-9 <= g["i_band"] <= 0.1 + 1e-9
-            for name, lo, hi in (("kp", 1.0, tuned_kp_max), ("ki", 0.05, tuned_ki_max), ("kd", tuning.KD_MIN, 2.0),
-                                 ("i_band", 0.003, 0.1)):
+            for name, lo, hi in boxes:
+                assert lo * (1 - 1e-6) <= g[name] <= hi * (1 + 1e-6), (kind, j, name, g[name])
                 if math.isclose(g[name], lo, rel_tol=1e-6) or math.isclose(g[name], hi, rel_tol=1e-6):
                     on_bound.add((kind, j, name))
-            assert g["kp"] < tuning.KP_MAX and g["ki"] < tuning.KI_MAX  # inside the widened box
         if kind != "pid":
-            scale_e = p["defaults"]["fuzzy"]["scale_e"]
-            assert scale_e <= tuned_scale_e_max < tuning.SCALE_E_MAX
-            if math.isclose(scale_e, tuned_scale_e_max, rel_tol=1e-6):
-                on_bound.add((kind, None, "scale_e"))
-    assert on_bound == {("pid", 0, "ki"), ("pid", 1, "ki"), ("pid", 3, "ki"), ("pid", 4, "kp"),
-                        ("fuzzy_pid", 3, "ki"), ("fopid", 1, "ki"), ("fopid", 3, "ki"),
-                        ("fuzzy_pid", None, "scale_e")}, on_bound
+            fz = p["defaults"]["fuzzy"]
+            for name, lo, hi in (("scale_e", 1.0, tuning.SCALE_E_MAX), ("scale_de", 0.1, 4.0)):
+                assert lo * (1 - 1e-6) <= fz[name] <= hi * (1 + 1e-6), (kind, name, fz[name])
+                if math.isclose(fz[name], lo, rel_tol=1e-6) or math.isclose(fz[name], hi, rel_tol=1e-6):
+                    on_bound.add((kind, None, name))
+    assert on_bound == {("pid", 2, "ki")}, on_bound
 
 
 def test_skipped_mujoco_stages_change_nothing():

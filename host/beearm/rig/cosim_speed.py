@@ -15,9 +15,8 @@ import re
 import tempfile
 from pathlib import Path
 
-from beearm.rig import cosim
+from beearm.rig import cosim, hil
 from beearm.rig import experiments as E
-from beearm.rig import hil
 
 
 def measure(ticks: int, idle: int = 1, callgrind: bool = False, exe: Path | None = None) -> dict:

@@ -6,9 +6,9 @@ gene a box coordinate the optimisers search (``space(kind)`` lists them with bou
   lambda, mu        fractional orders λ ∈ [0.5, 1.5], μ ∈ [0.3, 1.2]      (FOPID only)
   log_kp_s, log_ki_s, log_kd_s   log10 of the shoulder (J1-J3) base gains
   log_kp_w, log_ki_w, log_kd_w   log10 of the wrist (J4-J6) base gains
-                    kp ∈ [1, 200] duty/rad, ki ∈ [0.05, 1000], kd ∈ [0.0005, 2]
+                    kp ∈ [1, 200] duty/rad, ki ∈ [0.05, 1000], kd ∈ [0.0005, 8]
                     (gains="joint": log_kp_1 … log_kd_6, one set per joint, 12 genes more)
-  log_scale_e, log_scale_de      log10 of the fuzzy input scalings, scale_e ∈ [1, 256] 1/rad,
+  log_scale_e, log_scale_de      log10 of the fuzzy input scalings, scale_e ∈ [1, 1024] 1/rad,
                     scale_de ∈ [0.1, 4] s/rad                            (fuzzy kinds)
   g_e, rho_e, g_de, rho_de       MF geometry per input (below)           (fuzzy kinds)
   L                 rule count, floor of a gene in [9, 50) → 9..49        (fuzzy kinds)
@@ -279,11 +279,13 @@ ROBUST_CASES = (("robust-a", 100, 1.3, 0.7), ("robust-b", 102, 0.7, 1.3))
 # ki 100 → 1000, scale_e 64 → 256): the tables `beearm compare` selected with integral
 # separation sat on ki = 100 on six joints, kp = 40 on PID J5 and scale_e = 64 — with the
 # band keeping the integrator to small errors a large Ki no longer costs overshoot, so the
-# box, not the criterion, stopped them.  Every bound stays far inside Q16.16 (32767) also
-# after the fuzzy rules' gain factors.
-KP_MAX, KI_MAX, KD_MIN, SCALE_E_MAX = 200.0, 1000.0, 0.0005, 256.0
+# box, not the criterion, stopped them.  And kd 2 → 8, scale_e 256 → 1024 the same day:
+# the first tables tuned in that box on the 2 ms friction plant sat on kd = 2 (PID J4,
+# fuzzy-PID J2, J3, FOPID J2) and scale_e = 256 (both fuzzy kinds).  Every bound stays far
+# inside Q16.16 (32767) also after the fuzzy rules' gain factors (≤ 1.4).
+KP_MAX, KI_MAX, KD_MIN, KD_MAX, SCALE_E_MAX = 200.0, 1000.0, 0.0005, 8.0, 1024.0
 _GAINS = [("log_kp", 0.0, math.log10(KP_MAX)), ("log_ki", math.log10(0.05), math.log10(KI_MAX)),
-          ("log_kd", math.log10(KD_MIN), math.log10(2.0))]
+          ("log_kd", math.log10(KD_MIN), math.log10(KD_MAX))]
 # The controller's structure around the tuned genes:
 #   paper        the paper's loop as the committed defaults have it: D on the measurement,
 #                no feedforward;
