@@ -47,6 +47,29 @@ def test_an_unfinished_study_says_how_far_it_is(tmp_path):
     assert C.verdict([]) == ["No verdict: no two controller kinds have a paired (optimiser, seed) block yet."]
 
 
+def test_a_stored_study_on_another_plant_says_so(tmp_path):
+    """`beearm demo` prints the committed study's verdict; when its cells ran on another
+    plant or feedforward file (or predate the fingerprint) the summary says so."""
+    import json
+
+    rng = np.random.default_rng(4)
+    runs = _runs({"pid": rng.lognormal(0, 0.3, (2, 3)), "fopid": rng.lognormal(0, 0.3, (2, 3))})
+    for r in runs:
+        r.setup = C.setup_fingerprint("paper")
+    path = tmp_path / "compare.json"
+    res = C.analyse(runs)
+    path.write_text(json.dumps(C._jsonable(res)))
+    assert C.stale_setup(res) is None and "note:" not in C.committed_summary(path)
+    for r in runs[:2]:
+        r.setup = "0" * 16
+    res = C.analyse(runs)
+    path.write_text(json.dumps(C._jsonable(res)))
+    assert "another plant" in C.committed_summary(path)
+    res.pop("setup")  # a study stored before the fingerprint
+    path.write_text(json.dumps(C._jsonable(res)))
+    assert "predate the plant fingerprint" in C.committed_summary(path)
+
+
 def test_a_planted_difference_is_found_and_named():
     rng = np.random.default_rng(1)
     base = rng.lognormal(0, 0.3, size=(2, 10))

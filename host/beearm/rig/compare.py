@@ -422,7 +422,7 @@ def analyse(runs: list[Run]) -> dict:
             "selected": selected, "verdict": verdict(ctrl), "alpha": ALPHA, "paper_claim": PAPER_CLAIM,
             "n_runs": len(runs), "budget": sorted({r.budget for r in runs}),
             "criterion": sorted({r.criterion for r in runs}), "structure": sorted({r.structure for r in runs}),
-            "gains": sorted({r.gains for r in runs})}
+            "gains": sorted({r.gains for r in runs}), "setup": sorted({r.setup for r in runs})}
 
 
 def _optimiser_tests(by: dict, kind: str, methods: list[str], value: Callable[[Run], float]) -> dict:
@@ -634,4 +634,21 @@ def committed_summary(path: Path = COMMITTED) -> str:
         lines.append(f"  {k}: {_fmt(a['median'])} [{_fmt(a['ci_low'])}, {_fmt(a['ci_high'])}] (n = {a['n']})")
     lines.append(f"  paper: {r['paper_claim']}")
     lines += [f"  {v}" for v in r["verdict"]]
+    stale = stale_setup(r)
+    if stale:
+        lines.append(f"  note: {stale}")
     return "\n".join(lines)
+
+
+def stale_setup(result: dict) -> str | None:
+    """Why a stored study's figures are not of the current plant and feedforward file
+    (None when every cell's fingerprint is the current one)."""
+    setups = set(result.get("setup") or [""])
+    current = {setup_fingerprint(s) for s in result.get("structure", ["paper"])}
+    if setups <= current:
+        return None
+    if "" in setups:
+        return ("this study's cells predate the plant fingerprint: they ran on an earlier plant or "
+                "feedforward file than the current one (docs/abc.md)")
+    return "this study's cells ran on another plant or feedforward file than the current one (docs/abc.md)"
+
