@@ -47,6 +47,22 @@ def test_an_unfinished_study_says_how_far_it_is(tmp_path):
     assert C.verdict([]) == ["No verdict: no two controller kinds have a paired (optimiser, seed) block yet."]
 
 
+def test_the_setup_fingerprint_moves_with_the_criterion_definition(monkeypatch):
+    """A cell is resumed only in its own setup: the fingerprint changes with the plant,
+    the feedforward file and — read through a reference score — the criterion's definition,
+    not only with its name."""
+    from beearm.sim import model
+    from beearm.tuning import problem as tuning
+
+    base = C.setup_fingerprint("feedforward", "engineer")
+    monkeypatch.setattr(tuning, "ENG_SPEC_WEIGHT", tuning.ENG_SPEC_WEIGHT * 2)
+    assert C.setup_fingerprint("feedforward", "engineer") != base
+    monkeypatch.undo()
+    assert C.setup_fingerprint("feedforward", "engineer") == base
+    monkeypatch.setattr(model, "FRICTION_SOLREF", (0.02, 1.0))
+    assert C.setup_fingerprint("feedforward", "engineer") != base
+
+
 def test_a_stored_study_on_another_plant_says_so(tmp_path):
     """`beearm demo` prints the committed study's verdict; when its cells ran on another
     plant or feedforward file (or predate the fingerprint) the summary says so."""
@@ -55,7 +71,7 @@ def test_a_stored_study_on_another_plant_says_so(tmp_path):
     rng = np.random.default_rng(4)
     runs = _runs({"pid": rng.lognormal(0, 0.3, (2, 3)), "fopid": rng.lognormal(0, 0.3, (2, 3))})
     for r in runs:
-        r.setup = C.setup_fingerprint("paper")
+        r.setup = C.setup_fingerprint("paper", "mse")
     path = tmp_path / "compare.json"
     res = C.analyse(runs)
     path.write_text(json.dumps(C._jsonable(res)))
@@ -256,6 +272,7 @@ def test_tiny_study_end_to_end(tmp_path):
     # so is a cell on another plant or feedforward file
     r0 = C.load_run(stale)
     assert r0.setup == C.setup_fingerprint("feedforward") != C.setup_fingerprint("paper")
+    assert C.setup_fingerprint("feedforward", "engineer") != C.setup_fingerprint("feedforward", "mse")
     r0.setup = "0" * 16
     C.save_run(r0, stale)
     rerun.clear()

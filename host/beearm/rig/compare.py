@@ -220,7 +220,7 @@ def tune_and_measure(kind: str, method: str, seed: int, budget: int, criterion: 
     image = tables.encode(tables.from_params(p))
     run = Run(kind, method, seed, budget, criterion, float(res.f), p, 0.0, gains, structure,
               history=thin_history(res.history), box=search_box(kind, gains, structure),
-              setup=setup_fingerprint(structure))
+              setup=setup_fingerprint(structure, criterion))
     run.validation = measure(kind, image, val_cases or validation_set(), workdir / run.key / "val", p)
     run.test = measure(kind, image, test_cases or test_set(), workdir / run.key / "test", p)
     run.wall_s = time.monotonic() - t0
@@ -232,13 +232,16 @@ def search_box(kind: str, gains: str = "group", structure: str = "paper") -> lis
     return [[g.name, float(g.lo), float(g.hi)] for g in tuning.space(kind, gains, structure)]
 
 
-def setup_fingerprint(structure: str = "paper") -> str:
-    """SHA-256 (16 hex digits) of the nominal plant's MJCF and, for structure
-    "feedforward", of the feedforward file every candidate carries: the cell's results
-    depend on both, and neither is among its options."""
+def setup_fingerprint(structure: str = "paper", criterion: str = "mse") -> str:
+    """SHA-256 (16 hex digits) of what a cell's numbers rest on besides its options: the
+    nominal plant's MJCF, for structure "feedforward" the feedforward file every candidate
+    carries, and — behaviourally — the training value ``criterion`` gives the firmware's
+    default PID table (repr, exact), which moves with the plant, the firmware core, the
+    criterion's definition and the training set, whatever in the code changed them."""
     h = hashlib.sha256(model.build_xml().encode())
     if structure == "feedforward":
         h.update(tuning.FEEDFORWARD_FILE.read_bytes())
+    h.update(repr(tuning.score_params(tables.load_params(tables.DEFAULT_FILES["pid"]), criterion)).encode())
     return h.hexdigest()[:16]
 
 
@@ -307,7 +310,7 @@ def study(out: Path, kinds=KINDS, methods=METHODS, seeds=range(10), budget: int 
     parameters (e.g. smaller populations for a small budget); default the optimisers'."""
     out = Path(out)
     runs = []
-    setup = setup_fingerprint(structure)
+    setup = setup_fingerprint(structure, criterion)
     for seed in seeds:  # seed outermost: a study stopped early still has complete (kind, optimiser) blocks
         for kind in kinds:
             for method in methods:
@@ -644,7 +647,8 @@ def stale_setup(result: dict) -> str | None:
     """Why a stored study's figures are not of the current plant and feedforward file
     (None when every cell's fingerprint is the current one)."""
     setups = set(result.get("setup") or [""])
-    current = {setup_fingerprint(s) for s in result.get("structure", ["paper"])}
+    current = {setup_fingerprint(s, c) for s in result.get("structure", ["paper"])
+               for c in result.get("criterion", ["mse"])}
     if setups <= current:
         return None
     if "" in setups:
