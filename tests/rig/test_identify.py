@@ -14,16 +14,17 @@ excitation, ≈ 2 × 125 s of plant time), docs/identification.md "Tolerances":
   (per joint, of that joint's RMS gravity torque) and 0.25 N·m max of MuJoCo's; the base
   parameters within 0.02 + 3 % of the model's;
 * ff_v within 3 % of the datasheet value, ff_c within 5 %, ff_a within 25 % of
-  ff_tau·(J_M·G² + M_jj at the sweep pose) (joint 5: 50 %);
+  ff_tau·(J_M·G² + M_jj at the sweep pose) (joints 5 and 6: 50 %); the committed full
+  identification (feedforward_mujoco.toml) within 0.1 % / 1 % / 6 %, without a run;
 * payload +0.5 kg at the tool and friction × 1.5: the identified change of g(q) within
   10 % RMS of the true change, ff_c × 1.5 ± 0.15, ff_v's change the datasheet's within
   1.5 % of ff_v (its viscous part, under 1 % of it, is at the edge of what the fit resolves).
 
 With the committed tuned PID as the excitation controller (two more quick runs): the
-friction change follows on joints 1-4 within the same tolerances; on joints 5-6 it does
-not (strict xfail), and a replay of its sweep on the Python plant shows why — the loop's
-derivative chatter puts MuJoCo's soft frictionloss out of saturation (docs/identification.md,
-"Why the excitation's loop matters").
+friction change follows on all six joints within the same tolerances, and a replay of its
+sweep on the Python plant holds why: with the plant's 1 ms frictionloss reference the loop's
+derivative chatter leaves the friction at −F·sign(q̇), where MuJoCo's default 20 ms pushed
+along the motion (docs/identification.md, "Why the excitation's loop matters").
 """
 
 from __future__ import annotations

@@ -305,9 +305,16 @@ def idle_set(stmts: list, candidates: set, widths: dict, start: dict | None = No
     """The greatest S within the candidates (name -> constant), see the module docstring.
     (``start``: where the search starts, else at 0.)"""
     s = {c: (start or {}).get(c, 0) for c in candidates if c not in FIXED}
+    return _greatest_fixed_point(s, lambda s: _assigned(stmts, {**FIXED, **s}, widths, []), "idle set")
+
+
+def _greatest_fixed_point(s: dict, assigned, what: str) -> dict:
+    """Shrink s (name -> value) until every member's assignments (``assigned(s)`` yields
+    (name, value) for the block run from s) all give its value; a member the block never
+    assigns keeps it.  Raises if that takes more than 100 rounds."""
     for _ in range(100):
         vals: dict = {}
-        for n, v in _assigned(stmts, {**FIXED, **s}, widths, []):
+        for n, v in assigned(s):
             vals.setdefault(n, set()).add(v)
         new = {}
         for c, k in s.items():
@@ -317,7 +324,7 @@ def idle_set(stmts: list, candidates: set, widths: dict, start: dict | None = No
         if new == s:
             return s
         s = new
-    raise RuntimeError("idle set: no fixed point")
+    raise RuntimeError(f"{what}: no fixed point")
 
 
 def _subst(expr: str, reads: dict) -> str:
@@ -512,20 +519,11 @@ def _assigned_fs(block: list, env: dict, widths: dict, bits: dict, pins: dict, l
 def _fix3(stmts: list, consts: dict, s: dict, widths: dict, bits: dict, pins: dict, local: set) -> dict:
     """The greatest fixed point within s (members) as idle_set's, with values masked to
     their C type, the pin statements valued by ``pins`` and the locals followed in order."""
-    for _ in range(100):
-        vals: dict = {}
+    def assigned(s):
         env = {k: v for k, v in {**consts, **s}.items() if k not in local}
-        for n, v in _assigned_fs(stmts, env, widths, bits, pins, local, []):
-            vals.setdefault(n, set()).add(v)
-        new = {}
-        for c, k in s.items():
-            vs = vals.get(c, {k})
-            if len(vs) == 1 and None not in vs:
-                new[c] = next(iter(vs))
-        if new == s:
-            return s
-        s = new
-    raise RuntimeError("level 3: no fixed point")
+        return _assigned_fs(stmts, env, widths, bits, pins, local, [])
+
+    return _greatest_fixed_point(s, assigned, "level 3")
 
 
 def _anf(t: tuple, pin: str) -> str:
