@@ -61,6 +61,10 @@ def test_the_setup_fingerprint_moves_with_the_criterion_definition(monkeypatch):
     assert C.setup_fingerprint("feedforward", "engineer") == base
     monkeypatch.setattr(model, "FRICTION_SOLREF", (0.02, 1.0))
     assert C.setup_fingerprint("feedforward", "engineer") != base
+    monkeypatch.undo()
+    # a target the reference table meets (its hinge reads 0 either way) still moves it
+    monkeypatch.setattr(tuning, "ENG_DU_RMS", tuning.ENG_DU_RMS * 2)
+    assert C.setup_fingerprint("feedforward", "engineer") != base
 
 
 def test_a_stored_study_on_another_plant_says_so(tmp_path):
@@ -149,6 +153,11 @@ def test_case_scores_are_the_targets_ratios():
     never = C.case_score({"overshoot_pct": 2.0, "settling_s": math.inf, "final_err_rad": 0.5e-3})
     late = C.case_score({"overshoot_pct": 2.0, "settling_s": 0.7, "final_err_rad": 0.5e-3})
     assert math.isfinite(never) and never > late > 1.0  # not settling is penalised, finitely
+    # duty chatter: free up to its 0.01 target on the worst joint, then its relative excess
+    calm = [0.004, 0.01, 0.002, 0.0, 0.003, 0.001]
+    assert C.case_score({"cart_rms_mm": 0.2, "duty_increment_rms": calm}) == pytest.approx(2.0)
+    assert C.case_score({"cart_rms_mm": 0.2, "duty_increment_rms": calm[:1] + [0.03] + calm[2:]}) == pytest.approx(4.0)
+    assert C.case_score({"cart_rms_mm": 0.3, "duty_increment_rms": [0.015] * 6}, robust=True) == pytest.approx(1.5)
 
 
 def test_the_sets_share_no_case_and_every_circle_is_reachable():

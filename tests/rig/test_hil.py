@@ -137,12 +137,12 @@ def test_demo_pipeline_on_a_short_circle(tmp_path, fw_exe):
         assert f"tuned by `beearm tune --kind {kind} " in index
     assert "NOT" not in index
     rows = [ln for ln in index.splitlines() if re.match(r"\| (PID|fuzzy-PID|ABC-fuzzy FOPID) \|", ln)]
-    # three tables: the summary (circle RMS/max next to the square wave's figures per
-    # joint), the circle's, the square wave's
+    # three tables: the summary (circle RMS/max and duty chatter per joint next to the
+    # square wave's figures per joint), the circle's, the square wave's
     assert [r.split("|")[1].strip() for r in rows] == ["PID", "fuzzy-PID", "ABC-fuzzy FOPID"] * 3
     for row in rows[:3]:
         cells = [c.strip() for c in row.split("|")[2:-2]]
-        assert len(cells) == 4 and all(len(c.split()) == 6 for c in cells[1:]), row  # J1–J6 each
+        assert len(cells) == 5 and all(len(c.split()) == 6 for c in cells[1:]), row  # J1–J6 each
     for row in rows[3:6]:
         nums = [float(x) for x in re.findall(r"-?\d+\.\d+", row)]
         assert len(nums) >= 14 and all(math.isfinite(x) for x in nums), row

@@ -21,15 +21,18 @@ excitation, ≈ 2 × 125 s of plant time), docs/identification.md "Tolerances":
   1.5 % of ff_v (its viscous part, under 1 % of it, is at the edge of what the fit resolves).
 
 With the committed tuned PID as the excitation controller (two more quick runs): the
-friction change follows on all six joints within the same tolerances, and a replay of its
-sweep on the Python plant holds why: with the plant's 1 ms frictionloss reference the loop's
-derivative chatter leaves the friction at −F·sign(q̇), where MuJoCo's default 20 ms pushed
-along the motion (docs/identification.md, "Why the excitation's loop matters").
+friction change follows on all six joints within the same tolerances.  A replay of the
+sweep of a PID whose derivative chatters (a fixture table, tests/rig/data/chattering_pid.toml:
+the tuned PID of before the criterion's chatter spec; one more quick run) on the Python
+plant holds why that matters: with the plant's 1 ms frictionloss reference the chatter
+leaves the friction at −F·sign(q̇), where MuJoCo's default 20 ms pushed along the motion
+(docs/identification.md, "Why the excitation's loop matters").
 """
 
 from __future__ import annotations
 
 import math
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -268,9 +271,20 @@ def sil(tmp_path_factory):
 
 @pytest.fixture(scope="module")
 def sil_tuned(tmp_path_factory):
-    """The same with the committed tuned PID (per-joint gains, Ki up to 100, integral
-    separation, D on the error, feedforward) as the excitation controller."""
+    """The same with the committed tuned PID (per-joint gains and derivative cut-offs,
+    integral separation, D on the error, feedforward) as the excitation controller."""
     return _identifications(tmp_path_factory, ROOT / "host/beearm/data/tuned_pid.toml", "tuned-")
+
+
+@pytest.fixture(scope="module")
+def sil_chatter(tmp_path_factory):
+    """The nominal quick excitation run by a PID whose derivative chatters (a fixture table:
+    the tuned PID of before the criterion's chatter spec)."""
+    kind, image = I.controller_table(Path(__file__).parent / "data" / "chattering_pid.toml")
+    d = tmp_path_factory.mktemp("chatter-nominal")
+    results = I.run_excitation(I.excitation("quick", kind=kind, table_image=image), d)
+    assert all(not r.meta["faults"] for r in results)
+    return d
 
 
 def _held_out():
@@ -416,9 +430,9 @@ def test_sil_tuned_pid_excitation_follows_friction_on_joints_1_4(sil, sil_tuned)
 @pytest.mark.slow
 def test_sil_tuned_pid_excitation_follows_friction_on_joints_5_6(sil_tuned):
     """Joints 5-6 too, since the plant's frictionloss reference is 1 ms
-    (beearm.sim.model.FRICTION_SOLREF): with MuJoCo's default 20 ms the tuned PID's
-    derivative chatter made the friction push along the motion and the change read 2.33 /
-    1.65 for 1.5 (docs/identification.md, "Why the excitation's loop matters")."""
+    (beearm.sim.model.FRICTION_SOLREF): with MuJoCo's default 20 ms the derivative chatter
+    of the PID then tuned (now the fixture table chattering_pid.toml) made the friction push
+    along the motion and the change read 2.33 / 1.65 for 1.5 (docs/identification.md, "Why the excitation's loop matters")."""
     a, _, _, _ = sil_tuned["nominal"]
     b, _, fs, _ = sil_tuned["changed"]
     ratio = b.ff("ff_c") / a.ff("ff_c")
@@ -459,17 +473,18 @@ def _friction_along_motion(log_dir, joint, speeds=(0.05, 0.4), exact=True):
 
 
 @pytest.mark.slow
-def test_sil_plant_friction_stays_dry_under_the_tuned_pids_chatter(sil, sil_tuned, monkeypatch):
-    """The tuned PID's Kd on the error turns each encoder count into a duty kick of a few
-    times ff_c on joints 5-6.  With the plant's 1 ms frictionloss reference the friction
-    force stays −F·sign(q̇) while the joint slides, under both loops (the replay is the
-    run).  The same duties on MuJoCo's default 20 ms reference (b ≈ 107 /s) push along the
-    motion in many ticks — the artefact FRICTION_SOLREF removes."""
-    for run in (sil_tuned, sil):
-        along, mean = _friction_along_motion(run["nominal"][3], 4)
+def test_sil_plant_friction_stays_dry_under_a_chattering_derivative(sil, sil_tuned, sil_chatter, monkeypatch):
+    """A PID whose Kd on the error turns each encoder count into a duty kick of a few times
+    ff_c on joint 5 (the fixture table).  With the plant's 1 ms frictionloss reference the
+    friction force stays −F·sign(q̇) while the joint slides, under it and under the default
+    and the committed tuned loops (the replay is the run).  The chattering duties on
+    MuJoCo's default 20 ms reference (b ≈ 107 /s) push along the motion in many ticks — the
+    artefact FRICTION_SOLREF removes."""
+    for log_dir in (sil_chatter, sil_tuned["nominal"][3], sil["nominal"][3]):
+        along, mean = _friction_along_motion(log_dir, 4)
         assert along < 0.01 and mean > 0.99, (along, mean)
     from beearm.sim import model
 
     monkeypatch.setattr(model, "FRICTION_SOLREF", (0.02, 1.0))
-    along_soft, mean_soft = _friction_along_motion(sil_tuned["nominal"][3], 4, exact=False)
+    along_soft, mean_soft = _friction_along_motion(sil_chatter, 4, exact=False)
     assert along_soft > 0.05 and mean_soft < 0.9, (along_soft, mean_soft)

@@ -255,7 +255,7 @@ def test_structure_feedforward_puts_the_identified_loop_in_every_candidate(tmp_p
     img = tables.encode(tables.from_params(p))
     t = tables.parse(img)
     assert all(j["controller"]["d_source"] == 0 for j in t.joints)
-    paper = tables.parse(tables.encode(tables.from_params(tuning.params("fopid", x[:-2]))))
+    paper = tables.parse(tables.encode(tables.from_params(tuning.params("fopid", x[:tuning.bounds("fopid")[0].size]))))
     assert all(j["controller"]["d_source"] == 1 for j in paper.joints)
     out = tmp_path / "ff.toml"
     tuning.write_params(out, "fopid", x, "test", structure="feedforward")
@@ -266,29 +266,37 @@ def test_structure_feedforward_puts_the_identified_loop_in_every_candidate(tmp_p
 
 @pytest.mark.parametrize("gains", tuning.GAIN_LAYOUTS)
 @pytest.mark.parametrize("kind", tuning.KINDS)
-def test_integral_separation_band_is_a_feedforward_gene(kind, gains, tmp_path):
+def test_integral_separation_band_and_derivative_cutoff_are_feedforward_genes(kind, gains, tmp_path):
     """structure "feedforward" appends one log10 i_band gene per group / joint (box
-    I_BAND_BOX, around the prototype's 0.02 rad); the written file carries each joint's
-    band and `beearm export` (tables.build) puts it into the image.  "paper" has exactly
-    the old genes and writes no band (i_band = 0 in the table)."""
+    I_BAND_BOX, 0.1–100 mrad around the prototype's 0.02 rad), then one log10 derivative cut-off
+    (D_CUTOFF_BOX, 5–250 Hz); the written file carries each joint's band and cut-off and
+    `beearm export` (tables.build) puts them into the image.  "paper" has exactly the old
+    genes and writes no band (i_band = 0 in the table) and the defaults' 100 Hz."""
     paper = tuning.space(kind, gains)
     ff = tuning.space(kind, gains, "feedforward")
     groups = ["s", "w"] if gains == "group" else [str(j + 1) for j in range(6)]
+    n = len(groups)
     assert ff[:len(paper)] == paper
-    assert [g.name for g in ff[len(paper):]] == [f"log_iband_{g}" for g in groups]
-    assert all((g.lo, g.hi) == (math.log10(0.003), math.log10(0.1)) for g in ff[len(paper):])
-    assert not any("iband" in g.name for g in paper)
+    assert [g.name for g in ff[len(paper):]] == [f"log_iband_{g}" for g in groups] + [f"log_dcut_{g}" for g in groups]
+    assert all((g.lo, g.hi) == (math.log10(0.0001), math.log10(0.1)) for g in ff[len(paper):len(paper) + n])
+    assert all((g.lo, g.hi) == (math.log10(5.0), math.log10(250.0)) for g in ff[len(paper) + n:])
+    assert not any("iband" in g.name or "dcut" in g.name for g in paper)
     lo, hi = tuning.bounds(kind, gains, "feedforward")
     x = lo + np.linspace(0.2, 0.8, lo.size) * (hi - lo)
     p = tuning.params(kind, x, gains, "feedforward")
     want = [round(10 ** x[len(paper) + groups.index(tuning._group_of(j, gains))], 6)
             for j in range(6)]
     assert [jd["i_band"] for jd in p["joint"]] == want
-    assert all(0.003 <= b <= 0.1 for b in want)
+    assert all(0.0001 <= b <= 0.1 for b in want)
     out = tmp_path / "ff.toml"
     tuning.write_params(out, kind, x, "test", gains, "feedforward")
     t = tables.parse(tables.build(out))
     assert [jt["controller"]["i_band"] for jt in t.joints] == [fx.to_q16(b) for b in want]
+    fc = [round(10 ** x[len(paper) + n + groups.index(tuning._group_of(j, gains))], 3) for j in range(6)]
+    assert [jd["d_cutoff_hz"] for jd in p["joint"]] == fc
+    # the firmware's low-pass coefficient, α = 1 − exp(−2π f Ts) in Q2.30 (tables.from_params)
+    assert [jt["controller"]["d_alpha"] for jt in t.joints] == \
+        [fx.to_q30(1.0 - math.exp(-2 * math.pi * f * tuning.TS)) for f in fc]
     pp = tuning.params(kind, x[:len(paper)], gains)
     assert all("i_band" not in jd for jd in pp["joint"]) and "i_band" not in pp["defaults"]
     assert all(jt["controller"]["i_band"] == 0 for jt in tables.from_params(pp).joints)

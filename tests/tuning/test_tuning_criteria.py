@@ -102,11 +102,12 @@ def test_committed_tables_sit_inside_the_boxes_and_their_bound_gains_are_known()
     """The committed tables (engineer criterion, feedforward structure, per-joint gains and
     bands) lie in the tuner's box, and the genes that sit on one of its bounds are listed
     here and in docs/abc.md, so that a re-tune that changes this is seen.  The box was
-    widened twice on 2026-12-24 where the tables had sat (ki 100, kp 40, scale_e 64, then
-    kd 2 and scale_e 256).  What is left: ki = 0.05 on PID J3, an integrator the tuner
-    switched off (the floor stands for "no integral action")."""
+    widened on 2026-12-24 where the tables had sat (ki 100, kp 40, scale_e 64, then kd 2
+    and scale_e 256, then with the chatter spec ki 1000 and i_band 3 mrad, then 1 mrad).
+    What is left: i_band = 0.1 rad on fuzzy-PID J1, the ceiling that stands for "no
+    separation" (a band wider than every step the specs are read on), with ki = 0.86 there."""
     boxes = (("kp", 1.0, tuning.KP_MAX), ("ki", 0.05, tuning.KI_MAX), ("kd", tuning.KD_MIN, tuning.KD_MAX),
-             ("i_band", 0.003, 0.1))
+             ("i_band", *tuning.I_BAND_BOX), ("d_cutoff_hz", *tuning.D_CUTOFF_BOX))
     on_bound = set()
     for kind in tuning.KINDS:
         p = T.load_params(T.TUNED_FILES[kind])
@@ -121,7 +122,7 @@ def test_committed_tables_sit_inside_the_boxes_and_their_bound_gains_are_known()
                 assert lo * (1 - 1e-6) <= fz[name] <= hi * (1 + 1e-6), (kind, name, fz[name])
                 if math.isclose(fz[name], lo, rel_tol=1e-6) or math.isclose(fz[name], hi, rel_tol=1e-6):
                     on_bound.add((kind, None, name))
-    assert on_bound == {("pid", 2, "ki")}, on_bound
+    assert on_bound == {("fuzzy_pid", 0, "i_band")}, on_bound
 
 
 def test_skipped_mujoco_stages_change_nothing():
@@ -266,3 +267,41 @@ def test_engineer_terms_are_non_negative_and_the_new_cases_count():
     for frac in (0.02, 0.3, 0.9):
         rb = tuning.engineer_terms(ctrl, bound=frac * r["value"], params=p)
         assert frac * r["value"] <= rb["value"] <= r["value"] and rb["pruned"] == (rb["value"] < r["value"])
+
+
+def test_increment_rms_reads_tick_rate_switching_and_not_a_smooth_duty():
+    """±a switching at the tick rate reads 2a; a ramp reads its slope; per column."""
+    rng = np.random.default_rng(7)
+    for _ in range(20):
+        a, slope, n = rng.uniform(0.001, 0.5), rng.uniform(-1e-3, 1e-3), int(rng.integers(10, 500))
+        sw = a * (-1.0) ** np.arange(n)
+        ramp = slope * np.arange(n)
+        got = tuning.response.increment_rms(np.column_stack([sw, ramp]))
+        assert got[0] == pytest.approx(2 * a, rel=1e-12) and got[1] == pytest.approx(abs(slope), rel=1e-9)
+
+
+def test_chatter_term_is_the_circles_duty_increment_hinged_at_its_target():
+    """The chatter term recomputed from the duties the bank drove on the three circle cases
+    (training, robust-a, robust-b), along the path after the hold: 10 · mean over the
+    circles of mean_j max(0, ΔU_j / 0.01 − 1); and the derivative filter is what it
+    sees — a lower cut-off on the same gains lowers every joint's ΔU."""
+    p = T.load_params(T.DATA / "identify_pid.toml")
+    ctrl = tuning.NativeCtrl.from_image(T.encode(T.from_params(p)))
+    r = tuning.engineer_terms(ctrl, params=p)
+    circles = [c for c in tuning.engineer_set() if c.name == "circle" or c.path == "circle"]
+    assert [c.name for c in circles] == ["circle", "robust-a", "robust-b"]
+    k0 = int(round(tuning.CIRCLE_HOLD / tuning.TS))
+    want = 0.0
+    for c in circles:
+        cc = ctrl if c.ff_seed is None else tuning.NativeCtrl.from_image(
+            T.encode(T.from_params(tuning.perturb_feedforward(p, c.ff_seed))))
+        _, _, _, u = tuning._run_keep(cc, c, "c")
+        du = np.sqrt(np.mean(np.diff(u[k0:], axis=0) ** 2, axis=0))
+        np.testing.assert_array_equal(du, r["duty_increment_rms"][c.name])
+        want += 10 * np.mean(np.maximum(0, du / 0.01 - 1)) / 3
+    assert r["chatter"] == pytest.approx(want, rel=1e-12)
+    slow = T.load_params(T.DATA / "identify_pid.toml")
+    for jd in slow["joint"]:
+        jd["d_cutoff_hz"] = 20.0
+    rs = tuning.engineer_terms(tuning.NativeCtrl.from_image(T.encode(T.from_params(slow))), params=slow)
+    assert np.all(rs["duty_increment_rms"]["circle"] < r["duty_increment_rms"]["circle"])

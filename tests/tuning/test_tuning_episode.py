@@ -145,5 +145,5 @@ def test_c_episode_is_bit_identical_on_the_engineers_cases(name):
     """The engineer's added cases (issue #13): a longer raw-step case and a circle on a plant
     with payload and friction changed — the C episode equals the Python reference there too."""
     case = next(c for c in tuning.engineer_set() if c.name == name)
-    ctrl = NativeCtrl(tuning.decode("fopid", _agent("fopid", np.full(17, 0.6), "feedforward"), structure="feedforward"))
+    ctrl = NativeCtrl(tuning.decode("fopid", _agent("fopid", np.full(tuning.bounds("fopid", structure="feedforward")[0].size, 0.6), "feedforward"), structure="feedforward"))
     assert tuning._episode_c(ctrl, case) == tuning._episode(ctrl, case)

@@ -25,7 +25,10 @@ case in the validation set the selection could not prefer the tables that tolera
 
 Score of one run on a set (dimensionless, lower is better; 1 = "on target" on average):
 the mean over the set's cases of the case's normalised error — a circle: Cartesian RMS
-/ 0.1 mm, a robustness case (plant changed or feedforward off): RMS / 0.3 mm; a square
+/ 0.1 mm, a robustness case (plant changed or feedforward off): RMS / 0.3 mm, each plus
+the duty chatter's excess over its target, max(0, max_j ΔU_j / 0.01 − 1) with ΔU_j the RMS
+of joint j's tick-to-tick duty change over the run (the engineer criterion's spec; 0 for
+a table that meets it, and for cells stored before it was measured); a square
 wave: the mean of overshoot / 2 %, 2 % settling time / 0.3 s and final error / 0.5 mrad (each the worst joint) — the targets of issue #13; a joint that does not
 settle within its hold counts as settling in SETTLING_CAP_S = 1 s (longer than any hold),
 so "never settles" is a large but finite penalty that still orders tables.  A run that
@@ -78,6 +81,7 @@ PAPER_CLAIM = "ABC-fuzzy FOPID tracks better than fuzzy-PID, which tracks better
 CIRCLE_RMS_MM = 0.1
 ROBUST_RMS_MM = 0.3  # the target of a robustness case (plant changed or feedforward off)
 OVERSHOOT_PCT, SETTLING_S, FINAL_ERR_RAD = 2.0, 0.3, 0.5e-3
+DUTY_INCREMENT_RMS = tuning.ENG_DU_RMS  # duty chatter target, the engineer criterion's
 SETTLING_CAP_S = 1.0  # a joint not settled within its hold counts as this (longer than any hold)
 
 Q_VAL = (0.3, -0.5, 0.1, -1.0, 0.2, -0.2)  # rad: validation start pose
@@ -135,7 +139,8 @@ def case_score(m: dict, robust: bool = False) -> float:
     if m.get("fault") or m.get("faults"):
         return math.inf
     if "cart_rms_mm" in m:
-        return m["cart_rms_mm"] / (ROBUST_RMS_MM if robust else CIRCLE_RMS_MM)
+        chatter = max(0.0, max(m.get("duty_increment_rms", [0.0])) / DUTY_INCREMENT_RMS - 1.0)
+        return m["cart_rms_mm"] / (ROBUST_RMS_MM if robust else CIRCLE_RMS_MM) + chatter
     return (m["overshoot_pct"] / OVERSHOOT_PCT + min(m["settling_s"], SETTLING_CAP_S) / SETTLING_S
             + m["final_err_rad"] / FINAL_ERR_RAD) / 3.0
 
@@ -237,11 +242,15 @@ def setup_fingerprint(structure: str = "paper", criterion: str = "mse") -> str:
     nominal plant's MJCF, for structure "feedforward" the feedforward file every candidate
     carries, and — behaviourally — the training value ``criterion`` gives the firmware's
     default PID table (repr, exact), which moves with the plant, the firmware core, the
-    criterion's definition and the training set, whatever in the code changed them."""
+    criterion's definition and the training set, whatever in the code changed them — and
+    the criterion's constants (``tuning.criterion_constants``): a hinged term the reference
+    table meets (its duty chatter) reads 0 whatever its target, so the score alone would
+    not see that target move."""
     h = hashlib.sha256(model.build_xml().encode())
     if structure == "feedforward":
         h.update(tuning.FEEDFORWARD_FILE.read_bytes())
     h.update(repr(tuning.score_params(tables.load_params(tables.DEFAULT_FILES["pid"]), criterion)).encode())
+    h.update(repr(tuning.criterion_constants(criterion)).encode())
     return h.hexdigest()[:16]
 
 

@@ -28,6 +28,9 @@ Window: from the motion command's tick (``meta["motion_tick"]``) to the end of t
   electrical energy delivered, Σ_k Σ_j V_bus·duty_j·i_j·Ts (J; braking returns show
   as negative contributions).
 * Time in saturation: share of window ticks with any |duty_j| ≥ 0.99 (%).
+* Duty chatter: per joint the RMS of the duty's tick-to-tick change over the window
+  (``beearm.tuning.response.increment_rms``; the engineer criterion's target on its
+  circles is 0.01 per tick).
 * Circle (Cartesian) tracking: RMS and max of |e_k| in mm, above.
 * Faults: any tick with the supervisor in FAULT (the run then measures a stopped arm).
 """
@@ -83,6 +86,7 @@ def common(log: dict, meta: dict) -> dict:
     return {
         "joint_rms_rad": [float(x) for x in np.sqrt(np.nanmean(err ** 2, axis=0))],
         "effort_rms": float(np.sqrt(np.mean(np.sum(duty ** 2, axis=1)))),
+        "duty_increment_rms": [float(x) for x in R.increment_rms(duty)],
         "energy_j": float(np.sum(v_bus * duty * log["current"][w]) * ts),
         "saturation_pct": float(100.0 * np.mean(np.any(np.abs(duty) >= SAT_LEVEL, axis=1))),
         "fault": bool(np.any(st == 2)),

@@ -261,9 +261,9 @@ def summary_table(circle: list[RunResult], square: list[RunResult]) -> str:
     """Per controller: the circle's Cartesian RMS / max next to the square wave's overshoot,
     2 % settling time and final error per joint (what ``beearm demo`` prints first)."""
     sq = {r.spec.kind: M.metrics(r.log, r.meta) for r in square}
-    rows = ["| controller | circle RMS / max (mm) | overshoot J1–J6 (%) | settling J1–J6 (s) "
-            "| final error J1–J6 (mrad) | faults |",
-            "| --- | --- | --- | --- | --- | --- |"]
+    rows = ["| controller | circle RMS / max (mm) | circle duty Δ RMS J1–J6 (duty/tick) | overshoot J1–J6 (%) "
+            "| settling J1–J6 (s) | final error J1–J6 (mrad) | faults |",
+            "| --- | --- | --- | --- | --- | --- | --- |"]
     for r in circle:
         c = M.metrics(r.log, r.meta)
         m = sq.get(r.spec.kind)
@@ -271,6 +271,7 @@ def summary_table(circle: list[RunResult], square: list[RunResult]) -> str:
             continue
         pj = m["per_joint"]
         rows.append(f"| {LABEL[r.spec.kind]} | {_f(c['cart_rms_mm'])} / {_f(c['cart_max_mm'])} | "
+                    + " ".join(_f(x, 3) for x in c["duty_increment_rms"]) + " | "
                     + _joints(pj, "overshoot_pct", lambda x: _f(x, 1)) + " | "
                     + _joints(pj, "settling_s", lambda x: _f(x, 3)) + " | "
                     + _joints(pj, "final_err_rad", lambda x: f"{1000 * x:.2f}") + " | "
@@ -348,7 +349,8 @@ def write_report(out: Path, *, circle: list[RunResult], square: list[RunResult] 
     if circle and square:
         md += ["## Summary", "", "Circle tracking next to the square wave's step figures per joint "
                "(definitions: `beearm.rig.metrics`; targets of the engineer criterion, docs/abc.md: circle "
-               "RMS 0.1 mm, overshoot ≤ 2 %, 2 % settling ≤ 0.3 s, final error ≤ 0.5 mrad).", "",
+               "RMS 0.1 mm, duty chatter (RMS of the tick-to-tick duty change) ≤ 0.01, overshoot ≤ 2 %, "
+               "2 % settling ≤ 0.3 s, final error ≤ 0.5 mrad).", "",
                summary_table(circle, square), ""]
     if circle:
         md += _circle_section(circle, out, render)

@@ -6,7 +6,7 @@ gene a box coordinate the optimisers search (``space(kind)`` lists them with bou
   lambda, mu        fractional orders λ ∈ [0.5, 1.5], μ ∈ [0.3, 1.2]      (FOPID only)
   log_kp_s, log_ki_s, log_kd_s   log10 of the shoulder (J1-J3) base gains
   log_kp_w, log_ki_w, log_kd_w   log10 of the wrist (J4-J6) base gains
-                    kp ∈ [1, 200] duty/rad, ki ∈ [0.05, 1000], kd ∈ [0.0005, 8]
+                    kp ∈ [1, 200] duty/rad, ki ∈ [0.05, 5000], kd ∈ [0.0005, 8]
                     (gains="joint": log_kp_1 … log_kd_6, one set per joint, 12 genes more)
   log_scale_e, log_scale_de      log10 of the fuzzy input scalings, scale_e ∈ [1, 1024] 1/rad,
                     scale_de ∈ [0.1, 4] s/rad                            (fuzzy kinds)
@@ -14,16 +14,32 @@ gene a box coordinate the optimisers search (``space(kind)`` lists them with bou
   L                 rule count, floor of a gene in [9, 50) → 9..49        (fuzzy kinds)
   log_iband_s, log_iband_w       log10 of the integral-separation band i_band (rad) of the
                     shoulder / wrist joints (gains="joint": log_iband_1 … log_iband_6),
-                    i_band ∈ [0.003, 0.1] rad               (structure "feedforward" only, last)
+                    i_band ∈ [0.0001, 0.1] rad              (structure "feedforward" only)
+  log_dcut_s, log_dcut_w         log10 of the derivative low-pass cut-off d_cutoff_hz
+                    (gains="joint": log_dcut_1 … log_dcut_6), f_c ∈ [5, 250] Hz
+                                                                (structure "feedforward" only, last)
+
+Derivative cut-off (the table's ``d_cutoff_hz``, α = 1 − exp(−2π f_c Ts) of the D term's
+first-order low-pass): tuned because the engineer criterion's chatter spec (below) makes
+the D term's noise gain a constraint, and the cut-off trades that noise against the
+phase lead the damping needs — the textbook's filtered derivative N, with Kd alone the
+tuner could only give up damping.  The box runs from 5 Hz (a 32 ms time constant, a tenth
+of the 0.3 s settling target: below it the D term's lead is gone where the steps need it)
+to 250 Hz (α = 0.79, half the 500 Hz Nyquist rate: above it the filter hardly filters);
+log-scaled around the defaults' 100 Hz.  Structure "paper" keeps the defaults' fixed 100 Hz.
 
 Integral-separation band (the controller table's ``i_band``, docs/control.md "Integral
 separation"): the integrator integrates e only while |e| ≤ i_band.  The box is centred
 (geometrically) on the prototype's 0.02 rad that met every target of issue #13 with R2B
 (docs/abc.md) and is log-scaled because what matters is the band's ratio to the errors it
-separates, which span decades: below, 3 mrad is 6× the 0.5 mrad final-error spec and
-above the errors the integrator must keep integrating to reject a 20 % feedforward error
-(≲ 1 mrad on the robustness circles, 0.3 mm at ≈ 0.5 m reach ≈ 0.6 mrad), so the band
-never switches the integrator off in steady tracking; above, 0.1 rad stays below the
+separates, which span decades: below, 0.1 mrad is 5 encoder counts (20 µrad each), where
+the band would sit inside the quantisation and the friction limit cycle and stop meaning
+anything — far below the 0.5 mrad final-error spec and the errors a 20 % feedforward error
+leaves on the robustness circles (≲ 1 mrad), so a narrow band may switch the integrator
+off in tracking, which the training set's robust circles then charge.  The floor was
+3 mrad until 2026-12-24, then 1 mrad: the first tables tuned with the chatter spec sat
+on 3 mrad on three joints (PID J2 with ki at its ceiling: a strong integrator held to a
+narrow band), the next on 1 mrad on three joints; above, 0.1 rad stays below the
 steps the specs are read on (lstep 0.12 rad, the test's square wave 0.15 rad and the
 step case's 0.25–0.4 rad), so a raw step's rise is always separated — a band wider than
 the step would be the unseparated integrator (i_band = 0), which the paper structure
@@ -133,7 +149,7 @@ training set above and three more cases (``engineer_set``; eq. 13 and ITAE do no
                makes its gravity error worse (the corners where the test is missed).  The
                test changes the plant by ×0.5 / ×1.5 on the demo circle.
 
-  J = tracking + overshoot + settling + final + windup + robust + effort     (dimensionless)
+  J = tracking + overshoot + settling + final + windup + robust + chatter + effort   (dimensionless)
     tracking  = RMS_k |J_p(q*_k)·(q*_k − q(k + 1))| / 0.1 mm   circle case from the end of its
                 0.15 s hold (the path itself), the Cartesian error to first order (position
                 Jacobian of the target path, central differences of fk, once per process:
@@ -150,6 +166,9 @@ training set above and three more cases (``engineer_set``; eq. 13 and ITAE do no
     robust    = 10 · mean_{robust-a, robust-b} max(0, RMS_c / 0.3 mm − 1)   RMS as tracking's
                 = (10/3) · mean_c max(0, RMS_c / 0.1 mm − 3): tracking's normalisation, hinged at
                 the issue's 0.3 mm robustness target
+    chatter   = 10 · mean_{circle, robust-a, robust-b} mean_j max(0, ΔU_c,j / 0.01 − 1)
+                ΔU_c,j = RMS_k (u_j(k) − u_j(k − 1)) along the path (from the end of the hold, as
+                tracking; ``response.increment_rms``), duty per tick
     effort    = mean_{k,j} u_j(k)² / 0.5²                        all cases, u the applied duty (1 = full)
 
 Why this shape and these weights.  The targets are the issue's (circle RMS 0.1 mm,
@@ -180,7 +199,15 @@ docs/abc.md measures it): no gain table of that sweep meets both, and the criter
 trades the two misses at the same weight — it reports the conflict, it cannot remove it.  Windup has target 0, so it is not
 hinged; it is normalised by the settling target.  Effort is a mean square (additive over
 cases, like every other term, for early termination) with weight 1 at a 0.5 duty RMS: a
-tie-breaker against chattering or bang-bang solutions, not a trade against the specs.
+tie-breaker against bang-bang solutions, not a trade against the specs — and blind to
+chatter: a duty switching ±0.05 at the tick rate adds 0.0025 to the mean square.  Chatter
+is therefore its own spec (added 2026-12-24, after the tables tuned without it switched
+±0.08–0.09 duty at the tick rate on the demo circle, docs/abc.md): the RMS of the duty's
+tick-to-tick change on the circles, where the reference is smooth and the intended duty
+moves by ≪ 0.001 per tick, so what is read is the encoder's 20 µrad quantisation through
+the derivative.  Target 0.01 per tick (a ±0.5 % tick-rate switching: inaudible current
+ripple, no gear rattle), a hinge of weight 10 like the other specs; read on the circles
+only because a set-point step's first ticks legitimately move the duty by far more.
 Not included: the steps' rise (the settling spec bounds it), a separate disturbance-peak
 spec (no target was given; its recovery is in the final error), the circle's max error
 (the RMS bounds it in practice: max/RMS ≈ 2–2.6 on the test circles).
@@ -282,8 +309,10 @@ ROBUST_CASES = (("robust-a", 100, 1.3, 0.7), ("robust-b", 102, 0.7, 1.3))
 # box, not the criterion, stopped them.  And kd 2 → 8, scale_e 256 → 1024 the same day:
 # the first tables tuned in that box on the 2 ms friction plant sat on kd = 2 (PID J4,
 # fuzzy-PID J2, J3, FOPID J2) and scale_e = 256 (both fuzzy kinds).  Every bound stays far
-# inside Q16.16 (32767) also after the fuzzy rules' gain factors (≤ 1.4).
-KP_MAX, KI_MAX, KD_MIN, KD_MAX, SCALE_E_MAX = 200.0, 1000.0, 0.0005, 8.0, 1024.0
+# inside Q16.16 (32767) also after the fuzzy rules' gain factors (≤ 1.4).  And ki 1000 →
+# 5000 later that day, with the chatter spec and the derivative cut-off genes: the PID
+# tuned then sat on ki = 1000 on J2 with its band on the 3 mrad floor (lowered to 1 mrad).
+KP_MAX, KI_MAX, KD_MIN, KD_MAX, SCALE_E_MAX = 200.0, 5000.0, 0.0005, 8.0, 1024.0
 _GAINS = [("log_kp", 0.0, math.log10(KP_MAX)), ("log_ki", math.log10(0.05), math.log10(KI_MAX)),
           ("log_kd", math.log10(KD_MIN), math.log10(KD_MAX))]
 # The controller's structure around the tuned genes:
@@ -314,7 +343,8 @@ class Gene:
     hi: float
 
 
-I_BAND_BOX = (0.003, 0.1)  # rad: the integral-separation band's box (docstring), log-scaled
+I_BAND_BOX = (0.0001, 0.1)  # rad: the integral-separation band's box (docstring), log-scaled
+D_CUTOFF_BOX = (5.0, 250.0)  # Hz: the derivative low-pass cut-off's box (docstring), log-scaled
 
 
 def space(kind: str, gains: str = "group", structure: str = "paper") -> list[Gene]:
@@ -336,6 +366,7 @@ def space(kind: str, gains: str = "group", structure: str = "paper") -> list[Gen
               Gene("L", 9.0, 49.999)]
     if structure == "feedforward":
         g += [Gene(f"log_iband_{grp}", math.log10(I_BAND_BOX[0]), math.log10(I_BAND_BOX[1])) for grp in _groups(gains)]
+        g += [Gene(f"log_dcut_{grp}", math.log10(D_CUTOFF_BOX[0]), math.log10(D_CUTOFF_BOX[1])) for grp in _groups(gains)]
     return g
 
 
@@ -425,6 +456,7 @@ def params(kind: str, x, gains: str = "group", structure: str = "paper") -> dict
         d["d_source"] = "error"
         for j, jo in enumerate(joints):
             jo["i_band"] = round(10 ** v[f"log_iband_{_group_of(j, gains)}"], 6)
+            jo["d_cutoff_hz"] = round(10 ** v[f"log_dcut_{_group_of(j, gains)}"], 3)
         out["feedforward"] = copy.deepcopy(_feedforward_section())
     return out
 
@@ -762,7 +794,18 @@ ENG_WINDUP_REF_S = 0.3       # windup (target 0 s) scores its share of the settl
 ENG_SPEC_WEIGHT = 10.0       # weight of a spec's relative excess (per joint, averaged)
 ENG_EFFORT_REF = 0.5         # duty whose mean square scores 1 in the effort term
 ENG_EFFORT_WEIGHT = 1.0
-ENG_TERMS = ("tracking", "overshoot", "settling", "final", "effort", "windup", "robust")
+ENG_DU_RMS = 0.01            # target: RMS of the duty's tick-to-tick change on the circles, duty (1 = full)
+ENG_TERMS = ("tracking", "overshoot", "settling", "final", "effort", "windup", "robust", "chatter")
+
+
+def criterion_constants(criterion: str) -> tuple:
+    """The named constants of a criterion's definition, (name, value) sorted: what a study
+    fingerprints besides a reference score (beearm.rig.compare.setup_fingerprint)."""
+    if criterion not in CRITERIA:
+        raise ValueError(f"criterion must be one of {CRITERIA}, not {criterion!r}")
+    if criterion != "engineer":
+        return ()
+    return tuple(sorted((k, v) for k, v in globals().items() if k.startswith("ENG_")))
 
 
 def _hinge(r) -> np.ndarray:
@@ -806,6 +849,12 @@ def _circle_rms_mm(case: Case, q: np.ndarray) -> float:
     return float(np.sqrt(np.mean(np.sum(ec * ec, axis=1))))
 
 
+def duty_increment_rms(case: Case, u: np.ndarray) -> np.ndarray:
+    """Per joint the RMS of u(k) − u(k − 1) along a circle case's path (from the end of its
+    hold, as the tracking figure), in duty (1 = full) per tick."""
+    return response.increment_rms(u[int(round(CIRCLE_HOLD / TS)):])
+
+
 def _lstep_figures(case: Case, q: np.ndarray, u: np.ndarray) -> dict:
     """Per joint the worst over its steps (as beearm.rig.metrics reports the square wave),
     each step's window running to the next step: overshoot %, settling s (not settled
@@ -833,12 +882,13 @@ def engineer_terms(ctrl, engine: str = "c", bound: float = math.inf, cases=None,
         raise ValueError("the engineer criterion needs the step, circle and disturbance cases")
     n_all = 6 * sum(c.ticks for c in cases)
     n_rob = sum(c.ff_seed is not None or c.plant != (1.0, 1.0) for c in cases)
+    n_circ = sum(c.path == "circle" or c.name == "circle" for c in cases)
     t = {k: 0.0 for k in ENG_TERMS}
     fe_step = np.zeros(6)
     fe = np.zeros(6)
     final_l = 0.0
     u2 = 0.0
-    out = {"pruned": False, "robust_rms_mm": {}}
+    out = {"pruned": False, "robust_rms_mm": {}, "duty_increment_rms": {}}
     for i, case in enumerate(cases):
         c = ctrl
         if case.ff_seed is not None and (params is None or "feedforward" in params):
@@ -848,6 +898,10 @@ def engineer_terms(ctrl, engine: str = "c", bound: float = math.inf, cases=None,
         _, _, q, u = _run_keep(c, case, engine)
         u2 += float(np.sum(u * u))
         t["effort"] = ENG_EFFORT_WEIGHT * (u2 / n_all) / (ENG_EFFORT_REF ** 2)
+        if case.name == "circle" or case.path == "circle":  # the smooth references: what moves is noise
+            du = duty_increment_rms(case, u)
+            t["chatter"] += ENG_SPEC_WEIGHT * float(np.mean(_hinge(du / ENG_DU_RMS))) / n_circ
+            out["duty_increment_rms"][case.name] = du
         if case.name == "step":
             at = int(round(STEP_AT / TS))
             tt = np.arange(case.ticks - at) * TS

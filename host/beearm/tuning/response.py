@@ -22,6 +22,12 @@ experiments: until the next step).  With σ = sign(s):
                   fractional integrator's memory) still unwinding.  0 for a loop without windup.
 * effort RMS      sqrt(mean duty²) over the window (duty 1 = full).
 * saturation (%)  100 · share of samples with |duty| ≥ SAT_LEVEL.
+
+Duty chatter, of any run (not only steps): ``increment_rms(duty)`` = per joint
+sqrt(mean_k (duty_k − duty_{k−1})²), duty per tick.  On a smooth reference the intended
+duty moves by ≪ 0.001 per 1 ms tick, so what this reads is the encoder's quantisation
+through the derivative (a count of 20 µrad is a kick of ≈ 0.014·Kd duty through a 100 Hz
+filter): a ±a switching at the tick rate reads 2a.
 """
 
 from __future__ import annotations
@@ -87,3 +93,9 @@ def step(t, q, target: float, size: float, duty=None) -> dict:
         out.update(windup_s=windup_s(t, q, u, target, size), effort_rms=float(np.sqrt(np.mean(u * u))),
                    saturation_pct=float(100.0 * np.mean(np.abs(u) >= SAT_LEVEL)))
     return out
+
+
+def increment_rms(duty: np.ndarray) -> np.ndarray:
+    """Per column (joint) the RMS of the tick-to-tick change of ``duty`` (n, joints)."""
+    d = np.diff(np.asarray(duty, np.float64), axis=0)
+    return np.sqrt(np.mean(d * d, axis=0))
