@@ -21,6 +21,7 @@ bk_table_status_t bk_ctrl_table_build(bk_table_t *t, uint32_t kind, uint32_t ts_
     memset(t, 0, sizeof *t);
     t->kind = kind;
     t->ts_ns = ts_ns;
+    t->rate_hz = bk_table_rate_hz(ts_ns); /* as bk_table_parse derives it */
     for (int j = 0; j < BK_CTRL_JOINTS; j++) {
         t->ctrl[j] = ctrl[j];
         if (fuzzy) {

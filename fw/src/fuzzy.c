@@ -30,7 +30,8 @@
  * and the int64 |x − c| in mu_of, fewer instructions there; BK_WORD64 (recip.h) selects,
  * and both paths give identical integers.  R_i = ⌊2^62/w_i⌋ is still divided, once per
  * set, at validation (check_sets), not per tick.
- * Cost: two 3-compare searches over the precomputed upper edges, ≤ 4 memberships, 4
+ * Cost: two 3-compare searches over the precomputed upper edges, ≤ 4 memberships (no
+ * bounds test for the set after PL: bk_fuzzy_sets_t's zero-width sentinels), 4
  * products, one 64-bit shift for the four rule-mask bits, one division-free reciprocal
  * (9 multiplies, no calls), ≤ 12 multiply-accumulates.
  * Reference and rationale: host/beearm/control/fuzzy.py.
@@ -83,22 +84,24 @@ int32_t bk_fuzzy_normalise(int32_t v, int32_t scale)
 }
 
 /* j = first set whose upper edge c + w exceeds x, by a 3-step binary search (hi strictly
- * increasing); memberships of j and j+1.  Precondition: hi[6] > x — true of a validated
- * scheduler (hi[6] > 1 ≥ x by the coverage rule) and ensured by check_sets before it asks
- * about untrusted sets (otherwise j would be 7, one past the arrays). */
-static inline int active(int32_t x, const int32_t *c, const int32_t *w, const int64_t *hi,
-                         const uint64_t *r, int32_t mu[2])
+ * increasing); memberships of j and j+1 (j + 1 = 7: a sentinel, 0; fuzzy.h).  hi[6] > x
+ * holds for a validated scheduler (hi[6] > 1 ≥ x by the coverage rule) and check_sets
+ * ensures it before it asks about untrusted sets, so j ≤ 6; only a zeroed scheduler gets
+ * j = 7, where both memberships are the sentinels' 0 (no rule fires: zero gains). */
+static inline int active(int32_t x, const bk_fuzzy_sets_t *s, int32_t mu[2])
 {
-    size_t j = hi[3] <= x ? 4u : 0u; /* unsigned index: no sign extension per step */
-    j += hi[j + 1] <= x ? 2u : 0u;
-    j += hi[j] <= x;
-    mu[0] = mu_of(x, c[j], w[j], r[j]);
-    mu[1] = j + 1 < BK_FUZZY_SETS ? mu_of(x, c[j + 1], w[j + 1], r[j + 1]) : 0;
+    size_t j = s->hi[3] <= x ? 4u : 0u; /* unsigned index: no sign extension per step */
+    j += s->hi[j + 1] <= x ? 2u : 0u;
+    j += s->hi[j] <= x;
+    mu[0] = mu_of(x, s->c[j], s->w[j], s->r[j]);
+    mu[1] = mu_of(x, s->c[j + 1], s->w[j + 1], s->r[j + 1]);
     return (int)j;
 }
 
-static bk_table_status_t check_sets(const int32_t *c, const int32_t *w, uint64_t *r, int64_t *hi)
+/* Validate one input's sets c, w and derive *s (its sentinel entries stay 0). */
+static bk_table_status_t check_sets(const int32_t *c, const int32_t *w, bk_fuzzy_sets_t *s)
 {
+    memset(s, 0, sizeof *s);
     for (int i = 0; i < BK_FUZZY_SETS; i++) {
         if (c[i] < -ONE || c[i] > ONE)
             return BK_TABLE_E_MF_CENTRE_RANGE;
@@ -118,8 +121,10 @@ static bk_table_status_t check_sets(const int32_t *c, const int32_t *w, uint64_t
             return BK_TABLE_E_MF_OVERLAP3;
     }
     for (int i = 0; i < BK_FUZZY_SETS; i++) {
-        r[i] = (UINT64_C(1) << 62) / (uint64_t)w[i];
-        hi[i] = (int64_t)c[i] + w[i];
+        s->c[i] = c[i];
+        s->w[i] = w[i];
+        s->r[i] = (UINT64_C(1) << 62) / (uint64_t)w[i];
+        s->hi[i] = (int64_t)c[i] + w[i];
     }
     /* The membership sum is piecewise linear with breakpoints at the centres and
      * support edges: its minimum over [-1, 1] is at one of them or at ±1. */
@@ -139,12 +144,12 @@ static bk_table_status_t check_sets(const int32_t *c, const int32_t *w, uint64_t
          * search past the last set): the sets do not cover x.  The C-vs-Python
          * validation property found such a table once passing (then j = 7, reading
          * beyond the arrays; the unit test's PL ending at +1 catches it under ASan). */
-        if (x >= hi[BK_FUZZY_SETS - 1])
+        if (x >= s->hi[BK_FUZZY_SETS - 1])
             return BK_TABLE_E_MF_COVERAGE;
         /* ordering and the i/i+2 rule hold here, so only sets j, j+1 can be non-zero:
          * the sum over all seven equals the sum of these two */
         int32_t mu[2];
-        (void)active((int32_t)x, c, w, hi, r, mu);
+        (void)active((int32_t)x, s, mu);
         if ((int64_t)mu[0] + mu[1] < COVER_MIN)
             return BK_TABLE_E_MF_COVERAGE;
     }
@@ -158,15 +163,14 @@ static int gain_ok(int32_t g)
 
 bk_table_status_t bk_fuzzy_init(bk_fuzzy_t *f, const bk_fuzzy_params_t *p)
 {
-    uint64_t r_e[BK_FUZZY_SETS], r_de[BK_FUZZY_SETS];
-    int64_t hi_e[BK_FUZZY_SETS], hi_de[BK_FUZZY_SETS];
+    bk_fuzzy_sets_t se, sde;
     bk_table_status_t st;
     memset(f, 0, sizeof *f); /* a rejected scheduler is all zero (schedules zero gains) */
     if (p->scale_e <= 0 || p->scale_de <= 0)
         return BK_TABLE_E_SCALE_RANGE;
-    if ((st = check_sets(p->c_e, p->w_e, r_e, hi_e)) != BK_TABLE_OK)
+    if ((st = check_sets(p->c_e, p->w_e, &se)) != BK_TABLE_OK)
         return st;
-    if ((st = check_sets(p->c_de, p->w_de, r_de, hi_de)) != BK_TABLE_OK)
+    if ((st = check_sets(p->c_de, p->w_de, &sde)) != BK_TABLE_OK)
         return st;
     if (p->rule_mask == 0)
         return BK_TABLE_E_RULE_EMPTY;
@@ -185,10 +189,8 @@ bk_table_status_t bk_fuzzy_init(bk_fuzzy_t *f, const bk_fuzzy_params_t *p)
         if (!gain_ok(p->fallback[g]))
             return BK_TABLE_E_GAIN_RANGE;
     f->p = *p;
-    memcpy(f->r_e, r_e, sizeof r_e);
-    memcpy(f->r_de, r_de, sizeof r_de);
-    memcpy(f->hi_e, hi_e, sizeof hi_e);
-    memcpy(f->hi_de, hi_de, sizeof hi_de);
+    f->e = se;
+    f->de = sde;
     return BK_TABLE_OK;
 }
 
@@ -221,8 +223,8 @@ void bk_fuzzy_schedule(const bk_fuzzy_t *f, int32_t e, int32_t de, int32_t out[3
 {
     const bk_fuzzy_params_t *p = &f->p;
     int32_t me[2], md[2];
-    int je = active(normalise(e, p->scale_e), p->c_e, p->w_e, f->hi_e, f->r_e, me);
-    int jd = active(normalise(de, p->scale_de), p->c_de, p->w_de, f->hi_de, f->r_de, md);
+    int je = active(normalise(e, p->scale_e), &f->e, me);
+    int jd = active(normalise(de, p->scale_de), &f->de, md);
     /* the four candidates' mask bits k0, k0 + 1, k0 + 7, k0 + 8 in one 64-bit shift
      * (k0 ≤ 48; bits past 48 are 0 in a validated mask) */
     const int k0 = je * BK_FUZZY_SETS + jd;

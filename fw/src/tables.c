@@ -270,6 +270,7 @@ static bk_table_status_t parse(const uint8_t *buf, size_t len, bk_table_t *out, 
         return BK_TABLE_E_BAD_TS;
     out->kind = kind;
     out->ts_ns = ts;
+    out->rate_hz = bk_table_rate_hz(ts); /* once per table, not per tick */
     /* len == 32 + 6·joint_size(kind) + 4 was proven above: every record is in bounds */
     for (int j = 0; j < BK_TABLE_JOINTS; j++) {
         const uint8_t *rec = buf + BK_TABLE_HEADER_SIZE + (size_t)j * joint_size(kind);
@@ -370,6 +371,11 @@ const bk_fuzzy_t *bk_table_fuzzy(const bk_table_t *t, int32_t j)
     if (j < 0 || j >= BK_TABLE_JOINTS || !is_fuzzy_kind(t->kind))
         return NULL;
     return &t->fuzzy[j];
+}
+
+uint32_t bk_table_rate_hz(uint32_t ts_ns)
+{
+    return ts_ns ? (1000000000u + ts_ns / 2u) / ts_ns : 0u;
 }
 
 size_t bk_table_sizeof(void)

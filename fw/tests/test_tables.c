@@ -42,6 +42,7 @@ static void test_kind(uint32_t kind, size_t stride)
     CHECK_EQ_INT(bad, -1);
     CHECK_EQ_INT(work.kind, kind);
     CHECK_EQ_INT(work.ts_ns, 1000000);
+    CHECK_EQ_INT(work.rate_hz, 1000); /* derived by the parser (bk_ctrl_step's ė scale) */
     CHECK_EQ_INT(bk_table_encode(&work, out, sizeof out), len);
     CHECK(memcmp(out, img, len) == 0);
     CHECK_EQ_INT(bk_table_encode(&work, out, len - 1), 0);
@@ -112,8 +113,28 @@ static void test_kind(uint32_t kind, size_t stride)
     CHECK_EQ_INT(work2.ff_on, 0);
 }
 
+/* The derived rate round(1e9 / ts_ns) over the valid range's edges and beyond it (the
+ * uint32 sum 1e9 + ts_ns/2 cannot wrap); 0 for ts_ns 0 (a zeroed table). */
+static void test_rate_hz(void)
+{
+    CHECK_EQ_INT(bk_table_rate_hz(0), 0);
+    CHECK_EQ_INT(bk_table_rate_hz(BK_TABLE_TS_NS_MIN), 100000);
+    CHECK_EQ_INT(bk_table_rate_hz(BK_TABLE_TS_NS_MAX), 100);
+    CHECK_EQ_INT(bk_table_rate_hz(1000000), 1000);
+    CHECK_EQ_INT(bk_table_rate_hz(3000000), 333); /* 333.33 rounds down */
+    CHECK_EQ_INT(bk_table_rate_hz(400000), 2500);
+    CHECK_EQ_INT(bk_table_rate_hz(666667), 1500); /* 1499.9993 rounds up */
+    CHECK_EQ_INT(bk_table_rate_hz(1), 1000000000);
+    CHECK_EQ_INT(bk_table_rate_hz(UINT32_MAX), 0); /* (1e9 + 2^31 - 1) / (2^32 - 1) */
+    for (uint32_t ts = BK_TABLE_TS_NS_MIN; ts <= BK_TABLE_TS_NS_MAX; ts += 9973u) {
+        const uint64_t r = bk_table_rate_hz(ts); /* round half up of 1e9 / ts */
+        CHECK(2u * r * ts <= 2000000000u + ts && 2u * (r + 1u) * ts > 2000000000u + ts);
+    }
+}
+
 int main(void)
 {
+    test_rate_hz();
     test_kind(BK_TABLE_KIND_PID, 1);
     test_kind(BK_TABLE_KIND_FUZZY_PID, 13);
     test_kind(BK_TABLE_KIND_FOPID, 13);

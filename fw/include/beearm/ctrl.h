@@ -9,8 +9,9 @@
  *   FOPID      gains = fuzzy(e, ė) every tick; fractional orders lambda, mu (ABC-tuned):
  *              the paper's ABC-fuzzy FOPID
  *   e = sat(target - measured) (Q16.16 rad);  ė = sat((e - e_prev) * rate), rate =
- *   round(1e9 / ts_ns) Hz (one integer division per tick, none per joint); ė = 0 on the
- *   first tick after bk_ctrl_reset (no start-up spike into the scheduler);
+ *   round(1e9 / ts_ns) Hz (bk_table_t.rate_hz, derived once when the table is parsed or
+ *   built: no division per tick); ė = 0 on the first tick after bk_ctrl_reset (no
+ *   start-up spike into the scheduler);
  *   duty[j] = bk_fopid_step(..., ff->dq_ref[j], ff->u[j], ...) in Q16.16, ±1.0 = full duty
  *   (HAL: -PERIOD..+PERIOD); ff (NULL = none) is the feedforward duty, added before the
  *   clamp and the anti-windup, and the set-point velocity for d_source VELOCITY.

@@ -39,14 +39,22 @@ typedef struct {
     int32_t fallback[3]; /* gains when no rule fires */
 } bk_fuzzy_params_t;
 
-/* Validated scheduler: parameters plus derived constants (reciprocal widths 2^62 / w_i,
- * upper support edges c_i + w_i). */
+/* One input's sets as the scheduler reads them, derived from p by bk_fuzzy_init.  Entries
+ * BK_FUZZY_SETS and BK_FUZZY_SETS + 1 are sentinel sets of width 0, whose membership is 0
+ * everywhere: the set after PL needs no bounds test in every call, and the search in a
+ * zeroed (rejected) scheduler, which ends at j = BK_FUZZY_SETS, still reads in bounds. */
+#define BK_FUZZY_SLOTS (BK_FUZZY_SETS + 2)
+typedef struct {
+    int32_t c[BK_FUZZY_SLOTS]; /* Q2.30 centres c_i (sentinels 0) */
+    int32_t w[BK_FUZZY_SLOTS]; /* Q2.30 half-widths w_i (sentinels 0) */
+    uint64_t r[BK_FUZZY_SLOTS]; /* reciprocal widths 2^62 / w_i (sentinels 0) */
+    int64_t hi[BK_FUZZY_SETS]; /* upper support edges c_i + w_i */
+} bk_fuzzy_sets_t;
+
+/* Validated scheduler: parameters plus derived constants. */
 typedef struct {
     bk_fuzzy_params_t p;
-    uint64_t r_e[BK_FUZZY_SETS];
-    uint64_t r_de[BK_FUZZY_SETS];
-    int64_t hi_e[BK_FUZZY_SETS];
-    int64_t hi_de[BK_FUZZY_SETS];
+    bk_fuzzy_sets_t e, de;
 } bk_fuzzy_t;
 
 /* Validate p and build f.  Returns BK_TABLE_OK, or the reason p is rejected (f is then

@@ -7,7 +7,7 @@
  * read, at compile-time offsets below that size.  A rejected image leaves *out zeroed
  * (never half-filled), so the caller parses into a staging table and swaps it in only on
  * BK_TABLE_OK: a bad image changes nothing that runs.
- * No allocation, no floating point; ~6 KiB for a bk_table_t.
+ * No allocation, no floating point; ~8.3 KiB for a bk_table_t (bk_table_sizeof).
  */
 #ifndef BEEARM_TABLES_H
 #define BEEARM_TABLES_H
@@ -35,7 +35,8 @@ typedef struct {
     bk_ff_joint_t ff[BK_TABLE_JOINTS]; /* feedforward blocks (Q8.24) */
     int32_t gravity[BK_TABLE_GRAVITY_COUNT]; /* θ_g (Q8.24), the table-level gravity block */
     int32_t ff_on; /* set by the parser: some ff_tau/ff_v/ff_c/ff_a or θ_g is non-zero */
-    int32_t spare;
+    uint32_t rate_hz; /* set by the parser: bk_table_rate_hz(ts_ns), so the tick divides nothing
+                       * (derived, not in the image: layout, version and CRC unchanged) */
     bk_fuzzy_t fuzzy[BK_TABLE_JOINTS]; /* validated schedulers; all zero for PID tables */
 } bk_table_t;
 
@@ -66,6 +67,10 @@ void bk_table_sweep_truncations(const uint8_t *img, size_t len, bk_table_t *work
 /* Joint j's validated scheduler in a parsed table (NULL if j is out of range or the
  * table's kind has none). */
 const bk_fuzzy_t *bk_table_fuzzy(const bk_table_t *t, int32_t j);
+
+/* round(1e9 / ts_ns) Hz, the derivative's scale in bk_ctrl_step (0 for ts_ns 0).  The
+ * uint32 sum 1e9 + ts_ns/2 < 2^32 for every uint32 ts_ns; <= 10^5 for a valid ts_ns. */
+uint32_t bk_table_rate_hz(uint32_t ts_ns);
 
 size_t bk_table_sizeof(void);
 
