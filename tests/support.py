@@ -67,3 +67,29 @@ def arm_when_ready(link, timeout: float = 10.0) -> None:
             if exc.reason_name != "NOT_READY" or time.monotonic() > deadline:
                 raise
             time.sleep(0.02)
+
+
+def process_start_time(pid: int) -> str | None:
+    """A running process's start time (/proc/PID/stat field 22: with the pid, it names the
+    process), or None when there is none — or only a zombie, dead and waiting for a reaper
+    (in a container nobody may reap a killed orphan)."""
+    from pathlib import Path as _Path
+
+    try:
+        stat = _Path(f"/proc/{pid}/stat").read_text()
+    except (FileNotFoundError, ProcessLookupError):
+        return None
+    fields = stat[stat.rindex(")") + 2:].split()
+    return None if fields[0] in "ZX" else fields[19]
+
+
+def wait_process_gone(pid: int, started: str, timeout: float) -> bool:
+    """Until process (pid, start time) is gone (or a zombie); False after timeout."""
+    import time
+
+    deadline = time.monotonic() + timeout
+    while process_start_time(pid) == started:
+        if time.monotonic() > deadline:
+            return False
+        time.sleep(0.02)
+    return True

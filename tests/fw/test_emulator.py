@@ -18,7 +18,8 @@ exactly as a DE1-SoC is over its USB-UART.
   over every caller-saved VFP register (the port's FPU-safe handler must save them);
 * ``beearm flash --port socket://…`` downloads and verifies a table; corrupted downloads
   are refused with the same reason and detail as fw-host gives;
-* the plant vanishing latches FAULT LINK_LOSS with the duties 0.
+* the plant vanishing latches FAULT LINK_LOSS with the duties 0;
+* a Python process killed while it runs an emulator (SIGTERM, SIGKILL) takes QEMU with it.
 Budget: about 90 s on the 2-core machine (image builds included)."""
 
 from __future__ import annotations
@@ -441,3 +442,42 @@ def test_beearm_emulate_serves_the_uart_and_stops_qemu_on_sigterm(images):
     finally:
         if proc.poll() is None:
             proc.kill()
+
+
+QEMU_CHILD = r"""
+import time
+from beearm.rig import emulate
+emu = emulate.Emulator("freertos-mmio")  # the MMIO image: no HELLO to wait for
+print(emu.proc.pid, flush=True)
+time.sleep(60)
+"""
+
+
+@pytest.mark.parametrize("sig", ["SIGTERM", "SIGKILL"])
+def test_qemu_dies_when_the_python_process_is_killed(images, sig):
+    """A Python process running an Emulator is killed (SIGTERM's default action, or
+    SIGKILL: no atexit, no handler): its qemu-system-arm is gone within 5 s instead of
+    running on for ever (emulate.spawn: PR_SET_PDEATHSIG from a thread that lives as long
+    as the process; the spawning helper alone: tests/rig/test_emulate_lifetime.py)."""
+    import os
+    import signal
+    import sys
+
+    from support import process_start_time, wait_process_gone
+
+    signum = getattr(signal, sig)
+    child = subprocess.Popen([sys.executable, "-c", QEMU_CHILD], stdout=subprocess.PIPE, text=True)
+    pid = started = None
+    try:
+        pid = int(child.stdout.readline())
+        started = process_start_time(pid)
+        assert started is not None
+        child.send_signal(signum)
+        assert child.wait(timeout=10) == -signum
+        assert wait_process_gone(pid, started, 5.0), f"qemu (pid {pid}) outlived its parent, killed by {sig}"
+    finally:
+        if child.poll() is None:
+            child.kill()
+            child.wait()
+        if pid is not None and started is not None and process_start_time(pid) == started:
+            os.kill(pid, signal.SIGKILL)  # the failing case: leave no orphan behind

@@ -19,8 +19,9 @@ name           file                               what it is
 :class:`Emulator` starts ``qemu-system-arm`` with an image, serves the board's UART on
 127.0.0.1 (a TCP server QEMU owns; pyserial opens it as ``socket://127.0.0.1:PORT``),
 keeps a QMP monitor on a private Unix socket (physical-memory reads for the tests'
-translation-table walk) and stops QEMU on :meth:`Emulator.close`, on exit and on
-SIGTERM/SIGINT.  The UART is the board's one line: host link and the plant's HIL frames
+translation-table walk) and stops QEMU on :meth:`Emulator.close` and at exit; if the Python
+process dies without exiting (SIGTERM, SIGKILL, a crash) the kernel kills QEMU with it
+(:func:`spawn`).  The UART is the board's one line: host link and the plant's HIL frames
 (``beearm.wire.mux``), exactly as on the DE1-SoC.
 
 The emulated time base: QEMU's Cortex-A9 global and private timers count at 100 MHz
@@ -31,8 +32,10 @@ hold the kernel tick against the global timer.
 from __future__ import annotations
 
 import atexit
+import ctypes
 import json
 import os
+import queue
 import shutil
 import signal
 import socket
@@ -109,6 +112,86 @@ def _stop_all(*_):
 
 atexit.register(_stop_all)
 
+# -- emulators die with their parent ----------------------------------------------------------
+# atexit (above) stops QEMU when the interpreter exits normally (also after Ctrl-C), but not
+# when the process is killed: SIGTERM's default action, SIGKILL, a crash or os._exit run no
+# Python code at all, and QEMU -- in its own session, so a terminal's Ctrl-C reaches only
+# Python -- was left running for ever, spinning a core (-icount sleep=off never idles).
+# So each emulator is started with the kernel's parent-death signal: PR_SET_PDEATHSIG =
+# SIGKILL, set in the child between fork and exec (it survives the exec), makes the kernel
+# kill QEMU the moment its parent dies, however it dies.
+# Caveat: the "parent" Linux watches is the THREAD that forked, not the process: the
+# signal fires when that thread exits.  Emulators are a public API (beearm.Emulator) and
+# may be created from any thread -- a worker thread that starts one and returns would take
+# it down with it.  So every child is forked by one dedicated daemon thread (_spawner)
+# that waits for requests and never returns: it lives exactly as long as the process.
+# Not a SIGTERM handler instead: a library must not take over the application's SIGTERM
+# (pytest's, or serve()'s own while it runs), a Python handler runs only in the main
+# thread between bytecodes (it would delay the termination SIGTERM asked for while C code
+# runs), and no handler runs on SIGKILL or a crash; the kernel's signal covers them all.
+# What a kill leaves behind is the emulator's temporary directory (log, QMP socket).
+_PR_SET_PDEATHSIG = 1  # <linux/prctl.h>
+
+
+def _prctl():
+    """libc's prctl, resolved in the parent (the forked child only calls it), or None
+    where there is none (not Linux: QEMU then stops only with close() or at exit)."""
+    try:
+        fn = ctypes.CDLL(None, use_errno=True).prctl
+    except (OSError, AttributeError):
+        return None
+    fn.argtypes = [ctypes.c_int, ctypes.c_ulong, ctypes.c_ulong, ctypes.c_ulong, ctypes.c_ulong]
+    fn.restype = ctypes.c_int
+    return fn
+
+
+_PRCTL = _prctl()
+
+
+def _die_with_parent(parent: int):
+    """preexec_fn: SIGKILL this child when its parent (thread) dies; and if the parent
+    is already gone (it died between fork and prctl), now.  Between fork and exec the
+    child only calls the prctl resolved above and os.getppid/os.kill: no import, nothing
+    that takes a lock another thread of the parent could have held at the fork."""
+    def preexec() -> None:
+        if _PRCTL(_PR_SET_PDEATHSIG, signal.SIGKILL, 0, 0, 0) != 0:
+            raise OSError(ctypes.get_errno(), "prctl(PR_SET_PDEATHSIG)")
+        if os.getppid() != parent:
+            os.kill(os.getpid(), signal.SIGKILL)
+    return preexec
+
+
+_spawn_lock = threading.Lock()
+_spawn_requests: queue.SimpleQueue | None = None
+
+
+def _spawner(requests: queue.SimpleQueue) -> None:
+    while True:
+        args, kwargs, reply = requests.get()
+        try:
+            reply.put((subprocess.Popen(args, **kwargs), None))
+        except BaseException as exc:  # handed to the caller's thread, raised there
+            reply.put((None, exc))
+
+
+def spawn(args: list[str], **kwargs) -> subprocess.Popen:
+    """``subprocess.Popen(args, **kwargs)`` for a child that dies with this process
+    (see above): forked by the spawner thread, with the parent-death signal SIGKILL."""
+    global _spawn_requests
+    if _PRCTL is None:
+        return subprocess.Popen(args, **kwargs)
+    with _spawn_lock:
+        if _spawn_requests is None:
+            _spawn_requests = queue.SimpleQueue()
+            threading.Thread(target=_spawner, args=(_spawn_requests,), name="beearm-emulate-spawner",
+                             daemon=True).start()
+    reply: queue.SimpleQueue = queue.SimpleQueue()
+    _spawn_requests.put((args, {**kwargs, "preexec_fn": _die_with_parent(os.getpid())}, reply))
+    proc, exc = reply.get()
+    if exc is not None:
+        raise exc
+    return proc
+
 
 class Emulator:
     """``qemu-system-arm -M npcm750-evb -kernel IMAGE`` with the UART on 127.0.0.1:port."""
@@ -137,8 +220,8 @@ class Emulator:
                *(extra or [])]
         self.cmd = cmd
         self._logf = open(self.log_path, "w")
-        self.proc = subprocess.Popen(cmd, stdin=subprocess.DEVNULL, stdout=self._logf,
-                                     stderr=subprocess.STDOUT, start_new_session=True)
+        self.proc = spawn(cmd, stdin=subprocess.DEVNULL, stdout=self._logf, stderr=subprocess.STDOUT,
+                          start_new_session=True)  # dies with this process, see spawn()
         _live.add(self)
         self._qmp: socket.socket | None = None
         self._qmp_lock = threading.Lock()
