@@ -39,7 +39,7 @@ def test_an_unfinished_study_says_how_far_it_is(tmp_path):
     part = [r for r in runs if not (r.kind == "fopid" and r.method == "ga" and r.seed == 1)]
     plan = (("pid", "fopid"), ("mabc", "ga"), range(4))
     note = C.progress(part, plan)
-    assert "11 of 16 cells done" in note and "cell done: 0, 2." in note
+    assert "11 of 16 cells done" in note and "cell of the seed done): 2 (seeds 0, 2)." in note
     md = C.report(part, C.analyse(part), tmp_path, "beearm compare (test)", plan=plan).read_text()
     assert note in md
     assert C.progress(runs, (("pid", "fopid"), ("mabc", "ga"), range(3))) is None

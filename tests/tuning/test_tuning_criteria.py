@@ -4,6 +4,7 @@ termination is the run without it, to the bit."""
 
 from __future__ import annotations
 
+import copy
 import math
 
 import numpy as np
@@ -98,31 +99,47 @@ def test_per_joint_gains_decode_joint_by_joint():
         tuning.space("fopid", "pairs")
 
 
-def test_committed_tables_sit_inside_the_boxes_and_their_bound_gains_are_known():
-    """The committed tables (engineer criterion, feedforward structure, per-joint gains and
-    bands) lie in the tuner's box, and the genes that sit on one of its bounds are listed
-    here and in docs/abc.md, so that a re-tune that changes this is seen.  The box was
-    widened on 2026-12-24 where the tables had sat (ki 100, kp 40, scale_e 64, then kd 2
-    and scale_e 256, then with the chatter spec ki 1000 and i_band 3 mrad, then 1 mrad).
-    What is left: i_band = 0.1 rad on fuzzy-PID J1, the ceiling that stands for "no
-    separation" (a band wider than every step the specs are read on), with ki = 0.86 there."""
+def test_committed_tables_sit_inside_the_boxes_and_their_bound_genes_do_not_bind():
+    """The committed tables (engineer criterion, feedforward structure, per-joint gains,
+    bands and derivative cut-offs) lie in the tuner's box; the genes that sit on one of its
+    bounds are listed here and in docs/abc.md, so that a re-tune that changes this is seen,
+    and none of them binds: moved to twice (half) the bound, outside the box, the table
+    scores no better on the training criterion (within 0.1 %).  The box was widened on 2026-12-24 where
+    the tables had sat and the bound did bind (ki 100, kp 40, scale_e 64, then kd 2 and
+    scale_e 256, then with the chatter spec ki 1000 and i_band 3 mrad, then 1 mrad).  What
+    is left on a bound in the production study's seed-0 selection: fuzzy-PID J1 ki = 0.05
+    (the floor stands for "no integral action"), fuzzy-PID scale_e = 1 (the scheduler's
+    error input compressed: the tuner weakens the scheduling), and the derivative cut-off
+    250 Hz on fuzzy-PID J2 and FOPID J5 (little filtering where kd is small: 0.26, 0.03)."""
     boxes = (("kp", 1.0, tuning.KP_MAX), ("ki", 0.05, tuning.KI_MAX), ("kd", tuning.KD_MIN, tuning.KD_MAX),
              ("i_band", *tuning.I_BAND_BOX), ("d_cutoff_hz", *tuning.D_CUTOFF_BOX))
-    on_bound = set()
+    on_bound = {}
+    params = {}
     for kind in tuning.KINDS:
-        p = T.load_params(T.TUNED_FILES[kind])
+        p = params[kind] = T.load_params(T.TUNED_FILES[kind])
         for j, g in enumerate(p["joint"]):
             for name, lo, hi in boxes:
                 assert lo * (1 - 1e-6) <= g[name] <= hi * (1 + 1e-6), (kind, j, name, g[name])
-                if math.isclose(g[name], lo, rel_tol=1e-6) or math.isclose(g[name], hi, rel_tol=1e-6):
-                    on_bound.add((kind, j, name))
+                for edge, out in ((lo, 0.5), (hi, 2.0)):
+                    if math.isclose(g[name], edge, rel_tol=1e-6):
+                        on_bound[(kind, j, name)] = edge * out
         if kind != "pid":
             fz = p["defaults"]["fuzzy"]
             for name, lo, hi in (("scale_e", 1.0, tuning.SCALE_E_MAX), ("scale_de", 0.1, 4.0)):
                 assert lo * (1 - 1e-6) <= fz[name] <= hi * (1 + 1e-6), (kind, name, fz[name])
-                if math.isclose(fz[name], lo, rel_tol=1e-6) or math.isclose(fz[name], hi, rel_tol=1e-6):
-                    on_bound.add((kind, None, name))
-    assert on_bound == {("fuzzy_pid", 0, "i_band")}, on_bound
+                for edge, out in ((lo, 0.5), (hi, 2.0)):
+                    if math.isclose(fz[name], edge, rel_tol=1e-6):
+                        on_bound[(kind, None, name)] = edge * out
+    assert set(on_bound) == {("fuzzy_pid", 0, "ki"), ("fuzzy_pid", None, "scale_e"), ("fuzzy_pid", 1, "d_cutoff_hz"),
+                             ("fopid", 4, "d_cutoff_hz")}, sorted(on_bound)
+    for (kind, j, name), value in on_bound.items():
+        p = copy.deepcopy(params[kind])
+        (p["defaults"]["fuzzy"] if j is None else p["joint"][j])[name] = value
+        # "no better" within 0.1 % of the value: the criterion is not smooth at that scale
+        # (FOPID J5's cut-off at 500 Hz scores 0.02 % lower, at 400 Hz 0.08 % higher, with no
+        # filter 0.17 % higher), and seeds differ by far more (docs/compare_production)
+        base = tuning.score_params(params[kind], "engineer")
+        assert tuning.score_params(p, "engineer") >= base * (1 - 1e-3), (kind, j, name)
 
 
 def test_skipped_mujoco_stages_change_nothing():

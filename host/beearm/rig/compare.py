@@ -485,8 +485,9 @@ def progress(runs: list[Run], plan: tuple | None) -> str | None:
     if len(done) >= planned:
         return None
     full = [s for s in seeds if all((k, m, s) in done for k, m in cells)]
-    return (f"**Study in progress: {len(done)} of {planned} cells done**; seeds with every (kind, optimiser) "
-            f"cell done: {', '.join(map(str, full)) or 'none'}.  Every figure below is on the cells done so far "
+    blocks = f"{len(full)} ({'seed' if len(full) == 1 else 'seeds'} {', '.join(map(str, full))})" if full else "none"
+    return (f"**Study in progress: {len(done)} of {planned} cells done**; complete seed blocks (every "
+            f"(kind, optimiser) cell of the seed done): {blocks}.  Every figure below is on the cells done so far "
             "and will change as the study resumes.")
 
 
