@@ -42,6 +42,10 @@ def test_an_unfinished_study_says_how_far_it_is(tmp_path):
     assert "11 of 16 cells done" in note and "cell of the seed done): 2 (seeds 0, 2)." in note
     md = C.report(part, C.analyse(part), tmp_path, "beearm compare (test)", plan=plan).read_text()
     assert note in md
+    # and the summary `beearm demo` prints of a stored study repeats it
+    assert note.replace("**", "") in C.committed_summary(tmp_path / "compare.json")
+    C.report(runs, C.analyse(runs), tmp_path / "done", "beearm compare (test)", plan=plan[:2] + (range(3),))
+    assert "in progress" not in C.committed_summary(tmp_path / "done" / "compare.json")
     assert C.progress(runs, (("pid", "fopid"), ("mabc", "ga"), range(3))) is None
     assert C.progress(runs, None) is None
     assert C.verdict([]) == ["No verdict: no two controller kinds have a paired (optimiser, seed) block yet."]

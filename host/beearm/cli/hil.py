@@ -112,6 +112,9 @@ def _run_with(args, experiments, kinds, out, table, circle_kw, emu) -> int:
         print()
         print(compare.committed_summary())
         print()
+        if compare.PRODUCTION.exists():  # an unfinished production study says how far it is
+            print(compare.committed_summary(compare.PRODUCTION))
+            print()
     for name, fmt in (("circle", report.circle_table), ("square", report.square_table),
                         ("robustness", report.robustness_table)):
         if groups.get(name):

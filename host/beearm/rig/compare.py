@@ -75,6 +75,7 @@ WORST = 1e12  # stands in for an infinite score inside the statistics: ranks las
 KINDS = tuning.KINDS
 METHODS = ("mabc", "abc", "ga", "acor")
 COMMITTED = DOCS / "compare.json"  # the study behind the committed tuned tables (docs/compare.md)
+PRODUCTION = DOCS / "compare_production" / "compare.json"  # the production study, while it runs (--analyse-only)
 PAPER_CLAIM = "ABC-fuzzy FOPID tracks better than fuzzy-PID, which tracks better than PID (paper, Figs. 11-13)"
 
 # targets (issue #13) that normalise each metric
@@ -551,7 +552,8 @@ def report(runs: list[Run], result: dict, out: Path, command: str, plan: tuple |
         L.append(f"- {k}: {v['run']} (validation {_fmt(v['val_score'])}, test {_fmt(v['test_score'])})")
     L += ["", "![test scores](compare_box.png)", ""]
     (out / "compare.md").write_text("\n".join(L) + "\n")
-    (out / "compare.json").write_text(json.dumps(_jsonable(result), indent=1))
+    stored = {**result, "progress": note.replace("**", "")} if note else result
+    (out / "compare.json").write_text(json.dumps(_jsonable(stored), indent=1))
     _box(runs, out / "compare_box.png")
     if any(r.history for r in runs):
         _convergence(runs, out / "compare_convergence.png")
@@ -642,6 +644,8 @@ def committed_summary(path: Path = COMMITTED) -> str:
     lines = [f"Comparison ({path.name}, {r['n_runs']} tuning runs, budget {', '.join(map(str, r['budget']))}, "
              f"criterion {', '.join(r['criterion'])}, structure {', '.join(r.get('structure', ['paper']))}): "
              "test score median [95 % CI], 1 = on target, lower is better"]
+    if r.get("progress"):
+        lines.append(f"  {r['progress']}")
     for k, c in r["cells"].items():
         a = c["all"]
         lines.append(f"  {k}: {_fmt(a['median'])} [{_fmt(a['ci_low'])}, {_fmt(a['ci_high'])}] (n = {a['n']})")
