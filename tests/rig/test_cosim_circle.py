@@ -30,10 +30,10 @@ def test_cosim_circle_within_tolerance_of_sil(tmp_path):
     # identical inputs give identical duties
     assert r["duty_history_same_max_counts"] == 0.0, r
     # where a joint's counts have agreed for the last 10 ticks its duty is near SIL's; not
-    # always within one PWM count with this table: its integral gains reach 647 (J6) and an
-    # integrator keeps Ki·Σδ·Ts of every earlier count difference δ, its Kd 7.7 (J2) with
-    # the fractional derivative's and the D filter's memory likewise — measured 98.3 %
-    # within one count, at most 30 counts (2026-12-24, docs/cosim.md)
+    # always within one PWM count with this table: its integral gains reach 287 (J3) and an
+    # integrator keeps Ki·Σδ·Ts of every earlier count difference δ, its Kd 3.0 (J2) with
+    # the fractional derivative's and the D filter's memory likewise — measured 96.4 %
+    # within one count, at most 13.1 counts (2026-12-24, docs/cosim.md)
     assert r["duty_agree10_pairs"] > 1000 and r["duty_agree10_within1_pct"] >= 90.0, r
 
 
@@ -44,7 +44,7 @@ def test_cosim_circle_short_memory_table_agrees_within_one_count(tmp_path):
     (so the control law's memory of a count difference — the integrator's, the fractional
     derivative's and the D filter's — fades within the 10-tick window): every duty whose
     joint's counts agreed for the last 10 ticks is within one PWM count of SIL's (measured
-    2026-12-24: 100 %, ≤ 0.69 counts; with Ki capped alone 99.3 %, ≤ 4.0, Kd reaching 7.7)."""
+    2026-12-24: 100 %, ≤ 0.46 counts; with Ki capped alone 99.98 %, ≤ 1.14, Kd reaching 3.0)."""
     p = copy.deepcopy(tables.load_params(tables.TUNED_FILES["fopid"]))
     for j in p["joint"]:
         j["ki"] = min(j["ki"], 2.0)

@@ -107,10 +107,10 @@ def test_committed_tables_sit_inside_the_boxes_and_their_bound_genes_do_not_bind
     scores no better on the training criterion (within 0.1 %).  The box was widened on 2026-12-24 where
     the tables had sat and the bound did bind (ki 100, kp 40, scale_e 64, then kd 2 and
     scale_e 256, then with the chatter spec ki 1000 and i_band 3 mrad, then 1 mrad).  What
-    is left on a bound in the production study's seed-0 selection: fuzzy-PID J1 ki = 0.05
-    (the floor stands for "no integral action"), fuzzy-PID scale_e = 1 (the scheduler's
-    error input compressed: the tuner weakens the scheduling), and the derivative cut-off
-    250 Hz on fuzzy-PID J2 and FOPID J5 (little filtering where kd is small: 0.26, 0.03)."""
+    is left on a bound in the production study's selection from its first 24 cells: the
+    FOPID's scale_e = 1 (the scheduler's error input compressed: the tuner weakens the
+    scheduling) and the derivative cut-off 250 Hz on PID J5 (little filtering where kd is
+    small, 0.098)."""
     boxes = (("kp", 1.0, tuning.KP_MAX), ("ki", 0.05, tuning.KI_MAX), ("kd", tuning.KD_MIN, tuning.KD_MAX),
              ("i_band", *tuning.I_BAND_BOX), ("d_cutoff_hz", *tuning.D_CUTOFF_BOX))
     on_bound = {}
@@ -130,14 +130,13 @@ def test_committed_tables_sit_inside_the_boxes_and_their_bound_genes_do_not_bind
                 for edge, out in ((lo, 0.5), (hi, 2.0)):
                     if math.isclose(fz[name], edge, rel_tol=1e-6):
                         on_bound[(kind, None, name)] = edge * out
-    assert set(on_bound) == {("fuzzy_pid", 0, "ki"), ("fuzzy_pid", None, "scale_e"), ("fuzzy_pid", 1, "d_cutoff_hz"),
-                             ("fopid", 4, "d_cutoff_hz")}, sorted(on_bound)
+    assert set(on_bound) == {("fopid", None, "scale_e"), ("pid", 4, "d_cutoff_hz")}, sorted(on_bound)
     for (kind, j, name), value in on_bound.items():
         p = copy.deepcopy(params[kind])
         (p["defaults"]["fuzzy"] if j is None else p["joint"][j])[name] = value
         # "no better" within 0.1 % of the value: the criterion is not smooth at that scale
-        # (FOPID J5's cut-off at 500 Hz scores 0.02 % lower, at 400 Hz 0.08 % higher, with no
-        # filter 0.17 % higher), and seeds differ by far more (docs/compare_production)
+        # (PID J5's cut-off at 125 Hz, inside the box, scores 0.03 % lower; the seed-0 FOPID's
+        # J5 at 500 Hz 0.02 % lower, 400 Hz 0.08 % higher), and seeds differ by far more
         base = tuning.score_params(params[kind], "engineer")
         assert tuning.score_params(p, "engineer") >= base * (1 - 1e-3), (kind, j, name)
 
