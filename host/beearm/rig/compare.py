@@ -641,7 +641,7 @@ def committed_summary(path: Path = COMMITTED) -> str:
     if not path.exists():
         return f"(no committed comparison: {path} is missing; `beearm compare` makes it)"
     r = _unjson(json.loads(path.read_text()))
-    lines = [f"Comparison ({path.name}, {r['n_runs']} tuning runs, budget {', '.join(map(str, r['budget']))}, "
+    lines = [f"Comparison ({path.parent.name}/{path.name}, {r['n_runs']} tuning runs, budget {', '.join(map(str, r['budget']))}, "
              f"criterion {', '.join(r['criterion'])}, structure {', '.join(r.get('structure', ['paper']))}): "
              "test score median [95 % CI], 1 = on target, lower is better"]
     if r.get("progress"):
