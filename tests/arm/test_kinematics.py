@@ -20,7 +20,7 @@ import subprocess
 
 import numpy as np
 import pytest
-from hypothesis import given, settings
+from hypothesis import example, given, settings
 from hypothesis import strategies as st
 
 from beearm import cli
@@ -128,6 +128,18 @@ def test_table3_round_trip(solver):
 
 # --------------------------------------------------------------------------- properties
 
+SINGULAR_MARGIN = 0.01  # rad
+
+
+def clear_of_singularities(q: np.ndarray) -> bool:
+    """Farther than SINGULAR_MARGIN from every singular set family_batch aims at.  A uniform
+    draw can land next to one by chance (q4 = -4.8e-6 rad: the unseeded solve then recovers
+    the original only to 5e-5 rad — conditioning ~ eps / distance), which is the singular
+    families' business, not the random family's."""
+    return (abs(q[3]) > SINGULAR_MARGIN and abs(abs(q[1]) - math.pi / 2) > SINGULAR_MARGIN
+            and abs(abs(q[4]) - math.pi / 2) > SINGULAR_MARGIN and abs(abs(q[3]) - THROUGH) > SINGULAR_MARGIN)
+
+
 def check_batch(q: np.ndarray, family: str, stacked: bool) -> int:
     T = K.fk(q)
     all_sols, owners, nearest = [], [], []
@@ -150,7 +162,7 @@ def check_batch(q: np.ndarray, family: str, stacked: bool) -> int:
         owners += [i] * len(sols)
         if seed is not None:
             nearest.append((i, sols[0]))
-        elif family == "random":  # away from singularities the original is a solution
+        elif family == "random" and clear_of_singularities(q[i]):  # the original is a solution
             assert min(np.max(np.abs(x - q[i])) for x in sols) <= 1e-7
     S = np.array(all_sols)
     assert K.within_limits(S).all()
@@ -166,6 +178,7 @@ def check_batch(q: np.ndarray, family: str, stacked: bool) -> int:
 
 @settings(max_examples=30, deadline=None, derandomize=False)
 @given(seed=st.integers(0, 2**63 - 1), family=st.sampled_from(FAMILIES))
+@example(seed=208_045_038_779_943_104, family="random")  # a draw 4.8 µrad from the elbow singularity
 def test_property_round_trip(seed, family):
     """30 examples × 400 vectors = 12 000 joint vectors per run (random and singular)."""
     q = family_batch(np.random.default_rng(seed), 400, family)
