@@ -202,7 +202,7 @@ cases, like every other term, for early termination) with weight 1 at a 0.5 duty
 tie-breaker against bang-bang solutions, not a trade against the specs — and blind to
 chatter: a duty switching ±0.05 at the tick rate adds 0.0025 to the mean square.  Chatter
 is therefore its own spec (added 2026-12-24, after the tables tuned without it switched
-±0.08–0.09 duty at the tick rate on the demo circle, docs/abc.md): the RMS of the duty's
+±0.04–0.05 duty at the tick rate on the demo circle (RMS of the change 0.08–0.09), docs/abc.md): the RMS of the duty's
 tick-to-tick change on the circles, where the reference is smooth and the intended duty
 moves by ≪ 0.001 per tick, so what is read is the encoder's 20 µrad quantisation through
 the derivative.  Target 0.01 per tick (a ±0.5 % tick-rate switching: inaudible current
